@@ -1,0 +1,15 @@
+# Warnings and sanitizers as INTERFACE targets that every roadlux target links privately.
+add_library(roadlux_warnings INTERFACE)
+add_library(roadlux::warnings ALIAS roadlux_warnings)
+target_compile_options(roadlux_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+  -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual -Wno-missing-field-initializers)
+if(ROADLUX_WERROR)
+  target_compile_options(roadlux_warnings INTERFACE -Werror)
+endif()
+
+add_library(roadlux_sanitizers INTERFACE)
+add_library(roadlux::sanitizers ALIAS roadlux_sanitizers)
+if(ROADLUX_SANITIZE)
+  target_compile_options(roadlux_sanitizers INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(roadlux_sanitizers INTERFACE -fsanitize=address,undefined)
+endif()

@@ -1,0 +1,187 @@
+// roadlux ctl: talk to a server's control socket.
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <google/protobuf/util/json_util.h>
+#include <unistd.h>
+
+#include "roadlux/protocol/cli.hpp"
+#include "roadlux/protocol/pose.hpp"
+#include "roadlux/protocol/state_json.hpp"
+#include "roadlux/protocol/transport.hpp"
+
+namespace roadlux::protocol {
+namespace {
+
+struct CtlOptions {
+  std::string endpoint = "tcp://127.0.0.1:5556";
+  double timeout_s = 5.0;
+  // capture
+  std::string capture_file;
+  uint64_t min_seq = 0;
+  // load-scene, set-state, upload-photometry
+  std::string path;
+  uint32_t lamp_id = 0;
+  std::vector<double> mount;  // x,y,z m, yaw,pitch deg
+};
+
+std::string reply_json(const v1::ControlReply& reply) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions opts;
+  opts.add_whitespace = true;
+  opts.preserve_proto_field_names = true;
+  opts.always_print_primitive_fields = true;
+  (void)google::protobuf::util::MessageToJsonString(reply, &out, opts);
+  return out;
+}
+
+// Writes to a temporary name beside the target and renames it, so a reader never sees half a file.
+void write_file_atomically(const std::string& path, const std::string& bytes) {
+  const std::string tmp = fmt::format("{}.tmp{}", path, ::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw CLI::RuntimeError(fmt::format("roadlux ctl: cannot write {}", tmp), 2);
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (!f) throw CLI::RuntimeError(fmt::format("roadlux ctl: short write to {}", tmp), 2);
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+int call(const CtlOptions& o, const v1::ControlRequest& req, double extra_wait_s,
+         const std::function<int(const v1::ControlReply&)>& on_ok) {
+  zmq::context_t ctx;
+  ControlClient client(ctx, o.endpoint);
+  std::string err;
+  const auto timeout = std::chrono::milliseconds(static_cast<int64_t>((o.timeout_s + extra_wait_s) * 1000));
+  auto reply = client.call(req, timeout, &err);
+  if (!reply) {
+    fmt::print(stderr, "roadlux ctl: {}\n", err);
+    return 3;
+  }
+  if (!reply->ok()) {
+    fmt::print(stderr, "roadlux ctl: server refused: {}\n", reply->error());
+    return 1;
+  }
+  return on_ok(*reply);
+}
+
+int print_reply(const v1::ControlReply& r) {
+  if (r.has_stats()) {
+    std::string out;
+    google::protobuf::util::JsonPrintOptions opts;
+    opts.add_whitespace = true;
+    opts.preserve_proto_field_names = true;
+    opts.always_print_primitive_fields = true;
+    (void)google::protobuf::util::MessageToJsonString(r.stats(), &out, opts);
+    fmt::print("{}", out);
+  } else if (r.result_case() == v1::ControlReply::kMessage) {
+    fmt::print("{}\n", r.message());
+  } else {
+    fmt::print("{}", reply_json(r));
+  }
+  return 0;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw CLI::RuntimeError(fmt::format("roadlux ctl: cannot open {}", path), 2);
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+void add_ctl_command(CLI::App& app) {
+  auto o = std::make_shared<CtlOptions>();
+  auto* cmd = app.add_subcommand("ctl", "Talk to a running server's control socket");
+  cmd->require_subcommand(1);
+  cmd->add_option("--control", o->endpoint, "Control endpoint of the server")->capture_default_str();
+  cmd->add_option("--timeout", o->timeout_s, "Seconds to wait for the reply (and, for capture, for the frame)")
+      ->capture_default_str();
+
+  cmd->add_subcommand("ping", "Check that the server answers")->callback([o] {
+    v1::ControlRequest req;
+    req.mutable_ping();
+    if (int rc = call(*o, req, 0, print_reply)) throw CLI::RuntimeError(rc);
+  });
+  cmd->add_subcommand("stats", "Print the server's counters as JSON")->callback([o] {
+    v1::ControlRequest req;
+    req.mutable_stats();
+    if (int rc = call(*o, req, 0, print_reply)) throw CLI::RuntimeError(rc);
+  });
+  cmd->add_subcommand("shutdown", "Stop the server")->callback([o] {
+    v1::ControlRequest req;
+    req.mutable_shutdown();
+    if (int rc = call(*o, req, 0, print_reply)) throw CLI::RuntimeError(rc);
+  });
+
+  auto* cap = cmd->add_subcommand("capture", "Save a rendered frame: .png tone-mapped, .exr in cd/m2");
+  cap->add_option("file", o->capture_file, "Output file (.png or .exr)")->required();
+  cap->add_option("--min-seq", o->min_seq, "Wait for a frame rendered from state seq >= N");
+  cap->add_option("--timeout", o->timeout_s, "Seconds to wait for that frame")->capture_default_str();
+  cap->callback([o] {
+    v1::ControlRequest req;
+    auto* c = req.mutable_capture();
+    c->set_min_seq(o->min_seq);
+    c->set_timeout_s(o->timeout_s);
+    const std::string ext = std::filesystem::path(o->capture_file).extension().string();
+    if (ext == ".exr") c->set_format(v1::IMAGE_FORMAT_EXR);
+    else if (ext == ".png") c->set_format(v1::IMAGE_FORMAT_PNG);
+    else throw CLI::ValidationError(fmt::format("capture: {} must end in .png or .exr", o->capture_file));
+    const int rc = call(*o, req, 5.0, [o](const v1::ControlReply& r) {
+      if (!r.has_capture()) {
+        fmt::print(stderr, "roadlux ctl: reply carries no image\n");
+        return 1;
+      }
+      write_file_atomically(o->capture_file, r.capture().image());
+      fmt::print("{} ({}x{}, frame {}, seq {})\n", o->capture_file, r.capture().width(), r.capture().height(),
+                 r.capture().frame_index(), r.capture().seq());
+      return 0;
+    });
+    if (rc) throw CLI::RuntimeError(rc);
+  });
+
+  auto* load = cmd->add_subcommand("load-scene", "Load a scene file (a path inside the server's asset root)");
+  load->add_option("path", o->path, "Scene file, relative to the asset root")->required();
+  load->callback([o] {
+    v1::ControlRequest req;
+    req.mutable_load_scene()->set_path(o->path);
+    if (int rc = call(*o, req, 0, print_reply)) throw CLI::RuntimeError(rc);
+  });
+
+  auto* set = cmd->add_subcommand("set-state", "Set the frame state from a proto3 JSON file");
+  set->add_option("file", o->path, "FrameState as JSON")->required()->check(CLI::ExistingFile);
+  set->callback([o] {
+    std::string err;
+    auto state = state_from_json(slurp(o->path), o->path, &err);
+    if (!state) throw CLI::ValidationError(err);
+    v1::ControlRequest req;
+    *req.mutable_set_state()->mutable_state() = *state;
+    if (int rc = call(*o, req, 0, print_reply)) throw CLI::RuntimeError(rc);
+  });
+
+  auto* up = cmd->add_subcommand("upload-photometry", "Send an IES or EULUMDAT file for a lamp");
+  up->add_option("file", o->path, "Photometry (.ies or .ldt)")->required()->check(CLI::ExistingFile);
+  up->add_option("--lamp", o->lamp_id, "Lamp id")->capture_default_str();
+  up->add_option("--mount", o->mount, "Mounting X,Y,Z (m),YAW,PITCH (deg) in the vehicle frame")
+      ->delimiter(',')->expected(5)->required();
+  up->callback([o] {
+    v1::ControlRequest req;
+    auto* u = req.mutable_upload_photometry();
+    u->set_lamp_id(o->lamp_id);
+    const std::string ext = std::filesystem::path(o->path).extension().string();
+    u->set_format(ext == ".ldt" || ext == ".LDT" ? v1::PHOTOMETRY_FORMAT_EULUMDAT : v1::PHOTOMETRY_FORMAT_IES);
+    u->set_data(slurp(o->path));
+    set_pose({o->mount[0], o->mount[1], o->mount[2]}, {deg_to_rad(o->mount[3]), deg_to_rad(o->mount[4]), 0.0},
+             u->mutable_vehicle_from_lamp());
+    if (int rc = call(*o, req, 0, print_reply)) throw CLI::RuntimeError(rc);
+  });
+}
+
+}  // namespace roadlux::protocol

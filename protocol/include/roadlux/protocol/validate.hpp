@@ -1,0 +1,34 @@
+#pragma once
+// Validation of received messages before use. Lists every problem, not just the first.
+
+#include <cstdint>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "roadlux/v1/envelope.pb.h"
+
+namespace roadlux::protocol {
+
+struct Problem {
+  std::string field;    // dotted path, e.g. "state.ego_pose.orientation"
+  std::string message;  // what is wrong and what was expected
+};
+
+struct ValidationContext {
+  std::set<uint32_t> known_lamp_ids{0, 1};  // ids of the loaded lamp set
+  double max_abs_position_m = 1.0e7;        // beyond this float rendering breaks down anyway
+  double quaternion_tolerance = 1.0e-3;     // | |q| - 1 | allowed
+};
+
+std::vector<Problem> validate_state(const v1::FrameState& state, const ValidationContext& ctx,
+                                    const std::string& prefix = "state");
+std::vector<Problem> validate_request(const v1::ControlRequest& request, const ValidationContext& ctx,
+                                      const std::string& prefix = "request");
+// Envelope-level checks (version, finite sim time) plus those of its body.
+std::vector<Problem> validate_envelope(const v1::Envelope& envelope, const ValidationContext& ctx);
+
+// "field: message; field: message" for logs and replies.
+std::string format_problems(const std::vector<Problem>& problems);
+
+}  // namespace roadlux::protocol

@@ -1,0 +1,49 @@
+#include "roadlux/protocol/codec.hpp"
+
+#include <fmt/format.h>
+
+namespace roadlux::protocol {
+
+Decoded decode(const void* data, size_t size, size_t max_bytes) {
+  Decoded out;
+  if (size > max_bytes) {
+    out.error = fmt::format("message of {} bytes exceeds the limit of {} bytes", size, max_bytes);
+    return out;
+  }
+  if (size == 0) {
+    out.error = "empty message";
+    return out;
+  }
+  v1::Envelope env;
+  if (!env.ParseFromArray(data, static_cast<int>(size))) {
+    out.error = fmt::format("{} bytes are not a valid roadlux.v1.Envelope (truncated or not protobuf)", size);
+    return out;
+  }
+  if (env.protocol_version() != kProtocolVersion) {
+    out.error = fmt::format("protocol_version is {}, this server speaks {}", env.protocol_version(),
+                            kProtocolVersion);
+    return out;
+  }
+  if (env.body_case() == v1::Envelope::BODY_NOT_SET) {
+    out.error = "envelope has no body (state, request or reply)";
+    return out;
+  }
+  out.envelope = std::move(env);
+  return out;
+}
+
+Decoded decode(std::span<const std::byte> bytes, size_t max_bytes) {
+  return decode(bytes.data(), bytes.size(), max_bytes);
+}
+
+std::string encode(const v1::Envelope& envelope) { return envelope.SerializeAsString(); }
+
+v1::Envelope make_envelope(uint64_t seq, double sim_time_s) {
+  v1::Envelope env;
+  env.set_protocol_version(kProtocolVersion);
+  env.set_seq(seq);
+  env.set_sim_time_s(sim_time_s);
+  return env;
+}
+
+}  // namespace roadlux::protocol

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs every Debian package roadlux needs to build, test and run the demo.
+# Does nothing when they are all present. Needs root (or sudo) only when something is missing.
+set -euo pipefail
+
+packages=(
+  cmake ninja-build g++ pkg-config
+  libglfw3-dev libglm-dev libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libepoxy-dev
+  libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler
+  libopenimageio-dev openimageio-tools libgeographiclib-dev libeigen3-dev
+  libembree-dev libtbb-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev libzstd-dev
+  libgtest-dev libgmock-dev libbenchmark-dev python3-matplotlib xvfb
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  exit 0
+fi
+
+echo "roadlux setup: installing ${missing[*]}" >&2
+sudo=""
+if [ "$(id -u)" -ne 0 ]; then
+  if command -v sudo >/dev/null 2>&1; then sudo="sudo"; else
+    echo "roadlux setup: not root and no sudo; install as root: apt-get install ${missing[*]}" >&2
+    exit 1
+  fi
+fi
+export DEBIAN_FRONTEND=noninteractive
+$sudo apt-get update -qq
+$sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,0 +1,229 @@
+// roadlux bench: end-to-end measurements that print their figures (never timed tests).
+//   codec    messages decoded and validated per second (against a bare protobuf parse)
+//   latency  send -> captured frame that reflects it, median and p99
+//   frame    frame time of the baseline renderer (and what leaving fog out saves)
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "cli_util.hpp"
+#include "roadlux/protocol/codec.hpp"
+#include "roadlux/protocol/pose.hpp"
+#include "roadlux/protocol/transport.hpp"
+#include "roadlux/protocol/validate.hpp"
+#include "roadlux/visual_server/cli.hpp"
+#include "roadlux/visual_server/gl_context.hpp"
+#include "roadlux/visual_server/in_process_server.hpp"
+#include "roadlux/visual_server/renderer.hpp"
+
+namespace roadlux::visual_server {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const double idx = q * (v.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(idx)), hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (v[hi] - v[lo]) * (idx - lo);
+}
+
+v1::Envelope typical_state(uint64_t seq) {
+  v1::Envelope env = protocol::make_envelope(seq, seq / 60.0);
+  auto* s = env.mutable_state();
+  protocol::set_pose({100.0 + seq, 2.0, 0.0}, {0.1, 0.0, 0.0}, s->mutable_ego_pose());
+  s->mutable_sun()->mutable_direction()->set_azimuth_rad(3.0);
+  s->mutable_sun()->mutable_direction()->set_elevation_rad(0.5);
+  s->mutable_weather()->set_road_surface(v1::ROAD_SURFACE_DRY);
+  for (uint32_t id : {0u, 1u}) {
+    auto* l = s->add_headlamps();
+    l->set_id(id);
+    l->set_on(true);
+    l->set_beam(v1::BEAM_LOW);
+    l->set_dimming(1.0);
+  }
+  for (uint32_t i = 0; i < 8; ++i) {
+    auto* t = s->add_traffic();
+    t->set_id(i);
+    protocol::set_pose({200.0 + 20 * i, -2.0, 0.0}, {3.1, 0, 0}, t->mutable_pose());
+    t->set_lamps_on(true);
+  }
+  return env;
+}
+
+int bench_codec(int n, bool json) {
+  const std::string bytes = protocol::encode(typical_state(42));
+  protocol::ValidationContext ctx;
+  // Baseline: a bare protobuf parse of the same bytes.
+  auto t0 = Clock::now();
+  size_t sink = 0;
+  for (int i = 0; i < n; ++i) {
+    v1::Envelope e;
+    sink += e.ParseFromString(bytes) ? e.state().traffic_size() : 0;
+  }
+  const double parse_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  t0 = Clock::now();
+  for (int i = 0; i < n; ++i) {
+    auto d = protocol::decode(bytes.data(), bytes.size(), protocol::kMaxStateMessageBytes);
+    sink += d ? protocol::validate_envelope(*d.envelope, ctx).size() : 1;
+  }
+  const double full_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double rate = n / full_s, parse_rate = n / parse_s;
+  if (json) {
+    fmt::print("{}\n", nlohmann::json{{"message_bytes", bytes.size()}, {"decode_validate_per_s", rate},
+                                      {"parse_only_per_s", parse_rate}, {"ratio_to_parse", parse_s / full_s}}
+                           .dump());
+  } else {
+    fmt::print("codec: {}-byte state (2 lamps, 8 traffic vehicles), {} messages\n", bytes.size(), n);
+    fmt::print("  decode + validate: {:.0f} msg/s ({:.2f} us each)\n", rate, 1e6 / rate);
+    fmt::print("  protobuf parse only (baseline): {:.0f} msg/s; validation costs {:.0f} % on top\n", parse_rate,
+               100.0 * (full_s / parse_s - 1.0));
+  }
+  return sink == 0xffffffff ? 1 : 0;
+}
+
+int bench_latency(int w, int h, int poses, double fps, bool png, bool json) {
+  ServerConfig cfg;
+  cfg.width = w;
+  cfg.height = h;
+  cfg.fps = fps;
+  cfg.quiet = true;
+  InProcessServer server(cfg);
+  if (!server.ok()) {
+    fmt::print(stderr, "roadlux bench: {}\n", server.error());
+    return 3;
+  }
+  zmq::context_t ctx;
+  protocol::StatePublisher pub(ctx, server.endpoints().state);
+  protocol::ControlClient control(ctx, server.endpoints().control);
+  if (!pub.wait_for_subscriber(std::chrono::seconds(10))) return 3;
+  std::vector<double> ms;
+  for (int i = 1; i <= poses + 5; ++i) {
+    const auto t0 = Clock::now();
+    pub.publish(typical_state(static_cast<uint64_t>(i)));
+    v1::ControlRequest req;
+    req.mutable_capture()->set_min_seq(static_cast<uint64_t>(i));
+    req.mutable_capture()->set_timeout_s(30);
+    req.mutable_capture()->set_format(png ? v1::IMAGE_FORMAT_PNG : v1::IMAGE_FORMAT_NONE);
+    std::string err;
+    auto r = control.call(req, std::chrono::seconds(35), &err);
+    if (!r || !r->ok() || r->capture().seq() < static_cast<uint64_t>(i)) {
+      fmt::print(stderr, "roadlux bench: capture {} failed: {}\n", i, r ? r->error() : err);
+      return 4;
+    }
+    if (i > 5) ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());  // 5 warm-up
+  }
+  const double med = percentile(ms, 0.5), p99 = percentile(ms, 0.99);
+  if (json) {
+    fmt::print("{}\n", nlohmann::json{{"width", w}, {"height", h}, {"fps", fps}, {"png", png}, {"poses", poses},
+                                      {"median_ms", med}, {"p99_ms", p99}, {"max_ms", percentile(ms, 1.0)}}
+                           .dump());
+  } else {
+    fmt::print("latency send -> captured frame, {}x{}, server {} , {} poses, {}:\n", w, h,
+               fps > 0 ? fmt::format("paced at {} fps", fps) : std::string("rendering on arrival"), poses,
+               png ? "PNG encoded and returned" : "frame metadata only");
+    fmt::print("  median {:.2f} ms, p99 {:.2f} ms, max {:.2f} ms\n", med, p99, percentile(ms, 1.0));
+  }
+  return 0;
+}
+
+int bench_frame(int w, int h, int frames, bool json) {
+  std::string err;
+  auto gl = create_headless_context(w, h, &err);
+  if (!gl) {
+    fmt::print(stderr, "roadlux bench: {}\n", err);
+    return 3;
+  }
+  auto renderer = Renderer::create(w, h, builtin_scene(), &err);
+  if (!renderer) {
+    fmt::print(stderr, "roadlux bench: {}\n", err);
+    return 3;
+  }
+  View view;
+  view.world_from_vehicle = glm::dmat4(1.0);
+  view.world_from_vehicle[3] = glm::dvec4(50.0, -1.75, 0.0, 1.0);
+  Lighting clear;
+  clear.daylight = daylight({3.0, 0.6});
+  // With visibility given as very large, the fog code runs but changes almost nothing: the
+  // difference to `clear` is what compiling fog out saves.
+  Lighting fog_far = clear;
+  fog_far.fog_visibility_m = 1e6;
+  auto run = [&](const Lighting& l) {
+    for (int i = 0; i < 3; ++i) renderer->render(view, l, true);  // warm-up
+    std::vector<double> ms;
+    for (int i = 0; i < frames; ++i) ms.push_back(renderer->render(view, l, true).cpu_ms);
+    return ms;
+  };
+  // Interleave the two variants in rounds so that machine noise hits both alike.
+  std::vector<double> base, fog;
+  for (int round = 0; round < 3; ++round) {
+    auto a = run(clear), b = run(fog_far);
+    base.insert(base.end(), a.begin(), a.end());
+    fog.insert(fog.end(), b.begin(), b.end());
+  }
+  const double mb = percentile(base, 0.5), mf = percentile(fog, 0.5);
+  if (json) {
+    fmt::print("{}\n", nlohmann::json{{"width", w}, {"height", h}, {"frames", base.size()}, {"renderer", gl->description()},
+                                      {"baseline_median_ms", mb}, {"baseline_p99_ms", percentile(base, 0.99)},
+                                      {"with_fog_code_median_ms", mf}, {"fog_code_cost_ratio", mf / mb},
+                                      {"road_vertices", renderer->road_vertex_count()}}
+                           .dump());
+  } else {
+    fmt::print("frame time, {}x{}, {} frames each, {}:\n", w, h, base.size(), gl->description());
+    fmt::print("  baseline (Lambert + Blinn-Phong, sky, no fog code): median {:.2f} ms, p99 {:.2f} ms ({:.1f} fps)\n", mb,
+               percentile(base, 0.99), 1000.0 / mb);
+    fmt::print("  same frame with the fog code compiled in (V = 1000 km): median {:.2f} ms, ratio {:.3f}\n", mf, mf / mb);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_bench_command(CLI::App& app) {
+  auto* cmd = app.add_subcommand("bench", "Measurements that print their figures");
+  cmd->require_subcommand(1);
+  auto json = std::make_shared<bool>(false);
+  cmd->add_flag("--json", *json, "Print one JSON object per measurement");
+
+  auto n = std::make_shared<int>(200000);
+  auto* codec = cmd->add_subcommand("codec", "Messages decoded and validated per second");
+  codec->add_option("-n", *n, "Messages")->capture_default_str();
+  codec->callback([n, json] {
+    if (int rc = bench_codec(*n, *json)) throw CLI::RuntimeError(rc);
+  });
+
+  auto size = std::make_shared<std::string>("640x480");
+  auto poses = std::make_shared<int>(200);
+  auto fps = std::make_shared<double>(0.0);
+  auto png = std::make_shared<bool>(false);
+  auto* lat = cmd->add_subcommand("latency", "Latency from send to a captured frame that reflects it");
+  lat->add_option("--size", *size, "Frame size")->capture_default_str();
+  lat->add_option("--poses", *poses, "Poses to send")->capture_default_str();
+  lat->add_option("--fps", *fps, "Server frame pacing; 0 renders on arrival")->capture_default_str();
+  lat->add_flag("--png", *png, "Also encode and return the PNG (the full `ctl capture` path)");
+  lat->callback([size, poses, fps, png, json] {
+    int w = 0, h = 0;
+    parse_size(*size, &w, &h);
+    if (int rc = bench_latency(w, h, *poses, *fps, *png, *json)) throw CLI::RuntimeError(rc);
+  });
+
+  auto fsize = std::make_shared<std::string>("1280x1024");
+  auto frames = std::make_shared<int>(30);
+  auto* fr = cmd->add_subcommand("frame", "Frame time of the baseline renderer");
+  fr->add_option("--size", *fsize, "Frame size")->capture_default_str();
+  fr->add_option("--frames", *frames, "Frames per variant and round")->capture_default_str();
+  fr->callback([fsize, frames, json] {
+    int w = 0, h = 0;
+    parse_size(*fsize, &w, &h);
+    if (int rc = bench_frame(w, h, *frames, *json)) throw CLI::RuntimeError(rc);
+  });
+}
+
+}  // namespace roadlux::visual_server

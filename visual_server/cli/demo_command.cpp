@@ -1,0 +1,162 @@
+// roadlux demo: start a server in-process, drive the built-in route headless, write PNG
+// frames and summary.json to out/demo/.
+
+#include <chrono>
+#include <filesystem>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "cli_util.hpp"
+#include "roadlux/protocol/codec.hpp"
+#include "roadlux/protocol/transport.hpp"
+#include "roadlux/scenarios/route_drive.hpp"
+#include "roadlux/visual_server/cli.hpp"
+#include "roadlux/visual_server/image_io.hpp"
+#include "roadlux/visual_server/in_process_server.hpp"
+#include "roadlux/visual_server/sun.hpp"
+
+namespace roadlux::visual_server {
+namespace {
+
+struct DemoOptions {
+  std::string out_dir = "out/demo";
+  std::string size = "640x360";
+  int frames = 12;
+  std::string scene_path;
+  double utc_s = 1781272800.0;  // 2026-06-12 14:00 UTC: a summer afternoon
+};
+
+void progress(int done, int total, const std::string& what) {
+  const int width = 30;
+  const int filled = total ? done * width / total : width;
+  fmt::print(stderr, "\r[{:<{}}] {}/{} {}", std::string(filled, '#'), width, done, total, what);
+  if (done == total) fmt::print(stderr, "\n");
+}
+
+int run_demo(const DemoOptions& o) {
+  namespace fs = std::filesystem;
+  ServerConfig cfg;
+  parse_size(o.size, &cfg.width, &cfg.height);
+  cfg.fps = 0;  // render as each state arrives
+  cfg.scene_path = o.scene_path;
+  cfg.quiet = true;
+  SceneDescription scene = builtin_scene();
+  if (!o.scene_path.empty()) {
+    SceneError e;
+    auto s = load_scene_file(o.scene_path, &e);
+    if (!s) {
+      fmt::print(stderr, "roadlux demo: {}\n", e.message);
+      return 2;
+    }
+    scene = *s;
+  }
+  fs::create_directories(o.out_dir);
+  const auto t_start = std::chrono::steady_clock::now();
+  InProcessServer server(cfg);
+  if (!server.ok()) {
+    fmt::print(stderr, "roadlux demo: the server did not start: {}\n", server.error());
+    return 3;
+  }
+  zmq::context_t ctx;
+  protocol::StatePublisher pub(ctx, server.endpoints().state);
+  protocol::ControlClient control(ctx, server.endpoints().control);
+  if (!pub.wait_for_subscriber(std::chrono::seconds(10))) {
+    fmt::print(stderr, "roadlux demo: the server did not subscribe\n");
+    return 3;
+  }
+
+  scenarios::Route route;
+  route.length_m = scene.road_length_m();
+  route.at = [&scene](double s) {
+    const CenterlinePoint c = centerline_at(scene, s);
+    return scenarios::RoutePoint{c.position_enu.x, c.position_enu.y, c.position_enu.z, c.heading_rad};
+  };
+  scenarios::DriveProfile profile;
+  profile.count = o.frames;
+  profile.speed_mps = 25.0;
+  profile.lateral_offset_m = -0.5 * scene.lane_width_m;
+  profile.dt_s = std::max(route.length_m - 50.0, 0.0) / std::max(o.frames - 1, 1) / profile.speed_mps;
+  const auto drive = scenarios::drive(route, profile);
+
+  nlohmann::json frames = nlohmann::json::array();
+  uint64_t seq = 0;
+  for (const auto& ts : drive) {
+    ++seq;
+    v1::Envelope env = protocol::make_envelope(seq, ts.sim_time_s);
+    *env.mutable_state() = ts.state;
+    const double utc = o.utc_s + ts.sim_time_s;
+    env.mutable_state()->mutable_sun()->set_utc_unix_s(utc);
+    const auto t0 = std::chrono::steady_clock::now();
+    pub.publish(env);
+    v1::ControlRequest req;
+    req.mutable_capture()->set_min_seq(seq);
+    req.mutable_capture()->set_timeout_s(60);
+    req.mutable_capture()->set_format(v1::IMAGE_FORMAT_PNG);
+    std::string err;
+    auto reply = control.call(req, std::chrono::seconds(65), &err);
+    const double latency_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (!reply || !reply->ok()) {
+      fmt::print(stderr, "\nroadlux demo: capture of seq {} failed: {}\n", seq, reply ? reply->error() : err);
+      return 4;
+    }
+    const std::string name = fmt::format("frame_{:04}.png", seq);
+    if (!write_file_atomically((fs::path(o.out_dir) / name).string(), reply->capture().image(), &err)) {
+      fmt::print(stderr, "\nroadlux demo: {}\n", err);
+      return 4;
+    }
+    const SunPosition sun = sun_position_noaa(utc, scene.geo_reference.lat_deg, scene.geo_reference.lon_deg);
+    const auto& p = ts.state.ego_pose().position();
+    frames.push_back({{"file", name},
+                      {"seq", seq},
+                      {"sim_time_s", ts.sim_time_s},
+                      {"position_m", {p.x(), p.y(), p.z()}},
+                      {"sun_azimuth_deg", sun.azimuth_rad * 180 / std::numbers::pi},
+                      {"sun_elevation_deg", sun.elevation_rad * 180 / std::numbers::pi},
+                      {"render_ms", reply->capture().render_ms()},
+                      {"send_to_capture_ms", latency_ms}});
+    progress(static_cast<int>(seq), static_cast<int>(drive.size()), name);
+  }
+  v1::ControlRequest stats_req;
+  stats_req.mutable_stats();
+  std::string err;
+  auto stats = control.call(stats_req, std::chrono::seconds(10), &err);
+  nlohmann::json summary = {
+      {"scene", scene.name},
+      {"size", {cfg.width, cfg.height}},
+      {"frames", frames},
+      {"wall_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count()},
+  };
+  if (stats && stats->has_stats()) {
+    const auto& s = stats->stats();
+    summary["server"] = {{"frames_rendered", s.frames_rendered()}, {"last_seq", s.last_seq()},
+                         {"messages_rejected", s.messages_rejected()}, {"mean_frame_ms", s.mean_frame_ms()},
+                         {"renderer", s.renderer()}};
+  }
+  const std::string summary_path = (fs::path(o.out_dir) / "summary.json").string();
+  if (!write_file_atomically(summary_path, summary.dump(2) + "\n", &err)) {
+    fmt::print(stderr, "roadlux demo: {}\n", err);
+    return 4;
+  }
+  fmt::print("roadlux demo: {} frames and summary.json in {}\n", frames.size(), o.out_dir);
+  return 0;
+}
+
+}  // namespace
+
+void add_demo_command(CLI::App& app) {
+  auto o = std::make_shared<DemoOptions>();
+  auto* cmd = app.add_subcommand("demo", "Drive the built-in route headless into out/demo/ (PNG frames, summary.json)");
+  cmd->add_option("-o,--out", o->out_dir, "Output directory")->capture_default_str();
+  cmd->add_option("--size", o->size, "Frame size WIDTHxHEIGHT")->capture_default_str();
+  cmd->add_option("--frames", o->frames, "Number of frames along the route")->capture_default_str()
+      ->check(CLI::Range(1, 10000));
+  cmd->add_option("--scene", o->scene_path, "Scene file instead of the built-in road")->check(CLI::ExistingFile);
+  cmd->add_option("--utc", o->utc_s, "UTC time of the drive's start, Unix seconds (sets the sun)")->capture_default_str();
+  cmd->callback([o] {
+    if (int rc = run_demo(*o)) throw CLI::RuntimeError(rc);
+  });
+}
+
+}  // namespace roadlux::visual_server

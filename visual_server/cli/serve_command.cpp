@@ -1,0 +1,67 @@
+// roadlux serve: run the visual server.
+
+#include <csignal>
+#include <cstdio>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "cli_util.hpp"
+#include "roadlux/visual_server/cli.hpp"
+#include "roadlux/visual_server/server.hpp"
+
+namespace roadlux::visual_server {
+namespace {
+Server* g_server = nullptr;
+extern "C" void on_signal(int) {
+  if (g_server) g_server->stop();
+}
+}  // namespace
+
+void add_serve_command(CLI::App& app) {
+  auto cfg = std::make_shared<ServerConfig>();
+  auto size = std::make_shared<std::string>("640x480");
+  auto* cmd = app.add_subcommand("serve", "Run the visual server: render the road from streamed states");
+  cmd->footer(
+      "The state stream is a SUB socket (latest state wins); control is a REP socket. Both bind\n"
+      "on 127.0.0.1 by default; tcp://127.0.0.1:* picks a free port (printed, and written with\n"
+      "--endpoints-file). Example:\n"
+      "  roadlux serve --headless --size 320x240 --state-bind tcp://127.0.0.1:5555 --control tcp://127.0.0.1:5556");
+  auto headless_flag = std::make_shared<bool>(true);
+  auto* headless = cmd->add_flag("--headless", *headless_flag, "Render off-screen through EGL (the default)");
+  auto* window = cmd->add_flag("--window", cfg->window, "Render into a GLFW window");
+  headless->excludes(window);
+  cmd->add_option("--size", *size, "Framebuffer size WIDTHxHEIGHT, pixels")->capture_default_str();
+  cmd->add_option("--state-bind", cfg->state_endpoint, "Endpoint to bind the state SUB socket")->capture_default_str();
+  cmd->add_option("--control", cfg->control_endpoint, "Endpoint to bind the control REP socket")->capture_default_str();
+  cmd->add_option("--scene", cfg->scene_path, "Scene file (JSON); default: the built-in country road")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--assets", cfg->asset_root, "Asset root for load-scene requests")->capture_default_str()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--fps", cfg->fps, "Frames per second; 0 renders as soon as a new state arrives")
+      ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
+  cmd->add_option("--max-message-bytes", cfg->max_state_bytes, "Largest state message accepted, bytes (default 1 MiB)");
+  cmd->add_option("--endpoints-file", cfg->endpoints_file, "Write the bound endpoints to this JSON file");
+  cmd->add_flag("--quiet", cfg->quiet, "No log lines on stderr");
+  cmd->callback([cfg, size] {
+    parse_size(*size, &cfg->width, &cfg->height);
+    Server server(*cfg);
+    g_server = &server;
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    std::string error;
+    const int rc = server.run(
+        [&](const Endpoints& ep) {
+          fmt::print("roadlux serve: state {} control {} ({}x{})\n", ep.state, ep.control, cfg->width, cfg->height);
+          std::fflush(stdout);
+        },
+        &error);
+    g_server = nullptr;
+    if (rc != 0) {
+      fmt::print(stderr, "roadlux serve: {}\n", error);
+      throw CLI::RuntimeError(rc);
+    }
+  });
+}
+
+}  // namespace roadlux::visual_server

@@ -1,0 +1,55 @@
+#pragma once
+// The visual server: subscribes to the state stream (latest state wins), answers control
+// requests, renders every frame and captures frames on request.
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "roadlux/visual_server/scene.hpp"
+#include "roadlux/v1/envelope.pb.h"
+
+namespace roadlux::visual_server {
+
+struct ServerConfig {
+  int width = 640, height = 480;
+  bool window = false;
+  std::string state_endpoint = "tcp://127.0.0.1:5555";    // bound (SUB)
+  std::string control_endpoint = "tcp://127.0.0.1:5556";  // bound (REP)
+  std::string scene_path;        // empty: the built-in scene
+  std::string asset_root = ".";  // load-scene paths resolve inside it
+  double fps = 60.0;             // frame pacing; 0 renders as soon as a new state arrives
+  size_t max_state_bytes = 0;    // 0: protocol default
+  size_t max_control_bytes = 0;  // 0: protocol default
+  std::string endpoints_file;    // written (JSON) once the sockets are bound
+  bool quiet = false;
+};
+
+struct Endpoints {
+  std::string state, control;
+};
+
+// Applies a FrameState to rendering inputs. Exposed for tests.
+struct View;
+struct Lighting;
+void frame_inputs_from_state(const v1::FrameState& state, const SceneDescription& scene, View* view, Lighting* lighting);
+
+class Server {
+ public:
+  explicit Server(ServerConfig config);
+  ~Server();
+  // Creates the GL context, the renderer and the sockets, then loops until shutdown or stop().
+  // on_ready runs once the sockets are bound. Returns a process exit code; *error says why on
+  // failure.
+  int run(const std::function<void(const Endpoints&)>& on_ready, std::string* error);
+  void stop() { stop_requested_ = true; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::atomic<bool> stop_requested_{false};
+};
+
+}  // namespace roadlux::visual_server

@@ -1,0 +1,19 @@
+in vec2 v_ndc;
+layout(location = 0) out vec4 out_color;  // sRGB-encoded display value
+
+layout(binding = 0) uniform sampler2D u_hdr;  // cd/m2
+uniform float u_exposure;  // 1/(cd/m2): scene luminance to display-referred value
+
+// ACES filmic curve, Narkowicz 2015 fit.
+vec3 aces(vec3 x) {
+  return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
+}
+
+vec3 srgb_oetf(vec3 c) {
+  return mix(12.92 * c, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(0.0031308, c));
+}
+
+void main() {
+  vec3 L = texelFetch(u_hdr, ivec2(gl_FragCoord.xy), 0).rgb;
+  out_color = vec4(srgb_oetf(aces(L * u_exposure)), 1.0);
+}

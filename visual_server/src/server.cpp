@@ -1,0 +1,389 @@
+#include "roadlux/visual_server/server.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <numeric>
+#include <optional>
+
+#include <fmt/format.h>
+#include <zmq.hpp>
+
+#include "roadlux/protocol/codec.hpp"
+#include "roadlux/protocol/pose.hpp"
+#include "roadlux/protocol/transport.hpp"
+#include "roadlux/protocol/validate.hpp"
+#include "roadlux/visual_server/gl_context.hpp"
+#include "roadlux/visual_server/image_io.hpp"
+#include "roadlux/visual_server/renderer.hpp"
+
+namespace roadlux::visual_server {
+
+using Clock = std::chrono::steady_clock;
+namespace pr = roadlux::protocol;
+
+void frame_inputs_from_state(const v1::FrameState& s, const SceneDescription& scene, View* view, Lighting* lighting) {
+  view->world_from_vehicle = pr::matrix_from_pose(s.ego_pose());
+  view->eye_point_vehicle = s.has_eye_point() ? pr::to_glm(s.eye_point()) : scene.default_eye_point;
+  SunPosition sun{std::numbers::pi, std::numbers::pi / 4};  // no sun given: south, 45 deg up
+  double clearness = 1.0;
+  if (s.has_sun()) {
+    if (s.sun().has_direction()) {
+      sun = {s.sun().direction().azimuth_rad(), s.sun().direction().elevation_rad()};
+    } else if (s.sun().source_case() == v1::Sun::kUtcUnixS) {
+      sun = sun_position_noaa(s.sun().utc_unix_s(), scene.geo_reference.lat_deg, scene.geo_reference.lon_deg);
+    }
+    if (s.sun().clearness() > 0) clearness = s.sun().clearness();
+  }
+  lighting->daylight = daylight(sun, clearness);
+  lighting->fog_visibility_m.reset();
+  if (s.has_weather() && s.weather().has_fog_visibility_m()) lighting->fog_visibility_m = s.weather().fog_visibility_m();
+}
+
+namespace {
+
+// At most one line a second; counts what it held back.
+class RateLimitedLog {
+ public:
+  void log(const std::string& line, bool quiet) {
+    const auto now = Clock::now();
+    if (now - last_ < std::chrono::seconds(1)) {
+      ++suppressed_;
+      return;
+    }
+    if (!quiet) {
+      if (suppressed_) fmt::print(stderr, "roadlux serve: ({} similar lines suppressed)\n", suppressed_);
+      fmt::print(stderr, "roadlux serve: {}\n", line);
+    }
+    suppressed_ = 0;
+    last_ = now;
+  }
+
+ private:
+  Clock::time_point last_{};
+  uint64_t suppressed_ = 0;
+};
+
+struct PendingCapture {
+  uint64_t min_seq = 0;
+  v1::ImageFormat format = v1::IMAGE_FORMAT_PNG;
+  Clock::time_point deadline;
+};
+
+}  // namespace
+
+struct Server::Impl {
+  ServerConfig cfg;
+  zmq::context_t zmq_ctx;
+  std::unique_ptr<zmq::socket_t> sub, rep;
+  std::unique_ptr<GlContext> gl;
+  std::unique_ptr<Renderer> renderer;
+  pr::ValidationContext vctx;
+  RateLimitedLog stream_log, control_log;
+
+  // The last good state and the frame rendered from it.
+  v1::FrameState state;
+  uint64_t state_seq = 0;
+  bool have_state = false, state_dirty = true;
+  uint64_t rendered_seq = 0;
+  uint64_t frames = 0;
+  double last_render_ms = 0;
+  std::deque<double> frame_ms;
+
+  uint64_t received = 0, rejected = 0, superseded = 0;
+  std::string last_error;
+  std::string scene_name;
+  Clock::time_point started = Clock::now();
+  std::optional<PendingCapture> pending;
+  bool shutdown = false;
+
+  void reject(const std::string& why, bool on_stream) {
+    ++rejected;
+    last_error = why;
+    (on_stream ? stream_log : control_log).log(fmt::format("rejected {}: {}", on_stream ? "state" : "request", why), cfg.quiet);
+  }
+
+  // Reads every message waiting on the state stream; the newest valid state wins.
+  void drain_states() {
+    zmq::message_t msg;
+    const size_t limit = cfg.max_state_bytes ? cfg.max_state_bytes : pr::kMaxStateMessageBytes;
+    bool took = false;
+    while (sub->recv(msg, zmq::recv_flags::dontwait)) {
+      ++received;
+      pr::Decoded d = pr::decode(msg.data(), msg.size(), limit);
+      if (!d) {
+        reject(d.error, true);
+        continue;
+      }
+      if (d.envelope->body_case() != v1::Envelope::kState) {
+        reject("the state stream carries FrameState envelopes only", true);
+        continue;
+      }
+      auto problems = pr::validate_envelope(*d.envelope, vctx);
+      if (!problems.empty()) {
+        reject(fmt::format("seq {}: {}", d.envelope->seq(), pr::format_problems(problems)), true);
+        continue;
+      }
+      if (took) ++superseded;
+      took = true;
+      state = std::move(*d.envelope->mutable_state());
+      state_seq = d.envelope->seq();
+      have_state = state_dirty = true;
+    }
+  }
+
+  v1::ControlReply stats_reply() const {
+    v1::ControlReply r;
+    r.set_ok(true);
+    auto* s = r.mutable_stats();
+    s->set_frames_rendered(frames);
+    s->set_last_seq(rendered_seq);
+    s->set_messages_received(received);
+    s->set_messages_rejected(rejected);
+    s->set_states_superseded(superseded);
+    s->set_uptime_s(std::chrono::duration<double>(Clock::now() - started).count());
+    s->set_mean_frame_ms(frame_ms.empty() ? 0.0 : std::accumulate(frame_ms.begin(), frame_ms.end(), 0.0) / frame_ms.size());
+    s->set_width(static_cast<uint32_t>(cfg.width));
+    s->set_height(static_cast<uint32_t>(cfg.height));
+    s->set_last_error(last_error);
+    s->set_renderer(gl ? gl->description() : "");
+    s->set_scene(scene_name);
+    return r;
+  }
+
+  void send_reply(const v1::ControlReply& reply) {
+    v1::Envelope env = pr::make_envelope(rendered_seq);
+    *env.mutable_reply() = reply;
+    const std::string bytes = pr::encode(env);
+    rep->send(zmq::buffer(bytes), zmq::send_flags::none);
+  }
+
+  void send_error(const std::string& why) {
+    reject(why, false);
+    v1::ControlReply r;
+    r.set_ok(false);
+    r.set_error(why);
+    send_reply(r);
+  }
+
+  void reply_capture(const PendingCapture& pc) {
+    v1::ControlReply r;
+    r.set_ok(true);
+    auto* c = r.mutable_capture();
+    c->set_seq(rendered_seq);
+    c->set_frame_index(frames);
+    c->set_width(static_cast<uint32_t>(cfg.width));
+    c->set_height(static_cast<uint32_t>(cfg.height));
+    c->set_format(pc.format);
+    c->set_render_ms(last_render_ms);
+    std::string err;
+    std::optional<std::string> bytes = std::string();
+    if (pc.format == v1::IMAGE_FORMAT_EXR) bytes = encode_exr_rgb(renderer->read_linear_rgb(), cfg.width, cfg.height, &err);
+    else if (pc.format != v1::IMAGE_FORMAT_NONE)
+      bytes = encode_png_rgba8(renderer->read_display_rgba8(), cfg.width, cfg.height, &err);
+    if (!bytes) {
+      send_error("capture failed: " + err);
+      return;
+    }
+    c->set_image(std::move(*bytes));
+    send_reply(r);
+  }
+
+  std::optional<std::string> resolve_asset(const std::string& path, std::string* why) const {
+    namespace fs = std::filesystem;
+    const fs::path p(path);
+    if (p.is_absolute()) {
+      *why = fmt::format("{}: absolute paths are not accepted; give a path inside the asset root {}", path, cfg.asset_root);
+      return std::nullopt;
+    }
+    std::error_code ec;
+    const fs::path root = fs::weakly_canonical(fs::absolute(cfg.asset_root), ec);
+    const fs::path full = fs::weakly_canonical(root / p, ec);
+    const auto rel = full.lexically_relative(root);
+    if (rel.empty() || *rel.begin() == "..") {
+      *why = fmt::format("{}: resolves outside the asset root {}", path, root.string());
+      return std::nullopt;
+    }
+    return full.string();
+  }
+
+  void handle_request(const zmq::message_t& msg) {
+    const size_t limit = cfg.max_control_bytes ? cfg.max_control_bytes : pr::kMaxControlMessageBytes;
+    pr::Decoded d = pr::decode(msg.data(), msg.size(), limit);
+    if (!d) return send_error(d.error);
+    if (d.envelope->body_case() != v1::Envelope::kRequest)
+      return send_error("the control socket takes ControlRequest envelopes only");
+    auto problems = pr::validate_envelope(*d.envelope, vctx);
+    if (!problems.empty()) return send_error(pr::format_problems(problems));
+    const v1::ControlRequest& req = d.envelope->request();
+    v1::ControlReply ok;
+    ok.set_ok(true);
+    switch (req.request_case()) {
+      case v1::ControlRequest::kPing:
+        ok.set_message(fmt::format("pong: roadlux {} protocol v{}, {}x{}, {}", ROADLUX_VERSION, pr::kProtocolVersion,
+                                   cfg.width, cfg.height, gl->description()));
+        return send_reply(ok);
+      case v1::ControlRequest::kStats:
+        return send_reply(stats_reply());
+      case v1::ControlRequest::kSetState:
+        state = req.set_state().state();
+        state_seq = d.envelope->seq();
+        have_state = state_dirty = true;
+        ok.set_message(fmt::format("state set (seq {})", state_seq));
+        return send_reply(ok);
+      case v1::ControlRequest::kCapture: {
+        PendingCapture pc;
+        pc.min_seq = req.capture().min_seq();
+        pc.format = req.capture().format() == v1::IMAGE_FORMAT_UNSPECIFIED ? v1::IMAGE_FORMAT_PNG : req.capture().format();
+        const double timeout_s = req.capture().timeout_s() > 0 ? req.capture().timeout_s() : 5.0;
+        pc.deadline = Clock::now() + std::chrono::microseconds(static_cast<int64_t>(timeout_s * 1e6));
+        if (frames > 0 && rendered_seq >= pc.min_seq)
+          return reply_capture(pc);
+        pending = pc;  // answered once a frame from seq >= min_seq exists, or at the deadline
+        return;
+      }
+      case v1::ControlRequest::kLoadScene: {
+        std::string why;
+        auto full = resolve_asset(req.load_scene().path(), &why);
+        if (!full) return send_error(why);
+        SceneError se;
+        auto scene = load_scene_file(*full, &se);
+        if (!scene) return send_error(se.message);  // the current scene stays
+        renderer->set_scene(*scene);
+        scene_name = scene->name;
+        state_dirty = true;
+        ok.set_message(fmt::format("scene {} loaded from {}", scene->name, req.load_scene().path()));
+        return send_reply(ok);
+      }
+      case v1::ControlRequest::kUploadPhotometry:
+        return send_error(
+            "upload_photometry: this server does not render headlamps yet; the photometry was not used");
+      case v1::ControlRequest::kShutdown:
+        shutdown = true;
+        ok.set_message("shutting down");
+        return send_reply(ok);
+      case v1::ControlRequest::REQUEST_NOT_SET:
+        break;
+    }
+    send_error("empty request");
+  }
+
+  void render_frame() {
+    View view;
+    Lighting lighting;
+    v1::FrameState s = state;
+    if (!have_state) pr::set_pose({0, 0, 0}, {}, s.mutable_ego_pose());
+    frame_inputs_from_state(s, renderer->scene(), &view, &lighting);
+    const FrameTiming t = renderer->render(view, lighting, true);
+    if (gl->is_window()) {
+      int fw = 0, fh = 0;
+      gl->framebuffer_size(&fw, &fh);
+      renderer->present(fw, fh);
+      gl->swap_buffers();
+    }
+    ++frames;
+    rendered_seq = state_seq;
+    state_dirty = false;
+    last_render_ms = t.cpu_ms;
+    frame_ms.push_back(t.cpu_ms);
+    if (frame_ms.size() > 120) frame_ms.pop_front();
+  }
+};
+
+Server::Server(ServerConfig config) : impl_(std::make_unique<Impl>()) { impl_->cfg = std::move(config); }
+Server::~Server() = default;
+
+int Server::run(const std::function<void(const Endpoints&)>& on_ready, std::string* error) {
+  Impl& m = *impl_;
+  const ServerConfig& cfg = m.cfg;
+  SceneDescription scene = builtin_scene();
+  if (!cfg.scene_path.empty()) {
+    SceneError se;
+    auto loaded = load_scene_file(cfg.scene_path, &se);
+    if (!loaded) {
+      *error = se.message;
+      return 2;
+    }
+    scene = *loaded;
+  }
+  m.scene_name = scene.name;
+  std::string err;
+  m.gl = cfg.window ? create_window_context(cfg.width, cfg.height, "roadlux", &err)
+                    : create_headless_context(cfg.width, cfg.height, &err);
+  if (!m.gl) {
+    *error = err;
+    return 3;
+  }
+  m.renderer = Renderer::create(cfg.width, cfg.height, scene, &err);
+  if (!m.renderer) {
+    *error = err;
+    return 3;
+  }
+  Endpoints ep;
+  try {
+    m.sub = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::sub);
+    m.sub->set(zmq::sockopt::subscribe, "");
+    m.sub->set(zmq::sockopt::maxmsgsize, pr::kTransportMaxMessageBytes);
+    m.sub->set(zmq::sockopt::rcvhwm, 1000);
+    m.sub->set(zmq::sockopt::linger, 0);
+    ep.state = pr::bind_and_resolve(*m.sub, cfg.state_endpoint);
+    m.rep = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::rep);
+    m.rep->set(zmq::sockopt::maxmsgsize, pr::kTransportMaxMessageBytes);
+    m.rep->set(zmq::sockopt::linger, 0);
+    ep.control = pr::bind_and_resolve(*m.rep, cfg.control_endpoint);
+  } catch (const zmq::error_t& e) {
+    *error = fmt::format("cannot bind {} / {}: {}", cfg.state_endpoint, cfg.control_endpoint, e.what());
+    return 4;
+  }
+  if (!cfg.endpoints_file.empty()) {
+    const std::string json = fmt::format("{{\"state\": \"{}\", \"control\": \"{}\"}}\n", ep.state, ep.control);
+    if (!write_file_atomically(cfg.endpoints_file, json, &err)) {
+      *error = err;
+      return 4;
+    }
+  }
+  if (on_ready) on_ready(ep);
+
+  const auto period = cfg.fps > 0 ? std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / cfg.fps))
+                                  : Clock::duration(std::chrono::milliseconds(100));
+  auto next_frame = Clock::now();
+  while (!stop_requested_ && !m.shutdown) {
+    const auto now = Clock::now();
+    auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(next_frame - now);
+    if (cfg.fps <= 0 && m.state_dirty) wait = std::chrono::milliseconds(0);
+    wait = std::clamp(wait, std::chrono::milliseconds(0), std::chrono::milliseconds(100));
+    zmq::pollitem_t items[] = {{m.sub->handle(), 0, ZMQ_POLLIN, 0}, {m.rep->handle(), 0, ZMQ_POLLIN, 0}};
+    // While a capture waits for its frame the REP socket must not take another request.
+    zmq::poll(items, m.pending ? 1 : 2, wait);
+    m.drain_states();
+    if (!m.pending) {
+      zmq::message_t req;
+      if (m.rep->recv(req, zmq::recv_flags::dontwait)) m.handle_request(req);
+    }
+    const auto t = Clock::now();
+    const bool due = cfg.fps > 0 ? t >= next_frame : (m.state_dirty || t >= next_frame);
+    if (due) {
+      m.render_frame();
+      next_frame += period;
+      if (next_frame < t) next_frame = t + (cfg.fps > 0 ? Clock::duration(0) : period);  // fell behind: no burst
+      if (m.gl->should_close()) m.shutdown = true;
+    }
+    if (m.pending) {
+      if (m.frames > 0 && m.rendered_seq >= m.pending->min_seq) {
+        m.reply_capture(*m.pending);
+        m.pending.reset();
+      } else if (Clock::now() >= m.pending->deadline) {
+        m.send_error(fmt::format("capture: no frame from seq >= {} before the timeout (newest state seq {}, rendered {})",
+                                 m.pending->min_seq, m.state_seq, m.rendered_seq));
+        m.pending.reset();
+      }
+    }
+  }
+  // GL objects go with the thread whose context they live in.
+  m.renderer.reset();
+  m.gl.reset();
+  return 0;
+}
+
+}  // namespace roadlux::visual_server
