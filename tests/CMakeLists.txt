@@ -1,1 +1,33 @@
+# Three kinds of test (DESIGN.md): unit (CPU only), gl (need a context: llvmpipe under EGL
+# here, a GPU elsewhere) and integration (real processes on loopback). All run under ctest.
+include(GoogleTest)
 
+add_library(roadlux_test_support STATIC support/process.cpp)
+target_include_directories(roadlux_test_support PUBLIC support)
+target_link_libraries(roadlux_test_support PUBLIC GTest::gtest PRIVATE roadlux::warnings)
+
+add_executable(roadlux_unit_tests
+  unit/codec_test.cpp
+  unit/validate_test.cpp
+  unit/pose_test.cpp
+  unit/scene_test.cpp
+  unit/sun_test.cpp
+  unit/sampling_test.cpp
+  unit/point_source_test.cpp
+  unit/route_drive_test.cpp)
+target_link_libraries(roadlux_unit_tests PRIVATE roadlux::protocol roadlux::visual_server roadlux::btf
+  roadlux::headlamps roadlux::scenarios GTest::gtest_main roadlux::warnings roadlux::sanitizers)
+gtest_discover_tests(roadlux_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS unit TIMEOUT 60)
+
+add_executable(roadlux_gl_tests gl/renderer_gltest.cpp)
+target_compile_definitions(roadlux_gl_tests PRIVATE ROADLUX_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+target_link_libraries(roadlux_gl_tests PRIVATE roadlux::visual_server PkgConfig::OIIO GTest::gtest_main
+  roadlux::warnings roadlux::sanitizers)
+gtest_discover_tests(roadlux_gl_tests TEST_PREFIX "gl." PROPERTIES LABELS gl TIMEOUT 120)
+
+add_executable(roadlux_integration_tests integration/server_integration_test.cpp)
+target_compile_definitions(roadlux_integration_tests PRIVATE ROADLUX_EXE="$<TARGET_FILE:roadlux>")
+target_link_libraries(roadlux_integration_tests PRIVATE roadlux_test_support roadlux::protocol
+  roadlux::visual_server nlohmann_json::nlohmann_json GTest::gtest_main roadlux::warnings roadlux::sanitizers)
+add_dependencies(roadlux_integration_tests roadlux)
+gtest_discover_tests(roadlux_integration_tests TEST_PREFIX "integration." PROPERTIES LABELS integration TIMEOUT 180)

@@ -150,7 +150,7 @@ int bench_frame(int w, int h, int frames, bool json) {
   view.world_from_vehicle = glm::dmat4(1.0);
   view.world_from_vehicle[3] = glm::dvec4(50.0, -1.75, 0.0, 1.0);
   Lighting clear;
-  clear.daylight = daylight({3.0, 0.6});
+  clear.daylight = clear_sky_daylight({3.0, 0.6});
   // With visibility given as very large, the fog code runs but changes almost nothing: the
   // difference to `clear` is what compiling fog out saves.
   Lighting fog_far = clear;

@@ -9,6 +9,7 @@ layout(std140, binding = 0) uniform Frame {
   vec4 sky_E;               // rgb: diffuse sky illuminance on a horizontal plane, lx
   vec4 fog;                 // x: extinction beta = 2.996 / V, 1/m; y: fog layer depth, m
   vec4 fog_L;               // rgb: airlight (fog) luminance, cd/m2
+  vec4 view;                // x: angular size of a pixel, rad
   vec4 materials[10];       // per material: [2i] albedo rgb + specular, [2i+1].x shininess
 };
 

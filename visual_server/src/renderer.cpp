@@ -27,9 +27,10 @@ struct FrameUniforms {
   float sky_E[4];
   float fog[4];
   float fog_L[4];
+  float view[4];
   float materials[kMaterialCount * 2][4];
 };
-static_assert(sizeof(FrameUniforms) == 2 * 64 + 6 * 16 + kMaterialCount * 32);
+static_assert(sizeof(FrameUniforms) == 2 * 64 + 7 * 16 + kMaterialCount * 32);
 
 void put(float* dst, const glm::dmat4& m) {
   const glm::mat4 f(m);
@@ -265,6 +266,7 @@ FrameTiming Renderer::render(const View& view, const Lighting& lighting, bool fi
   // a white diffuser under the horizontal illuminance, 0.9 E/pi, in the sky's colour.
   put(u.fog_L, glm::dvec3(0.9 * day.horizontal_illuminance_lx / std::numbers::pi) *
                    glm::mix(glm::dvec3(1.0), day.sky_tint_rgb, 0.3));
+  u.view[0] = static_cast<float>(scene_.vertical_fov_rad / height_);
   for (int m = 0; m < kMaterialCount; ++m) {
     const Material& mat = scene_.materials[m];
     u.materials[2 * m][0] = mat.albedo[0];

@@ -36,7 +36,7 @@ void frame_inputs_from_state(const v1::FrameState& s, const SceneDescription& sc
     }
     if (s.sun().clearness() > 0) clearness = s.sun().clearness();
   }
-  lighting->daylight = daylight(sun, clearness);
+  lighting->daylight = clear_sky_daylight(sun, clearness);
   lighting->fog_visibility_m.reset();
   if (s.has_weather() && s.weather().has_fog_visibility_m()) lighting->fog_visibility_m = s.weather().fog_visibility_m();
 }

@@ -68,7 +68,7 @@ double relative_air_mass(double elevation_rad) {
   return 1.0 / (std::sin(h * kDeg) + 0.50572 * std::pow(h + 6.07995, -1.6364));
 }
 
-Daylight daylight(const SunPosition& p, double clearness) {
+Daylight clear_sky_daylight(const SunPosition& p, double clearness) {
   Daylight d;
   clearness = std::clamp(clearness, 0.0, 1.0);
   d.sun_direction_enu = sun_direction_enu(p);

@@ -36,7 +36,7 @@ struct Daylight {
 
 // clearness in [0, 1]: 1 = clear sky. Direct light scales with clearness, sky light does not
 // drop below 30 % of its clear value (an overcast sky still lights the scene).
-Daylight daylight(const SunPosition& p, double clearness = 1.0);
+Daylight clear_sky_daylight(const SunPosition& p, double clearness = 1.0);
 
 // Luminance of the Rec.709 linear colour, Y = 0.2126 R + 0.7152 G + 0.0722 B.
 double luminance(const glm::dvec3& rgb);

@@ -1,0 +1,273 @@
+// Integration tests: real `roadlux` processes on ephemeral loopback ports.
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "../support/image_metrics.hpp"
+#include "../support/process.hpp"
+#include "roadlux/protocol/codec.hpp"
+#include "roadlux/protocol/pose.hpp"
+#include "roadlux/protocol/transport.hpp"
+#include "roadlux/visual_server/image_io.hpp"
+
+namespace fs = std::filesystem;
+namespace pr = roadlux::protocol;
+using roadlux::testing::CommandResult;
+using roadlux::testing::Process;
+using roadlux::testing::run_command;
+using namespace std::chrono_literals;
+
+namespace {
+
+const std::string kRoadlux = ROADLUX_EXE;
+
+// A `roadlux serve` process on free ports, and helpers to talk to it with the CLI.
+class ServerProcess {
+ public:
+  explicit ServerProcess(const std::string& name, std::vector<std::string> extra = {}) {
+    dir_ = fs::path(::testing::TempDir()) / ("roadlux-it-" + name + "-" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    const std::string endpoints = (dir_ / "endpoints.json").string();
+    fs::remove(endpoints);
+    std::vector<std::string> args{kRoadlux, "serve", "--headless", "--size", "320x240", "--state-bind", "tcp://127.0.0.1:*",
+                                  "--control", "tcp://127.0.0.1:*", "--endpoints-file", endpoints, "--fps", "30"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    proc_ = std::make_unique<Process>(args, (dir_ / "serve.log").string());
+    const auto deadline = std::chrono::steady_clock::now() + 30s;
+    while (!fs::exists(endpoints) && proc_->running() && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(20ms);
+    if (!fs::exists(endpoints)) return;
+    const auto j = nlohmann::json::parse(roadlux::testing::read_text_file(endpoints));
+    state_ = j.at("state");
+    control_ = j.at("control");
+  }
+  bool ok() const { return !state_.empty(); }
+  std::string log() const { return roadlux::testing::read_text_file((dir_ / "serve.log").string()); }
+  const std::string& state() const { return state_; }
+  const std::string& control() const { return control_; }
+  fs::path file(const std::string& name) const { return dir_ / name; }
+  Process& process() { return *proc_; }
+
+  CommandResult ctl(std::vector<std::string> verb) const {
+    std::vector<std::string> args{kRoadlux, "ctl", "--control", control_};
+    args.insert(args.end(), verb.begin(), verb.end());
+    return run_command(args, 30s);
+  }
+  CommandResult send(std::vector<std::string> flags) const {
+    std::vector<std::string> args{kRoadlux, "send", "--connect", state_};
+    args.insert(args.end(), flags.begin(), flags.end());
+    return run_command(args, 30s);
+  }
+  nlohmann::json stats() const {
+    const auto r = ctl({"stats"});
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return nlohmann::json::parse(r.output);
+  }
+
+ private:
+  fs::path dir_;
+  std::unique_ptr<Process> proc_;
+  std::string state_, control_;
+};
+
+#define START_SERVER(var, name)                      \
+  ServerProcess var(name);                           \
+  ASSERT_TRUE(var.ok()) << "server did not start:\n" << var.log()
+
+uint64_t as_u64(const nlohmann::json& j, const char* key) {
+  // proto3 JSON prints 64-bit integers as strings.
+  const auto& v = j.at(key);
+  return v.is_string() ? std::stoull(v.get<std::string>()) : v.get<uint64_t>();
+}
+
+}  // namespace
+
+TEST(ServerIntegrationTest, ContractCommandsWork) {
+  START_SERVER(server, "contract");
+  auto ping = server.ctl({"ping"});
+  ASSERT_EQ(ping.exit_code, 0) << ping.output;
+  EXPECT_NE(ping.output.find("pong"), std::string::npos);
+
+  auto sent = server.send({"--seq", "5", "--pose", "20,-1.75,0", "--ypr", "0,0,0"});
+  ASSERT_EQ(sent.exit_code, 0) << sent.output;
+  const std::string png = server.file("frame.png").string();
+  auto cap = server.ctl({"capture", png, "--min-seq", "5", "--timeout", "10"});
+  ASSERT_EQ(cap.exit_code, 0) << cap.output << server.log();
+  std::string err;
+  auto img = roadlux::visual_server::read_image_linear(png, &err);
+  ASSERT_TRUE(img) << err;
+  EXPECT_EQ(img->width, 320);
+  EXPECT_EQ(img->height, 240);
+
+  const auto st = server.stats();
+  EXPECT_GE(as_u64(st, "frames_rendered"), 1u);
+  EXPECT_EQ(as_u64(st, "last_seq"), 5u);
+  EXPECT_EQ(as_u64(st, "messages_rejected"), 0u);
+
+  auto down = server.ctl({"shutdown"});
+  EXPECT_EQ(down.exit_code, 0) << down.output;
+  EXPECT_EQ(server.process().wait(10s), 0) << server.log();
+}
+
+TEST(ServerIntegrationTest, SendDoesNotLoseItsMessageToTheSlowJoiner) {
+  START_SERVER(server, "slowjoiner");
+  // Each send is a fresh process whose first and only message must arrive.
+  for (int seq = 1; seq <= 5; ++seq) {
+    auto sent = server.send({"--seq", std::to_string(seq), "--pose", std::to_string(10 * seq) + ",-1.75,0"});
+    ASSERT_EQ(sent.exit_code, 0) << sent.output;
+    auto cap = server.ctl({"capture", server.file("f.png").string(), "--min-seq", std::to_string(seq), "--timeout", "5"});
+    ASSERT_EQ(cap.exit_code, 0) << "seq " << seq << ": " << cap.output;
+  }
+}
+
+TEST(ServerIntegrationTest, YawMovesTheVanishingPointSideways) {
+  START_SERVER(server, "yaw");
+  auto column = [&](int seq, const std::string& yaw) {
+    auto sent = server.send({"--seq", std::to_string(seq), "--pose", "50,-1.75,0", "--ypr", yaw + ",0,0", "--sun", "180,40"});
+    EXPECT_EQ(sent.exit_code, 0) << sent.output;
+    const std::string exr = server.file("yaw" + std::to_string(seq) + ".exr").string();
+    auto cap = server.ctl({"capture", exr, "--min-seq", std::to_string(seq)});
+    EXPECT_EQ(cap.exit_code, 0) << cap.output;
+    std::string err;
+    auto img = roadlux::visual_server::read_image_linear(exr, &err);
+    EXPECT_TRUE(img) << err;
+    return img ? roadlux::testing::grey_column(img->rgb, img->width, 122, 135) : -1.0;
+  };
+  const double straight = column(1, "0"), left = column(2, "5"), right = column(3, "-5");
+  ASSERT_GT(straight, 0);
+  // 320x240 with a 45 deg vertical field of view: f = 120 / tan(22.5 deg) = 290 px, and a
+  // 5 deg yaw moves the far road by f tan(5 deg) = 25 px.
+  EXPECT_NEAR(left - straight, 25.0, 8.0);
+  EXPECT_NEAR(right - straight, -25.0, 8.0);
+}
+
+TEST(ServerIntegrationTest, GarbageIsRejectedAndTheLastGoodStateStays) {
+  START_SERVER(server, "garbage");
+  auto good = server.send({"--seq", "10", "--pose", "30,-1.75,0"});
+  ASSERT_EQ(good.exit_code, 0) << good.output;
+  ASSERT_EQ(server.ctl({"capture", server.file("a.png").string(), "--min-seq", "10"}).exit_code, 0);
+  const uint64_t frames_before = as_u64(server.stats(), "frames_rendered");
+
+  zmq::context_t ctx;
+  pr::StatePublisher pub(ctx, server.state());
+  ASSERT_TRUE(pub.wait_for_subscriber(10s));
+  int bad = 0;
+  std::mt19937 rng(7);
+  std::string junk(500, '\0');
+  for (auto& c : junk) c = static_cast<char>(rng());
+  pub.publish_bytes(junk), ++bad;                               // random bytes
+  roadlux::v1::Envelope env = pr::make_envelope(11);
+  pr::set_pose({40, -1.75, 0}, {}, env.mutable_state()->mutable_ego_pose());
+  const std::string whole = pr::encode(env);
+  pub.publish_bytes(whole.substr(0, whole.size() - 7)), ++bad;  // truncated protobuf
+  roadlux::v1::Envelope v2 = env;
+  v2.set_protocol_version(2);
+  pub.publish(v2), ++bad;                                       // wrong version
+  roadlux::v1::Envelope nan = env;
+  nan.set_seq(12);
+  nan.mutable_state()->mutable_ego_pose()->mutable_position()->set_x(std::numeric_limits<double>::quiet_NaN());
+  pub.publish(nan), ++bad;                                      // NaN in a pose
+  pub.publish_bytes(std::string(100u << 20, 'x')), ++bad;       // 100 MB
+  roadlux::v1::Envelope not_unit = env;
+  not_unit.set_seq(13);
+  not_unit.mutable_state()->mutable_ego_pose()->mutable_orientation()->set_w(0.5);
+  pub.publish(not_unit), ++bad;                                 // non-unit quaternion
+
+  // Control: random bytes, an envelope without a request, a request no verb of which is set.
+  pr::ControlClient raw(ctx, server.control());
+  std::string err;
+  auto r1 = raw.call_bytes(junk, 10s, &err);
+  ASSERT_TRUE(r1) << err;
+  auto d1 = pr::decode(r1->data(), r1->size(), pr::kTransportMaxMessageBytes);
+  ASSERT_TRUE(d1);
+  EXPECT_FALSE(d1.envelope->reply().ok());
+  EXPECT_FALSE(d1.envelope->reply().error().empty());
+  ++bad;
+  // A verb this server does not know: field 99 of ControlRequest (wire tag 99<<3|2 = 0x9a 0x06).
+  roadlux::v1::Envelope unknown_verb = pr::make_envelope(1);
+  unknown_verb.mutable_request();
+  std::string bytes = pr::encode(unknown_verb);
+  ASSERT_EQ(static_cast<unsigned char>(bytes[bytes.size() - 2]), 0x5a);  // field 11 (request), length 0
+  bytes.back() = 3;
+  bytes += std::string("\x9a\x06\x00", 3);
+  auto r2 = raw.call_bytes(bytes, 10s, &err);
+  ASSERT_TRUE(r2) << err;
+  auto d2 = pr::decode(r2->data(), r2->size(), pr::kTransportMaxMessageBytes);
+  ASSERT_TRUE(d2);
+  EXPECT_FALSE(d2.envelope->reply().ok());
+  EXPECT_NE(d2.envelope->reply().error().find("no request set"), std::string::npos) << d2.envelope->reply().error();
+  ++bad;
+  // The CLI refuses a verb it does not know without bothering the server.
+  auto cli = server.ctl({"frobnicate"});
+  EXPECT_NE(cli.exit_code, 0);
+
+  // Wait until the stream's rejections are counted (the 100 MB message takes a moment).
+  nlohmann::json st;
+  for (int i = 0; i < 100; ++i) {
+    st = server.stats();
+    if (as_u64(st, "messages_rejected") >= static_cast<uint64_t>(bad)) break;
+    std::this_thread::sleep_for(100ms);
+  }
+  EXPECT_EQ(as_u64(st, "messages_rejected"), static_cast<uint64_t>(bad)) << st.dump();
+  EXPECT_EQ(as_u64(st, "last_seq"), 10u);  // the last good state is still the one rendered
+  EXPECT_GT(as_u64(st, "frames_rendered"), frames_before);  // and the server kept rendering
+  auto ping = server.ctl({"ping"});
+  EXPECT_EQ(ping.exit_code, 0) << ping.output;
+  const std::string log = server.log();
+  EXPECT_NE(log.find("rejected state"), std::string::npos) << log;
+
+  // A good state after all that is taken as usual.
+  auto after = server.send({"--seq", "20", "--pose", "60,-1.75,0"});
+  ASSERT_EQ(after.exit_code, 0);
+  EXPECT_EQ(server.ctl({"capture", server.file("b.png").string(), "--min-seq", "20"}).exit_code, 0);
+}
+
+TEST(ServerIntegrationTest, CaptureTimesOutWithAReasonAndTheServerGoesOn) {
+  START_SERVER(server, "timeout");
+  auto cap = server.ctl({"capture", server.file("never.png").string(), "--min-seq", "999", "--timeout", "0.5"});
+  EXPECT_EQ(cap.exit_code, 1);
+  EXPECT_NE(cap.output.find("no frame from seq >= 999"), std::string::npos) << cap.output;
+  EXPECT_FALSE(fs::exists(server.file("never.png")));
+  EXPECT_EQ(server.ctl({"ping"}).exit_code, 0);
+}
+
+TEST(ServerIntegrationTest, SceneErrorsNameFileAndKeyAndLoadSceneStaysInsideTheAssetRoot) {
+  const fs::path assets = fs::path(::testing::TempDir()) / ("roadlux-assets-" + std::to_string(::getpid()));
+  fs::create_directories(assets);
+  {
+    std::ofstream(assets / "bad.json") << R"({"geo_reference": {"lat_deg": 48, "lon_deg": 2},
+      "road": {"segments": [{"type": "straight", "length_m": "long"}]}})";
+    std::ofstream(assets / "good.json") << R"({"name": "short", "geo_reference": {"lat_deg": 48, "lon_deg": 2},
+      "road": {"segments": [{"type": "straight", "length_m": 300}]}})";
+  }
+  // At start: a clear error and a non-zero exit.
+  auto bad_start = run_command({kRoadlux, "serve", "--headless", "--scene", (assets / "bad.json").string(),
+                                "--state-bind", "tcp://127.0.0.1:*", "--control", "tcp://127.0.0.1:*"},
+                               30s);
+  EXPECT_NE(bad_start.exit_code, 0);
+  EXPECT_NE(bad_start.output.find("bad.json: road.segments[0].length_m: expected a number"), std::string::npos)
+      << bad_start.output;
+
+  ServerProcess server("scenes", {"--assets", assets.string()});
+  ASSERT_TRUE(server.ok()) << server.log();
+  auto bad = server.ctl({"load-scene", "bad.json"});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.output.find("road.segments[0].length_m"), std::string::npos) << bad.output;
+  auto outside = server.ctl({"load-scene", "../../etc/passwd"});
+  EXPECT_EQ(outside.exit_code, 1);
+  EXPECT_NE(outside.output.find("outside the asset root"), std::string::npos) << outside.output;
+  auto absolute = server.ctl({"load-scene", (assets / "good.json").string()});
+  EXPECT_EQ(absolute.exit_code, 1);
+  auto good = server.ctl({"load-scene", "good.json"});
+  EXPECT_EQ(good.exit_code, 0) << good.output;
+  EXPECT_EQ(server.stats().at("scene"), "short");
+}
