@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -270,4 +271,38 @@ TEST(ServerIntegrationTest, SceneErrorsNameFileAndKeyAndLoadSceneStaysInsideTheA
   auto good = server.ctl({"load-scene", "good.json"});
   EXPECT_EQ(good.exit_code, 0) << good.output;
   EXPECT_EQ(server.stats().at("scene"), "short");
+}
+
+TEST(ServerIntegrationTest, WindowedServerRendersTheSameWayUnderXvfb) {
+  // The same renderer in a GLFW window. Here there is no display, so Xvfb provides one.
+  const bool have_xvfb = run_command({"/bin/sh", "-c", "command -v xvfb-run"}, 10s).exit_code == 0;
+  if (!have_xvfb) {
+    const char* ci = std::getenv("CI");
+    if (ci && std::string(ci) == "true") FAIL() << "CI=true and xvfb-run missing (scripts/setup.sh installs xvfb)";
+    GTEST_SKIP() << "xvfb-run not installed";
+  }
+  const fs::path dir = fs::path(::testing::TempDir()) / ("roadlux-win-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string endpoints = (dir / "endpoints.json").string();
+  Process proc({"/usr/bin/xvfb-run", "-a", "-s", "-screen 0 640x480x24", kRoadlux, "serve", "--window", "--size", "320x240",
+                "--state-bind", "tcp://127.0.0.1:*", "--control", "tcp://127.0.0.1:*", "--endpoints-file", endpoints},
+               (dir / "serve.log").string());
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (!fs::exists(endpoints) && proc.running() && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(20ms);
+  ASSERT_TRUE(fs::exists(endpoints)) << roadlux::testing::read_text_file((dir / "serve.log").string());
+  const auto j = nlohmann::json::parse(roadlux::testing::read_text_file(endpoints));
+  const std::string state = j.at("state"), control = j.at("control");
+  ASSERT_EQ(run_command({kRoadlux, "send", "--connect", state, "--seq", "4", "--pose", "20,-1.75,0"}, 30s).exit_code, 0);
+  const std::string exr = (dir / "w.exr").string();
+  auto cap = run_command({kRoadlux, "ctl", "--control", control, "capture", exr, "--min-seq", "4"}, 30s);
+  ASSERT_EQ(cap.exit_code, 0) << cap.output;
+  auto stats = run_command({kRoadlux, "ctl", "--control", control, "stats"}, 30s);
+  EXPECT_NE(stats.output.find("GLFW window"), std::string::npos) << stats.output;
+  std::string err;
+  auto img = roadlux::visual_server::read_image_linear(exr, &err);
+  ASSERT_TRUE(img) << err;
+  EXPECT_GT(roadlux::testing::grey_column(img->rgb, img->width, 122, 135), 0.0);  // the road is there
+  EXPECT_EQ(run_command({kRoadlux, "ctl", "--control", control, "shutdown"}, 30s).exit_code, 0);
+  EXPECT_EQ(proc.wait(20s), 0);
 }

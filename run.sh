@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The two commands of the README:
+#   ./run.sh demo [roadlux demo options]   set up, build if needed, drive the demo into out/demo/
+#   ./run.sh test                          set up, build, run the whole test suite
+# Anything else is passed to the roadlux executable after set-up and build:
+#   ./run.sh serve --headless ...
+set -euo pipefail
+cd "$(dirname "$0")"
+
+scripts/setup.sh
+
+preset=default
+[ "${CI:-}" = "true" ] && preset=ci   # same build, warnings as errors
+if [ ! -f build/CMakeCache.txt ] || [ "$preset" = ci ]; then
+  cmake --preset "$preset" >/dev/null
+fi
+cmake --build build --parallel "$(nproc)"
+
+cmd="${1:-demo}"
+shift || true
+case "$cmd" in
+  test)
+    exec ctest --test-dir build --output-on-failure --parallel "$(nproc)" "$@"
+    ;;
+  *)
+    exec build/bin/roadlux "$cmd" "$@"
+    ;;
+esac
