@@ -219,6 +219,7 @@ void add_bench_command(CLI::App& app) {
   auto* fr = cmd->add_subcommand("frame", "Frame time of the baseline renderer");
   fr->add_option("--size", *fsize, "Frame size")->capture_default_str();
   fr->add_option("--frames", *frames, "Frames per variant and round")->capture_default_str();
+  for (auto* sub : {codec, lat, fr}) sub->fallthrough();  // `bench frame --json` as well as `bench --json frame`
   fr->callback([fsize, frames, json] {
     int w = 0, h = 0;
     parse_size(*fsize, &w, &h);
