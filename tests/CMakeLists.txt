@@ -15,6 +15,7 @@ add_executable(roadlux_unit_tests
   unit/sampling_test.cpp
   unit/point_source_test.cpp
   unit/route_drive_test.cpp)
+target_compile_definitions(roadlux_unit_tests PRIVATE ROADLUX_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenarios/scenes")
 target_link_libraries(roadlux_unit_tests PRIVATE roadlux::protocol roadlux::visual_server roadlux::btf
   roadlux::headlamps roadlux::scenarios GTest::gtest_main roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS unit TIMEOUT 60)

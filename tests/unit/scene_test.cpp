@@ -110,3 +110,20 @@ TEST(SceneTest, MeshCoversTheRoadWithUpwardTriangles) {
   const double mw = s.marking_width_m;
   EXPECT_NEAR(area[kMarking], 2 * 120.0 * mw + 10 * 3.0 * mw, 1e-3);
 }
+
+TEST(SceneTest, ShippedCountryRoadMatchesTheBuiltinScene) {
+  SceneError e;
+  auto s = load_scene_file(ROADLUX_SCENES_DIR "/country-road.json", &e);
+  ASSERT_TRUE(s) << e.message;
+  const SceneDescription b = builtin_scene();
+  EXPECT_DOUBLE_EQ(s->road_length_m(), b.road_length_m());
+  for (double sm : {0.0, 450.0, 1200.0}) {
+    EXPECT_NEAR(glm::length(centerline_at(*s, sm).position_enu - centerline_at(b, sm).position_enu), 0.0, 1e-6) << sm;
+  }
+}
+
+TEST(SceneTest, MissingFileIsNamed) {
+  SceneError e;
+  EXPECT_FALSE(load_scene_file("no/such/scene.json", &e));
+  EXPECT_EQ(e.message, "no/such/scene.json: cannot open the scene file");
+}
