@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <google/protobuf/util/json_util.h>
+#include <nlohmann/json.hpp>
 #include <unistd.h>
 
 #include "roadlux/protocol/cli.hpp"
@@ -72,13 +73,21 @@ int call(const CtlOptions& o, const v1::ControlRequest& req, double extra_wait_s
 
 int print_reply(const v1::ControlReply& r) {
   if (r.has_stats()) {
-    std::string out;
-    google::protobuf::util::JsonPrintOptions opts;
-    opts.add_whitespace = true;
-    opts.preserve_proto_field_names = true;
-    opts.always_print_primitive_fields = true;
-    (void)google::protobuf::util::MessageToJsonString(r.stats(), &out, opts);
-    fmt::print("{}", out);
+    // Numbers as JSON numbers (proto3's JSON mapping would print 64-bit counters as strings).
+    const v1::Stats& s = r.stats();
+    const nlohmann::json j = {{"frames_rendered", s.frames_rendered()},
+                              {"last_seq", s.last_seq()},
+                              {"messages_received", s.messages_received()},
+                              {"messages_rejected", s.messages_rejected()},
+                              {"states_superseded", s.states_superseded()},
+                              {"uptime_s", s.uptime_s()},
+                              {"mean_frame_ms", s.mean_frame_ms()},
+                              {"width", s.width()},
+                              {"height", s.height()},
+                              {"last_error", s.last_error()},
+                              {"renderer", s.renderer()},
+                              {"scene", s.scene()}};
+    fmt::print("{}\n", j.dump(2));
   } else if (r.result_case() == v1::ControlReply::kMessage) {
     fmt::print("{}\n", r.message());
   } else {

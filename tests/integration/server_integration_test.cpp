@@ -85,9 +85,9 @@ class ServerProcess {
   ASSERT_TRUE(var.ok()) << "server did not start:\n" << var.log()
 
 uint64_t as_u64(const nlohmann::json& j, const char* key) {
-  // proto3 JSON prints 64-bit integers as strings.
   const auto& v = j.at(key);
-  return v.is_string() ? std::stoull(v.get<std::string>()) : v.get<uint64_t>();
+  EXPECT_TRUE(v.is_number_unsigned()) << key << " should be a JSON number: " << v.dump();
+  return v.is_number_unsigned() ? v.get<uint64_t>() : 0;
 }
 
 }  // namespace
