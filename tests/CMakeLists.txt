@@ -14,10 +14,15 @@ add_executable(roadlux_unit_tests
   unit/sun_test.cpp
   unit/sampling_test.cpp
   unit/point_source_test.cpp
-  unit/route_drive_test.cpp)
-target_compile_definitions(roadlux_unit_tests PRIVATE ROADLUX_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenarios/scenes")
+  unit/route_drive_test.cpp
+  unit/photometry_test.cpp
+  unit/photometry_io_test.cpp
+  unit/lamp_assessment_test.cpp)
+target_compile_definitions(roadlux_unit_tests PRIVATE ROADLUX_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenarios/scenes"
+  ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps"
+  ROADLUX_HEADLAMPS_DATA="${PROJECT_SOURCE_DIR}/headlamps/data")
 target_link_libraries(roadlux_unit_tests PRIVATE roadlux::protocol roadlux::visual_server roadlux::btf
-  roadlux::headlamps roadlux::scenarios GTest::gtest_main roadlux::warnings roadlux::sanitizers)
+  roadlux::headlamps roadlux::scenarios fmt::fmt GTest::gtest_main roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS unit TIMEOUT 60)
 
 add_executable(roadlux_gl_tests gl/renderer_gltest.cpp)

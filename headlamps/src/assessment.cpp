@@ -1,0 +1,371 @@
+#include "roadlux/headlamps/assessment.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+extern char** environ;
+
+namespace roadlux::headlamps {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+bool inside(const std::vector<std::pair<double, double>>& poly, double x, double y) {
+  bool in = false;
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const auto [xi, yi] = poly[i];
+    const auto [xj, yj] = poly[j];
+    if ((yi > y) != (yj > y) && x < (xj - xi) * (y - yi) / (yj - yi) + xi) in = !in;
+  }
+  return in;
+}
+
+glm::dvec3 screen_point(const MountedLamp& lamp, double distance_m, double h_deg, double v_deg) {
+  return lamp.position_m + distance_m * direction_from_angles(PhotometricType::kA, h_deg, v_deg);
+}
+
+bool write_text(const fs::path& p, const std::string& text, std::string* error) {
+  const fs::path tmp = p.string() + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f << text;
+    if (!f) {
+      *error = "cannot write " + tmp.string();
+      return false;
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, p, ec);
+  if (ec) *error = "cannot rename " + tmp.string() + ": " + ec.message();
+  return !ec;
+}
+
+// Runs the matplotlib script on a JSON data file. Debian's python3-matplotlib lives with
+// /usr/bin/python3, which is preferred over whatever python3 comes first on PATH.
+bool plot(const std::string& script, const std::string& kind, const fs::path& data, const fs::path& png, std::string* error) {
+  const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  std::vector<std::string> args{python, script, kind, data.string(), png.string()};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawnp(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+    *error = "cannot run " + python + " for the plots (apt-get install python3-matplotlib, or --no-plots)";
+    return false;
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    *error = fmt::format("{} {} failed (exit {}); is python3-matplotlib installed? (apt-get install python3-matplotlib, "
+                         "or --no-plots)", script, kind, WIFEXITED(status) ? WEXITSTATUS(status) : -1);
+    return false;
+  }
+  return true;
+}
+
+json grid_json(const IsoluxGrid& g) {
+  return {{"x0", g.x0}, {"x1", g.x1}, {"y0", g.y0}, {"y1", g.y1}, {"nx", g.nx}, {"ny", g.ny}, {"lx", g.lx}};
+}
+
+json road_json(const RoadLayout& r) {
+  json lines = json::array();
+  for (int k = 0; k <= r.lanes; ++k) lines.push_back(r.right_edge_y() + k * r.lane_width_m);
+  return {{"lane_lines_y", lines}, {"right_edge_y", r.right_edge_y()}, {"left_edge_y", r.left_edge_y()}};
+}
+
+struct Assessed {
+  json j;
+  IsoluxGrid grid;
+  std::vector<LampTestResult> screen;
+};
+
+Assessed assess_one(const LampSet& set, const AssessOptions& opt, const TestTable& table) {
+  Assessed a;
+  json lamps = json::array();
+  for (const auto& l : set.lamps) {
+    const auto s = summarize(*l.photometry);
+    lamps.push_back({{"id", l.id}, {"name", l.name}, {"beam", role_name(l.role)}, {"file", l.file},
+                     {"position_m", {l.position_m.x, l.position_m.y, l.position_m.z}}, {"yaw_deg", l.yaw_deg},
+                     {"pitch_deg", l.pitch_deg}, {"dimming", l.dimming}, {"flux_lm", s.flux_lm}, {"max_cd", s.max_cd}});
+  }
+  a.j = {{"lamp_set", set.name}, {"source", set.source}, {"beam", role_name(opt.role)},
+         {"levelling_pitch_deg", set.levelling_pitch_deg}, {"lamps", lamps}};
+  if (opt.role == BeamRole::kLow) {
+    a.screen = screen_test(set, opt.role, table);
+    json screen = json::array();
+    bool all = true;
+    for (const auto& r : a.screen) {
+      json pts = json::array();
+      for (const auto& p : r.points)
+        pts.push_back({{"name", p.name}, {"h_deg", p.h_deg}, {"v_deg", p.v_deg}, {"cd", p.cd},
+                       {"limit", p.is_max ? "max" : "min"}, {"limit_cd", p.limit_cd}, {"pass", p.pass}});
+      screen.push_back({{"lamp_id", r.lamp_id}, {"lamp", r.lamp_name}, {"points", pts}, {"pass", r.pass}});
+      all = all && r.pass;
+    }
+    a.j["unece"] = {{"table", table.name}, {"source", table.source}, {"screen_distance_m", table.screen_distance_m},
+                    {"lamps", screen}, {"pass", all}};
+  }
+  a.grid = isolux_grid(set, opt.role, 0.0, 120.0, -20.0, 20.0, 481, 161);
+  double emax = 0;
+  for (double e : a.grid.lx) emax = std::max(emax, e);
+  a.j["isolux"] = {{"x_range_m", {a.grid.x0, a.grid.x1}}, {"y_range_m", {a.grid.y0, a.grid.y1}},
+                   {"step_m", (a.grid.x1 - a.grid.x0) / (a.grid.nx - 1)}, {"max_lx", emax}};
+  json ranges = json::object();
+  for (const auto& r : edge_ranges(set, opt.role, {5.0, 3.0, 1.0}))
+    ranges[fmt::format("{:g}_lx", r.threshold_lx)] = {{"right_edge_m", r.right_edge_m}, {"left_edge_m", r.left_edge_m}};
+  a.j["range_m"] = ranges;
+  a.j["range_note"] = "farthest distance ahead of the vehicle origin where the threshold is met, 0.25 m above the road "
+                      "edge, sensor facing the vehicle";
+  json glare = json::array();
+  for (const auto& g : oncoming_glare(set, opt.role)) glare.push_back({{"distance_m", g.distance_m}, {"lx", g.lx}});
+  a.j["oncoming_eye_lx"] = glare;
+  return a;
+}
+
+std::string fmt_cd(double v) { return fmt::format("{:.0f}", v); }
+
+std::string markdown(const json& a, const json* b) {
+  std::string md = fmt::format("# Headlight assessment: {}\n\n", a["lamp_set"].get<std::string>());
+  if (b) md = fmt::format("# Headlight assessment: {} (A) against {} (B)\n\n", a["lamp_set"].get<std::string>(),
+                          (*b)["lamp_set"].get<std::string>());
+  md += fmt::format("Beam: {}. Flat road, vehicle in the right lane of a {}-lane road. Numbers from the photometric "
+                    "model (no rendering).\n\n", a["beam"].get<std::string>(), 2);
+  auto sets = b ? std::vector<std::pair<std::string, const json*>>{{"A", &a}, {"B", b}}
+                : std::vector<std::pair<std::string, const json*>>{{"", &a}};
+  if (a.contains("unece")) {
+    md += "## UNECE test points (25 m screen)\n\n";
+    md += a["unece"]["source"].get<std::string>() + "\n\n";
+    md += "| set | lamp | point | H (deg) | V (deg) | cd | limit | result |\n|---|---|---|---|---|---|---|---|\n";
+    for (const auto& [tag, s] : sets)
+      for (const auto& l : (*s)["unece"]["lamps"])
+        for (const auto& p : l["points"])
+          md += fmt::format("| {} | {} | {} | {:.2f} | {:.2f} | {} | {} {} | {} |\n", tag.empty() ? "-" : tag,
+                            l["lamp"].get<std::string>(), p["name"].get<std::string>(), p["h_deg"].get<double>(),
+                            p["v_deg"].get<double>(), fmt_cd(p["cd"].get<double>()),
+                            p["limit"].get<std::string>() == "max" ? "≤" : "≥", fmt_cd(p["limit_cd"].get<double>()),
+                            p["pass"].get<bool>() ? "pass" : "**FAIL**");
+    md += "\n";
+  }
+  md += "## Range along the road edges (0.25 m high, facing the vehicle)\n\n| set | threshold | right edge (m) | left edge (m) |\n|---|---|---|---|\n";
+  for (const auto& [tag, s] : sets)
+    for (const auto& [k, v] : (*s)["range_m"].items())
+      md += fmt::format("| {} | {} | {:.1f} | {:.1f} |\n", tag.empty() ? "-" : tag, k, v["right_edge_m"].get<double>(),
+                        v["left_edge_m"].get<double>());
+  md += "\n## Illuminance at an oncoming driver's eye (1.1 m, oncoming lane)\n\n| distance (m) |";
+  for (const auto& [tag, s] : sets) md += fmt::format(" {} lx |", tag.empty() ? "" : tag);
+  md += "\n|---|";
+  for (size_t k = 0; k < sets.size(); ++k) md += "---|";
+  md += "\n";
+  for (size_t i = 0; i < a["oncoming_eye_lx"].size(); ++i) {
+    md += fmt::format("| {:.0f} |", a["oncoming_eye_lx"][i]["distance_m"].get<double>());
+    for (const auto& [tag, s] : sets) md += fmt::format(" {:.3f} |", (*s)["oncoming_eye_lx"][i]["lx"].get<double>());
+    md += "\n";
+  }
+  md += "\n## Isolux diagrams\n\n";
+  md += b ? "![A](isolux_A.png)\n![B](isolux_B.png)\n![A - B](isolux_difference.png)\n" : "![isolux](isolux.png)\n";
+  if (a.contains("unece")) md += b ? "\n![screen A](screen_A.png)\n![screen B](screen_B.png)\n" : "\n![screen](screen.png)\n";
+  return md;
+}
+
+json screen_json(const LampSet& set, const Assessed& a, const TestTable& table) {
+  json lamps = json::array();
+  for (const auto& lamp : set.lamps) {
+    if (lamp.role != BeamRole::kLow) continue;
+    const int nh = 401, nv = 141;  // H -20..20, V -8..6 by 0.1 deg
+    std::vector<double> cd(static_cast<size_t>(nh) * nv);
+    for (int j = 0; j < nv; ++j)
+      for (int i = 0; i < nh; ++i)
+        cd[static_cast<size_t>(j) * nh + i] =
+            set.intensity_towards(lamp, screen_point(lamp, table.screen_distance_m, -20.0 + 0.1 * i, -8.0 + 0.1 * j));
+    json pts = json::array();
+    for (const auto& r : a.screen)
+      if (r.lamp_id == lamp.id)
+        for (const auto& p : r.points) pts.push_back({{"name", p.name}, {"h", p.h_deg}, {"v", p.v_deg}, {"pass", p.pass}});
+    json zones = json::array();
+    for (const auto& z : table.zones) {
+      json poly = json::array();
+      for (const auto& [h, v] : z.polygon_deg) poly.push_back({h, v});
+      zones.push_back({{"name", z.name}, {"polygon", poly}});
+    }
+    lamps.push_back({{"name", lamp.name}, {"h0", -20.0}, {"h1", 20.0}, {"v0", -8.0}, {"v1", 6.0}, {"nh", nh}, {"nv", nv},
+                     {"cd", cd}, {"points", pts}, {"zones", zones}});
+  }
+  return {{"title", set.name}, {"lamps", lamps}};
+}
+
+// Shipped files: the source tree's, unless the environment names another directory.
+std::string shipped_dir(const char* env, const char* built_in) {
+  const char* e = std::getenv(env);
+  return e && *e ? e : built_in;
+}
+
+}  // namespace
+
+std::optional<TestTable> load_test_table(const std::string& path, std::string* error) {
+  try {
+    std::ifstream f(path);
+    if (!f) {
+      *error = path + ": cannot open the test-point table";
+      return std::nullopt;
+    }
+    const json j = json::parse(f);
+    TestTable t;
+    t.name = j.at("name");
+    t.source = j.at("source");
+    t.screen_distance_m = j.value("screen_distance_m", 25.0);
+    for (const auto& p : j.at("points"))
+      t.points.push_back({p.at("name"), p.at("h_deg"), p.at("v_deg"), p.at("limit") == "max", p.at("cd")});
+    for (const auto& z : j.value("zones", json::array())) {
+      TestZone zone{z.at("name"), z.at("limit") == "max", z.at("cd"), {}};
+      for (const auto& v : z.at("polygon_deg")) zone.polygon_deg.push_back({v.at(0), v.at(1)});
+      t.zones.push_back(zone);
+    }
+    return t;
+  } catch (const json::exception& e) {
+    *error = fmt::format("{}: {}", path, e.what());
+    return std::nullopt;
+  }
+}
+
+std::vector<LampTestResult> screen_test(const LampSet& set, BeamRole role, const TestTable& table) {
+  std::vector<LampTestResult> out;
+  for (const auto& lamp : set.lamps) {
+    if (lamp.role != role) continue;
+    LampTestResult r{lamp.id, lamp.name, {}, true};
+    for (const auto& p : table.points) {
+      const double cd = set.intensity_towards(lamp, screen_point(lamp, table.screen_distance_m, p.h_deg, p.v_deg));
+      const bool pass = p.is_max ? cd <= p.limit_cd : cd >= p.limit_cd;
+      r.points.push_back({p.name, p.h_deg, p.v_deg, cd, p.limit_cd, p.is_max, pass});
+      r.pass = r.pass && pass;
+    }
+    for (const auto& z : table.zones) {
+      double hmin = 1e9, hmax = -1e9, vmin = 1e9, vmax = -1e9;
+      for (const auto& [h, v] : z.polygon_deg) hmin = std::min(hmin, h), hmax = std::max(hmax, h), vmin = std::min(vmin, v), vmax = std::max(vmax, v);
+      PointResult worst{z.name, 0, 0, z.is_max ? -1.0 : 1e30, z.limit_cd, z.is_max, true};
+      for (double h = hmin; h <= hmax + 1e-9; h += 0.1)
+        for (double v = vmin; v <= vmax + 1e-9; v += 0.1) {
+          if (!inside(z.polygon_deg, h, v)) continue;
+          const double cd = set.intensity_towards(lamp, screen_point(lamp, table.screen_distance_m, h, v));
+          if (z.is_max ? cd > worst.cd : cd < worst.cd) worst.cd = cd, worst.h_deg = h, worst.v_deg = v;
+        }
+      worst.pass = z.is_max ? worst.cd <= z.limit_cd : worst.cd >= z.limit_cd;
+      worst.name = z.name + " (worst point)";
+      r.points.push_back(worst);
+      r.pass = r.pass && worst.pass;
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+IsoluxGrid isolux_grid(const LampSet& set, BeamRole role, double x0, double x1, double y0, double y1, int nx, int ny) {
+  IsoluxGrid g{x0, x1, y0, y1, nx, ny, {}};
+  g.lx.resize(static_cast<size_t>(nx) * ny);
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const glm::dvec3 p(x0 + (x1 - x0) * i / (nx - 1), y0 + (y1 - y0) * j / (ny - 1), 0.0);
+      g.lx[static_cast<size_t>(j) * nx + i] = set.illuminance_lx(role, p, {0, 0, 1});
+    }
+  return g;
+}
+
+std::vector<EdgeRange> edge_ranges(const LampSet& set, BeamRole role, const std::vector<double>& thresholds) {
+  std::vector<EdgeRange> out;
+  for (double t : thresholds) out.push_back({t, 0.0, 0.0});
+  for (double x = 0.0; x <= 300.0 + 1e-9; x += 0.1) {
+    const double er = set.illuminance_lx(role, {x, set.road.right_edge_y(), 0.25}, {-1, 0, 0});
+    const double el = set.illuminance_lx(role, {x, set.road.left_edge_y(), 0.25}, {-1, 0, 0});
+    for (auto& r : out) {
+      if (er >= r.threshold_lx) r.right_edge_m = x;
+      if (el >= r.threshold_lx) r.left_edge_m = x;
+    }
+  }
+  return out;
+}
+
+std::vector<GlarePoint> oncoming_glare(const LampSet& set, BeamRole role) {
+  std::vector<GlarePoint> out;
+  for (double d = 25.0; d <= 200.0 + 1e-9; d += 25.0)
+    out.push_back({d, set.illuminance_lx(role, {d, set.road.oncoming_lane_y(), 1.1}, {-1, 0, 0})});
+  return out;
+}
+
+std::optional<std::string> assess(const LampSet& a, const LampSet* b, const AssessOptions& opt, std::string* error) {
+  const std::string table_path = opt.test_table_path.empty() ? shipped_dir("ROADLUX_HEADLAMPS_DATA_DIR", ROADLUX_HEADLAMPS_DATA_DIR) +
+                                                                   "/unece_r112_class_b_passing_beam.json"
+                                                             : opt.test_table_path;
+  auto table = load_test_table(table_path, error);
+  if (!table) return std::nullopt;
+  for (const LampSet* s : {&a, b}) {
+    if (!s) continue;
+    if (std::none_of(s->lamps.begin(), s->lamps.end(), [&](const MountedLamp& l) { return l.role == opt.role; })) {
+      *error = fmt::format("{}: no lamp with beam \"{}\"", s->source, role_name(opt.role));
+      return std::nullopt;
+    }
+  }
+  const fs::path dir(opt.report_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) {
+    *error = "cannot create " + dir.string() + ": " + ec.message();
+    return std::nullopt;
+  }
+  Assessed ra = assess_one(a, opt, *table);
+  std::optional<Assessed> rb;
+  if (b) rb = assess_one(*b, opt, *table);
+  json report = b ? json{{"a", ra.j}, {"b", rb->j}} : ra.j;
+  const std::string script = opt.plot_script.empty() ? shipped_dir("ROADLUX_HEADLAMPS_TOOLS_DIR", ROADLUX_HEADLAMPS_TOOLS_DIR) + "/plot_photometry.py"
+                                                     : opt.plot_script;
+  json images = json::object();
+  if (opt.plots) {
+    auto isolux = [&](const Assessed& r, const LampSet& s, const std::string& png) {
+      json d = {{"title", fmt::format("{} — {} beam, horizontal illuminance", s.name, role_name(opt.role))},
+                {"grid", grid_json(r.grid)}, {"road", road_json(s.road)}, {"levels_lx", {1, 3, 5, 10, 20}}};
+      const fs::path data = dir / (png + ".json");
+      return write_text(data, d.dump(), error) && plot(script, "isolux", data, dir / png, error) &&
+             (fs::remove(data), true);
+    };
+    auto screen = [&](const Assessed& r, const LampSet& s, const std::string& png) {
+      const fs::path data = dir / (png + ".json");
+      return write_text(data, screen_json(s, r, *table).dump(), error) && plot(script, "screen", data, dir / png, error) &&
+             (fs::remove(data), true);
+    };
+    const bool low = opt.role == BeamRole::kLow;
+    if (!b) {
+      if (!isolux(ra, a, "isolux.png") || (low && !screen(ra, a, "screen.png"))) return std::nullopt;
+      images["isolux"] = "isolux.png";
+      if (low) images["screen"] = "screen.png";
+    } else {
+      if (!isolux(ra, a, "isolux_A.png") || !isolux(*rb, *b, "isolux_B.png")) return std::nullopt;
+      if (low && (!screen(ra, a, "screen_A.png") || !screen(*rb, *b, "screen_B.png"))) return std::nullopt;
+      IsoluxGrid diff = ra.grid;
+      for (size_t i = 0; i < diff.lx.size(); ++i) diff.lx[i] -= rb->grid.lx[i];
+      json d = {{"title", fmt::format("{} minus {} — {} beam, lx", a.name, b->name, role_name(opt.role))},
+                {"grid", grid_json(diff)}, {"road", road_json(a.road)}, {"levels_lx", {-5, -3, -1, 1, 3, 5}}};
+      const fs::path data = dir / "isolux_difference.png.json";
+      if (!write_text(data, d.dump(), error) || !plot(script, "difference", data, dir / "isolux_difference.png", error))
+        return std::nullopt;
+      fs::remove(data);
+      images = {{"isolux_a", "isolux_A.png"}, {"isolux_b", "isolux_B.png"}, {"difference", "isolux_difference.png"}};
+      if (low) images["screen_a"] = "screen_A.png", images["screen_b"] = "screen_B.png";
+    }
+  }
+  report["images"] = images;
+  const std::string text = report.dump(2) + "\n";
+  if (!write_text(dir / "report.json", text, error)) return std::nullopt;
+  if (!write_text(dir / "report.md", markdown(ra.j, b ? &rb->j : nullptr), error)) return std::nullopt;
+  return text;
+}
+
+}  // namespace roadlux::headlamps
