@@ -31,9 +31,18 @@ target_link_libraries(roadlux_gl_tests PRIVATE roadlux::visual_server PkgConfig:
   roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_gl_tests TEST_PREFIX "gl." PROPERTIES LABELS gl TIMEOUT 120)
 
-add_executable(roadlux_integration_tests integration/server_integration_test.cpp)
-target_compile_definitions(roadlux_integration_tests PRIVATE ROADLUX_EXE="$<TARGET_FILE:roadlux>")
+add_executable(roadlux_integration_tests integration/server_integration_test.cpp integration/lamp_cli_integration_test.cpp)
+target_compile_definitions(roadlux_integration_tests PRIVATE ROADLUX_EXE="$<TARGET_FILE:roadlux>"
+  ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps")
 target_link_libraries(roadlux_integration_tests PRIVATE roadlux_test_support roadlux::protocol
-  roadlux::visual_server nlohmann_json::nlohmann_json GTest::gtest_main roadlux::warnings roadlux::sanitizers)
+  roadlux::visual_server roadlux::headlamps nlohmann_json::nlohmann_json fmt::fmt GTest::gtest_main roadlux::warnings
+  roadlux::sanitizers)
 add_dependencies(roadlux_integration_tests roadlux)
 gtest_discover_tests(roadlux_integration_tests TEST_PREFIX "integration." PROPERTIES LABELS integration TIMEOUT 180)
+
+# Mutation fuzzing of the photometry readers (deterministic; libFuzzer needs clang, which the
+# project does not require).
+add_executable(roadlux_fuzz_tests fuzz/photometry_fuzz_test.cpp)
+target_link_libraries(roadlux_fuzz_tests PRIVATE roadlux::headlamps fmt::fmt GTest::gtest_main roadlux::warnings
+  roadlux::sanitizers)
+gtest_discover_tests(roadlux_fuzz_tests TEST_PREFIX "fuzz." PROPERTIES LABELS fuzz TIMEOUT 300)

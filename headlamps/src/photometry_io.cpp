@@ -64,10 +64,15 @@ std::string_view trim(std::string_view s) {
 }
 
 std::optional<double> to_number(std::string_view tok, bool decimal_comma) {
+  double v = 0;
+  if (!decimal_comma && !tok.empty() && tok.front() != '+') {  // the common case, without a copy
+    const auto r = std::from_chars(tok.data(), tok.data() + tok.size(), v);
+    if (r.ec != std::errc() || r.ptr != tok.data() + tok.size() || !std::isfinite(v)) return std::nullopt;
+    return v;
+  }
   std::string buf(tok);
   if (decimal_comma) std::replace(buf.begin(), buf.end(), ',', '.');
   if (!buf.empty() && buf.front() == '+') buf.erase(0, 1);
-  double v = 0;
   const auto r = std::from_chars(buf.data(), buf.data() + buf.size(), v);
   if (r.ec != std::errc() || r.ptr != buf.data() + buf.size() || !std::isfinite(v)) return std::nullopt;
   return v;
@@ -253,9 +258,13 @@ std::optional<Photometry> parse_ies(std::string_view text, const std::string& so
     Tilt tilt;
     if (tilt_value == "INCLUDE") {
       tilt = read_tilt_block(t);
+    } else if (tilt_value.empty()) {
+      throw Failure{fmt::format("{}:{}: TILT= needs NONE, INCLUDE or the name of a tilt file", source, tilt_line + 1)};
     } else if (tilt_value != "NONE") {
       const auto path = std::filesystem::path(base_dir) / tilt_value;
-      std::ifstream f(path, std::ios::binary);
+      std::error_code ec;
+      std::ifstream f;
+      if (std::filesystem::is_regular_file(path, ec)) f.open(path, std::ios::binary);
       if (!f)
         throw Failure{fmt::format("{}:{}: TILT file {} cannot be opened", source, tilt_line + 1, path.string())};
       std::ostringstream ss;
@@ -263,7 +272,11 @@ std::optional<Photometry> parse_ies(std::string_view text, const std::string& so
       const std::string tilt_text = ss.str();
       const auto tilt_lines = split_lines(tilt_text);
       Tokens tt(tilt_lines, 0, path.string());
-      tilt = read_tilt_block(tt);
+      try {
+        tilt = read_tilt_block(tt);
+      } catch (const Failure& inner) {
+        throw Failure{fmt::format("{}:{}: in the TILT file: {}", source, tilt_line + 1, inner.message)};
+      }
     }
 
     p.num_lamps = t.integer("the number of lamps", 1, 1000);

@@ -1,6 +1,9 @@
 // roadlux: one executable, a subcommand per task. Each module registers its own subcommands;
 // this file only wires them.
 
+#include <cstdio>
+#include <string_view>
+
 #include <CLI/CLI.hpp>
 
 #include "roadlux/headlamps/cli.hpp"
@@ -18,6 +21,15 @@ int main(int argc, char** argv) {
   roadlux::headlamps::add_lamp_command(app);
   roadlux::visual_server::add_demo_command(app);
   roadlux::visual_server::add_bench_command(app);
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::RuntimeError& e) {
+    // Commands throw RuntimeError(message, code) for errors a user must see; CLI11 itself
+    // prints nothing for RuntimeError, and "Runtime error" is its text for a bare exit code.
+    if (std::string_view(e.what()) != "Runtime error") std::fprintf(stderr, "%s\n", e.what());
+    return e.get_exit_code();
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
   return 0;
 }
