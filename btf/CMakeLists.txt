@@ -1,5 +1,19 @@
-# roadlux::btf — BTF model, samplings, formats, acquisition, compression.
-add_library(roadlux_btf src/sampling.cpp)
+# roadlux::btf — BTF model, samplings, .btf files, virtual acquisition, import, compression.
+add_library(roadlux_btf
+  src/sampling.cpp
+  src/half.cpp
+  src/btf_file.cpp
+  src/mesostructure.cpp
+  src/synth.cpp
+  src/import.cpp)
 add_library(roadlux::btf ALIAS roadlux_btf)
 target_include_directories(roadlux_btf PUBLIC include)
-target_link_libraries(roadlux_btf PUBLIC glm::glm PRIVATE roadlux::warnings roadlux::sanitizers)
+target_link_libraries(roadlux_btf PUBLIC glm::glm nlohmann_json::nlohmann_json
+  PRIVATE roadlux::warnings roadlux::sanitizers fmt::fmt embree TBB::tbb PkgConfig::ZSTD PkgConfig::OIIO Eigen3::Eigen)
+
+# `roadlux btf ...`
+add_library(roadlux_btf_cli cli/btf_command.cpp cli/import_command.cpp)
+add_library(roadlux::btf_cli ALIAS roadlux_btf_cli)
+target_include_directories(roadlux_btf_cli PUBLIC cli/include)
+target_link_libraries(roadlux_btf_cli PUBLIC roadlux::btf CLI11::CLI11
+  PRIVATE roadlux::warnings roadlux::sanitizers fmt::fmt nlohmann_json::nlohmann_json PkgConfig::OIIO)

@@ -42,6 +42,16 @@ roadlux_require(OIIO_FOUND "libopenimageio-dev" "OpenImageIO >= 2.2")
 pkg_check_modules(GEOGRAPHICLIB QUIET IMPORTED_TARGET geographiclib>=1.50)
 roadlux_require(GEOGRAPHICLIB_FOUND "libgeographiclib-dev" "GeographicLib >= 1.50")
 
+find_package(embree 3.12 QUIET)
+roadlux_require(embree_FOUND "libembree-dev" "Embree 3")
+find_package(TBB QUIET)
+roadlux_require(TBB_FOUND "libtbb-dev" "oneTBB")
+pkg_check_modules(ZSTD QUIET IMPORTED_TARGET libzstd>=1.4)
+roadlux_require(ZSTD_FOUND "libzstd-dev" "zstd >= 1.4")
+
+find_package(Eigen3 3.3 QUIET NO_MODULE)
+roadlux_require(Eigen3_FOUND "libeigen3-dev" "Eigen 3")
+
 find_package(CLI11 2.1 QUIET)
 roadlux_require(CLI11_FOUND "libcli11-dev" "CLI11 >= 2.1")
 find_package(nlohmann_json 3.9 QUIET)

@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "roadlux/btf/cli.hpp"
 #include "roadlux/headlamps/cli.hpp"
 #include "roadlux/protocol/cli.hpp"
 #include "roadlux/visual_server/cli.hpp"
@@ -18,6 +19,7 @@ int main(int argc, char** argv) {
   roadlux::visual_server::add_serve_command(app);
   roadlux::protocol::add_send_command(app);
   roadlux::protocol::add_ctl_command(app);
+  roadlux::btf::add_btf_command(app);
   roadlux::headlamps::add_lamp_command(app);
   roadlux::visual_server::add_demo_command(app);
   roadlux::visual_server::add_bench_command(app);

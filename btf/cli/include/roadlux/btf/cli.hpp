@@ -1,0 +1,12 @@
+#pragma once
+// The BTF module's subcommand: `roadlux btf synth|info|slice|sheet|import|rectify`.
+
+namespace CLI {
+class App;
+}
+
+namespace roadlux::btf {
+void add_btf_command(CLI::App& app);
+// import and rectify (cli/import_command.cpp), added under `btf`.
+void add_import_commands(CLI::App& btf);
+}  // namespace roadlux::btf

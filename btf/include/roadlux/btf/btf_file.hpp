@@ -1,0 +1,99 @@
+#pragma once
+// The .btf file: a BTF B(x, wi, wo) = Lo(x, wo) / E_perp(wi) in sr^-1, per linear Rec.709
+// channel, texel-major (each texel's ABRDF contiguous: [light][view][rgb]), in chunks of whole
+// texels, each with a CRC-32 and optionally zstd-compressed. Layout in docs/formats.md.
+//
+// Written to "<name>.tmp<pid>" and renamed, so a crash never leaves half a file under the final
+// name. Read as a stream of chunks: a 256x256x81x81 BTF never has to sit whole in memory.
+
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "roadlux/btf/sampling.hpp"
+
+namespace roadlux::btf {
+
+enum class ValueType { kHalf, kFloat };
+
+struct BtfHeader {
+  int width = 0, height = 0;
+  std::vector<Direction> lights, views;
+  ValueType value_type = ValueType::kHalf;
+  bool tileable = false;
+  std::string sampling_name = "custom";  // "ubo2003", "ubo2014", "regular-…"
+  std::string provenance_json = "{}";    // free JSON object: how the data was made
+  int texels_per_chunk = 256;
+  bool zstd = true;
+  int zstd_level = 3;
+
+  size_t values_per_texel() const { return lights.size() * views.size() * 3; }
+  size_t texel_count() const { return static_cast<size_t>(width) * height; }
+  // Index of (light, view, channel) within a texel's values.
+  size_t index(size_t light, size_t view, int channel) const { return (light * views.size() + view) * 3 + channel; }
+};
+
+struct BtfError {
+  std::string message;  // names the file and what is wrong
+};
+
+// Streaming writer: texels in order, y then x (row-major), values_per_texel() floats each.
+class BtfWriter {
+ public:
+  static std::unique_ptr<BtfWriter> create(const std::string& path, const BtfHeader& header, BtfError* error);
+  ~BtfWriter();  // without finish(): the temporary file is removed, the target is untouched
+  // Rejects non-finite or negative values, and values beyond half range in a half file.
+  bool write_texels(const float* values, size_t texel_count, BtfError* error);
+  bool finish(BtfError* error);  // writes the trailer, closes, renames into place
+  const BtfHeader& header() const { return header_; }
+
+ private:
+  BtfWriter() = default;
+  bool flush_chunk(BtfError* error);
+  std::string path_, tmp_;
+  BtfHeader header_;
+  std::FILE* file_ = nullptr;
+  std::vector<float> pending_;
+  size_t texels_written_ = 0;
+  uint32_t chunks_ = 0;
+  bool finished_ = false;
+};
+
+// Streaming reader.
+class BtfReader {
+ public:
+  static std::unique_ptr<BtfReader> open(const std::string& path, BtfError* error);
+  ~BtfReader();
+  const BtfHeader& header() const { return header_; }
+  size_t chunk_count() const { return chunk_offsets_.size(); }
+  // Reads chunk i into `values` (texel_count * values_per_texel floats); returns its first texel.
+  bool read_chunk(size_t i, std::vector<float>* values, size_t* first_texel, size_t* texel_count, BtfError* error);
+  uint64_t file_bytes() const { return file_bytes_; }
+  uint64_t stored_payload_bytes() const { return payload_bytes_; }
+
+ private:
+  BtfReader() = default;
+  std::string path_;
+  BtfHeader header_;
+  std::FILE* file_ = nullptr;
+  std::vector<uint64_t> chunk_offsets_;
+  uint64_t file_bytes_ = 0, payload_bytes_ = 0;
+};
+
+// Convenience for small BTFs and tests: the whole payload in memory.
+struct Btf {
+  BtfHeader header;
+  std::vector<float> values;  // texel-major
+  float at(size_t texel, size_t light, size_t view, int channel) const {
+    return values[texel * header.values_per_texel() + header.index(light, view, channel)];
+  }
+};
+std::optional<Btf> read_btf(const std::string& path, BtfError* error);
+bool write_btf(const std::string& path, const Btf& btf, BtfError* error);
+
+uint32_t crc32(const void* data, size_t size, uint32_t crc = 0);
+
+}  // namespace roadlux::btf

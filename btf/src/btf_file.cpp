@@ -1,0 +1,400 @@
+#include "roadlux/btf/btf_file.hpp"
+
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+#include <zstd.h>
+
+#include "roadlux/btf/half.hpp"
+
+namespace roadlux::btf {
+namespace {
+
+constexpr char kMagic[8] = {'R', 'L', 'X', 'B', 'T', 'F', '\r', '\n'};
+constexpr uint32_t kVersion = 1;
+constexpr uint32_t kChunkTag = 0x4B4E4843;  // "CHNK"
+constexpr uint32_t kEndTag = 0x444E4554;    // "TEND"
+constexpr uint32_t kMaxHeaderBytes = 64u << 20;
+
+struct ChunkHeader {
+  uint32_t tag;
+  uint32_t codec;  // 0 raw, 1 zstd
+  uint64_t first_texel;
+  uint32_t texel_count;
+  uint32_t stored_bytes;
+  uint32_t raw_bytes;
+  uint32_t crc;  // of the raw (uncompressed) bytes
+};
+static_assert(sizeof(ChunkHeader) == 32);
+
+struct Trailer {
+  uint32_t tag;
+  uint32_t chunk_count;
+  uint64_t texel_count;
+};
+
+template <class T>
+bool put(std::FILE* f, const T& v) {
+  return std::fwrite(&v, sizeof v, 1, f) == 1;
+}
+template <class T>
+bool get(std::FILE* f, T* v) {
+  return std::fread(v, sizeof *v, 1, f) == 1;
+}
+
+const std::array<uint32_t, 256>& crc_table() {
+  static const std::array<uint32_t, 256> t = [] {
+    std::array<uint32_t, 256> a{};
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      a[i] = c;
+    }
+    return a;
+  }();
+  return t;
+}
+
+nlohmann::json header_json(const BtfHeader& h) {
+  nlohmann::json lights = nlohmann::json::array(), views = nlohmann::json::array();
+  for (const auto& d : h.lights) lights.push_back({d.theta_deg, d.phi_deg});
+  for (const auto& d : h.views) views.push_back({d.theta_deg, d.phi_deg});
+  return {{"format", "roadlux-btf"},
+          {"width", h.width},
+          {"height", h.height},
+          {"channels", 3},
+          {"color_space", "linear-rec709"},
+          {"value", "B(x, wi, wo) = Lo(x, wo) / E_perp(wi), sr^-1, per channel"},
+          {"value_type", h.value_type == ValueType::kHalf ? "half" : "float"},
+          {"layout", "texel-major: [y][x][light][view][channel], little-endian"},
+          {"directions", "[theta_deg, phi_deg] in the surface frame (t, b, n), phi from t towards b"},
+          {"sampling", h.sampling_name},
+          {"lights", lights},
+          {"views", views},
+          {"tileable", h.tileable},
+          {"texels_per_chunk", h.texels_per_chunk},
+          {"compression", h.zstd ? "zstd" : "none"},
+          {"provenance", nlohmann::json::parse(h.provenance_json.empty() ? "{}" : h.provenance_json)}};
+}
+
+}  // namespace
+
+uint32_t crc32(const void* data, size_t size, uint32_t crc) {
+  const auto& t = crc_table();
+  crc = ~crc;
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (size_t i = 0; i < size; ++i) crc = t[(crc ^ p[i]) & 0xFF] ^ (crc >> 8);
+  return ~crc;
+}
+
+// ---------------------------------------------------------------------------------------------
+std::unique_ptr<BtfWriter> BtfWriter::create(const std::string& path, const BtfHeader& header, BtfError* error) {
+  if (header.width <= 0 || header.height <= 0 || header.lights.empty() || header.views.empty()) {
+    *error = {path + ": a BTF needs a positive size and at least one light and one view direction"};
+    return nullptr;
+  }
+  std::unique_ptr<BtfWriter> w(new BtfWriter());
+  w->path_ = path;
+  w->tmp_ = fmt::format("{}.tmp{}", path, ::getpid());
+  w->header_ = header;
+  if (w->header_.texels_per_chunk <= 0) w->header_.texels_per_chunk = 256;
+  w->file_ = std::fopen(w->tmp_.c_str(), "wb");
+  if (!w->file_) {
+    *error = {fmt::format("{}: cannot create {}", path, w->tmp_)};
+    return nullptr;
+  }
+  std::string json;
+  try {
+    json = header_json(w->header_).dump();
+  } catch (const nlohmann::json::exception& e) {
+    *error = {fmt::format("{}: provenance is not a JSON object: {}", path, e.what())};
+    return nullptr;
+  }
+  const uint32_t len = static_cast<uint32_t>(json.size());
+  const uint32_t crc = crc32(json.data(), json.size());
+  if (std::fwrite(kMagic, 1, 8, w->file_) != 8 || !put(w->file_, kVersion) || !put(w->file_, len) ||
+      std::fwrite(json.data(), 1, json.size(), w->file_) != json.size() || !put(w->file_, crc)) {
+    *error = {fmt::format("{}: cannot write the header", w->tmp_)};
+    return nullptr;
+  }
+  return w;
+}
+
+BtfWriter::~BtfWriter() {
+  if (file_) std::fclose(file_);
+  if (!finished_) std::remove(tmp_.c_str());
+}
+
+bool BtfWriter::write_texels(const float* values, size_t texel_count, BtfError* error) {
+  const size_t n = header_.values_per_texel();
+  for (size_t i = 0; i < texel_count * n; ++i) {
+    const float v = values[i];
+    if (!std::isfinite(v) || v < 0.0f || (header_.value_type == ValueType::kHalf && v > kHalfMax)) {
+      const size_t texel = texels_written_ + pending_.size() / n + i / n, within = i % n;
+      *error = {fmt::format("{}: texel {} (x {}, y {}), light {}, view {}, channel {}: value {} cannot be stored ({})", path_,
+                            texel, texel % header_.width, texel / header_.width, within / 3 / header_.views.size(),
+                            within / 3 % header_.views.size(), within % 3, v,
+                            !std::isfinite(v) ? "not finite" : v < 0 ? "negative" : "beyond half range; use float values")};
+      return false;
+    }
+  }
+  pending_.insert(pending_.end(), values, values + texel_count * n);
+  while (pending_.size() >= static_cast<size_t>(header_.texels_per_chunk) * n)
+    if (!flush_chunk(error)) return false;
+  return true;
+}
+
+bool BtfWriter::flush_chunk(BtfError* error) {
+  const size_t n = header_.values_per_texel();
+  const size_t texels = std::min(pending_.size() / n, static_cast<size_t>(header_.texels_per_chunk));
+  if (texels == 0) return true;
+  std::vector<unsigned char> raw;
+  if (header_.value_type == ValueType::kHalf) {
+    raw.resize(texels * n * 2);
+    for (size_t i = 0; i < texels * n; ++i) {
+      const uint16_t h = float_to_half(pending_[i]);
+      std::memcpy(&raw[2 * i], &h, 2);
+    }
+  } else {
+    raw.resize(texels * n * 4);
+    std::memcpy(raw.data(), pending_.data(), raw.size());
+  }
+  ChunkHeader ch{kChunkTag, 0, texels_written_, static_cast<uint32_t>(texels), 0, static_cast<uint32_t>(raw.size()),
+                 crc32(raw.data(), raw.size())};
+  std::vector<unsigned char> stored;
+  const unsigned char* out = raw.data();
+  size_t out_size = raw.size();
+  if (header_.zstd) {
+    stored.resize(ZSTD_compressBound(raw.size()));
+    const size_t z = ZSTD_compress(stored.data(), stored.size(), raw.data(), raw.size(), header_.zstd_level);
+    if (ZSTD_isError(z)) {
+      *error = {fmt::format("{}: zstd: {}", path_, ZSTD_getErrorName(z))};
+      return false;
+    }
+    if (z < raw.size()) {
+      ch.codec = 1;
+      out = stored.data();
+      out_size = z;
+    }
+  }
+  ch.stored_bytes = static_cast<uint32_t>(out_size);
+  if (!put(file_, ch) || std::fwrite(out, 1, out_size, file_) != out_size) {
+    *error = {fmt::format("{}: write failed (disk full?)", tmp_)};
+    return false;
+  }
+  pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(texels * n));
+  texels_written_ += texels;
+  ++chunks_;
+  return true;
+}
+
+bool BtfWriter::finish(BtfError* error) {
+  while (!pending_.empty())
+    if (!flush_chunk(error)) return false;
+  if (texels_written_ != header_.texel_count()) {
+    *error = {fmt::format("{}: {} texels written, the header promises {}", path_, texels_written_, header_.texel_count())};
+    return false;
+  }
+  const Trailer t{kEndTag, chunks_, texels_written_};
+  if (!put(file_, t) || std::fflush(file_) != 0 || ::fsync(fileno(file_)) != 0 || std::fclose(file_) != 0) {
+    file_ = nullptr;
+    *error = {fmt::format("{}: cannot finish writing", tmp_)};
+    return false;
+  }
+  file_ = nullptr;
+  std::error_code ec;
+  std::filesystem::rename(tmp_, path_, ec);
+  if (ec) {
+    *error = {fmt::format("cannot rename {} to {}: {}", tmp_, path_, ec.message())};
+    return false;
+  }
+  finished_ = true;
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------------
+std::unique_ptr<BtfReader> BtfReader::open(const std::string& path, BtfError* error) {
+  std::unique_ptr<BtfReader> r(new BtfReader());
+  r->path_ = path;
+  r->file_ = std::fopen(path.c_str(), "rb");
+  if (!r->file_) {
+    *error = {path + ": cannot open"};
+    return nullptr;
+  }
+  std::error_code ec;
+  r->file_bytes_ = std::filesystem::file_size(path, ec);
+  char magic[8];
+  uint32_t version = 0, len = 0;
+  if (std::fread(magic, 1, 8, r->file_) != 8 || std::memcmp(magic, kMagic, 8) != 0) {
+    *error = {path + ": not a roadlux .btf file (bad magic)"};
+    return nullptr;
+  }
+  if (!get(r->file_, &version) || version != kVersion) {
+    *error = {fmt::format("{}: format version {}; this roadlux reads version {}", path, version, kVersion)};
+    return nullptr;
+  }
+  if (!get(r->file_, &len) || len > kMaxHeaderBytes || len + 24ull > r->file_bytes_) {
+    *error = {fmt::format("{}: truncated or corrupted header (length {})", path, len)};
+    return nullptr;
+  }
+  std::string json(len, '\0');
+  uint32_t crc = 0;
+  if (std::fread(json.data(), 1, len, r->file_) != len || !get(r->file_, &crc)) {
+    *error = {path + ": truncated header"};
+    return nullptr;
+  }
+  if (crc32(json.data(), json.size()) != crc) {
+    *error = {path + ": the header fails its checksum: the file is corrupted"};
+    return nullptr;
+  }
+  try {
+    const auto j = nlohmann::json::parse(json);
+    BtfHeader& h = r->header_;
+    h.width = j.at("width");
+    h.height = j.at("height");
+    h.value_type = j.at("value_type") == "half" ? ValueType::kHalf : ValueType::kFloat;
+    h.tileable = j.value("tileable", false);
+    h.sampling_name = j.value("sampling", "custom");
+    h.texels_per_chunk = j.value("texels_per_chunk", 256);
+    h.zstd = j.value("compression", "none") == "zstd";
+    h.provenance_json = j.value("provenance", nlohmann::json::object()).dump();
+    for (const auto& d : j.at("lights")) h.lights.push_back({d.at(0), d.at(1)});
+    for (const auto& d : j.at("views")) h.views.push_back({d.at(0), d.at(1)});
+    if (h.width <= 0 || h.height <= 0 || h.width > 65536 || h.height > 65536 || h.lights.empty() || h.views.empty())
+      throw std::runtime_error("impossible dimensions");
+  } catch (const std::exception& e) {
+    *error = {fmt::format("{}: bad header: {}", path, e.what())};
+    return nullptr;
+  }
+  // Index the chunks, checking that they tile the texels in order and fit in the file.
+  uint64_t next_texel = 0;
+  for (;;) {
+    const long pos = std::ftell(r->file_);
+    uint32_t tag = 0;
+    if (!get(r->file_, &tag)) {
+      *error = {fmt::format("{}: truncated after {} of {} texels (no end marker)", path, next_texel, r->header_.texel_count())};
+      return nullptr;
+    }
+    if (tag == kEndTag) {
+      uint32_t chunks = 0;
+      uint64_t texels = 0;
+      if (!get(r->file_, &chunks) || !get(r->file_, &texels) || chunks != r->chunk_offsets_.size() ||
+          texels != next_texel || texels != r->header_.texel_count()) {
+        *error = {fmt::format("{}: the end marker does not match the chunks ({} texels of {})", path, next_texel,
+                              r->header_.texel_count())};
+        return nullptr;
+      }
+      break;
+    }
+    std::fseek(r->file_, pos, SEEK_SET);
+    ChunkHeader ch{};
+    if (!get(r->file_, &ch) || ch.tag != kChunkTag) {
+      *error = {fmt::format("{}: chunk {} at byte {} is damaged (bad chunk header)", path, r->chunk_offsets_.size(), pos)};
+      return nullptr;
+    }
+    const uint64_t expect_raw = static_cast<uint64_t>(ch.texel_count) * r->header_.values_per_texel() *
+                                (r->header_.value_type == ValueType::kHalf ? 2 : 4);
+    if (ch.first_texel != next_texel || ch.texel_count == 0 || ch.raw_bytes != expect_raw ||
+        static_cast<uint64_t>(pos) + sizeof ch + ch.stored_bytes > r->file_bytes_) {
+      *error = {fmt::format("{}: chunk {} (texels from {}) is {}", path, r->chunk_offsets_.size(), ch.first_texel,
+                            static_cast<uint64_t>(pos) + sizeof ch + ch.stored_bytes > r->file_bytes_
+                                ? "cut short: the file is truncated"
+                                : "inconsistent with the header")};
+      return nullptr;
+    }
+    r->chunk_offsets_.push_back(static_cast<uint64_t>(pos));
+    r->payload_bytes_ += ch.stored_bytes;
+    next_texel += ch.texel_count;
+    std::fseek(r->file_, static_cast<long>(ch.stored_bytes), SEEK_CUR);
+  }
+  return r;
+}
+
+BtfReader::~BtfReader() {
+  if (file_) std::fclose(file_);
+}
+
+bool BtfReader::read_chunk(size_t i, std::vector<float>* values, size_t* first_texel, size_t* texel_count, BtfError* error) {
+  if (i >= chunk_offsets_.size()) {
+    *error = {fmt::format("{}: no chunk {}", path_, i)};
+    return false;
+  }
+  std::fseek(file_, static_cast<long>(chunk_offsets_[i]), SEEK_SET);
+  ChunkHeader ch{};
+  std::vector<unsigned char> stored;
+  if (!get(file_, &ch)) {
+    *error = {fmt::format("{}: cannot read chunk {}", path_, i)};
+    return false;
+  }
+  stored.resize(ch.stored_bytes);
+  if (std::fread(stored.data(), 1, stored.size(), file_) != stored.size()) {
+    *error = {fmt::format("{}: chunk {} is cut short", path_, i)};
+    return false;
+  }
+  std::vector<unsigned char> raw;
+  if (ch.codec == 1) {
+    raw.resize(ch.raw_bytes);
+    const size_t z = ZSTD_decompress(raw.data(), raw.size(), stored.data(), stored.size());
+    if (ZSTD_isError(z) || z != raw.size()) {
+      *error = {fmt::format("{}: chunk {} (texels {}..{}) does not decompress: the file is corrupted", path_, i,
+                            ch.first_texel, ch.first_texel + ch.texel_count - 1)};
+      return false;
+    }
+  } else if (ch.codec == 0 && ch.stored_bytes == ch.raw_bytes) {
+    raw = std::move(stored);
+  } else {
+    *error = {fmt::format("{}: chunk {} has an unknown codec {}", path_, i, ch.codec)};
+    return false;
+  }
+  if (crc32(raw.data(), raw.size()) != ch.crc) {
+    *error = {fmt::format("{}: chunk {} (texels {}..{}) fails its checksum: the file is corrupted", path_, i,
+                          ch.first_texel, ch.first_texel + ch.texel_count - 1)};
+    return false;
+  }
+  const size_t n = static_cast<size_t>(ch.texel_count) * header_.values_per_texel();
+  values->resize(n);
+  if (header_.value_type == ValueType::kHalf) {
+    for (size_t k = 0; k < n; ++k) {
+      uint16_t h;
+      std::memcpy(&h, &raw[2 * k], 2);
+      (*values)[k] = half_to_float(h);
+    }
+  } else {
+    std::memcpy(values->data(), raw.data(), n * 4);
+  }
+  for (size_t k = 0; k < n; ++k)
+    if (!std::isfinite((*values)[k])) {
+      *error = {fmt::format("{}: chunk {} holds a non-finite value (texel {})", path_, i, ch.first_texel + k / header_.values_per_texel())};
+      return false;
+    }
+  *first_texel = ch.first_texel;
+  *texel_count = ch.texel_count;
+  return true;
+}
+
+std::optional<Btf> read_btf(const std::string& path, BtfError* error) {
+  auto r = BtfReader::open(path, error);
+  if (!r) return std::nullopt;
+  Btf b;
+  b.header = r->header();
+  b.values.reserve(b.header.texel_count() * b.header.values_per_texel());
+  std::vector<float> chunk;
+  for (size_t i = 0; i < r->chunk_count(); ++i) {
+    size_t first = 0, count = 0;
+    if (!r->read_chunk(i, &chunk, &first, &count, error)) return std::nullopt;
+    b.values.insert(b.values.end(), chunk.begin(), chunk.end());
+  }
+  return b;
+}
+
+bool write_btf(const std::string& path, const Btf& btf, BtfError* error) {
+  auto w = BtfWriter::create(path, btf.header, error);
+  return w && w->write_texels(btf.values.data(), btf.header.texel_count(), error) && w->finish(error);
+}
+
+}  // namespace roadlux::btf

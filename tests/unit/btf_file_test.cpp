@@ -1,0 +1,130 @@
+// The .btf file: round trips, streaming, and every way a file can be broken.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+#include "roadlux/btf/btf_file.hpp"
+#include "roadlux/btf/half.hpp"
+
+using namespace roadlux::btf;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path tmp(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("roadlux-btf-" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d / name;
+}
+
+Btf sample(ValueType type, bool zstd) {
+  Btf b;
+  b.header.width = 7;
+  b.header.height = 5;
+  b.header.lights = regular_directions(3, 4, 60);
+  b.header.views = regular_directions(2, 3, 45);
+  b.header.value_type = type;
+  b.header.zstd = zstd;
+  b.header.texels_per_chunk = 4;  // several chunks, the last one partial
+  b.header.provenance_json = R"({"test": true})";
+  b.values.resize(b.header.texel_count() * b.header.values_per_texel());
+  for (size_t i = 0; i < b.values.size(); ++i) b.values[i] = static_cast<float>(0.001 * (i % 997) + (i % 3) * 0.25);
+  return b;
+}
+
+void corrupt(const fs::path& p, long offset_from_end, char value) {
+  std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
+  f.seekp(static_cast<std::streamoff>(fs::file_size(p)) - offset_from_end);
+  f.put(value);
+}
+}  // namespace
+
+TEST(HalfTest, EveryFiniteHalfRoundTripsAndRoundingIsToNearestEven) {
+  for (uint32_t h = 0; h < 0x10000; ++h) {
+    const float f = half_to_float(static_cast<uint16_t>(h));
+    if (!std::isfinite(f)) continue;
+    EXPECT_EQ(float_to_half(f), h == 0x8000 ? 0x8000 : h) << h;
+  }
+  EXPECT_EQ(half_to_float(float_to_half(1.0f + 1.0f / 4096)), 1.0f);  // halfway between 1 and 1+2^-10: even
+  EXPECT_EQ(half_to_float(float_to_half(65504.0f)), 65504.0f);
+  EXPECT_TRUE(std::isinf(half_to_float(float_to_half(70000.0f))));
+  EXPECT_EQ(half_to_float(float_to_half(1e-8f)), 0.0f);
+}
+
+TEST(BtfFileTest, RoundTripsHalfAndFloatWithAndWithoutZstd) {
+  for (auto type : {ValueType::kHalf, ValueType::kFloat})
+    for (bool z : {false, true}) {
+      const Btf in = sample(type, z);
+      const fs::path p = tmp("rt.btf");
+      BtfError e;
+      ASSERT_TRUE(write_btf(p.string(), in, &e)) << e.message;
+      auto out = read_btf(p.string(), &e);
+      ASSERT_TRUE(out) << e.message;
+      EXPECT_EQ(out->header.width, 7);
+      EXPECT_EQ(out->header.lights.size(), in.header.lights.size());
+      EXPECT_EQ(out->header.views[2].phi_deg, in.header.views[2].phi_deg);
+      EXPECT_EQ(out->header.provenance_json, R"({"test":true})");
+      ASSERT_EQ(out->values.size(), in.values.size());
+      for (size_t i = 0; i < in.values.size(); ++i) {
+        // Half keeps 11 significant bits: relative error at most 2^-11.
+        const float tol = type == ValueType::kHalf ? std::abs(in.values[i]) * (1.0f / 2048) + 1e-7f : 0.0f;
+        ASSERT_NEAR(out->values[i], in.values[i], tol) << i;
+      }
+      auto r = BtfReader::open(p.string(), &e);
+      ASSERT_TRUE(r);
+      EXPECT_EQ(r->chunk_count(), 9u);  // 35 texels in chunks of 4
+    }
+}
+
+TEST(BtfFileTest, BrokenFilesAreNamedAndExplained) {
+  const Btf in = sample(ValueType::kHalf, true);
+  const fs::path p = tmp("broken.btf");
+  BtfError e;
+  ASSERT_TRUE(write_btf(p.string(), in, &e));
+  const auto size = fs::file_size(p);
+  // Truncated.
+  fs::resize_file(p, size - 40);
+  EXPECT_FALSE(read_btf(p.string(), &e));
+  EXPECT_NE(e.message.find(p.string()), std::string::npos);
+  EXPECT_NE(e.message.find("truncated"), std::string::npos) << e.message;
+  // A flipped byte inside a chunk's payload.
+  ASSERT_TRUE(write_btf(p.string(), sample(ValueType::kHalf, false), &e));
+  corrupt(p, 60, 0x5A);
+  auto r = read_btf(p.string(), &e);
+  EXPECT_FALSE(r);
+  EXPECT_NE(e.message.find("checksum"), std::string::npos) << e.message;
+  // Wrong version.
+  ASSERT_TRUE(write_btf(p.string(), in, &e));
+  {
+    std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(8);
+    const uint32_t v = 7;
+    f.write(reinterpret_cast<const char*>(&v), 4);
+  }
+  EXPECT_FALSE(read_btf(p.string(), &e));
+  EXPECT_NE(e.message.find("format version 7"), std::string::npos) << e.message;
+  // Not a BTF at all.
+  std::ofstream(p) << "hello";
+  EXPECT_FALSE(read_btf(p.string(), &e));
+  EXPECT_NE(e.message.find("not a roadlux .btf"), std::string::npos);
+}
+
+TEST(BtfFileTest, NonFiniteNegativeAndOutOfRangeValuesNeverEnterAFile) {
+  const fs::path p = tmp("nan.btf");
+  fs::remove(p);
+  for (float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(), -1.0f, 1e6f}) {
+    Btf b = sample(ValueType::kHalf, true);
+    b.values[b.header.values_per_texel() * 9 + 5] = bad;  // texel 9 = (x 2, y 1)
+    BtfError e;
+    EXPECT_FALSE(write_btf(p.string(), b, &e));
+    EXPECT_NE(e.message.find("texel 9 (x 2, y 1)"), std::string::npos) << e.message;
+    EXPECT_FALSE(fs::exists(p)) << "a failed write must not leave the target";
+  }
+  // Nothing left behind under a temporary name either.
+  for (const auto& f : fs::directory_iterator(p.parent_path()))
+    EXPECT_EQ(f.path().filename().string().find("nan.btf.tmp"), std::string::npos) << f.path();
+}
