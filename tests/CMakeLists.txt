@@ -34,11 +34,13 @@ target_link_libraries(roadlux_gl_tests PRIVATE roadlux::visual_server PkgConfig:
   roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_gl_tests TEST_PREFIX "gl." PROPERTIES LABELS gl TIMEOUT 120)
 
-add_executable(roadlux_integration_tests integration/server_integration_test.cpp integration/lamp_cli_integration_test.cpp)
+add_executable(roadlux_integration_tests integration/server_integration_test.cpp integration/lamp_cli_integration_test.cpp
+  integration/btf_cli_integration_test.cpp)
 target_compile_definitions(roadlux_integration_tests PRIVATE ROADLUX_EXE="$<TARGET_FILE:roadlux>"
   ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps")
 target_link_libraries(roadlux_integration_tests PRIVATE roadlux_test_support roadlux::protocol
-  roadlux::visual_server roadlux::headlamps nlohmann_json::nlohmann_json fmt::fmt GTest::gtest_main roadlux::warnings
+  roadlux::visual_server roadlux::headlamps roadlux::btf PkgConfig::OIIO nlohmann_json::nlohmann_json fmt::fmt GTest::gtest_main
+  roadlux::warnings
   roadlux::sanitizers)
 add_dependencies(roadlux_integration_tests roadlux)
 gtest_discover_tests(roadlux_integration_tests TEST_PREFIX "integration." PROPERTIES LABELS integration TIMEOUT 180)

@@ -271,10 +271,10 @@ Mesostructure pavement(Params& p, int n, uint64_t seed) {
   const double tile = p.number("tile_size_m", 0.2, 0.01, 10.0);
   Mesostructure m = blank("pavement-puddles", n, tile);
   const int per_side = static_cast<int>(p.number("stones_per_side", 2, 1, 16));
-  const double joint = p.number("joint_width_m", 0.006, 0.0, 1.0) / tile;
+  const double joint = p.number("joint_width_m", 0.012, 0.0, 1.0) / tile;
   const double depth = p.number("joint_depth_m", 0.006, 0.0, 1.0) / tile;
   const double bevel = p.number("bevel_m", 0.004, 0.0, 1.0) / tile;
-  const double water = p.number("water_depth_m", 0.004, 0.0, 1.0) / tile;
+  const double water = p.number("water_depth_m", 0.005, 0.0, 1.0) / tile;
   const double a_stone = p.number("stone_albedo", 0.28, 0.0, 1.0);
   const double a_var = p.number("stone_albedo_variation", 0.06, 0.0, 0.5);
   const glm::vec3 joint_albedo = p.colour("joint_albedo", glm::vec3(0.12f, 0.11f, 0.09f));

@@ -1,0 +1,119 @@
+// `roadlux btf ...` as a user runs it: the contract commands.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+
+#include <nlohmann/json.hpp>
+
+#include "../support/process.hpp"
+#include "roadlux/btf/btf_file.hpp"
+
+#include <fmt/format.h>
+
+#include <OpenImageIO/imagebuf.h>
+
+namespace fs = std::filesystem;
+using roadlux::testing::run_command;
+using namespace std::chrono_literals;
+
+namespace {
+const std::string kRoadlux = ROADLUX_EXE;
+fs::path dir_for(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / ("roadlux-btfcli-" + name + "-" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+roadlux::testing::CommandResult btf(std::vector<std::string> args) {
+  args.insert(args.begin(), {kRoadlux, "btf"});
+  return run_command(args, 300s);
+}
+}  // namespace
+
+TEST(BtfCliTest, SynthInfoSliceContract) {
+  const fs::path d = dir_for("contract");
+  const std::string out = (d / "wet.btf").string();
+  auto s = btf({"synth", "--material", "asphalt-wet", "--size", "16", "--sampling", "ubo2003", "--spp", "2", "--bounces", "1",
+                "--seed", "3", "-o", out, "--quiet"});
+  ASSERT_EQ(s.exit_code, 0) << s.output;
+  auto info = btf({"info", out, "--json"});
+  ASSERT_EQ(info.exit_code, 0) << info.output;
+  const auto j = nlohmann::json::parse(info.output);
+  EXPECT_EQ(j.at("width"), 16);
+  EXPECT_EQ(j.at("height"), 16);
+  EXPECT_EQ(j.at("num_lights"), 81);
+  EXPECT_EQ(j.at("num_views"), 81);
+  EXPECT_EQ(j.at("nonfinite"), 0);
+  EXPECT_GE(j.at("min").get<double>(), 0.0);
+  EXPECT_GT(j.at("max").get<double>(), 1.0);  // the wet mirror peak
+  ASSERT_EQ(j.at("lights").size(), 81u);
+  EXPECT_EQ(j.at("lights")[80], (nlohmann::json{75.0, 345.0}));
+  EXPECT_EQ(j.at("views")[0], (nlohmann::json{0.0, 0.0}));
+  // slice .exr keeps the stored values.
+  const std::string exr = (d / "s.exr").string();
+  auto sl = btf({"slice", out, "--light", "37", "--view", "47", "-o", exr});
+  ASSERT_EQ(sl.exit_code, 0) << sl.output;
+  roadlux::btf::BtfError e;
+  auto b = roadlux::btf::read_btf(out, &e);
+  ASSERT_TRUE(b) << e.message;
+  OIIO::ImageBuf img(exr);
+  ASSERT_TRUE(img.read(0, 0, true, OIIO::TypeDesc::FLOAT));
+  for (int y = 0; y < 16; y += 5)
+    for (int x = 0; x < 16; x += 3) {
+      float px[3];
+      img.getpixel(x, y, px, 3);
+      const size_t texel = static_cast<size_t>(15 - y) * 16 + x;  // image rows run down
+      EXPECT_EQ(px[0], b->at(texel, 37, 47, 0));
+    }
+  // Same seed, same bytes.
+  const std::string again = (d / "wet2.btf").string();
+  ASSERT_EQ(btf({"synth", "--material", "asphalt-wet", "--size", "16", "--sampling", "ubo2003", "--spp", "2", "--bounces", "1",
+                 "--seed", "3", "-o", again, "--quiet"}).exit_code, 0);
+  auto b2 = roadlux::btf::read_btf(again, &e);
+  ASSERT_TRUE(b2);
+  EXPECT_EQ(b2->values, b->values);
+  EXPECT_EQ(btf({"sheet", out, "-o", (d / "sheet.png").string()}).exit_code, 0);
+}
+
+TEST(BtfCliTest, HeightfieldFromA16BitPng) {
+  const fs::path d = dir_for("hf");
+  // A 16-bit ramp in x: heights 0 .. 1 mm over a 5 cm tile.
+  const int n = 32;
+  std::vector<uint16_t> px(n * n);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) px[y * n + x] = static_cast<uint16_t>(65535.0 * x / (n - 1));
+  OIIO::ImageBuf hb(OIIO::ImageSpec(n, n, 1, OIIO::TypeDesc::UINT16), px.data());
+  ASSERT_TRUE(hb.write((d / "h.png").string()));
+  const std::string out = (d / "hf.btf").string();
+  auto s = btf({"synth", "--heightfield", (d / "h.png").string(), "--height-scale", "0.001", "--albedo", "0.4", "--size", "8",
+                "--sampling", "ubo2003", "--spp", "1", "-o", out, "--quiet"});
+  ASSERT_EQ(s.exit_code, 0) << s.output;
+  roadlux::btf::BtfError e;
+  auto b = roadlux::btf::read_btf(out, &e);
+  ASSERT_TRUE(b) << e.message;
+  // Overhead light and view on a 1.1 deg slope (apart from the drop at the wrap): rho/pi
+  // cos(slope), within 1 %.
+  double mean = 0;
+  for (size_t t = 0; t < 64; ++t) mean += b->at(t, 0, 0, 1);
+  mean /= 64;
+  EXPECT_NEAR(mean, 0.4 / std::numbers::pi, 0.01 * 0.4 / std::numbers::pi);
+}
+
+TEST(BtfCliTest, BadInputGivesClearErrors) {
+  const fs::path d = dir_for("bad");
+  std::ofstream(d / "mat.json") << R"({"material": "asphalt-dry", "stone_cover": 3})";
+  auto m = btf({"synth", "--material-file", (d / "mat.json").string(), "--size", "4", "-o", (d / "x.btf").string()});
+  EXPECT_NE(m.exit_code, 0);
+  EXPECT_NE(m.output.find("mat.json: stone_cover: expected a number in [0, 0.9], got 3"), std::string::npos) << m.output;
+  EXPECT_FALSE(fs::exists(d / "x.btf"));
+  std::ofstream(d / "junk.btf") << "not a btf";
+  auto i = btf({"info", (d / "junk.btf").string()});
+  EXPECT_NE(i.exit_code, 0);
+  EXPECT_NE(i.output.find("junk.btf: not a roadlux .btf file"), std::string::npos) << i.output;
+  auto nomat = btf({"synth", "--size", "4", "-o", (d / "y.btf").string()});
+  EXPECT_NE(nomat.exit_code, 0);
+  EXPECT_NE(nomat.output.find("--material"), std::string::npos) << nomat.output;
+}
