@@ -405,7 +405,7 @@ bool synthesize(const Mesostructure& m, const SynthOptions& o, const TexelSink& 
   return true;
 }
 
-double embree_baseline_rays_per_second(const Mesostructure& m, uint64_t rays, uint64_t seed) {
+double embree_baseline_rays_per_second(const Mesostructure& m, uint64_t rays, uint64_t seed, bool occlusion) {
   const Scene scene(m);
   const double z_top = m.max_height() + 1e-3;
   std::atomic<uint64_t> hits{0};
@@ -420,8 +420,15 @@ double embree_baseline_rays_per_second(const Mesostructure& m, uint64_t rays, ui
       const double r = std::sqrt(u1), phi = 2 * kPi * u2;
       const glm::dvec3 wo(r * std::cos(phi), r * std::sin(phi), std::max(std::sqrt(1 - u1), 0.26));
       const glm::dvec3 w = glm::normalize(wo);
-      const glm::dvec3 o = glm::dvec3(rng.uniform(), rng.uniform(), 0) + w * (z_top / w.z);
-      local += scene.intersect(o, -w).found;
+      if (occlusion) {
+        // From a point just above the heightfield's sample under (x, y), towards the sky.
+        const double x = rng.uniform(), y = rng.uniform();
+        const int i = static_cast<int>(x * m.n), j = static_cast<int>(y * m.n);
+        local += scene.occluded(glm::dvec3(x, y, m.h(i, j) + 1e-4), w);
+      } else {
+        const glm::dvec3 o = glm::dvec3(rng.uniform(), rng.uniform(), 0) + w * (z_top / w.z);
+        local += scene.intersect(o, -w).found;
+      }
     }
     hits += local;
   });

@@ -4,7 +4,13 @@
 //   frame    frame time of the baseline renderer (and what leaving fog out saves)
 
 #include <algorithm>
+#include <array>
 #include <charconv>
+#include <cstring>
+#include <filesystem>
+#include <thread>
+
+#include <unistd.h>
 #include <chrono>
 #include <cmath>
 #include <numeric>
@@ -14,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_util.hpp"
+#include "roadlux/btf/synth.hpp"
 #include "roadlux/headlamps/assessment.hpp"
 #include "roadlux/headlamps/generate.hpp"
 #include "roadlux/headlamps/photometry_io.hpp"
@@ -264,6 +271,74 @@ int bench_lamp(bool json) {
   return sink == -1.0 ? 1 : 0;
 }
 
+// One `roadlux btf synth` in a child process, so that its peak memory is its own.
+struct SynthRun {
+  int size, spp, bounces;
+  double seconds = 0, mrays = 0, peak_mb = 0;
+  bool ok = false;
+};
+
+SynthRun synth_child(const std::string& material, int size, int spp, int bounces, const std::string& dir) {
+  SynthRun r{size, spp, bounces};
+  const std::string out = fmt::format("{}/bench-{}-{}-{}.btf", dir, size, spp, bounces);
+  const std::string cmd = fmt::format("/proc/{}/exe btf synth --material {} --size {} --sampling ubo2003 --spp {} --bounces {} "
+                                      "--quiet -o {} 2>&1", ::getpid(), material, size, spp, bounces, out);
+  std::FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char line[1024];
+  while (std::fgets(line, sizeof line, p)) {
+    const char* s = std::strstr(line, "views, ");
+    if (s && std::sscanf(s, "views, %lf s, %lf Mrays/s", &r.seconds, &r.mrays) == 2) {
+      const char* m = std::strstr(line, "peak memory ");
+      if (m && std::sscanf(m, "peak memory %lf MB", &r.peak_mb) == 1) r.ok = true;
+    }
+  }
+  ::pclose(p);
+  std::remove(out.c_str());
+  return r;
+}
+
+int bench_btf(bool full, bool json) {
+  namespace rb = roadlux::btf;
+  rb::MaterialError me;
+  auto m = rb::make_material("asphalt-dry", nlohmann::json::object(), 128, 1, "bench", &me);
+  if (!m) return 4;
+  const double embree = rb::embree_baseline_rays_per_second(*m, 4'000'000);
+  const double embree_shadow = rb::embree_baseline_rays_per_second(*m, 4'000'000, 1, true);
+  const std::string dir = std::filesystem::temp_directory_path().string();
+  std::vector<SynthRun> runs;
+  std::vector<std::array<int, 3>> plan = {{32, 1, 0}, {64, 1, 0}, {128, 1, 0}, {64, 2, 0}, {64, 4, 0}, {64, 1, 1}, {64, 1, 2}};
+  if (full) plan.push_back({256, 1, 0});
+  for (const auto& [size, spp, bounces] : plan) {
+    fmt::print(stderr, "bench btf: synth asphalt-dry size {} spp {} bounces {} ...\n", size, spp, bounces);
+    runs.push_back(synth_child("asphalt-dry", size, spp, bounces, dir));
+    if (!runs.back().ok) {
+      fmt::print(stderr, "roadlux bench btf: the synth run failed\n");
+      return 4;
+    }
+  }
+  if (json) {
+    nlohmann::json j = {{"embree_closest_hit_mrays_per_s", embree / 1e6}, {"embree_occlusion_mrays_per_s", embree_shadow / 1e6},
+                        {"runs", nlohmann::json::array()}};
+    for (const auto& r : runs)
+      j["runs"].push_back({{"size", r.size}, {"spp", r.spp}, {"bounces", r.bounces}, {"seconds", r.seconds},
+                           {"mrays_per_s", r.mrays}, {"peak_mb", r.peak_mb}});
+    fmt::print("{}\n", j.dump());
+    return 0;
+  }
+  fmt::print("btf synth, asphalt-dry, UBO2003 (81 x 81), {} threads:\n", std::thread::hardware_concurrency());
+  fmt::print("  Embree alone on the same scene: closest-hit {:.2f} Mrays/s, occlusion {:.2f} Mrays/s\n", embree / 1e6,
+             embree_shadow / 1e6);
+  fmt::print("  (synth's rays are mostly occlusion rays: 81 shadow rays for each primary hit)\n");
+  const double mix = embree_shadow;  // the relevant baseline
+  fmt::print("  {:>5} {:>4} {:>8} {:>10} {:>10} {:>18} {:>10}\n", "size", "spp", "bounces", "seconds", "Mrays/s",
+             "of Embree occl.", "peak MB");
+  for (const auto& r : runs)
+    fmt::print("  {:>5} {:>4} {:>8} {:>10.2f} {:>10.2f} {:>17.0f}% {:>10.0f}\n", r.size, r.spp, r.bounces, r.seconds, r.mrays,
+               100.0 * r.mrays * 1e6 / mix, r.peak_mb);
+  return 0;
+}
+
 }  // namespace
 
 void add_bench_command(CLI::App& app) {
@@ -303,7 +378,13 @@ void add_bench_command(CLI::App& app) {
   lampb->callback([json] {
     if (int rc = bench_lamp(*json)) throw CLI::RuntimeError(rc);
   });
-  for (auto* sub : {codec, lat, fr, lampb}) sub->fallthrough();  // `bench frame --json` as well as `bench --json frame`
+  auto full = std::make_shared<bool>(false);
+  auto* btfb = cmd->add_subcommand("btf", "BTF synthesis: rays/s against Embree alone; time and memory against size, spp, bounces");
+  btfb->add_flag("--full", *full, "Also the 256 x 256 UBO2003 run (about a minute)");
+  btfb->callback([full, json] {
+    if (int rc = bench_btf(*full, *json)) throw CLI::RuntimeError(rc);
+  });
+  for (auto* sub : {codec, lat, fr, lampb, btfb}) sub->fallthrough();  // `bench frame --json` as well as `bench --json frame`
   fr->callback([fsize, frames, json] {
     int w = 0, h = 0;
     parse_size(*fsize, &w, &h);

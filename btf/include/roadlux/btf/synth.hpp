@@ -40,7 +40,9 @@ bool synthesize(const Mesostructure& m, const SynthOptions& options, const Texel
 
 // Embree's own throughput on the same scene, for comparison: `rays` random closest-hit
 // queries from above the tile (rtcIntersect1, both cores), rays per second.
-double embree_baseline_rays_per_second(const Mesostructure& m, uint64_t rays, uint64_t seed = 1);
+// With occlusion = true: any-hit (shadow) queries towards random upper-hemisphere directions
+// from points on the surface, the kind most of synth's rays are.
+double embree_baseline_rays_per_second(const Mesostructure& m, uint64_t rays, uint64_t seed = 1, bool occlusion = false);
 
 // Unpolarised Fresnel reflectance of a dielectric interface, cos_i measured on the incident side,
 // eta = n_transmitted / n_incident. 1 beyond the critical angle.
