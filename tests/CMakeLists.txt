@@ -20,12 +20,13 @@ add_executable(roadlux_unit_tests
   unit/lamp_assessment_test.cpp
   unit/btf_file_test.cpp
   unit/btf_synth_test.cpp
-  unit/btf_import_test.cpp)
+  unit/btf_import_test.cpp
+  unit/btf_compress_test.cpp)
 target_compile_definitions(roadlux_unit_tests PRIVATE ROADLUX_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenarios/scenes"
   ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps"
   ROADLUX_HEADLAMPS_DATA="${PROJECT_SOURCE_DIR}/headlamps/data")
 target_link_libraries(roadlux_unit_tests PRIVATE roadlux::protocol roadlux::visual_server roadlux::btf
-  roadlux::headlamps roadlux::scenarios fmt::fmt PkgConfig::OIIO GTest::gtest_main roadlux::warnings roadlux::sanitizers)
+  roadlux::headlamps roadlux::scenarios fmt::fmt PkgConfig::OIIO Eigen3::Eigen TBB::tbb GTest::gtest_main roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS unit TIMEOUT 60)
 
 add_executable(roadlux_gl_tests gl/renderer_gltest.cpp)

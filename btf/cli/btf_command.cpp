@@ -332,6 +332,7 @@ void add_btf_command(CLI::App& app) {
   }
 
   add_import_commands(*btf);
+  add_compress_commands(*btf);
 }
 
 }  // namespace roadlux::btf

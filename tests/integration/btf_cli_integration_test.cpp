@@ -117,3 +117,49 @@ TEST(BtfCliTest, BadInputGivesClearErrors) {
   EXPECT_NE(nomat.exit_code, 0);
   EXPECT_NE(nomat.output.find("--material"), std::string::npos) << nomat.output;
 }
+
+TEST(BtfCliTest, CompressEvalDecodeSweepContract) {
+  const fs::path d = dir_for("compress");
+  const std::string in = (d / "dry.btf").string();
+  ASSERT_EQ(btf({"synth", "--material", "asphalt-dry", "--size", "12", "--sampling", "ubo2003", "--spp", "1", "-o", in, "--quiet"}).exit_code, 0);
+  const std::string cmf = (d / "a.btfc").string(), pca = (d / "b.btfc").string(), lpca = (d / "c.btfc").string();
+  auto r1 = btf({"compress", in, "--method", "cmf", "--clusters", "32", "-o", cmf, "--quiet"});
+  ASSERT_EQ(r1.exit_code, 0) << r1.output;
+  auto r2 = btf({"compress", in, "--method", "pca", "--components", "4", "-o", pca, "--quiet"});
+  ASSERT_EQ(r2.exit_code, 0) << r2.output;
+  auto r3 = btf({"compress", in, "--method", "lpca", "--clusters", "4", "--components", "2", "-o", lpca, "--quiet"});
+  ASSERT_EQ(r3.exit_code, 0) << r3.output;
+  auto ev = btf({"eval", in, cmf, pca, lpca, "--report", (d / "report").string()});
+  ASSERT_EQ(ev.exit_code, 0) << ev.output;
+  const auto j = nlohmann::json::parse(roadlux::testing::read_text_file((d / "report" / "report.json").string()));
+  ASSERT_EQ(j.at("results").size(), 3u);
+  for (const auto& r : j.at("results")) {
+    for (const char* key : {"method", "bytes", "ratio_8bit", "rmse", "psnr_db", "compress_seconds", "decode_ns_per_sample"})
+      EXPECT_TRUE(r.contains(key)) << key;
+    EXPECT_GT(r.at("ratio_8bit").get<double>(), 1.0);
+    EXPECT_GT(r.at("rmse").get<double>(), 0.0);
+    EXPECT_EQ(r.at("bytes").get<uint64_t>(), fs::file_size(r.at("file").get<std::string>()));
+  }
+  EXPECT_EQ(j.at("results")[0].at("method"), "cmf");
+  EXPECT_EQ(j.at("results")[1].at("method"), "pca");
+  EXPECT_EQ(j.at("results")[2].at("method"), "lpca");
+  for (const char* png : {"error_vs_ratio.png", "error_vs_compress_time.png", "error_vs_decode_time.png", "error_by_elevation.png"})
+    EXPECT_GT(fs::file_size(d / "report" / png), 1000u) << png;
+  // The CPU decoder gives one image.
+  auto dec = btf({"decode", cmf, "--light", "19", "--view", "0", "-o", (d / "dec.exr").string()});
+  ASSERT_EQ(dec.exit_code, 0) << dec.output;
+  OIIO::ImageBuf img((d / "dec.exr").string());
+  ASSERT_TRUE(img.read(0, 0, true, OIIO::TypeDesc::FLOAT));
+  EXPECT_EQ(img.spec().width, 12);
+  // A sweep over a few parameters.
+  auto sw = btf({"sweep", in, "--report", (d / "sweep").string(), "--quick"});
+  ASSERT_EQ(sw.exit_code, 0) << sw.output;
+  const auto js = nlohmann::json::parse(roadlux::testing::read_text_file((d / "sweep" / "report.json").string()));
+  EXPECT_EQ(js.at("results").size(), 5u);
+  // A damaged .btfc is refused with its name.
+  fs::resize_file(cmf, fs::file_size(cmf) / 2);
+  auto bad = btf({"decode", cmf, "--light", "0", "--view", "0", "-o", (d / "x.exr").string()});
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.output.find("a.btfc"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("truncated"), std::string::npos) << bad.output;
+}

@@ -9,4 +9,6 @@ namespace roadlux::btf {
 void add_btf_command(CLI::App& app);
 // import and rectify (cli/import_command.cpp), added under `btf`.
 void add_import_commands(CLI::App& btf);
+// compress, decode, eval, sweep (cli/compress_command.cpp).
+void add_compress_commands(CLI::App& btf);
 }  // namespace roadlux::btf

@@ -1,0 +1,247 @@
+// roadlux btf compress / decode / eval / sweep.
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include "roadlux/btf/cli.hpp"
+#include "roadlux/btf/compress.hpp"
+#include "roadlux/btf/progress.hpp"
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
+
+extern char** environ;
+
+namespace roadlux::btf {
+namespace {
+
+namespace fs = std::filesystem;
+
+[[noreturn]] void fail(const std::string& m) { throw CLI::RuntimeError("roadlux btf: " + m, 2); }
+
+std::string tools_dir() {
+  const char* e = std::getenv("ROADLUX_BTF_TOOLS_DIR");
+  return e && *e ? e : ROADLUX_BTF_TOOLS_DIR;
+}
+
+void run_plots(const fs::path& report, const fs::path& dir) {
+  const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  std::vector<std::string> args{python, tools_dir() + "/plot_compression.py", report.string(), dir.string()};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  int status = 1;
+  if (posix_spawnp(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ) == 0) waitpid(pid, &status, 0);
+  if (status != 0) fail("the plots failed; they need python3-matplotlib (apt-get install python3-matplotlib)");
+}
+
+nlohmann::json result_json(const std::string& file, const Compressed& c, const ErrorReport& e, uint64_t file_bytes) {
+  const double values = static_cast<double>(c.width) * c.height * c.lights.size() * c.views.size() * 3;
+  auto params = nlohmann::json::parse(c.params_json);
+  return {{"file", file},
+          {"method", method_name(c.method)},
+          {"params", params},
+          {"bytes", file_bytes},
+          {"payload_bytes", btfc_payload_bytes(c)},
+          {"ratio_8bit", values / static_cast<double>(file_bytes)},
+          {"ratio_float", values * 4 / static_cast<double>(file_bytes)},
+          {"rmse", e.rmse},
+          {"psnr_db", e.psnr_db},
+          {"max_abs_error", e.max_abs},
+          {"peak_value", e.peak},
+          {"rmse_grazing", e.rmse_grazing},
+          {"thetas_deg", e.thetas},
+          {"rmse_by_theta_i", e.rmse_by_theta_i},
+          {"rmse_by_theta_o", e.rmse_by_theta_o},
+          {"compress_seconds", params.value("compress_seconds", 0.0)},
+          {"peak_memory_mb", params.value("peak_memory_mb", 0.0)},
+          {"decode_ns_per_sample", e.decode_ns_per_sample}};
+}
+
+void write_report(const fs::path& dir, const nlohmann::json& results, bool plots) {
+  fs::create_directories(dir);
+  const fs::path report = dir / "report.json";
+  {
+    std::ofstream f(report.string() + ".tmp");
+    f << nlohmann::json{{"results", results}}.dump(2) << "\n";
+  }
+  fs::rename(report.string() + ".tmp", report);
+  if (plots) run_plots(report, dir);
+}
+
+CompressOptions options_for(const std::string& method, int clusters, int components) {
+  CompressOptions o;
+  if (method == "cmf") o.method = Method::kCmf;
+  else if (method == "pca") o.method = Method::kPca;
+  else if (method == "lpca") o.method = Method::kLpca;
+  else fail(fmt::format("--method {}: expected cmf, pca or lpca", method));
+  o.clusters = clusters;
+  o.components = components;
+  return o;
+}
+
+}  // namespace
+
+void add_compress_commands(CLI::App& btf) {
+  {
+    struct O {
+      std::string in, out, method = "cmf";
+      int clusters = -1, components = 8, h_res = 14;
+      bool divide_hd = false, quiet = false, plain_svd = false;
+      uint64_t seed = 1;
+    };
+    auto o = std::make_shared<O>();
+    auto* c = btf.add_subcommand("compress", "Compress a .btf: cmf (the seed paper's pipeline), pca or lpca");
+    c->add_option("in", o->in, "Input .btf")->required()->check(CLI::ExistingFile);
+    c->add_option("--method", o->method, "cmf | pca | lpca")->capture_default_str();
+    c->add_option("--clusters", o->clusters, "cmf: maps per factor (256); lpca: clusters (16)");
+    c->add_option("--components", o->components, "pca, lpca: components")->capture_default_str();
+    c->add_option("--h-resolution", o->h_res, "cmf: H parabolic map side")->capture_default_str();
+    c->add_flag("--divide-by-hd", o->divide_hd, "cmf: divide by the rank-1 H D and keep D (4 factors) instead of H alone");
+    c->add_flag("--plain-svd", o->plain_svd, "cmf: keep the SVD of A / H without the least-squares refinement");
+    c->add_option("--seed", o->seed, "Seed for k-means++ and random projections")->capture_default_str();
+    c->add_flag("--quiet", o->quiet, "No progress bar");
+    c->add_option("-o,--out", o->out, "Output .btfc")->required();
+    c->callback([o] {
+      CompressOptions co = options_for(o->method, o->clusters > 0 ? o->clusters : (o->method == "lpca" ? 16 : 256), o->components);
+      co.h_resolution = o->h_res;
+      co.divide_by_hd = o->divide_hd;
+      co.refine_als = !o->plain_svd;
+      co.seed = o->seed;
+      std::string stage;
+      std::unique_ptr<ProgressBar> bar;
+      co.progress = [&](const std::string& s, double d, double t) {
+        if (o->quiet) return;
+        if (s != stage) stage = s, bar = std::make_unique<ProgressBar>(s);
+        bar->update(d, t);
+      };
+      Compressed cb;
+      std::string err;
+      if (!compress(o->in, co, &cb, &err)) fail(err);
+      if (!write_btfc(o->out, cb, &err)) fail(err);
+      const auto p = nlohmann::json::parse(cb.params_json);
+      fmt::print("{}: {} {} bytes ({:.1f}:1 against 8-bit RGB), {:.1f} s, peak memory {:.0f} MB\n", o->out,
+                 method_name(cb.method), fs::file_size(o->out),
+                 static_cast<double>(cb.width) * cb.height * cb.lights.size() * cb.views.size() * 3 / fs::file_size(o->out),
+                 p.value("compress_seconds", 0.0), p.value("peak_memory_mb", 0.0));
+    });
+  }
+  {
+    struct O {
+      std::string in, out;
+      int light = 0, view = 0;
+    };
+    auto o = std::make_shared<O>();
+    auto* c = btf.add_subcommand("decode", "Decode one light/view image of a .btfc (the shader's arithmetic on the CPU)");
+    c->add_option("in", o->in, "Input .btfc")->required()->check(CLI::ExistingFile);
+    c->add_option("--light", o->light, "Light direction index")->required();
+    c->add_option("--view", o->view, "View direction index")->required();
+    c->add_option("-o,--out", o->out, "Output .png (apparent albedo) or .exr (B)")->required();
+    c->callback([o] {
+      std::string err;
+      auto cb = read_btfc(o->in, &err);
+      if (!cb) fail(err);
+      if (o->light < 0 || o->light >= static_cast<int>(cb->lights.size()) || o->view < 0 || o->view >= static_cast<int>(cb->views.size()))
+        fail(fmt::format("--light must be in 0..{} and --view in 0..{}", cb->lights.size() - 1, cb->views.size() - 1));
+      auto dec = Decoder::create(*cb, &err);
+      if (!dec) fail(o->in + ": " + err);
+      const int w = cb->width, h = cb->height;
+      std::vector<float> img(static_cast<size_t>(w) * h * 3);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          dec->sample(static_cast<size_t>(y) * w + x, static_cast<size_t>(o->light), static_cast<size_t>(o->view),
+                      &img[(static_cast<size_t>(h - 1 - y) * w + x) * 3]);
+      const bool png = fs::path(o->out).extension() == ".png";
+      if (png) {
+        const double ct = std::max(std::cos(cb->lights[static_cast<size_t>(o->light)].theta_deg * 3.14159265358979 / 180.0), 0.1);
+        for (float& v : img) v = std::min(static_cast<float>(v * 3.14159265358979 / ct), 1.0f);
+      }
+      OIIO::ImageBuf buf(OIIO::ImageSpec(w, h, 3, OIIO::TypeDesc::FLOAT), img.data());
+      OIIO::ImageBuf outb = png ? OIIO::ImageBufAlgo::colorconvert(buf, "linear", "sRGB") : buf;
+      const std::string tmp = o->out + ".tmp" + fs::path(o->out).extension().string();
+      if (!outb.write(tmp, png ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT)) fail("cannot write " + o->out);
+      fs::rename(tmp, o->out);
+      fmt::print("{}\n", o->out);
+    });
+  }
+  {
+    struct O {
+      std::string in, report;
+      std::vector<std::string> compressed;
+      bool no_plots = false;
+    };
+    auto o = std::make_shared<O>();
+    auto* c = btf.add_subcommand("eval", "Error, size, ratio and times of .btfc files against their .btf: report.json and plots");
+    c->add_option("in", o->in, "The source .btf")->required()->check(CLI::ExistingFile);
+    c->add_option("compressed", o->compressed, ".btfc files")->required()->check(CLI::ExistingFile);
+    c->add_option("--report", o->report, "Output directory")->required();
+    c->add_flag("--no-plots", o->no_plots, "Skip the plots");
+    c->callback([o] {
+      nlohmann::json results = nlohmann::json::array();
+      for (const auto& f : o->compressed) {
+        std::string err;
+        auto cb = read_btfc(f, &err);
+        if (!cb) fail(err);
+        ErrorReport er;
+        if (!evaluate(o->in, *cb, &er, &err)) fail(f + ": " + err);
+        results.push_back(result_json(f, *cb, er, fs::file_size(f)));
+        fmt::print("{}: {} rmse {:.4g}, psnr {:.1f} dB, {:.0f}:1\n", f, method_name(cb->method), er.rmse, er.psnr_db,
+                   results.back()["ratio_8bit"].get<double>());
+      }
+      write_report(o->report, results, !o->no_plots);
+      fmt::print("{}/report.json\n", o->report);
+    });
+  }
+  {
+    struct O {
+      std::string in, report;
+      bool quick = false, no_plots = false;
+    };
+    auto o = std::make_shared<O>();
+    auto* c = btf.add_subcommand("sweep", "Each method over a range of parameters: error against ratio and run time");
+    c->add_option("in", o->in, "The source .btf")->required()->check(CLI::ExistingFile);
+    c->add_option("--report", o->report, "Output directory")->required();
+    c->add_flag("--quick", o->quick, "Fewer points (for tests)");
+    c->add_flag("--no-plots", o->no_plots, "Skip the plots");
+    c->callback([o] {
+      struct Point {
+        std::string method;
+        int k, c;
+      };
+      std::vector<Point> points;
+      const std::vector<int> ks = o->quick ? std::vector<int>{16, 64} : std::vector<int>{16, 64, 256, 1024};
+      const std::vector<int> cs = o->quick ? std::vector<int>{1, 4} : std::vector<int>{1, 2, 4, 8, 16, 32};
+      for (int k : ks) points.push_back({"cmf", k, 0});
+      for (int c2 : cs) points.push_back({"pca", 0, c2});
+      for (int k : (o->quick ? std::vector<int>{4} : std::vector<int>{4, 16, 64}))
+        for (int c2 : (o->quick ? std::vector<int>{2} : std::vector<int>{2, 8})) points.push_back({"lpca", k, c2});
+      fs::create_directories(o->report);
+      nlohmann::json results = nlohmann::json::array();
+      ProgressBar bar("sweep");
+      for (size_t i = 0; i < points.size(); ++i) {
+        const auto& p = points[i];
+        CompressOptions co = options_for(p.method, p.k, p.c);
+        const std::string file = (fs::path(o->report) / fmt::format("{}-k{}-c{}.btfc", p.method, p.k, p.c)).string();
+        Compressed cb;
+        std::string err;
+        if (!compress(o->in, co, &cb, &err) || !write_btfc(file, cb, &err)) fail(err);
+        ErrorReport er;
+        if (!evaluate(o->in, cb, &er, &err)) fail(err);
+        results.push_back(result_json(file, cb, er, fs::file_size(file)));
+        bar.update(static_cast<double>(i + 1), static_cast<double>(points.size()));
+      }
+      write_report(o->report, results, !o->no_plots);
+      fmt::print("{}/report.json ({} points)\n", o->report, results.size());
+    });
+  }
+}
+
+}  // namespace roadlux::btf

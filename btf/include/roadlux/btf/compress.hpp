@@ -1,0 +1,88 @@
+#pragma once
+// BTF compression: the seed paper's chained factorisation (cmf, after Suykens et al. 2003),
+// PCA over the whole BTF, and local PCA (Muller et al. 2003); the .btfc container; a CPU
+// decoder with the arithmetic a shader would use.
+//
+// cmf, as built here (each choice the paper leaves open is written down where it is made):
+//   per texel and channel, A(wi, wo) ~ s * H(h) * U(wi) * V(wo)
+//   - H: a rank-1 factor A ~ H(h) D(d) in GSHD coordinates (Kautz & McCool 1999), fitted by
+//     alternating least squares on the samples, H on an R x R parabolic map of h (nearest cell);
+//   - the residual R = A / H (regularised division: A H / (H^2 + eps^2)), or A / (H D) with
+//     `divide_by_hd`, factored by its leading singular pair: U(wi), V(wo);
+//   - every factor normalised to a maximum of 1 with the magnitudes in a per-texel scale s;
+//   - H, U and V each clustered over all texels with k-means (k-means++ start, empty clusters
+//     re-seeded) into k maps; V refitted per texel against its clustered H and U before its own
+//     clustering;
+//   - stored: an index map (3 cluster ids a texel, 8 bit, plus s as 16-bit log), H maps as
+//     8-bit parabolic maps, U and V as 8-bit tables over the sampled directions with a shared
+//     parabolic direction->sample lookup map (what a shader fetches with GL_NEAREST).
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "roadlux/btf/btf_file.hpp"
+
+namespace roadlux::btf {
+
+enum class Method { kCmf, kPca, kLpca };
+const char* method_name(Method m);
+
+struct CompressOptions {
+  Method method = Method::kCmf;
+  int clusters = 256;     // cmf: maps per factor; lpca: clusters
+  int components = 8;     // pca, lpca
+  int h_resolution = 14;  // cmf: H parabolic map side
+  bool divide_by_hd = false;  // cmf: divide by the rank-1 H D, store D too (4 factors)
+  bool refine_als = true;     // cmf: refine H, U, V by least squares on the product (false: the plain SVD of A / H)
+  int kmeans_iterations = 10;
+  int lpca_iterations = 4;
+  int lpca_sample_texels = 4096;  // texels kept in memory to fit local PCA
+  uint64_t seed = 1;
+  std::function<void(const std::string& stage, double done, double total)> progress;
+};
+
+// A compressed BTF in memory: named sections (raw little-endian arrays) and a JSON header.
+struct Compressed {
+  Method method = Method::kCmf;
+  int width = 0, height = 0;
+  std::vector<Direction> lights, views;
+  std::string params_json = "{}";  // method parameters and measured figures
+  struct Section {
+    std::string name, type;  // type: u8, u16, f16, f32
+    std::vector<int> shape;
+    std::vector<uint8_t> bytes;
+  };
+  std::vector<Section> sections;
+  const Section* section(const std::string& name) const;
+};
+
+bool compress(const std::string& in_path, const CompressOptions& options, Compressed* out, std::string* error);
+
+bool write_btfc(const std::string& path, const Compressed& c, std::string* error);
+std::optional<Compressed> read_btfc(const std::string& path, std::string* error);
+uint64_t btfc_payload_bytes(const Compressed& c);  // sum of section sizes
+
+// Decoding with the shader's arithmetic. For cmf any directions work (parabolic lookups);
+// pca and lpca are defined on the sampled directions, so the nearest sample is used.
+class Decoder {
+ public:
+  static std::unique_ptr<Decoder> create(const Compressed& c, std::string* error);
+  virtual ~Decoder() = default;
+  // RGB of texel (x, y) for sample directions (light index, view index).
+  virtual void sample(size_t texel, size_t light, size_t view, float rgb[3]) const = 0;
+};
+
+// Error of a compressed BTF against its source, by streaming the source.
+struct ErrorReport {
+  double rmse = 0, psnr_db = 0, max_abs = 0, peak = 0;
+  double rmse_grazing = 0;  // samples with theta_i or theta_o >= 60 deg
+  std::vector<double> rmse_by_theta_i, rmse_by_theta_o, thetas;  // per elevation ring
+  double decode_ns_per_sample = 0;
+};
+bool evaluate(const std::string& btf_path, const Compressed& c, ErrorReport* report, std::string* error);
+
+}  // namespace roadlux::btf

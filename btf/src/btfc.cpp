@@ -1,0 +1,414 @@
+// The .btfc container, the decoders and the error evaluation.
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <fmt/format.h>
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include "roadlux/btf/compress.hpp"
+#include "roadlux/btf/half.hpp"
+
+namespace roadlux::btf {
+
+namespace cmf {
+int parabolic_cell(const glm::dvec3& w, int R);
+std::pair<int, int> gshd_cells(const glm::dvec3& wi, const glm::dvec3& wo, int R);
+}  // namespace cmf
+
+namespace {
+
+constexpr char kMagic[8] = {'R', 'L', 'X', 'B', 'T', 'F', 'C', '\n'};
+constexpr uint32_t kVersion = 1;
+
+size_t type_size(const std::string& t) { return t == "u8" ? 1 : (t == "u16" || t == "f16") ? 2 : 4; }
+
+template <class T>
+const T* data_of(const Compressed& c, const std::string& name, size_t expect_count, std::string* error) {
+  const auto* s = c.section(name);
+  if (!s) {
+    *error = "missing section " + name;
+    return nullptr;
+  }
+  if (s->bytes.size() != expect_count * sizeof(T)) {
+    *error = fmt::format("section {} holds {} bytes, expected {}", name, s->bytes.size(), expect_count * sizeof(T));
+    return nullptr;
+  }
+  return reinterpret_cast<const T*>(s->bytes.data());
+}
+
+class PcaDecoder final : public Decoder {
+ public:
+  bool init(const Compressed& c, std::string* error) {
+    M_ = c.lights.size() * c.views.size() * 3;
+    V_ = c.views.size();
+    const auto* b = c.section("basis");
+    if (!b || b->shape.size() != 2) {
+      *error = "pca: missing basis";
+      return false;
+    }
+    k_ = static_cast<size_t>(b->shape[0]);
+    const size_t N = static_cast<size_t>(c.width) * c.height;
+    const uint16_t* co = data_of<uint16_t>(c, "coefficients", N * k_, error);
+    const uint16_t* ba = data_of<uint16_t>(c, "basis", k_ * M_, error);
+    if (!co || !ba) return false;
+    coeff_.resize(N * k_), basis_.resize(k_ * M_);
+    for (size_t i = 0; i < coeff_.size(); ++i) coeff_[i] = half_to_float(co[i]);
+    for (size_t i = 0; i < basis_.size(); ++i) basis_[i] = half_to_float(ba[i]);
+    return true;
+  }
+  void sample(size_t t, size_t l, size_t v, float rgb[3]) const override {
+    const size_t m = (l * V_ + v) * 3;
+    for (int ch = 0; ch < 3; ++ch) {
+      float s = 0;
+      for (size_t k = 0; k < k_; ++k) s += coeff_[t * k_ + k] * basis_[k * M_ + m + ch];
+      rgb[ch] = std::max(s, 0.0f);
+    }
+  }
+
+ private:
+  size_t M_ = 0, V_ = 0, k_ = 0;
+  std::vector<float> coeff_, basis_;
+};
+
+class LpcaDecoder final : public Decoder {
+ public:
+  bool init(const Compressed& c, std::string* error) {
+    M_ = c.lights.size() * c.views.size() * 3;
+    V_ = c.views.size();
+    const auto* b = c.section("basis");
+    if (!b || b->shape.size() != 3) {
+      *error = "lpca: missing basis";
+      return false;
+    }
+    k_ = static_cast<size_t>(b->shape[0]);
+    c_ = static_cast<size_t>(b->shape[1]);
+    const size_t N = static_cast<size_t>(c.width) * c.height;
+    const uint16_t* cl = data_of<uint16_t>(c, "cluster", N, error);
+    const uint16_t* co = data_of<uint16_t>(c, "coefficients", N * c_, error);
+    const uint16_t* me = data_of<uint16_t>(c, "means", k_ * M_, error);
+    const uint16_t* ba = data_of<uint16_t>(c, "basis", k_ * c_ * M_, error);
+    if (!cl || !co || !me || !ba) return false;
+    cluster_.assign(cl, cl + N);
+    for (uint16_t x : cluster_)
+      if (x >= k_) {
+        *error = "lpca: a texel names a cluster that does not exist";
+        return false;
+      }
+    coeff_.resize(N * c_), mean_.resize(k_ * M_), basis_.resize(k_ * c_ * M_);
+    for (size_t i = 0; i < coeff_.size(); ++i) coeff_[i] = half_to_float(co[i]);
+    for (size_t i = 0; i < mean_.size(); ++i) mean_[i] = half_to_float(me[i]);
+    for (size_t i = 0; i < basis_.size(); ++i) basis_[i] = half_to_float(ba[i]);
+    return true;
+  }
+  void sample(size_t t, size_t l, size_t v, float rgb[3]) const override {
+    const size_t m = (l * V_ + v) * 3, k = cluster_[t];
+    for (int ch = 0; ch < 3; ++ch) {
+      float s = mean_[k * M_ + m + ch];
+      for (size_t j = 0; j < c_; ++j) s += coeff_[t * c_ + j] * basis_[(k * c_ + j) * M_ + m + ch];
+      rgb[ch] = std::max(s, 0.0f);
+    }
+  }
+
+ private:
+  size_t M_ = 0, V_ = 0, k_ = 0, c_ = 0;
+  std::vector<uint16_t> cluster_;
+  std::vector<float> coeff_, mean_, basis_;
+};
+
+// The shader's arithmetic: index fetch, three (four) map fetches with nearest filtering, a
+// product, the texel scale.
+class CmfDecoder final : public Decoder {
+ public:
+  bool init(const Compressed& c, std::string* error) {
+    const size_t N = static_cast<size_t>(c.width) * c.height;
+    const auto* hm = c.section("h_maps");
+    if (!hm || hm->shape.size() != 4) {
+      *error = "cmf: missing h_maps";
+      return false;
+    }
+    kh_ = static_cast<size_t>(hm->shape[0]);
+    R_ = hm->shape[1];
+    hd_ = c.section("d_maps") != nullptr;
+    nfac_ = hd_ ? 4 : 3;
+    L_ = c.lights.size(), V_ = c.views.size();
+    const auto* us = c.section("u_tables");
+    const auto* vs = c.section("v_tables");
+    if (!us || !vs) {
+      *error = "cmf: missing u_tables or v_tables";
+      return false;
+    }
+    ku_ = static_cast<size_t>(us->shape[0]), kv_ = static_cast<size_t>(vs->shape[0]);
+    const auto* isec = c.section("index");
+    if (!isec) {
+      *error = "cmf: missing index";
+      return false;
+    }
+    if (isec->type == "u8") {
+      const uint8_t* p = data_of<uint8_t>(c, "index", N * nfac_, error);
+      if (!p) return false;
+      index_.assign(p, p + N * nfac_);
+    } else {
+      const uint16_t* p = data_of<uint16_t>(c, "index", N * nfac_, error);
+      if (!p) return false;
+      index_.assign(p, p + N * nfac_);
+    }
+    scale_ = data_of<uint16_t>(c, "scale", N, error);
+    hmaps_ = data_of<uint8_t>(c, "h_maps", kh_ * R_ * R_ * 3, error);
+    hsc_ = data_of<float>(c, "h_scales", kh_, error);
+    utab_ = data_of<uint8_t>(c, "u_tables", ku_ * L_ * 3, error);
+    usc_ = data_of<float>(c, "u_scales", ku_, error);
+    vtab_ = data_of<uint8_t>(c, "v_tables", kv_ * V_ * 3, error);
+    vsc_ = data_of<float>(c, "v_scales", kv_, error);
+    if (!scale_ || !hmaps_ || !hsc_ || !utab_ || !usc_ || !vtab_ || !vsc_) return false;
+    if (hd_) {
+      kd_ = static_cast<size_t>(c.section("d_maps")->shape[0]);
+      dmaps_ = data_of<uint8_t>(c, "d_maps", kd_ * R_ * R_ * 3, error);
+      dsc_ = data_of<float>(c, "d_scales", kd_, error);
+      if (!dmaps_ || !dsc_) return false;
+    }
+    for (size_t t = 0; t < N; ++t)
+      if (index_[t * nfac_] >= kh_ || index_[t * nfac_ + 1] >= ku_ || index_[t * nfac_ + 2] >= kv_ || (hd_ && index_[t * nfac_ + 3] >= kd_)) {
+        *error = fmt::format("cmf: texel {} names a cluster that does not exist", t);
+        return false;
+      }
+    const auto range = nlohmann::json::parse(c.params_json).at("scale_log_range");
+    llo_ = range.at(0), lhi_ = range.at(1);
+    // The decoder computes the GSHD cells of each sample pair exactly as the compressor did.
+    for (const auto& l : c.lights)
+      for (const auto& v : c.views) {
+        const auto [hc, dc] = cmf::gshd_cells(l.vector(), v.vector(), R_);
+        hcell_.push_back(hc), dcell_.push_back(dc);
+      }
+    return true;
+  }
+  void sample(size_t t, size_t l, size_t v, float rgb[3]) const override {
+    const uint16_t* id = &index_[t * nfac_];
+    const uint16_t s16 = scale_[t];
+    if (s16 == 0) {
+      rgb[0] = rgb[1] = rgb[2] = 0;
+      return;
+    }
+    const float s = static_cast<float>(std::exp(llo_ + (s16 - 1) / 65534.0 * (lhi_ - llo_)));
+    const size_t p = l * V_ + v;
+    const uint8_t* H = &hmaps_[(static_cast<size_t>(id[0]) * R_ * R_ + static_cast<size_t>(hcell_[p])) * 3];
+    const uint8_t* U = &utab_[(static_cast<size_t>(id[1]) * L_ + l) * 3];
+    const uint8_t* Vv = &vtab_[(static_cast<size_t>(id[2]) * V_ + v) * 3];
+    const float k = s * hsc_[id[0]] * usc_[id[1]] * vsc_[id[2]] / (255.0f * 255.0f * 255.0f);
+    for (int ch = 0; ch < 3; ++ch) rgb[ch] = k * H[ch] * U[ch] * Vv[ch];
+    if (hd_) {
+      const uint8_t* D = &dmaps_[(static_cast<size_t>(id[3]) * R_ * R_ + static_cast<size_t>(dcell_[p])) * 3];
+      for (int ch = 0; ch < 3; ++ch) rgb[ch] *= dsc_[id[3]] * D[ch] / 255.0f;
+    }
+  }
+
+ private:
+  size_t kh_ = 0, ku_ = 0, kv_ = 0, kd_ = 0, L_ = 0, V_ = 0, nfac_ = 3;
+  int R_ = 0;
+  bool hd_ = false;
+  double llo_ = 0, lhi_ = 1;
+  std::vector<uint16_t> index_;
+  const uint8_t *hmaps_ = nullptr, *utab_ = nullptr, *vtab_ = nullptr, *dmaps_ = nullptr;
+  const uint16_t* scale_ = nullptr;
+  const float *hsc_ = nullptr, *usc_ = nullptr, *vsc_ = nullptr, *dsc_ = nullptr;
+  std::vector<int> hcell_, dcell_;
+};
+
+}  // namespace
+
+std::unique_ptr<Decoder> Decoder::create(const Compressed& c, std::string* error) {
+  try {
+    if (c.method == Method::kPca) {
+      auto d = std::make_unique<PcaDecoder>();
+      if (d->init(c, error)) return d;
+    } else if (c.method == Method::kLpca) {
+      auto d = std::make_unique<LpcaDecoder>();
+      if (d->init(c, error)) return d;
+    } else {
+      auto d = std::make_unique<CmfDecoder>();
+      if (d->init(c, error)) return d;
+    }
+  } catch (const std::exception& e) {
+    *error = std::string("bad parameters: ") + e.what();
+  }
+  return nullptr;
+}
+
+bool write_btfc(const std::string& path, const Compressed& c, std::string* error) {
+  nlohmann::json lights = nlohmann::json::array(), views = nlohmann::json::array(), sections = nlohmann::json::array();
+  for (const auto& d : c.lights) lights.push_back({d.theta_deg, d.phi_deg});
+  for (const auto& d : c.views) views.push_back({d.theta_deg, d.phi_deg});
+  uint64_t offset = 0;
+  for (const auto& s : c.sections) {
+    sections.push_back({{"name", s.name}, {"type", s.type}, {"shape", s.shape}, {"offset", offset}, {"bytes", s.bytes.size()}});
+    offset += (s.bytes.size() + 15) / 16 * 16;
+  }
+  const nlohmann::json j = {{"format", "roadlux-btfc"}, {"method", method_name(c.method)}, {"width", c.width},
+                            {"height", c.height}, {"lights", lights}, {"views", views},
+                            {"params", nlohmann::json::parse(c.params_json)}, {"sections", sections},
+                            {"layout", "sections 16-byte aligned after the header, little-endian"}};
+  std::string header = j.dump();
+  header.resize((header.size() + 8 + 15) / 16 * 16 - 8, ' ');  // sections start 16-byte aligned
+  const std::string tmp = fmt::format("{}.tmp{}", path, ::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    const uint32_t v = kVersion, n = static_cast<uint32_t>(header.size());
+    f.write(kMagic, 8);
+    f.write(reinterpret_cast<const char*>(&v), 4);
+    f.write(reinterpret_cast<const char*>(&n), 4);
+    f.write(header.data(), static_cast<std::streamsize>(header.size()));
+    for (const auto& s : c.sections) {
+      f.write(reinterpret_cast<const char*>(s.bytes.data()), static_cast<std::streamsize>(s.bytes.size()));
+      const size_t pad = (16 - s.bytes.size() % 16) % 16;
+      f.write("\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0", static_cast<std::streamsize>(pad));
+    }
+    if (!f) {
+      *error = "cannot write " + tmp;
+      std::filesystem::remove(tmp);
+      return false;
+    }
+  }
+  std::filesystem::rename(tmp, path);
+  return true;
+}
+
+std::optional<Compressed> read_btfc(const std::string& path, std::string* error) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) {
+    *error = path + ": cannot open";
+    return std::nullopt;
+  }
+  char magic[8];
+  uint32_t version = 0, n = 0;
+  f.read(magic, 8);
+  if (!f || std::memcmp(magic, kMagic, 8) != 0) {
+    *error = path + ": not a roadlux .btfc file (bad magic)";
+    return std::nullopt;
+  }
+  f.read(reinterpret_cast<char*>(&version), 4);
+  f.read(reinterpret_cast<char*>(&n), 4);
+  if (!f || version != kVersion || n > (64u << 20)) {
+    *error = fmt::format("{}: format version {} (this roadlux reads {}) or a damaged header", path, version, kVersion);
+    return std::nullopt;
+  }
+  std::string header(n, '\0');
+  f.read(header.data(), n);
+  const uint64_t base = 16 + n;
+  const uint64_t size = std::filesystem::file_size(path);
+  try {
+    const auto j = nlohmann::json::parse(header);
+    Compressed c;
+    const std::string m = j.at("method");
+    c.method = m == "pca" ? Method::kPca : m == "lpca" ? Method::kLpca : Method::kCmf;
+    if (m != "pca" && m != "lpca" && m != "cmf") throw std::runtime_error("unknown method " + m);
+    c.width = j.at("width");
+    c.height = j.at("height");
+    for (const auto& d : j.at("lights")) c.lights.push_back({d.at(0), d.at(1)});
+    for (const auto& d : j.at("views")) c.views.push_back({d.at(0), d.at(1)});
+    c.params_json = j.at("params").dump();
+    for (const auto& s : j.at("sections")) {
+      Compressed::Section sec{s.at("name"), s.at("type"), s.at("shape").get<std::vector<int>>(), {}};
+      const uint64_t off = s.at("offset"), bytes = s.at("bytes");
+      uint64_t count = 1;
+      for (int d : sec.shape) count *= static_cast<uint64_t>(std::max(d, 0));
+      if (count * type_size(sec.type) != bytes) throw std::runtime_error("section " + sec.name + ": shape and size disagree");
+      if (base + off + bytes > size) throw std::runtime_error("section " + sec.name + " runs past the end: the file is truncated");
+      sec.bytes.resize(bytes);
+      f.seekg(static_cast<std::streamoff>(base + off));
+      f.read(reinterpret_cast<char*>(sec.bytes.data()), static_cast<std::streamsize>(bytes));
+      if (!f) throw std::runtime_error("cannot read section " + sec.name);
+      c.sections.push_back(std::move(sec));
+    }
+    return c;
+  } catch (const std::exception& e) {
+    *error = fmt::format("{}: {}", path, e.what());
+    return std::nullopt;
+  }
+}
+
+bool evaluate(const std::string& btf_path, const Compressed& c, ErrorReport* rep, std::string* error) {
+  BtfError e;
+  auto r = BtfReader::open(btf_path, &e);
+  if (!r) {
+    *error = e.message;
+    return false;
+  }
+  const BtfHeader& h = r->header();
+  if (h.width != c.width || h.height != c.height || h.lights.size() != c.lights.size() || h.views.size() != c.views.size()) {
+    *error = fmt::format("{} ({}x{}, {}x{} directions) is not the BTF this .btfc was made from ({}x{}, {}x{})", btf_path, h.width,
+                         h.height, h.lights.size(), h.views.size(), c.width, c.height, c.lights.size(), c.views.size());
+    return false;
+  }
+  auto dec = Decoder::create(c, error);
+  if (!dec) return false;
+  // Elevation rings of the sampling.
+  std::vector<double> thetas;
+  for (const auto& d : h.lights)
+    if (std::find(thetas.begin(), thetas.end(), d.theta_deg) == thetas.end()) thetas.push_back(d.theta_deg);
+  std::sort(thetas.begin(), thetas.end());
+  auto ring = [&](double t) { return static_cast<size_t>(std::find(thetas.begin(), thetas.end(), t) - thetas.begin()); };
+  std::vector<double> se_i(thetas.size(), 0), n_i(thetas.size(), 0), se_o(thetas.size(), 0), n_o(thetas.size(), 0);
+  double se = 0, se_g = 0, n = 0, n_g = 0, peak = 0, max_abs = 0;
+  std::vector<float> chunk;
+  const size_t L = h.lights.size(), V = h.views.size();
+  for (size_t ci = 0; ci < r->chunk_count(); ++ci) {
+    size_t first = 0, count = 0;
+    if (!r->read_chunk(ci, &chunk, &first, &count, &e)) {
+      *error = e.message;
+      return false;
+    }
+    for (size_t t = 0; t < count; ++t)
+      for (size_t l = 0; l < L; ++l)
+        for (size_t v = 0; v < V; ++v) {
+          float rgb[3];
+          dec->sample(first + t, l, v, rgb);
+          const float* a = &chunk[t * h.values_per_texel() + h.index(l, v, 0)];
+          double s2 = 0;
+          for (int ch = 0; ch < 3; ++ch) {
+            const double d = rgb[ch] - a[ch];
+            s2 += d * d;
+            max_abs = std::max(max_abs, std::abs(d));
+            peak = std::max(peak, static_cast<double>(a[ch]));
+          }
+          se += s2, n += 3;
+          const size_t ri = ring(h.lights[l].theta_deg), ro = ring(h.views[v].theta_deg);
+          se_i[ri] += s2, n_i[ri] += 3, se_o[ro] += s2, n_o[ro] += 3;
+          if (h.lights[l].theta_deg >= 60 || h.views[v].theta_deg >= 60) se_g += s2, n_g += 3;
+        }
+  }
+  rep->rmse = std::sqrt(se / std::max(n, 1.0));
+  rep->rmse_grazing = std::sqrt(se_g / std::max(n_g, 1.0));
+  rep->peak = peak;
+  rep->max_abs = max_abs;
+  rep->psnr_db = rep->rmse > 0 ? 20 * std::log10(peak / rep->rmse) : std::numeric_limits<double>::infinity();
+  rep->thetas = thetas;
+  rep->rmse_by_theta_i.clear(), rep->rmse_by_theta_o.clear();
+  for (size_t k = 0; k < thetas.size(); ++k) {
+    rep->rmse_by_theta_i.push_back(std::sqrt(se_i[k] / std::max(n_i[k], 1.0)));
+    rep->rmse_by_theta_o.push_back(std::sqrt(se_o[k] / std::max(n_o[k], 1.0)));
+  }
+  // Decode time: random samples, as a renderer would ask for them.
+  std::mt19937_64 rng(1);
+  const size_t N = h.texel_count(), samples = 2'000'000;
+  std::vector<std::array<uint32_t, 3>> q(samples);
+  for (auto& x : q) x = {static_cast<uint32_t>(rng() % N), static_cast<uint32_t>(rng() % L), static_cast<uint32_t>(rng() % V)};
+  float acc = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const auto& x : q) {
+    float rgb[3];
+    dec->sample(x[0], x[1], x[2], rgb);
+    acc += rgb[1];
+  }
+  rep->decode_ns_per_sample = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() / samples +
+                              (acc < -1 ? 1 : 0);
+  return true;
+}
+
+}  // namespace roadlux::btf

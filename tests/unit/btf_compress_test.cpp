@@ -1,0 +1,206 @@
+// Compression: the stiff cases, each with a finite result and a stated bound; PCA against the
+// optimum of a truncated SVD; k-means.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+
+#include <Eigen/Dense>
+
+#include "../../btf/src/kmeans.hpp"
+#include "roadlux/btf/compress.hpp"
+
+using namespace roadlux::btf;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path tmp(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("roadlux-cmp-" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d / name;
+}
+
+using Fn = std::function<float(size_t texel, const Direction& l, const Direction& v, int c)>;
+
+std::string make_btf(const std::string& name, int size, const std::vector<Direction>& dirs, const Fn& f) {
+  Btf b;
+  b.header.width = b.header.height = size;
+  b.header.lights = b.header.views = dirs;
+  b.header.value_type = ValueType::kFloat;
+  b.values.resize(b.header.texel_count() * b.header.values_per_texel());
+  for (size_t t = 0; t < b.header.texel_count(); ++t)
+    for (size_t l = 0; l < dirs.size(); ++l)
+      for (size_t v = 0; v < dirs.size(); ++v)
+        for (int c = 0; c < 3; ++c) b.values[t * b.header.values_per_texel() + b.header.index(l, v, c)] = f(t, dirs[l], dirs[v], c);
+  const std::string p = tmp(name).string();
+  BtfError e;
+  EXPECT_TRUE(write_btf(p, b, &e)) << e.message;
+  return p;
+}
+
+ErrorReport run(const std::string& btf, Method m, int k, int c, Compressed* out = nullptr) {
+  CompressOptions o;
+  o.method = m;
+  o.clusters = k;
+  o.components = c;
+  Compressed cb;
+  std::string err;
+  EXPECT_TRUE(compress(btf, o, &cb, &err)) << err;
+  ErrorReport r;
+  EXPECT_TRUE(evaluate(btf, cb, &r, &err)) << err;
+  EXPECT_TRUE(std::isfinite(r.rmse)) << method_name(m);
+  if (out) *out = cb;
+  return r;
+}
+
+double cos_t(const Direction& d) { return std::cos(d.theta_deg * 3.14159265358979 / 180.0); }
+
+// RMS of the data, to state bounds relative to it.
+double rms_of(const std::string& btf) {
+  BtfError e;
+  auto b = read_btf(btf, &e);
+  double s = 0;
+  for (float x : b->values) s += double(x) * x;
+  return std::sqrt(s / b->values.size());
+}
+
+}  // namespace
+
+TEST(BtfCompressTest, ConstantBtfComesBackAlmostExactly) {
+  const auto p = make_btf("const.btf", 8, ubo2003_directions(), [](size_t, const Direction&, const Direction&, int) { return 0.25f; });
+  // pca/lpca: half floats (2^-11 relative); cmf: 8-bit maps and the 16-bit log scale (< 0.5 %).
+  EXPECT_LT(run(p, Method::kPca, 0, 1).rmse, 0.25 * 1e-3);
+  EXPECT_LT(run(p, Method::kLpca, 4, 1).rmse, 0.25 * 1e-3);
+  EXPECT_LT(run(p, Method::kCmf, 16, 0).rmse, 0.25 * 5e-3);
+}
+
+TEST(BtfCompressTest, RankOneBtfComesBackAlmostExactly) {
+  // Every texel the same ABRDF shape, scaled: rank 1 as a texel x ABRDF matrix.
+  const auto p = make_btf("rank1.btf", 8, ubo2003_directions(), [](size_t t, const Direction& l, const Direction& v, int c) {
+    return static_cast<float>((0.2 + 0.1 * (t % 7)) * (0.5 + 0.2 * c) * cos_t(l) * (0.6 + 0.4 * cos_t(v)) / 3.14159);
+  });
+  const double rms = rms_of(p);
+  EXPECT_LT(run(p, Method::kPca, 0, 1).rmse, 2e-3 * rms);   // half storage
+  EXPECT_LT(run(p, Method::kLpca, 2, 1).rmse, 2e-3 * rms);
+  // cmf keeps a per-texel scale, so the scale is exact; the shape goes through H(h) U V, which
+  // fits this separable shape to a few percent.
+  EXPECT_LT(run(p, Method::kCmf, 16, 0).rmse, 0.05 * rms);
+}
+
+TEST(BtfCompressTest, ShadowedTexelsStayFiniteAndDark) {
+  // Half of the texels in full shadow (1e-12), the rest lit; the division by H must not blow up.
+  const auto p = make_btf("shadow.btf", 8, ubo2003_directions(), [](size_t t, const Direction& l, const Direction&, int) {
+    return (t % 2) ? 1e-12f : static_cast<float>(0.3 * cos_t(l) / 3.14159);
+  });
+  Compressed cb;
+  const ErrorReport r = run(p, Method::kCmf, 8, 0, &cb);
+  EXPECT_LT(r.max_abs, 0.02);  // of a peak of 0.095: the shadowed texels decode to about 0
+  std::string err;
+  auto dec = Decoder::create(cb, &err);
+  ASSERT_TRUE(dec) << err;
+  float rgb[3];
+  dec->sample(1, 40, 40, rgb);
+  EXPECT_LT(rgb[1], 1e-6);
+}
+
+TEST(BtfCompressTest, WetPeakTenToTheFiveAboveDiffuseStaysFinite) {
+  // Diffuse 0.01 and a mirror peak of 1000 at every mirror pair: 10^5 dynamic range.
+  const auto p = make_btf("peak.btf", 8, ubo2003_directions(), [](size_t t, const Direction& l, const Direction& v, int) {
+    const bool mirror = l.theta_deg == v.theta_deg && (l.theta_deg == 0 || std::abs(std::remainder(l.phi_deg + 180 - v.phi_deg, 360.0)) < 1e-9);
+    return mirror ? 1000.0f : static_cast<float>(0.01 * (1 + 0.1 * (t % 3)));
+  });
+  for (Method m : {Method::kPca, Method::kLpca, Method::kCmf}) {
+    const ErrorReport r = run(p, m, m == Method::kCmf ? 16 : 4, 4);
+    EXPECT_TRUE(std::isfinite(r.psnr_db));
+    // The peak dominates the error; every method keeps it within 10 % of its height in RMS.
+    EXPECT_LT(r.rmse, 100.0) << method_name(m);
+  }
+}
+
+TEST(BtfCompressTest, GrazingDataAndFewerDistinctTexelsThanClusters) {
+  // A regular sampling to 85 deg, and only 4 distinct texels for 256 clusters.
+  const auto p = make_btf("grazing.btf", 8, regular_directions(6, 8, 85), [](size_t t, const Direction& l, const Direction& v, int c) {
+    return static_cast<float>((0.1 + 0.05 * (t % 4)) * (1 + 0.1 * c) * cos_t(l) * (1.2 - 0.5 * cos_t(v)));
+  });
+  Compressed cb;
+  const ErrorReport r = run(p, Method::kCmf, 256, 0, &cb);
+  EXPECT_TRUE(std::isfinite(r.rmse_grazing));
+  EXPECT_LT(r.rmse, 0.05 * rms_of(p));
+  EXPECT_LT(run(p, Method::kLpca, 16, 2).rmse, 2e-3 * rms_of(p));
+}
+
+TEST(BtfCompressTest, NanInTheInputIsRejectedWithAClearError) {
+  // A float file whose first value is patched to NaN, with its chunk checksum made to match.
+  const auto p = make_btf("nan.btf", 2, regular_directions(2, 3, 45), [](size_t, const Direction&, const Direction&, int) { return 0.5f; });
+  {
+    // Re-write without compression so the payload can be patched in place.
+    BtfError e;
+    auto b = read_btf(p, &e);
+    b->header.zstd = false;
+    ASSERT_TRUE(write_btf(p, *b, &e));
+  }
+  std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
+  uint32_t n = 0;
+  f.seekg(12);
+  f.read(reinterpret_cast<char*>(&n), 4);
+  const std::streamoff chunk = 16 + n + 4, payload = chunk + 32;
+  uint32_t raw_bytes = 0;
+  f.seekg(chunk + 20);
+  f.read(reinterpret_cast<char*>(&raw_bytes), 4);
+  std::vector<char> raw(raw_bytes);
+  f.seekg(payload);
+  f.read(raw.data(), raw_bytes);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::memcpy(raw.data(), &nan, 4);
+  const uint32_t crc = crc32(raw.data(), raw.size());
+  f.seekp(payload);
+  f.write(raw.data(), raw_bytes);
+  f.seekp(chunk + 28);
+  f.write(reinterpret_cast<const char*>(&crc), 4);
+  f.close();
+  CompressOptions o;
+  Compressed cb;
+  std::string err;
+  EXPECT_FALSE(compress(p, o, &cb, &err));
+  EXPECT_NE(err.find("non-finite"), std::string::npos) << err;
+  EXPECT_NE(err.find("nan.btf"), std::string::npos) << err;
+}
+
+TEST(BtfCompressTest, PcaErrorEqualsTheTruncatedSvdOptimumWithinOnePercent) {
+  // A BTF with a slowly decaying spectrum; the optimum is the exact SVD's tail.
+  const auto p = make_btf("spectrum.btf", 12, regular_directions(4, 6, 70), [](size_t t, const Direction& l, const Direction& v, int c) {
+    const double x = static_cast<double>(t % 12) / 12, y = static_cast<double>(t / 12) / 12;
+    return static_cast<float>(0.5 + 0.2 * std::sin(7 * x + l.phi_deg * 0.02) * cos_t(v) + 0.1 * std::cos(11 * y * (1 + c)) * cos_t(l) +
+                              0.05 * std::sin(3 * x * y + v.phi_deg * 0.05) + 0.02 * std::cos(x * l.theta_deg * 0.1));
+  });
+  BtfError e;
+  auto b = read_btf(p, &e);
+  const Eigen::Index N = static_cast<Eigen::Index>(b->header.texel_count()), M = static_cast<Eigen::Index>(b->header.values_per_texel());
+  const Eigen::MatrixXd X = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(b->values.data(), N, M).cast<double>();
+  const Eigen::VectorXd s = Eigen::BDCSVD<Eigen::MatrixXd>(X).singularValues();
+  for (int c : {1, 3, 6}) {
+    const double optimum = std::sqrt(s.tail(s.size() - c).squaredNorm() / (static_cast<double>(N) * M));
+    const double got = run(p, Method::kPca, 0, c).rmse;
+    EXPECT_GE(got, optimum * 0.999) << c;  // nothing beats the optimum
+    EXPECT_LE(got, optimum * 1.01) << c;
+  }
+}
+
+TEST(KMeansTest, FindsSeparatedClustersAndSurvivesFewerDistinctPointsThanK) {
+  RowMatrixXf X(300, 2);
+  for (int i = 0; i < 300; ++i) X.row(i) << static_cast<float>((i % 3) * 10 + 0.01 * (i % 7)), static_cast<float>(i % 3);
+  const KMeans km = kmeans(X, 3, 10, 1);
+  EXPECT_EQ(km.used, 3);
+  EXPECT_LT(km.sse, 300 * 0.01);
+  for (int i = 0; i < 300; ++i) EXPECT_EQ(km.labels[i], km.labels[i % 3]);
+  RowMatrixXf same = RowMatrixXf::Ones(50, 4);
+  const KMeans k2 = kmeans(same, 16, 5, 1);
+  EXPECT_EQ(k2.used, 1);
+  EXPECT_EQ(k2.sse, 0.0);
+}
