@@ -27,7 +27,8 @@ add_library(roadlux_visual_server_cli cli/serve_command.cpp cli/demo_command.cpp
 add_library(roadlux::visual_server_cli ALIAS roadlux_visual_server_cli)
 target_include_directories(roadlux_visual_server_cli PUBLIC cli/include)
 target_link_libraries(roadlux_visual_server_cli PUBLIC roadlux::visual_server CLI11::CLI11
-  PRIVATE roadlux::scenarios roadlux::btf roadlux::warnings roadlux::sanitizers fmt::fmt nlohmann_json::nlohmann_json)
+  PRIVATE roadlux::scenarios roadlux::btf roadlux::warnings roadlux::sanitizers fmt::fmt nlohmann_json::nlohmann_json
+          Eigen3::Eigen)
 
 add_executable(roadlux cli/main.cpp)
 target_compile_definitions(roadlux PRIVATE ROADLUX_VERSION="${PROJECT_VERSION}")

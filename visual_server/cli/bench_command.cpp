@@ -4,6 +4,8 @@
 //   frame    frame time of the baseline renderer (and what leaving fog out saves)
 
 #include <algorithm>
+
+#include <Eigen/Dense>
 #include <array>
 #include <charconv>
 #include <cstring>
@@ -20,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_util.hpp"
+#include "roadlux/btf/compress.hpp"
 #include "roadlux/btf/synth.hpp"
 #include "roadlux/headlamps/assessment.hpp"
 #include "roadlux/headlamps/generate.hpp"
@@ -339,6 +342,124 @@ int bench_btf(bool full, bool json) {
   return 0;
 }
 
+// `roadlux btf compress` in a child process: its seconds and peak memory.
+struct CompressRun {
+  std::string label, file;
+  double seconds = 0, peak_mb = 0;
+  bool ok = false;
+};
+
+CompressRun compress_child(const std::string& in, const std::string& label, const std::string& args, const std::string& file) {
+  CompressRun r{label, file};
+  const std::string cmd = fmt::format("/proc/{}/exe btf compress {} {} --quiet -o {} 2>&1", ::getpid(), in, args, file);
+  std::FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char line[1024];
+  while (std::fgets(line, sizeof line, p)) {
+    const char* s = std::strstr(line, "against 8-bit RGB), ");
+    if (s && std::sscanf(s, "against 8-bit RGB), %lf s, peak memory %lf MB", &r.seconds, &r.peak_mb) == 2) r.ok = true;
+  }
+  ::pclose(p);
+  return r;
+}
+
+int bench_btfc(const std::string& input, int size, bool json) {
+  namespace rb = roadlux::btf;
+  const std::string dir = std::filesystem::temp_directory_path().string();
+  std::string in = input;
+  if (in.empty()) {
+    in = fmt::format("{}/bench-btfc-{}.btf", dir, size);
+    fmt::print(stderr, "bench btfc: synthesising asphalt-dry {}x{} UBO2003 ...\n", size, size);
+    const std::string cmd = fmt::format("/proc/{}/exe btf synth --material asphalt-dry --size {} --sampling ubo2003 --spp 1 --quiet -o {} > /dev/null",
+                                        ::getpid(), size, in);
+    if (std::system(cmd.c_str()) != 0) return 4;
+  }
+  // Baseline: one pass that only reads (and decompresses) the input.
+  rb::BtfError be;
+  auto reader = rb::BtfReader::open(in, &be);
+  if (!reader) {
+    fmt::print(stderr, "roadlux bench btfc: {}\n", be.message);
+    return 4;
+  }
+  const auto t0 = Clock::now();
+  std::vector<float> chunk;
+  double sink = 0;
+  for (size_t i = 0; i < reader->chunk_count(); ++i) {
+    size_t first = 0, count = 0;
+    if (!reader->read_chunk(i, &chunk, &first, &count, &be)) return 4;
+    sink += chunk[0];
+  }
+  const double read_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  // The optimum of a rank-c approximation, where the exact spectrum is affordable (N <= 4096):
+  // eigenvalues of the N x N Gram matrix X X^T are the squared singular values of X.
+  std::vector<double> sv2;
+  const size_t N = reader->header().texel_count(), M = reader->header().values_per_texel();
+  if (N <= 4096) {
+    Eigen::MatrixXf X(static_cast<Eigen::Index>(N), static_cast<Eigen::Index>(M));
+    for (size_t i = 0; i < reader->chunk_count(); ++i) {
+      size_t first = 0, count = 0;
+      if (!reader->read_chunk(i, &chunk, &first, &count, &be)) return 4;
+      for (size_t t = 0; t < count; ++t)
+        X.row(static_cast<Eigen::Index>(first + t)) = Eigen::Map<const Eigen::RowVectorXf>(&chunk[t * M], static_cast<Eigen::Index>(M));
+    }
+    const Eigen::MatrixXd Xd = X.cast<double>();
+    const Eigen::MatrixXd G = Xd * Xd.transpose();  // in double: a float Gram is off by ~1e-3
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(G, Eigen::EigenvaluesOnly);
+    for (Eigen::Index k = eig.eigenvalues().size() - 1; k >= 0; --k) sv2.push_back(std::max(eig.eigenvalues()(k), 0.0));
+  }
+  auto optimum_rmse = [&](int c) {
+    double tail = 0;
+    for (size_t k = static_cast<size_t>(c); k < sv2.size(); ++k) tail += sv2[k];
+    return std::sqrt(tail / (static_cast<double>(N) * static_cast<double>(M)));
+  };
+  // The paper's cmf at 256 clusters, and PCA and local PCA at about the same size.
+  const std::vector<std::pair<std::string, std::string>> plan = {
+      {"cmf k=256", "--method cmf --clusters 256"},
+      {"pca c=4", "--method pca --components 4"},
+      {"lpca k=4 c=1", "--method lpca --clusters 4 --components 1"},
+      {"pca c=8", "--method pca --components 8"},
+      {"cmf k=64", "--method cmf --clusters 64"}};
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& [label, args] : plan) {
+    fmt::print(stderr, "bench btfc: {} ...\n", label);
+    const std::string file = fmt::format("{}/bench-{}.btfc", dir, rows.size());
+    const CompressRun cr = compress_child(in, label, args, file);
+    if (!cr.ok) return 4;
+    std::string err;
+    auto c = rb::read_btfc(file, &err);
+    rb::ErrorReport er;
+    if (!c || !rb::evaluate(in, *c, &er, &err)) {
+      fmt::print(stderr, "roadlux bench btfc: {}\n", err);
+      return 4;
+    }
+    const double bytes = static_cast<double>(std::filesystem::file_size(file));
+    const double values = static_cast<double>(c->width) * c->height * c->lights.size() * c->views.size() * 3;
+    if (!sv2.empty() && label.rfind("pca c=", 0) == 0) {
+      const double opt = optimum_rmse(std::stoi(label.substr(6)));
+      fmt::print(stderr, "bench btfc: {}: RMSE {:.6g}, optimum of a truncated SVD {:.6g}, ratio {:.4f}\n", label, er.rmse, opt,
+                 er.rmse / opt);
+    }
+    rows.push_back({{"method", label}, {"bytes", bytes}, {"ratio_8bit", values / bytes}, {"rmse", er.rmse}, {"psnr_db", er.psnr_db},
+                    {"rmse_grazing", er.rmse_grazing}, {"compress_seconds", cr.seconds}, {"compress_over_read", cr.seconds / read_s},
+                    {"peak_memory_mb", cr.peak_mb}, {"decode_ns_per_sample", er.decode_ns_per_sample}});
+    std::remove(file.c_str());
+  }
+  if (json) {
+    fmt::print("{}\n", nlohmann::json{{"input", in}, {"read_pass_seconds", read_s}, {"results", rows}}.dump());
+    return sink == -1 ? 1 : 0;
+  }
+  fmt::print("btf compression of {} ({}x{}, {} lights x {} views); one read pass: {:.1f} s\n", in, reader->header().width,
+             reader->header().height, reader->header().lights.size(), reader->header().views.size(), read_s);
+  fmt::print("  {:<14} {:>10} {:>9} {:>10} {:>8} {:>10} {:>9} {:>9} {:>10}\n", "method", "bytes", "ratio", "RMSE", "PSNR",
+             "compress", "x read", "peak MB", "decode ns");
+  for (const auto& r : rows)
+    fmt::print("  {:<14} {:>10.0f} {:>8.0f}:1 {:>10.5f} {:>7.1f} {:>9.1f}s {:>9.1f} {:>9.0f} {:>10.1f}\n", r["method"].get<std::string>(),
+               r["bytes"].get<double>(), r["ratio_8bit"].get<double>(), r["rmse"].get<double>(), r["psnr_db"].get<double>(),
+               r["compress_seconds"].get<double>(), r["compress_over_read"].get<double>(), r["peak_memory_mb"].get<double>(),
+               r["decode_ns_per_sample"].get<double>());
+  return sink == -1 ? 1 : 0;
+}
+
 }  // namespace
 
 void add_bench_command(CLI::App& app) {
@@ -384,7 +505,15 @@ void add_bench_command(CLI::App& app) {
   btfb->callback([full, json] {
     if (int rc = bench_btf(*full, *json)) throw CLI::RuntimeError(rc);
   });
-  for (auto* sub : {codec, lat, fr, lampb, btfb}) sub->fallthrough();  // `bench frame --json` as well as `bench --json frame`
+  auto input = std::make_shared<std::string>();
+  auto bsize = std::make_shared<int>(256);
+  auto* btfc = cmd->add_subcommand("btfc", "BTF compression: size, error, time against one read pass, memory, decode time");
+  btfc->add_option("--input", *input, "A .btf to compress (default: synthesise asphalt-dry)")->check(CLI::ExistingFile);
+  btfc->add_option("--size", *bsize, "Size of the synthesised BTF")->capture_default_str();
+  btfc->callback([input, bsize, json] {
+    if (int rc = bench_btfc(*input, *bsize, *json)) throw CLI::RuntimeError(rc);
+  });
+  for (auto* sub : {codec, lat, fr, lampb, btfb, btfc}) sub->fallthrough();  // `bench frame --json` as well as `bench --json frame`
   fr->callback([fsize, frames, json] {
     int w = 0, h = 0;
     parse_size(*fsize, &w, &h);
