@@ -43,7 +43,7 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--max-message-bytes", cfg->max_state_bytes, "Largest state message accepted, bytes (default 1 MiB)");
   cmd->add_option("--endpoints-file", cfg->endpoints_file, "Write the bound endpoints to this JSON file");
   cmd->add_flag("--quiet", cfg->quiet, "No log lines on stderr");
-  cmd->callback([cfg, size] {
+  cmd->callback([cfg, size, headless_flag] {  // the flag's storage must outlive parsing
     parse_size(*size, &cfg->width, &cfg->height);
     Server server(*cfg);
     g_server = &server;
