@@ -120,8 +120,10 @@ bool import_ubo2003(const ImportOptions& o, ImportResult* res, std::string* erro
       const bool srgb = is_srgb_format(ext);
       const int nch = in->spec().nchannels;
       line.resize(static_cast<size_t>(W) * nch);
-      for (int r = 0; r < rows; ++r) {
-        const int img_row = H - 1 - (y0 + r);
+      // Image rows in increasing order: JPEG and PNG decode sequentially, and reading upwards
+      // would make the decoder start over for every row.
+      for (int img_row = H - y0 - rows; img_row <= H - 1 - y0; ++img_row) {
+        const int r = H - 1 - y0 - img_row;
         if (!in->read_scanline(img_row, 0, OIIO::TypeDesc::FLOAT, line.data())) {
           res->unreadable.push_back(paths[k].filename().string());
           *error = fmt::format("{}: row {} cannot be decoded: {}", paths[k].string(), img_row, in->geterror());
