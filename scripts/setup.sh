@@ -9,7 +9,7 @@ packages=(
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler
   libopenimageio-dev openimageio-tools libgeographiclib-dev libeigen3-dev
   libembree-dev libtbb-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev libzstd-dev
-  libgtest-dev libgmock-dev libbenchmark-dev python3-matplotlib xvfb
+  libgtest-dev libgmock-dev libbenchmark-dev python3-matplotlib fonts-dejavu-core xvfb xauth
 )
 
 missing=()
