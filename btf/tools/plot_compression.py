@@ -50,7 +50,7 @@ def scatter(results, xkey, xlabel, out, logx=True):
 
 
 def by_elevation(results, out):
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), dpi=110, sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4), dpi=110, sharey=True)
     for r in results:
         th = r["thetas_deg"]
         for ax, key in zip(axes, ("rmse_by_theta_i", "rmse_by_theta_o")):
@@ -61,8 +61,9 @@ def by_elevation(results, out):
     for ax in axes:
         ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
-    axes[1].legend(fontsize=6)
-    fig.tight_layout()
+    handles, labels = axes[1].get_legend_handles_labels()
+    fig.tight_layout(rect=(0, 0, 0.83, 1))
+    fig.legend(handles, labels, loc="center right", fontsize=7)
     fig.savefig(out)
     plt.close(fig)
 
