@@ -11,7 +11,6 @@
 #include <glm/geometric.hpp>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
-#include <sys/resource.h>
 
 #include "roadlux/btf/btf_file.hpp"
 #include "roadlux/btf/cli.hpp"
@@ -35,12 +34,6 @@ std::vector<Direction> sampling_from_name(const std::string& name) {
   if (std::sscanf(name.c_str(), "regular:%d,%d,%lf", &nt, &np, &max_t) == 3 && nt >= 2 && np >= 1 && max_t > 0 && max_t < 89)
     return regular_directions(nt, np, max_t);
   fail(fmt::format("--sampling {}: expected ubo2003, ubo2014 or regular:N_THETA,N_PHI,MAX_THETA_DEG (e.g. regular:7,12,75)", name));
-}
-
-double peak_rss_mb() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_maxrss / 1024.0;  // Linux reports KiB
 }
 
 // Writes an image (top row first, RGB float) as EXR (values kept) or PNG (display).

@@ -12,12 +12,12 @@
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
-#include <sys/resource.h>
 #include <tbb/parallel_for.h>
 #include <unistd.h>
 
 #include "kmeans.hpp"
 #include "roadlux/btf/half.hpp"
+#include "roadlux/btf/progress.hpp"
 #include "roadlux/btf/sampling.hpp"
 
 namespace roadlux::btf {
@@ -26,12 +26,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using Eigen::Index;
 using MatrixXfR = RowMatrixXf;
-
-double peak_rss_mb() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_maxrss / 1024.0;
-}
 
 template <class T>
 Compressed::Section make_section(const std::string& name, const std::string& type, std::vector<int> shape, const std::vector<T>& v) {
@@ -45,11 +39,6 @@ std::vector<uint16_t> to_half(const float* p, size_t n) {
   std::vector<uint16_t> h(n);
   for (size_t i = 0; i < n; ++i) h[i] = float_to_half(p[i]);
   return h;
-}
-
-template <class T>
-const T* data_of(const Compressed::Section* s) {
-  return reinterpret_cast<const T*>(s->bytes.data());
 }
 
 // Streams every chunk of a BTF to fn(first_texel, count, values).

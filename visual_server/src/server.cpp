@@ -85,7 +85,7 @@ struct Server::Impl {
   // The last good state and the frame rendered from it.
   v1::FrameState state;
   uint64_t state_seq = 0;
-  bool have_state = false, state_dirty = true;
+  bool state_dirty = true;
   uint64_t rendered_seq = 0;
   uint64_t frames = 0;
   double last_render_ms = 0;
@@ -129,7 +129,7 @@ struct Server::Impl {
       took = true;
       state = std::move(*d.envelope->mutable_state());
       state_seq = d.envelope->seq();
-      have_state = state_dirty = true;
+      state_dirty = true;
     }
   }
 
@@ -229,7 +229,7 @@ struct Server::Impl {
       case v1::ControlRequest::kSetState:
         state = req.set_state().state();
         state_seq = d.envelope->seq();
-        have_state = state_dirty = true;
+        state_dirty = true;
         ok.set_message(fmt::format("state set (seq {})", state_seq));
         return send_reply(ok);
       case v1::ControlRequest::kCapture: {
@@ -272,9 +272,7 @@ struct Server::Impl {
   void render_frame() {
     View view;
     Lighting lighting;
-    v1::FrameState s = state;
-    if (!have_state) pr::set_pose({0, 0, 0}, {}, s.mutable_ego_pose());
-    frame_inputs_from_state(s, renderer->scene(), &view, &lighting);
+    frame_inputs_from_state(state, renderer->scene(), &view, &lighting);
     const FrameTiming t = renderer->render(view, lighting, true);
     if (gl->is_window()) {
       int fw = 0, fh = 0;
@@ -308,6 +306,7 @@ int Server::run(const std::function<void(const Endpoints&)>& on_ready, std::stri
     scene = *loaded;
   }
   m.scene_name = scene.name;
+  pr::set_pose({0, 0, 0}, {}, m.state.mutable_ego_pose());  // until the first state arrives
   std::string err;
   m.gl = cfg.window ? create_window_context(cfg.width, cfg.height, "roadlux", &err)
                     : create_headless_context(cfg.width, cfg.height, &err);

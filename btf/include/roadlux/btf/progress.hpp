@@ -1,9 +1,12 @@
 #pragma once
-// A progress bar with a time estimate on stderr, redrawn at most 10 times a second.
+// Tool helpers: a progress bar with a time estimate on stderr (redrawn at most 10 times a
+// second), and the process's peak memory for reports.
 
 #include <chrono>
 #include <cstdio>
 #include <string>
+
+#include <sys/resource.h>
 
 namespace roadlux::btf {
 
@@ -30,5 +33,12 @@ class ProgressBar {
   bool enabled_;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now(), last_{};
 };
+
+// Peak resident memory of this process so far, MB (Linux reports ru_maxrss in KiB).
+inline double peak_rss_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;
+}
 
 }  // namespace roadlux::btf
