@@ -15,8 +15,9 @@
 #include "roadlux/btf/btf_file.hpp"
 #include "roadlux/btf/cli.hpp"
 #include "roadlux/btf/import.hpp"
-#include "roadlux/btf/progress.hpp"
+#include "roadlux/support/progress.hpp"
 #include "roadlux/btf/synth.hpp"
+#include "roadlux/support/atomic_file.hpp"
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
@@ -46,10 +47,10 @@ void write_image(const std::string& path, int w, int h, const std::vector<float>
   } else {
     out.copy(buf);
   }
-  const std::string tmp = path + ".tmp" + std::filesystem::path(path).extension().string();
-  if (!out.write(tmp, png_display ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT))
+  support::AtomicFile file(path, support::AtomicFile::Extension::kKeep);
+  if (!out.write(file.temp_path().string(), png_display ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT))
     fail(fmt::format("cannot write {}: {}", path, out.geterror()));
-  std::filesystem::rename(tmp, path);
+  if (auto c = file.commit(); !c) fail(c.message());
 }
 
 bool is_png(const std::string& path) {
@@ -64,7 +65,7 @@ bool is_png(const std::string& path) {
 std::vector<float> slice(BtfReader& r, size_t light, size_t view) {
   const BtfHeader& h = r.header();
   std::vector<float> img(h.texel_count() * 3), chunk;
-  ProgressBar bar("slice", h.texel_count() > 65536);
+  support::ProgressBar bar("slice", h.texel_count() > 65536);
   for (size_t c = 0; c < r.chunk_count(); ++c) {
     size_t first = 0, count = 0;
     BtfError e;
@@ -163,7 +164,7 @@ void add_btf_command(CLI::App& app) {
       so.spp = o->spp;
       so.bounces = o->bounces;
       so.seed = o->seed;
-      ProgressBar bar("synth", !o->quiet);
+      support::ProgressBar bar("synth", !o->quiet);
       so.progress = [&](int done, int total, double) { bar.update(done, total); };
       BtfHeader h;
       h.width = h.height = o->size;
@@ -194,7 +195,7 @@ void add_btf_command(CLI::App& app) {
       fmt::print("{}: {}x{} texels, {} lights x {} views, {:.1f} s, {:.2f} Mrays/s ({} primary, {} shadow, {} bounce), "
                  "peak memory {:.0f} MB\n",
                  o->out, o->size, o->size, h.lights.size(), h.views.size(), st.seconds, st.rays() / st.seconds / 1e6,
-                 st.primary_rays, st.shadow_rays, st.bounce_rays, peak_rss_mb());
+                 st.primary_rays, st.shadow_rays, st.bounce_rays, support::peak_rss_mb());
     });
   }
 
@@ -213,7 +214,7 @@ void add_btf_command(CLI::App& app) {
       double lo = std::numeric_limits<double>::infinity(), hi = -lo, sum = 0;
       uint64_t nonfinite = 0, count = 0;
       std::vector<float> chunk;
-      ProgressBar bar("info", !*json && h.texel_count() > 65536);
+      support::ProgressBar bar("info", !*json && h.texel_count() > 65536);
       for (size_t i = 0; i < r->chunk_count(); ++i) {
         size_t first = 0, n = 0;
         if (!r->read_chunk(i, &chunk, &first, &n, &e)) fail(e.message);

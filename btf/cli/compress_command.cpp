@@ -7,17 +7,15 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
-#include <spawn.h>
-#include <sys/wait.h>
 
 #include "roadlux/btf/cli.hpp"
 #include "roadlux/btf/compress.hpp"
-#include "roadlux/btf/progress.hpp"
+#include "roadlux/support/progress.hpp"
+#include "roadlux/support/atomic_file.hpp"
+#include "roadlux/support/plot.hpp"
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
-
-extern char** environ;
 
 namespace roadlux::btf {
 namespace {
@@ -26,21 +24,8 @@ namespace fs = std::filesystem;
 
 [[noreturn]] void fail(const std::string& m) { throw CLI::RuntimeError("roadlux btf: " + m, 2); }
 
-std::string tools_dir() {
-  const char* e = std::getenv("ROADLUX_BTF_TOOLS_DIR");
-  return e && *e ? e : ROADLUX_BTF_TOOLS_DIR;
-}
-
 void run_plots(const fs::path& report, const fs::path& dir) {
-  const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-  std::vector<std::string> args{python, tools_dir() + "/plot_compression.py", report.string(), dir.string()};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  int status = 1;
-  if (posix_spawnp(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ) == 0) waitpid(pid, &status, 0);
-  if (status != 0) fail("the plots failed; they need python3-matplotlib (apt-get install python3-matplotlib)");
+  if (auto r = support::run_plot_script("plot_compression.py", {report.string(), dir.string()}); !r) fail(r.message());
 }
 
 nlohmann::json result_json(const std::string& file, const Compressed& c, const ErrorReport& e, uint64_t file_bytes) {
@@ -69,11 +54,8 @@ nlohmann::json result_json(const std::string& file, const Compressed& c, const E
 void write_report(const fs::path& dir, const nlohmann::json& results, bool plots) {
   fs::create_directories(dir);
   const fs::path report = dir / "report.json";
-  {
-    std::ofstream f(report.string() + ".tmp");
-    f << nlohmann::json{{"results", results}}.dump(2) << "\n";
-  }
-  fs::rename(report.string() + ".tmp", report);
+  if (auto w = support::write_file_atomically(report, nlohmann::json{{"results", results}}.dump(2) + "\n"); !w)
+    fail(w.message());
   if (plots) run_plots(report, dir);
 }
 
@@ -117,10 +99,10 @@ void add_compress_commands(CLI::App& btf) {
       co.refine_als = !o->plain_svd;
       co.seed = o->seed;
       std::string stage;
-      std::unique_ptr<ProgressBar> bar;
+      std::unique_ptr<support::ProgressBar> bar;
       co.progress = [&](const std::string& s, double d, double t) {
         if (o->quiet) return;
-        if (s != stage) stage = s, bar = std::make_unique<ProgressBar>(s);
+        if (s != stage) stage = s, bar = std::make_unique<support::ProgressBar>(s);
         bar->update(d, t);
       };
       Compressed cb;
@@ -166,9 +148,10 @@ void add_compress_commands(CLI::App& btf) {
       }
       OIIO::ImageBuf buf(OIIO::ImageSpec(w, h, 3, OIIO::TypeDesc::FLOAT), img.data());
       OIIO::ImageBuf outb = png ? OIIO::ImageBufAlgo::colorconvert(buf, "linear", "sRGB") : buf;
-      const std::string tmp = o->out + ".tmp" + fs::path(o->out).extension().string();
-      if (!outb.write(tmp, png ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT)) fail("cannot write " + o->out);
-      fs::rename(tmp, o->out);
+      support::AtomicFile file(o->out, support::AtomicFile::Extension::kKeep);
+      if (!outb.write(file.temp_path().string(), png ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT))
+        fail("cannot write " + o->out + ": " + outb.geterror());
+      if (auto c = file.commit(); !c) fail(c.message());
       fmt::print("{}\n", o->out);
     });
   }
@@ -225,7 +208,7 @@ void add_compress_commands(CLI::App& btf) {
         for (int c2 : (o->quick ? std::vector<int>{2} : std::vector<int>{2, 8})) points.push_back({"lpca", k, c2});
       fs::create_directories(o->report);
       nlohmann::json results = nlohmann::json::array();
-      ProgressBar bar("sweep");
+      support::ProgressBar bar("sweep");
       for (size_t i = 0; i < points.size(); ++i) {
         const auto& p = points[i];
         CompressOptions co = options_for(p.method, p.k, p.c);

@@ -5,7 +5,7 @@
 
 #include "roadlux/btf/cli.hpp"
 #include "roadlux/btf/import.hpp"
-#include "roadlux/btf/progress.hpp"
+#include "roadlux/support/progress.hpp"
 
 namespace roadlux::btf {
 
@@ -30,7 +30,7 @@ void add_import_commands(CLI::App& btf) {
       io.out = o->out;
       io.scale = o->scale;
       io.half = !o->as_float;
-      ProgressBar bar("import");
+      support::ProgressBar bar("import");
       io.progress = [&](double d, double t) { bar.update(d, t); };
       ImportResult r;
       std::string err;

@@ -100,7 +100,8 @@ std::unique_ptr<BtfWriter> BtfWriter::create(const std::string& path, const BtfH
   }
   std::unique_ptr<BtfWriter> w(new BtfWriter());
   w->path_ = path;
-  w->tmp_ = fmt::format("{}.tmp{}", path, ::getpid());
+  w->out_ = std::make_unique<support::AtomicFile>(path);
+  w->tmp_ = w->out_->temp_path().string();
   w->header_ = header;
   if (w->header_.texels_per_chunk <= 0) w->header_.texels_per_chunk = 256;
   w->file_ = std::fopen(w->tmp_.c_str(), "wb");
@@ -127,8 +128,7 @@ std::unique_ptr<BtfWriter> BtfWriter::create(const std::string& path, const BtfH
 
 BtfWriter::~BtfWriter() {
   if (file_) std::fclose(file_);
-  if (!finished_) std::remove(tmp_.c_str());
-}
+}  // out_ removes the temporary unless finish() committed it
 
 bool BtfWriter::write_texels(const float* values, size_t texel_count, BtfError* error) {
   const size_t n = header_.values_per_texel();
@@ -201,16 +201,15 @@ bool BtfWriter::finish(BtfError* error) {
     return false;
   }
   const Trailer t{kEndTag, chunks_, texels_written_};
-  if (!put(file_, t) || std::fflush(file_) != 0 || ::fsync(fileno(file_)) != 0 || std::fclose(file_) != 0) {
-    file_ = nullptr;
+  const bool written = put(file_, t) && std::fflush(file_) == 0;
+  const bool closed = std::fclose(file_) == 0;
+  file_ = nullptr;
+  if (!written || !closed) {
     *error = {fmt::format("{}: cannot finish writing", tmp_)};
     return false;
   }
-  file_ = nullptr;
-  std::error_code ec;
-  std::filesystem::rename(tmp_, path_, ec);
-  if (ec) {
-    *error = {fmt::format("cannot rename {} to {}: {}", tmp_, path_, ec.message())};
+  if (auto c = out_->commit(); !c) {
+    *error = {c.message()};
     return false;
   }
   finished_ = true;

@@ -15,6 +15,7 @@
 
 #include "roadlux/btf/compress.hpp"
 #include "roadlux/btf/half.hpp"
+#include "roadlux/support/atomic_file.hpp"
 
 namespace roadlux::btf {
 
@@ -256,9 +257,9 @@ bool write_btfc(const std::string& path, const Compressed& c, std::string* error
                             {"layout", "sections 16-byte aligned after the header, little-endian"}};
   std::string header = j.dump();
   header.resize((header.size() + 8 + 15) / 16 * 16 - 8, ' ');  // sections start 16-byte aligned
-  const std::string tmp = fmt::format("{}.tmp{}", path, ::getpid());
+  support::AtomicFile file(path);
   {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    std::ofstream f(file.temp_path(), std::ios::binary | std::ios::trunc);
     const uint32_t v = kVersion, n = static_cast<uint32_t>(header.size());
     f.write(kMagic, 8);
     f.write(reinterpret_cast<const char*>(&v), 4);
@@ -270,12 +271,14 @@ bool write_btfc(const std::string& path, const Compressed& c, std::string* error
       f.write("\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0", static_cast<std::streamsize>(pad));
     }
     if (!f) {
-      *error = "cannot write " + tmp;
-      std::filesystem::remove(tmp);
+      *error = "cannot write " + file.temp_path().string();
       return false;
     }
   }
-  std::filesystem::rename(tmp, path);
+  if (auto c = file.commit(); !c) {
+    *error = c.message();
+    return false;
+  }
   return true;
 }
 

@@ -17,7 +17,7 @@
 
 #include "kmeans.hpp"
 #include "roadlux/btf/half.hpp"
-#include "roadlux/btf/progress.hpp"
+#include "roadlux/support/progress.hpp"
 #include "roadlux/btf/sampling.hpp"
 
 namespace roadlux::btf {
@@ -627,7 +627,7 @@ bool compress(const std::string& in_path, const CompressOptions& o, Compressed* 
   if (!ok) return false;
   auto params = nlohmann::json::parse(out->params_json);
   params["compress_seconds"] = std::chrono::duration<double>(Clock::now() - t0).count();
-  params["peak_memory_mb"] = peak_rss_mb();
+  params["peak_memory_mb"] = support::peak_rss_mb();
   params["source"] = in_path;
   out->params_json = params.dump();
   return true;

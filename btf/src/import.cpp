@@ -15,6 +15,7 @@
 
 #include "roadlux/btf/btf_file.hpp"
 #include "roadlux/btf/sampling.hpp"
+#include "roadlux/support/atomic_file.hpp"
 
 namespace roadlux::btf {
 namespace {
@@ -245,12 +246,15 @@ bool rectify_image(const std::string& in, const std::string& out, const std::vec
   std::string oext = fs::path(out).extension().string();
   std::transform(oext.begin(), oext.end(), oext.begin(), ::tolower);
   OIIO::ImageBuf enc = is_srgb_format(oext) ? OIIO::ImageBufAlgo::colorconvert(dst, "linear", "sRGB") : dst;
-  const std::string tmp = out + ".tmp" + oext;
-  if (!enc.write(tmp, is_srgb_format(oext) ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT)) {
+  support::AtomicFile file(out, support::AtomicFile::Extension::kKeep);
+  if (!enc.write(file.temp_path().string(), is_srgb_format(oext) ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT)) {
     *error = fmt::format("cannot write {}: {}", out, enc.geterror());
     return false;
   }
-  fs::rename(tmp, out);
+  if (auto c = file.commit(); !c) {
+    *error = c.message();
+    return false;
+  }
   if (outside > static_cast<size_t>(width) * height / 100)
     fmt::print(stderr, "roadlux btf rectify: {} texture pixels map outside the photograph and are black\n", outside);
   return true;

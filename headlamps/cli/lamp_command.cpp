@@ -12,6 +12,8 @@
 #include "roadlux/headlamps/generate.hpp"
 #include "roadlux/headlamps/photometry_io.hpp"
 #include "roadlux/headlamps/point_source.hpp"
+#include "roadlux/support/atomic_file.hpp"
+#include "roadlux/support/plot.hpp"
 
 namespace roadlux::headlamps {
 namespace {
@@ -43,13 +45,7 @@ Photometry load_or_throw(const std::string& path) {
 }
 
 void write_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f || std::fwrite(text.data(), 1, text.size(), f) != text.size() || std::fclose(f) != 0)
-      throw CLI::RuntimeError("roadlux lamp: cannot write " + tmp, 2);
-  }
-  std::filesystem::rename(tmp, path);
+  if (auto w = support::write_file_atomically(path, text); !w) throw CLI::RuntimeError("roadlux lamp: " + w.message(), 2);
 }
 
 }  // namespace
@@ -203,12 +199,18 @@ void add_lamp_command(CLI::App& app) {
       opt.role = o->beam == "high" ? BeamRole::kHigh : o->beam == "fog" ? BeamRole::kFog : BeamRole::kLow;
       opt.report_dir = o->report;
       opt.test_table_path = o->table;
-      opt.plots = !o->no_plots;
-      std::string err;
-      fmt::print(stderr, "roadlux lamp assess: computing{}...\n", opt.plots ? " and plotting" : "");
-      auto out = assess(*a, b ? &*b : nullptr, opt, &err);
-      if (!out) throw CLI::RuntimeError("roadlux lamp assess: " + err, 2);
-      fmt::print("{}/report.json, report.md{}\n", o->report, opt.plots ? " and PNGs" : "");
+      const bool plots = !o->no_plots;
+      fmt::print(stderr, "roadlux lamp assess: computing{}...\n", plots ? " and plotting" : "");
+      auto out = assess(*a, b ? &*b : nullptr, opt);
+      if (!out) throw CLI::RuntimeError("roadlux lamp assess: " + out.message(), 2);
+      for (const PlotJob& p : out->plots) {
+        if (plots) {
+          auto r = support::run_plot_script("plot_photometry.py", {p.kind, p.data_path, p.png_path});
+          if (!r) throw CLI::RuntimeError("roadlux lamp assess: " + r.message() + " (or --no-plots)", 2);
+        }
+        std::filesystem::remove(p.data_path);
+      }
+      fmt::print("{}/report.json, report.md{}\n", o->report, plots ? " and PNGs" : "");
     });
   }
 

@@ -9,11 +9,9 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-extern char** environ;
+#include "roadlux/support/atomic_file.hpp"
+#include "roadlux/support/resources.hpp"
 
 namespace roadlux::headlamps {
 namespace {
@@ -33,45 +31,6 @@ bool inside(const std::vector<std::pair<double, double>>& poly, double x, double
 
 glm::dvec3 screen_point(const MountedLamp& lamp, double distance_m, double h_deg, double v_deg) {
   return lamp.position_m + distance_m * direction_from_angles(PhotometricType::kA, h_deg, v_deg);
-}
-
-bool write_text(const fs::path& p, const std::string& text, std::string* error) {
-  const fs::path tmp = p.string() + ".tmp" + std::to_string(::getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
-    if (!f) {
-      *error = "cannot write " + tmp.string();
-      return false;
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, p, ec);
-  if (ec) *error = "cannot rename " + tmp.string() + ": " + ec.message();
-  return !ec;
-}
-
-// Runs the matplotlib script on a JSON data file. Debian's python3-matplotlib lives with
-// /usr/bin/python3, which is preferred over whatever python3 comes first on PATH.
-bool plot(const std::string& script, const std::string& kind, const fs::path& data, const fs::path& png, std::string* error) {
-  const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-  std::vector<std::string> args{python, script, kind, data.string(), png.string()};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawnp(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
-    *error = "cannot run " + python + " for the plots (apt-get install python3-matplotlib, or --no-plots)";
-    return false;
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    *error = fmt::format("{} {} failed (exit {}); is python3-matplotlib installed? (apt-get install python3-matplotlib, "
-                         "or --no-plots)", script, kind, WIFEXITED(status) ? WEXITSTATUS(status) : -1);
-    return false;
-  }
-  return true;
 }
 
 json grid_json(const IsoluxGrid& g) {
@@ -204,12 +163,6 @@ json screen_json(const LampSet& set, const Assessed& a, const TestTable& table) 
   return {{"title", set.name}, {"lamps", lamps}};
 }
 
-// Shipped files: the source tree's, unless the environment names another directory.
-std::string shipped_dir(const char* env, const char* built_in) {
-  const char* e = std::getenv(env);
-  return e && *e ? e : built_in;
-}
-
 }  // namespace
 
 std::optional<TestTable> load_test_table(const std::string& path, std::string* error) {
@@ -301,71 +254,69 @@ std::vector<GlarePoint> oncoming_glare(const LampSet& set, BeamRole role) {
   return out;
 }
 
-std::optional<std::string> assess(const LampSet& a, const LampSet* b, const AssessOptions& opt, std::string* error) {
-  const std::string table_path = opt.test_table_path.empty() ? shipped_dir("ROADLUX_HEADLAMPS_DATA_DIR", ROADLUX_HEADLAMPS_DATA_DIR) +
-                                                                   "/unece_r112_class_b_passing_beam.json"
-                                                             : opt.test_table_path;
-  auto table = load_test_table(table_path, error);
-  if (!table) return std::nullopt;
+Result<AssessOutput> assess(const LampSet& a, const LampSet* b, const AssessOptions& opt) {
+  std::string table_path = opt.test_table_path;
+  if (table_path.empty()) {
+    auto shipped = support::find_resource("headlamps/unece_r112_class_b_passing_beam.json");
+    if (!shipped) return shipped.error();
+    table_path = shipped->string();
+  }
+  std::string error;
+  auto table = load_test_table(table_path, &error);
+  if (!table) return make_error(error);
   for (const LampSet* s : {&a, b}) {
     if (!s) continue;
-    if (std::none_of(s->lamps.begin(), s->lamps.end(), [&](const MountedLamp& l) { return l.role == opt.role; })) {
-      *error = fmt::format("{}: no lamp with beam \"{}\"", s->source, role_name(opt.role));
-      return std::nullopt;
-    }
+    if (std::none_of(s->lamps.begin(), s->lamps.end(), [&](const MountedLamp& l) { return l.role == opt.role; }))
+      return make_error(fmt::format("{}: no lamp with beam \"{}\"", s->source, role_name(opt.role)));
   }
   const fs::path dir(opt.report_dir);
   std::error_code ec;
   fs::create_directories(dir, ec);
-  if (ec) {
-    *error = "cannot create " + dir.string() + ": " + ec.message();
-    return std::nullopt;
-  }
+  if (ec) return make_error("cannot create " + dir.string() + ": " + ec.message());
   Assessed ra = assess_one(a, opt, *table);
   std::optional<Assessed> rb;
   if (b) rb = assess_one(*b, opt, *table);
   json report = b ? json{{"a", ra.j}, {"b", rb->j}} : ra.j;
-  const std::string script = opt.plot_script.empty() ? shipped_dir("ROADLUX_HEADLAMPS_TOOLS_DIR", ROADLUX_HEADLAMPS_TOOLS_DIR) + "/plot_photometry.py"
-                                                     : opt.plot_script;
+  AssessOutput out;
   json images = json::object();
-  if (opt.plots) {
-    auto isolux = [&](const Assessed& r, const LampSet& s, const std::string& png) {
-      json d = {{"title", fmt::format("{} — {} beam, horizontal illuminance", s.name, role_name(opt.role))},
-                {"grid", grid_json(r.grid)}, {"road", road_json(s.road)}, {"levels_lx", {1, 3, 5, 10, 20}}};
-      const fs::path data = dir / (png + ".json");
-      return write_text(data, d.dump(), error) && plot(script, "isolux", data, dir / png, error) &&
-             (fs::remove(data), true);
-    };
-    auto screen = [&](const Assessed& r, const LampSet& s, const std::string& png) {
-      const fs::path data = dir / (png + ".json");
-      return write_text(data, screen_json(s, r, *table).dump(), error) && plot(script, "screen", data, dir / png, error) &&
-             (fs::remove(data), true);
-    };
-    const bool low = opt.role == BeamRole::kLow;
-    if (!b) {
-      if (!isolux(ra, a, "isolux.png") || (low && !screen(ra, a, "screen.png"))) return std::nullopt;
-      images["isolux"] = "isolux.png";
-      if (low) images["screen"] = "screen.png";
-    } else {
-      if (!isolux(ra, a, "isolux_A.png") || !isolux(*rb, *b, "isolux_B.png")) return std::nullopt;
-      if (low && (!screen(ra, a, "screen_A.png") || !screen(*rb, *b, "screen_B.png"))) return std::nullopt;
-      IsoluxGrid diff = ra.grid;
-      for (size_t i = 0; i < diff.lx.size(); ++i) diff.lx[i] -= rb->grid.lx[i];
-      json d = {{"title", fmt::format("{} minus {} — {} beam, lx", a.name, b->name, role_name(opt.role))},
-                {"grid", grid_json(diff)}, {"road", road_json(a.road)}, {"levels_lx", {-5, -3, -1, 1, 3, 5}}};
-      const fs::path data = dir / "isolux_difference.png.json";
-      if (!write_text(data, d.dump(), error) || !plot(script, "difference", data, dir / "isolux_difference.png", error))
-        return std::nullopt;
-      fs::remove(data);
-      images = {{"isolux_a", "isolux_A.png"}, {"isolux_b", "isolux_B.png"}, {"difference", "isolux_difference.png"}};
-      if (low) images["screen_a"] = "screen_A.png", images["screen_b"] = "screen_B.png";
-    }
+  // Plot data: one JSON file per picture; the CLI layer draws them (support::run_plot_script).
+  auto add_plot = [&](const std::string& kind, const std::string& png, const json& data) -> Result<void> {
+    const fs::path data_path = dir / (png + ".json");
+    if (auto w = support::write_file_atomically(data_path, data.dump()); !w) return w;
+    out.plots.push_back({kind, data_path.string(), (dir / png).string()});
+    return {};
+  };
+  auto isolux = [&](const Assessed& r, const LampSet& s, const std::string& png) {
+    return add_plot("isolux", png,
+                    {{"title", fmt::format("{} — {} beam, horizontal illuminance", s.name, role_name(opt.role))},
+                     {"grid", grid_json(r.grid)}, {"road", road_json(s.road)}, {"levels_lx", {1, 3, 5, 10, 20}}});
+  };
+  auto screen = [&](const Assessed& r, const LampSet& s, const std::string& png) {
+    return add_plot("screen", png, screen_json(s, r, *table));
+  };
+  const bool low = opt.role == BeamRole::kLow;
+  Result<void> w;
+  if (!b) {
+    if (!(w = isolux(ra, a, "isolux.png")) || (low && !(w = screen(ra, a, "screen.png")))) return w.error();
+    images["isolux"] = "isolux.png";
+    if (low) images["screen"] = "screen.png";
+  } else {
+    if (!(w = isolux(ra, a, "isolux_A.png")) || !(w = isolux(*rb, *b, "isolux_B.png"))) return w.error();
+    if (low && (!(w = screen(ra, a, "screen_A.png")) || !(w = screen(*rb, *b, "screen_B.png")))) return w.error();
+    IsoluxGrid diff = ra.grid;
+    for (size_t i = 0; i < diff.lx.size(); ++i) diff.lx[i] -= rb->grid.lx[i];
+    w = add_plot("difference", "isolux_difference.png",
+                 {{"title", fmt::format("{} minus {} — {} beam, lx", a.name, b->name, role_name(opt.role))},
+                  {"grid", grid_json(diff)}, {"road", road_json(a.road)}, {"levels_lx", {-5, -3, -1, 1, 3, 5}}});
+    if (!w) return w.error();
+    images = {{"isolux_a", "isolux_A.png"}, {"isolux_b", "isolux_B.png"}, {"difference", "isolux_difference.png"}};
+    if (low) images["screen_a"] = "screen_A.png", images["screen_b"] = "screen_B.png";
   }
   report["images"] = images;
-  const std::string text = report.dump(2) + "\n";
-  if (!write_text(dir / "report.json", text, error)) return std::nullopt;
-  if (!write_text(dir / "report.md", markdown(ra.j, b ? &rb->j : nullptr), error)) return std::nullopt;
-  return text;
+  out.report_json = report.dump(2) + "\n";
+  if (!(w = support::write_file_atomically(dir / "report.json", out.report_json))) return w.error();
+  if (!(w = support::write_file_atomically(dir / "report.md", markdown(ra.j, b ? &rb->j : nullptr)))) return w.error();
+  return out;
 }
 
 }  // namespace roadlux::headlamps

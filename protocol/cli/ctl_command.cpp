@@ -15,6 +15,7 @@
 #include "roadlux/protocol/pose.hpp"
 #include "roadlux/protocol/state_json.hpp"
 #include "roadlux/protocol/transport.hpp"
+#include "roadlux/support/atomic_file.hpp"
 
 namespace roadlux::protocol {
 namespace {
@@ -41,17 +42,6 @@ std::string reply_json(const v1::ControlReply& reply) {
   return out;
 }
 
-// Writes to a temporary name beside the target and renames it, so a reader never sees half a file.
-void write_file_atomically(const std::string& path, const std::string& bytes) {
-  const std::string tmp = fmt::format("{}.tmp{}", path, ::getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw CLI::RuntimeError(fmt::format("roadlux ctl: cannot write {}", tmp), 2);
-    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!f) throw CLI::RuntimeError(fmt::format("roadlux ctl: short write to {}", tmp), 2);
-  }
-  std::filesystem::rename(tmp, path);
-}
 
 int call(const CtlOptions& o, const v1::ControlRequest& req, double extra_wait_s,
          const std::function<int(const v1::ControlReply&)>& on_ok) {
@@ -148,7 +138,8 @@ void add_ctl_command(CLI::App& app) {
         fmt::print(stderr, "roadlux ctl: reply carries no image\n");
         return 1;
       }
-      write_file_atomically(o->capture_file, r.capture().image());
+      if (auto w = support::write_file_atomically(o->capture_file, r.capture().image()); !w)
+        throw CLI::RuntimeError("roadlux ctl: " + w.message(), 2);
       fmt::print("{} ({}x{}, frame {}, seq {})\n", o->capture_file, r.capture().width(), r.capture().height(),
                  r.capture().frame_index(), r.capture().seq());
       return 0;

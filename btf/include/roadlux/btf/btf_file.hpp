@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "roadlux/support/atomic_file.hpp"
+
 #include "roadlux/btf/sampling.hpp"
 
 namespace roadlux::btf {
@@ -54,6 +56,7 @@ class BtfWriter {
   BtfWriter() = default;
   bool flush_chunk(BtfError* error);
   std::string path_, tmp_;
+  std::unique_ptr<support::AtomicFile> out_;  // owns tmp_ until finish() renames it
   BtfHeader header_;
   std::FILE* file_ = nullptr;
   std::vector<float> pending_;

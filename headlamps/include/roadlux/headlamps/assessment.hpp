@@ -10,6 +10,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "roadlux/headlamps/lamp_set.hpp"
+#include "roadlux/support/error.hpp"
 
 namespace roadlux::headlamps {
 
@@ -78,12 +79,19 @@ std::vector<GlarePoint> oncoming_glare(const LampSet& set, BeamRole role);
 struct AssessOptions {
   BeamRole role = BeamRole::kLow;
   std::string report_dir;
-  std::string test_table_path;  // default: the shipped R112 table
-  std::string plot_script;      // default: headlamps/tools/plot_photometry.py
-  bool plots = true;
+  std::string test_table_path;  // default: the shipped R112 table (share/roadlux/headlamps)
 };
 
-// Writes DIR/report.json, report.md and PNGs; returns the JSON (or nullopt with *error).
-std::optional<std::string> assess(const LampSet& a, const LampSet* b, const AssessOptions& opt, std::string* error);
+// A picture to draw: the CLI runs plot_photometry.py KIND DATA PNG (plots belong to the CLI).
+struct PlotJob {
+  std::string kind, data_path, png_path;
+};
+struct AssessOutput {
+  std::string report_json;
+  std::vector<PlotJob> plots;  // data files written into the report directory
+};
+
+// Writes DIR/report.json, report.md and one JSON data file per picture.
+Result<AssessOutput> assess(const LampSet& a, const LampSet* b, const AssessOptions& opt);
 
 }  // namespace roadlux::headlamps
