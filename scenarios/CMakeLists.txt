@@ -1,5 +1,9 @@
-# roadlux::scenarios — drives, replays and assessment sessions (depends on protocol only).
-add_library(roadlux_scenarios src/route_drive.cpp)
+# roadlux::scenarios — the road model (scene files, centreline, tiled mesh), drives, replays and
+# assessment sessions. Depends on protocol and support only; the renderer draws its road.
+add_library(roadlux_scenarios src/road_scene.cpp src/route_drive.cpp)
 add_library(roadlux::scenarios ALIAS roadlux_scenarios)
 target_include_directories(roadlux_scenarios PUBLIC include)
-target_link_libraries(roadlux_scenarios PUBLIC roadlux::protocol PRIVATE roadlux::warnings roadlux::sanitizers)
+target_link_libraries(roadlux_scenarios PUBLIC roadlux::protocol roadlux::support glm::glm
+  PRIVATE roadlux::warnings roadlux::sanitizers fmt::fmt nlohmann_json::nlohmann_json PkgConfig::GEOGRAPHICLIB)
+
+roadlux_add_resources(DESTINATION scenes FILES scenes/country-road.json)

@@ -1,0 +1,105 @@
+#pragma once
+// The road model: a geo-referenced road described by a JSON file (docs/formats.md#scene), and
+// the triangle mesh built from it in the ENU world frame, cut into tiles with a double origin
+// each so that the GPU only sees small coordinates (DESIGN.md, Precision). It lives in
+// scenarios/ because recorded drives need road geometry too; the renderer draws it.
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "roadlux/support/error.hpp"
+
+namespace roadlux::scenarios {
+
+struct GeoPoint {
+  double lat_deg = 0, lon_deg = 0, height_m = 0;  // WGS84
+};
+
+struct RoadSegment {
+  enum class Kind { kStraight, kArc };
+  Kind kind = Kind::kStraight;
+  double length_m = 0;
+  double curvature_per_m = 0;  // 1/m, positive = turning left (counter-clockwise)
+};
+
+enum class MarkingStyle { kNone, kSolid, kDashed };
+
+// What a surface of the scene is made of. Today: the Phong baseline's parameters.
+struct SurfaceMaterial {
+  std::array<float, 3> albedo{0.1f, 0.1f, 0.1f};  // linear Rec.709 reflectance
+  float specular = 0.0f;                           // Blinn-Phong specular reflectance
+  float shininess = 16.0f;                         // Blinn-Phong exponent
+};
+
+// Material slots, in the order the shader's material table holds them.
+enum MaterialId : int { kGround = 0, kVerge, kShoulder, kAsphalt, kMarking, kMaterialCount };
+
+struct SceneDescription {
+  std::string name = "unnamed";
+  std::string source;  // file it came from, for messages
+  GeoPoint geo_reference;
+  glm::dvec3 road_start_enu{0.0};  // m
+  double road_heading_rad = 0;     // direction of travel at the start, counter-clockwise from east
+  std::vector<RoadSegment> segments;
+  int lane_count = 2;
+  double lane_width_m = 3.5;
+  double shoulder_width_m = 1.0;
+  double verge_width_m = 3.0;
+  double marking_width_m = 0.15;
+  MarkingStyle edge_marking = MarkingStyle::kSolid;
+  MarkingStyle lane_marking = MarkingStyle::kDashed;
+  double dash_length_m = 3.0;
+  double dash_gap_m = 9.0;
+  std::array<SurfaceMaterial, kMaterialCount> materials{};
+  bool sky_ambient = true;                // false: sun only (for known-answer tests)
+  glm::dvec3 default_eye_point{1.5, 0.37, 1.2};  // m, vehicle frame
+  double vertical_fov_rad = 0.7854;       // 45 deg
+
+  double road_length_m() const;
+};
+
+// Parses a scene from JSON text; `source` names the file in messages ("file: key: what was
+// expected").
+Result<SceneDescription> parse_scene(const std::string& json_text, const std::string& source);
+Result<SceneDescription> load_scene_file(const std::string& path);
+// The scene used when none is given: a 1.2 km two-lane road, straight then a left bend.
+SceneDescription builtin_scene();
+
+// A point of the road's centreline at arc length s.
+struct CenterlinePoint {
+  glm::dvec3 position_enu;  // m
+  double heading_rad;       // counter-clockwise from east
+};
+CenterlinePoint centerline_at(const SceneDescription& scene, double s_m);
+
+// Interleaved vertex: position relative to its tile's origin (m), normal, material id.
+struct RoadVertex {
+  float position[3];
+  float normal[3];
+  float material;
+};
+
+// A piece of the road mesh. Its origin is a world position in double; its vertices are small
+// floats relative to it, so they keep sub-millimetre precision anywhere within the validator's
+// 1.2e6 m (float spacing at 100 m is 8 um, at 1e6 m 0.06 m).
+struct RoadTile {
+  glm::dvec3 origin_enu{0.0};          // m, world
+  glm::dvec3 bounds_min{0.0}, bounds_max{0.0};  // m, relative to the origin
+  std::vector<RoadVertex> vertices;   // triangle list
+};
+
+struct RoadMesh {
+  std::vector<RoadTile> tiles;
+  double length_m = 0;
+  size_t vertex_count() const;
+};
+
+// Tessellates the road: cross-section bands (verge, shoulder, edge lines, lanes, lane lines),
+// sampled at most every `max_step_m` along the centreline and at every dash boundary, in tiles
+// of about `tile_length_m` along the road.
+RoadMesh build_road_mesh(const SceneDescription& scene, double max_step_m = 1.0, double tile_length_m = 50.0);
+
+}  // namespace roadlux::scenarios
