@@ -8,16 +8,17 @@ add_library(roadlux_headlamps
   src/assessment.cpp)
 add_library(roadlux::headlamps ALIAS roadlux_headlamps)
 target_include_directories(roadlux_headlamps PUBLIC include)
-# The test-point table and the plot script are read from the source tree (or from the
-# directories that ROADLUX_HEADLAMPS_DATA_DIR / _TOOLS_DIR name at run time).
-target_compile_definitions(roadlux_headlamps PRIVATE
-  ROADLUX_HEADLAMPS_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
-  ROADLUX_HEADLAMPS_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tools")
-target_link_libraries(roadlux_headlamps PUBLIC glm::glm nlohmann_json::nlohmann_json
+target_link_libraries(roadlux_headlamps PUBLIC roadlux::support glm::glm nlohmann_json::nlohmann_json
   PRIVATE roadlux::warnings roadlux::sanitizers fmt::fmt)
 
-# `roadlux lamp ...`
-add_library(roadlux_headlamps_cli cli/lamp_command.cpp)
+# Shipped data, found at run time in share/roadlux (support::find_resource).
+roadlux_add_resources(DESTINATION headlamps FILES data/unece_r112_class_b_passing_beam.json)
+roadlux_add_resources(DESTINATION lamps FILES lamps/low-beam.ies lamps/low-beam-wide.ies lamps/high-beam.ies
+  lamps/lampset-a.json lamps/lampset-b.json)
+roadlux_add_resources(DESTINATION plots FILES tools/plot_photometry.py)
+
+# `roadlux lamp ...` and `roadlux bench lamp`
+add_library(roadlux_headlamps_cli cli/lamp_command.cpp cli/lamp_bench.cpp)
 add_library(roadlux::headlamps_cli ALIAS roadlux_headlamps_cli)
 target_include_directories(roadlux_headlamps_cli PUBLIC cli/include)
 target_link_libraries(roadlux_headlamps_cli PUBLIC roadlux::headlamps CLI11::CLI11

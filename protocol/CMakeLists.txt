@@ -20,7 +20,7 @@ protobuf_generate(TARGET roadlux_protocol LANGUAGE cpp
   PROTOC_OUT_DIR ${ROADLUX_PROTO_OUT})
 target_include_directories(roadlux_protocol PUBLIC include ${ROADLUX_PROTO_OUT})
 target_link_libraries(roadlux_protocol
-  PUBLIC protobuf::libprotobuf cppzmq PkgConfig::ZMQ glm::glm nlohmann_json::nlohmann_json
+  PUBLIC roadlux::support protobuf::libprotobuf cppzmq PkgConfig::ZMQ glm::glm nlohmann_json::nlohmann_json
   PRIVATE roadlux::warnings roadlux::sanitizers fmt::fmt)
 # Generated protobuf code does not meet our warning flags; only our sources get them.
 set_source_files_properties(${ROADLUX_PROTO_OUT}/roadlux/v1/types.pb.cc
@@ -28,8 +28,8 @@ set_source_files_properties(${ROADLUX_PROTO_OUT}/roadlux/v1/types.pb.cc
   ${ROADLUX_PROTO_OUT}/roadlux/v1/envelope.pb.cc PROPERTIES COMPILE_OPTIONS "-w")
 
 # Subcommands `send` and `ctl`; the library itself never depends on the CLI.
-add_library(roadlux_protocol_cli cli/send_command.cpp cli/ctl_command.cpp)
+add_library(roadlux_protocol_cli cli/send_command.cpp cli/ctl_command.cpp cli/protocol_bench.cpp)
 add_library(roadlux::protocol_cli ALIAS roadlux_protocol_cli)
 target_include_directories(roadlux_protocol_cli PUBLIC cli/include)
 target_link_libraries(roadlux_protocol_cli PUBLIC roadlux::protocol CLI11::CLI11
-  PRIVATE roadlux::warnings roadlux::sanitizers fmt::fmt)
+  PRIVATE roadlux::support roadlux::warnings roadlux::sanitizers fmt::fmt)

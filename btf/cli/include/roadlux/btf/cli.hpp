@@ -11,4 +11,6 @@ void add_btf_command(CLI::App& app);
 void add_import_commands(CLI::App& btf);
 // compress, decode, eval, sweep (cli/compress_command.cpp).
 void add_compress_commands(CLI::App& btf);
+// `bench btf` and `bench btfc` (cli/btf_bench.cpp), added under `bench`.
+void add_btf_bench_commands(CLI::App& bench);
 }  // namespace roadlux::btf
