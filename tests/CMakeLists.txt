@@ -10,7 +10,9 @@ add_executable(roadlux_unit_tests
   unit/codec_test.cpp
   unit/validate_test.cpp
   unit/pose_test.cpp
-  unit/scene_test.cpp
+  unit/road_scene_test.cpp
+  unit/frame_inputs_test.cpp
+  unit/support_test.cpp
   unit/sun_test.cpp
   unit/sampling_test.cpp
   unit/point_source_test.cpp
@@ -25,13 +27,14 @@ add_executable(roadlux_unit_tests
 target_compile_definitions(roadlux_unit_tests PRIVATE ROADLUX_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenarios/scenes"
   ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps"
   ROADLUX_HEADLAMPS_DATA="${PROJECT_SOURCE_DIR}/headlamps/data")
-target_link_libraries(roadlux_unit_tests PRIVATE roadlux::protocol roadlux::visual_server roadlux::btf
+add_dependencies(roadlux_unit_tests roadlux_resources)
+target_link_libraries(roadlux_unit_tests PRIVATE roadlux::support roadlux::protocol roadlux::visual_server roadlux::btf
   roadlux::headlamps roadlux::scenarios fmt::fmt PkgConfig::OIIO Eigen3::Eigen TBB::tbb GTest::gtest_main roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS unit TIMEOUT 60)
 
 add_executable(roadlux_gl_tests gl/renderer_gltest.cpp)
 target_compile_definitions(roadlux_gl_tests PRIVATE ROADLUX_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
-target_link_libraries(roadlux_gl_tests PRIVATE roadlux::visual_server PkgConfig::OIIO GTest::gtest_main
+target_link_libraries(roadlux_gl_tests PRIVATE roadlux::visual_server roadlux::scenarios roadlux::support PkgConfig::OIIO GTest::gtest_main
   roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_gl_tests TEST_PREFIX "gl." PROPERTIES LABELS gl TIMEOUT 120)
 

@@ -1,36 +1,57 @@
-# roadlux::visual_server — GL context, scene, renderer, server loop; and the roadlux executable.
+# roadlux::visual_server — GL context, frame inputs, variants, render passes, server loop; and
+# the roadlux executable.
 add_library(roadlux_visual_server
   src/gl_context_egl.cpp
   src/gl_context_glfw.cpp
-  src/scene.cpp
+  src/gl_objects.cpp
   src/sun.cpp
+  src/variant.cpp
+  src/frame_inputs.cpp
+  src/uniform_blocks.cpp
+  src/program_cache.cpp
+  src/pass_timer.cpp
+  src/passes/hdr_target.cpp
+  src/passes/phong_material.cpp
+  src/passes/road_pass.cpp
+  src/passes/fullscreen_passes.cpp
   src/renderer.cpp
   src/image_io.cpp
+  src/frame_capture.cpp
+  src/state_inbox.cpp
   src/server.cpp
   src/in_process_server.cpp)
 add_library(roadlux::visual_server ALIAS roadlux_visual_server)
 roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_server FILES
-  shaders/frame_uniforms.glsl
+  shaders/common.glsl
+  shaders/phong.glsl
   shaders/surface.vert
   shaders/surface.frag
   shaders/fullscreen.vert
   shaders/sky.frag
-  shaders/tonemap.frag)
+  shaders/fog.frag
+  shaders/tonemap.frag
+  shaders/flat.frag
+  shaders/fullscreen_shading.frag)
 target_include_directories(roadlux_visual_server PUBLIC include)
 target_compile_definitions(roadlux_visual_server PRIVATE ROADLUX_VERSION="${PROJECT_VERSION}")
+# uniform_blocks.def is included by uniform_blocks.{hpp,cpp}; a change recompiles them.
+set_source_files_properties(src/uniform_blocks.cpp src/renderer.cpp src/passes/phong_material.cpp src/passes/road_pass.cpp
+  PROPERTIES OBJECT_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/uniform_blocks.def)
 target_link_libraries(roadlux_visual_server
-  PUBLIC roadlux::protocol roadlux::btf roadlux::headlamps glm::glm
+  PUBLIC roadlux::protocol roadlux::scenarios roadlux::support glm::glm
   PRIVATE roadlux::warnings roadlux::sanitizers PkgConfig::EPOXY PkgConfig::EGL glfw
-          PkgConfig::OIIO PkgConfig::GEOGRAPHICLIB fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
+          PkgConfig::OIIO fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
 
+# `roadlux serve|demo` and `roadlux bench latency|frame`
 add_library(roadlux_visual_server_cli cli/serve_command.cpp cli/demo_command.cpp cli/bench_command.cpp)
 add_library(roadlux::visual_server_cli ALIAS roadlux_visual_server_cli)
 target_include_directories(roadlux_visual_server_cli PUBLIC cli/include)
 target_link_libraries(roadlux_visual_server_cli PUBLIC roadlux::visual_server CLI11::CLI11
-  PRIVATE roadlux::scenarios roadlux::btf roadlux::warnings roadlux::sanitizers fmt::fmt nlohmann_json::nlohmann_json
-          Eigen3::Eigen)
+  PRIVATE roadlux::protocol_cli roadlux::scenarios roadlux::warnings roadlux::sanitizers fmt::fmt nlohmann_json::nlohmann_json)
 
 add_executable(roadlux cli/main.cpp)
 target_compile_definitions(roadlux PRIVATE ROADLUX_VERSION="${PROJECT_VERSION}")
 target_link_libraries(roadlux PRIVATE roadlux::visual_server_cli roadlux::protocol_cli roadlux::headlamps_cli roadlux::btf_cli roadlux::warnings
   roadlux::sanitizers)
+add_dependencies(roadlux roadlux_resources)
+install(TARGETS roadlux RUNTIME DESTINATION bin)

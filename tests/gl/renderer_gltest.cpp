@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include "../support/gl_test_context.hpp"
 #include "../support/image_metrics.hpp"
 #include "roadlux/protocol/pose.hpp"
+#include "roadlux/support/atomic_file.hpp"
 #include "roadlux/visual_server/image_io.hpp"
 #include "roadlux/visual_server/renderer.hpp"
 
@@ -18,6 +20,7 @@
 #include <OpenImageIO/imagebufalgo.h>
 
 using namespace roadlux::visual_server;
+using namespace roadlux::scenarios;
 namespace pr = roadlux::protocol;
 constexpr double kDeg = std::numbers::pi / 180.0;
 
@@ -69,8 +72,9 @@ TEST(RendererGLTest, LambertianRoadUnderTheSunGivesRhoEcosOverPi) {
   ROADLUX_REQUIRE_GL(ctx, 64, 48);
   std::string err;
   const float rho = 0.3f;
-  auto r = Renderer::create(64, 48, test_scene(rho, false), &err);
-  ASSERT_TRUE(r) << err;
+  auto r_made = Renderer::create(64, 48, test_scene(rho, false));
+  ASSERT_TRUE(r_made) << r_made.message();
+  auto& r = *r_made;
   for (double el : {1.0, 10.0, 30.0, 60.0, 89.0}) {
     for (double az : {0.0, 135.0, 270.0}) {
       Lighting light;
@@ -88,8 +92,9 @@ TEST(RendererGLTest, UniformSkyAloneGivesRhoEOverPi) {
   ROADLUX_REQUIRE_GL(ctx, 64, 48);
   std::string err;
   const float rho = 0.5f;
-  auto r = Renderer::create(64, 48, test_scene(rho, true), &err);
-  ASSERT_TRUE(r) << err;
+  auto r_made = Renderer::create(64, 48, test_scene(rho, true));
+  ASSERT_TRUE(r_made) << r_made.message();
+  auto& r = *r_made;
   Lighting light;
   light.daylight = clear_sky_daylight({0.0, -3 * kDeg});  // twilight: sky light only, no sun
   ASSERT_EQ(light.daylight.sun_illuminance_lx, 0.0);
@@ -103,22 +108,24 @@ TEST(RendererGLTest, FogTransmittanceFollowsKoschmieder) {
   std::string err;
   // Two albedos at the same distance: the airlight cancels in the difference, which leaves
   // the transmittance T = exp(-2.996 d / V) times the fog-free difference.
-  auto dark = Renderer::create(64, 48, test_scene(0.2f, false), &err);
-  ASSERT_TRUE(dark) << err;
-  auto bright = Renderer::create(64, 48, test_scene(0.6f, false), &err);
-  ASSERT_TRUE(bright) << err;
+  auto dark_made = Renderer::create(64, 48, test_scene(0.2f, false));
+  ASSERT_TRUE(dark_made) << dark_made.message();
+  auto& dark = *dark_made;
+  auto bright_made = Renderer::create(64, 48, test_scene(0.6f, false));
+  ASSERT_TRUE(bright_made) << bright_made.message();
+  auto& bright = *bright_made;
   Lighting clear;
   clear.daylight = clear_sky_daylight({0.0, 50 * kDeg});
   dark->render(looking_down(), clear);
   bright->render(looking_down(), clear);
-  EXPECT_FALSE(dark->last_features().fog);  // unlimited visibility: the fog code is left out
+  EXPECT_FALSE(dark->last_variant().has(kFog));  // unlimited visibility: the fog code is left out
   const double d0 = centre_luminance(*bright) - centre_luminance(*dark);
   for (double V : {1.0, 3.0, 20.0, 1000.0}) {
     Lighting fog = clear;
     fog.fog_visibility_m = V;
     dark->render(looking_down(), fog);
     bright->render(looking_down(), fog);
-    EXPECT_TRUE(dark->last_features().fog);
+    EXPECT_TRUE(dark->last_variant().has(kFog));
     // The centre pixels are ~1.2 m away (the eye height); the 4x4 block is within 0.1 % of it.
     const double T = std::exp(-2.996 * 1.2 / V);
     const double dT = centre_luminance(*bright) - centre_luminance(*dark);
@@ -129,8 +136,9 @@ TEST(RendererGLTest, FogTransmittanceFollowsKoschmieder) {
 TEST(RendererGLTest, SunAtTheHorizonAndLookingIntoItStaysFinite) {
   ROADLUX_REQUIRE_GL(ctx, 96, 64);
   std::string err;
-  auto r = Renderer::create(96, 64, builtin_scene(), &err);
-  ASSERT_TRUE(r) << err;
+  auto r_made = Renderer::create(96, 64, builtin_scene());
+  ASSERT_TRUE(r_made) << r_made.message();
+  auto& r = *r_made;
   for (double el : {-0.5, 0.0, 0.3}) {
     Lighting light;
     light.daylight = clear_sky_daylight({90 * kDeg, el * kDeg});  // due east, straight ahead of yaw 0
@@ -152,8 +160,9 @@ TEST(RendererGLTest, SunAtTheHorizonAndLookingIntoItStaysFinite) {
 TEST(RendererGLTest, YawMovesTheVanishingPointSideways) {
   ROADLUX_REQUIRE_GL(ctx, 160, 120);
   std::string err;
-  auto r = Renderer::create(160, 120, builtin_scene(), &err);
-  ASSERT_TRUE(r) << err;
+  auto r_made = Renderer::create(160, 120, builtin_scene());
+  ASSERT_TRUE(r_made) << r_made.message();
+  auto& r = *r_made;
   Lighting light;
   light.daylight = clear_sky_daylight({180 * kDeg, 40 * kDeg});
   auto road_column = [&](double yaw) {
@@ -175,8 +184,9 @@ class GoldenGLTest : public ::testing::TestWithParam<const char*> {};
 TEST_P(GoldenGLTest, MatchesReference) {
   ROADLUX_REQUIRE_GL(ctx, 96, 64);
   std::string err;
-  auto r = Renderer::create(96, 64, builtin_scene(), &err);
-  ASSERT_TRUE(r) << err;
+  auto r_made = Renderer::create(96, 64, builtin_scene());
+  ASSERT_TRUE(r_made) << r_made.message();
+  auto& r = *r_made;
   const std::string name = GetParam();
   Lighting light;
   View view = driver(0.0);
@@ -198,10 +208,13 @@ TEST_P(GoldenGLTest, MatchesReference) {
   const std::string png = *encode_png_rgba8(r->read_display_rgba8(), 96, 64, &err);
   const std::filesystem::path ref = std::filesystem::path(ROADLUX_GOLDEN_DIR) / (name + ".png");
   const std::filesystem::path got = std::filesystem::path(::testing::TempDir()) / (name + "-actual.png");
-  ASSERT_TRUE(write_file_atomically(got.string(), png, &err)) << err;
+  ASSERT_TRUE(roadlux::support::write_file_atomically(got.string(), png));
+  const std::string exr = *encode_exr_rgb(r->read_linear_rgb(), 96, 64, &err);
+  const std::filesystem::path ref_exr = std::filesystem::path(ROADLUX_GOLDEN_DIR) / (name + ".exr");
   if (std::getenv("ROADLUX_UPDATE_GOLDEN")) {
-    ASSERT_TRUE(write_file_atomically(ref.string(), png, &err)) << err;
-    GTEST_SKIP() << "wrote " << ref;
+    ASSERT_TRUE(roadlux::support::write_file_atomically(ref.string(), png));
+    ASSERT_TRUE(roadlux::support::write_file_atomically(ref_exr.string(), exr));
+    GTEST_SKIP() << "wrote " << ref << " and " << ref_exr;
   }
   ASSERT_TRUE(std::filesystem::exists(ref)) << ref << " missing: run scripts/regenerate-golden.sh";
   OIIO::ImageBuf a(got.string()), b(ref.string());
@@ -213,6 +226,102 @@ TEST_P(GoldenGLTest, MatchesReference) {
   const double share_over = double(cmp.nfail) / (96.0 * 64.0);
   EXPECT_LE(cmp.rms_error, 0.01) << "actual image: " << got;
   EXPECT_LE(share_over, 0.01) << "actual image: " << got;
+
+  // The same frame in HDR, cd/m2, against the EXR reference: what tone mapping could hide.
+  // Per pixel, relative to the reference luminance: interior pixels agree to float rounding
+  // (1e-5); pixels on a marking edge or the horizon can flip between two surfaces when the
+  // edge falls on a pixel centre. So: median relative error <= 1e-4, and at most 2 % of the
+  // pixels more than 5 % off (the goldens have 6144 pixels, the marking edges ~100).
+  const std::filesystem::path got_exr = std::filesystem::path(::testing::TempDir()) / (name + "-actual.exr");
+  ASSERT_TRUE(roadlux::support::write_file_atomically(got_exr.string(), exr));
+  ASSERT_TRUE(std::filesystem::exists(ref_exr)) << ref_exr << " missing: run scripts/regenerate-golden.sh";
+  std::string rerr;
+  auto want = read_image_linear(ref_exr.string(), &rerr);
+  auto have = read_image_linear(got_exr.string(), &rerr);
+  ASSERT_TRUE(want && have) << rerr;
+  std::vector<double> rel;
+  for (size_t i = 0; i < want->rgb.size(); i += 3) {
+    const double a = luminance({want->rgb[i], want->rgb[i + 1], want->rgb[i + 2]});
+    const double b = luminance({have->rgb[i], have->rgb[i + 1], have->rgb[i + 2]});
+    rel.push_back(std::abs(b - a) / std::max(a, 1e-6));
+  }
+  const double over = double(std::count_if(rel.begin(), rel.end(), [](double e) { return e > 0.05; })) / rel.size();
+  std::nth_element(rel.begin(), rel.begin() + rel.size() / 2, rel.end());
+  EXPECT_LE(rel[rel.size() / 2], 1e-4) << "HDR actual image: " << got_exr;
+  EXPECT_LE(over, 0.02) << "HDR actual image: " << got_exr;
+}
+
+// Precision: the same view with the whole scene and the eye moved 1e6 m east and north (the
+// validator accepts 1.2e6 m). Tiles carry double origins and eye_from_tile is formed in double,
+// so the GPU sees the same small numbers: the images agree to float rounding. With float world
+// positions the marking edges would move by up to 0.06 m (float spacing at 1e6 m), a whole
+// pixel at 20 m ahead here. Bound: every pixel within 1e-4 relative of its luminance, or two
+// pixels of a marking edge that rounds the other way (at most 0.5 % of the pixels).
+TEST(RendererGLTest, SameViewAMillionMetresAwayGivesTheSameImage) {
+  ROADLUX_REQUIRE_GL(ctx, 160, 120);
+  const SceneDescription near = builtin_scene();
+  SceneDescription far = near;
+  far.road_start_enu += glm::dvec3(1e6, 1e6, 0.0);
+  auto a_made = Renderer::create(160, 120, near);
+  ASSERT_TRUE(a_made) << a_made.message();
+  auto b_made = Renderer::create(160, 120, far);
+  ASSERT_TRUE(b_made) << b_made.message();
+  Lighting light;
+  light.daylight = clear_sky_daylight({200 * kDeg, 40 * kDeg});
+  for (double s_m : {30.0, 395.0, 650.0}) {
+    const auto c = centerline_at(near, s_m);
+    View va, vb;
+    roadlux::v1::Pose pose;
+    pr::set_pose(c.position_enu + glm::dvec3(0, 0, 0), {c.heading_rad + 0.02, 0.03, 0.0}, &pose);
+    va.world_from_vehicle = pr::matrix_from_pose(pose);
+    pr::set_pose(c.position_enu + glm::dvec3(1e6, 1e6, 0), {c.heading_rad + 0.02, 0.03, 0.0}, &pose);
+    vb.world_from_vehicle = pr::matrix_from_pose(pose);
+    (*a_made)->render(va, light);
+    (*b_made)->render(vb, light);
+    const auto ia = (*a_made)->read_linear_rgb(), ib = (*b_made)->read_linear_rgb();
+    size_t off = 0;
+    double worst_interior = 0;
+    for (size_t i = 0; i < ia.size(); i += 3) {
+      const double la = luminance({ia[i], ia[i + 1], ia[i + 2]}), lb = luminance({ib[i], ib[i + 1], ib[i + 2]});
+      const double e = std::abs(la - lb) / std::max(la, 1e-6);
+      if (e > 1e-4) ++off;
+      else worst_interior = std::max(worst_interior, e);
+    }
+    EXPECT_LE(double(off) / (ia.size() / 3), 0.005) << "s = " << s_m << ": " << off << " pixels differ";
+    EXPECT_LE(worst_interior, 1e-4);
+  }
+}
+
+// The pipeline leaves out what the frame does not need: no fog pass without fog; and every
+// variant the scene can reach was compiled at scene load, so a state that turns fog on never
+// waits for a compile.
+TEST(RendererGLTest, FogPassRunsOnlyWithFogAndItsProgramIsCompiledAhead) {
+  ROADLUX_REQUIRE_GL(ctx, 64, 48);
+  auto made = Renderer::create(64, 48, builtin_scene());
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  const size_t compiled_at_load = r.program_timings().size();
+  bool fog_program = false;
+  for (const auto& p : r.program_timings()) fog_program |= p.name.find("fog.frag") != std::string::npos && p.variant.has(kFog);
+  EXPECT_TRUE(fog_program);
+  Lighting clear;
+  clear.daylight = clear_sky_daylight({200 * kDeg, 40 * kDeg});
+  for (int i = 0; i < 3; ++i) r.render(driver(0.0), clear);
+  auto has_pass = [&](const char* name) {
+    for (const auto& p : r.pass_timings())
+      if (p.name == name) return true;
+    return false;
+  };
+  EXPECT_TRUE(has_pass("road"));
+  EXPECT_TRUE(has_pass("sky"));
+  EXPECT_FALSE(has_pass("fog"));
+  Lighting fog = clear;
+  fog.fog_visibility_m = 200.0;
+  r.render(driver(0.0), fog);
+  EXPECT_TRUE(r.last_variant().has(kFog));
+  EXPECT_TRUE(has_pass("fog"));
+  EXPECT_EQ(r.program_timings().size(), compiled_at_load) << "a program was compiled mid-run";
+  for (const auto& p : r.pass_timings()) EXPECT_GE(p.gpu_ms, 0.0) << p.name;
 }
 
 INSTANTIATE_TEST_SUITE_P(Frames, GoldenGLTest, ::testing::Values("day", "low-sun", "fog-100m", "bend"),

@@ -11,9 +11,11 @@
 #include "cli_util.hpp"
 #include "roadlux/protocol/codec.hpp"
 #include "roadlux/protocol/transport.hpp"
+#include "roadlux/scenarios/road_scene.hpp"
 #include "roadlux/scenarios/route_drive.hpp"
+#include "roadlux/support/atomic_file.hpp"
+#include "roadlux/support/progress.hpp"
 #include "roadlux/visual_server/cli.hpp"
-#include "roadlux/visual_server/image_io.hpp"
 #include "roadlux/visual_server/in_process_server.hpp"
 #include "roadlux/visual_server/sun.hpp"
 
@@ -28,30 +30,22 @@ struct DemoOptions {
   double utc_s = 1781272800.0;  // 2026-06-12 14:00 UTC: a summer afternoon
 };
 
-void progress(int done, int total, const std::string& what) {
-  const int width = 30;
-  const int filled = total ? done * width / total : width;
-  fmt::print(stderr, "\r[{:<{}}] {}/{} {}", std::string(filled, '#'), width, done, total, what);
-  if (done == total) fmt::print(stderr, "\n");
-}
-
 int run_demo(const DemoOptions& o) {
   namespace fs = std::filesystem;
   ServerConfig cfg;
   parse_size(o.size, &cfg.width, &cfg.height);
   cfg.fps = 0;  // render as each state arrives
-  cfg.scene_path = o.scene_path;
   cfg.quiet = true;
-  SceneDescription scene = builtin_scene();
+  scenarios::SceneDescription scene = scenarios::builtin_scene();
   if (!o.scene_path.empty()) {
-    SceneError e;
-    auto s = load_scene_file(o.scene_path, &e);
+    auto s = scenarios::load_scene_file(o.scene_path);
     if (!s) {
-      fmt::print(stderr, "roadlux demo: {}\n", e.message);
+      fmt::print(stderr, "roadlux demo: {}\n", s.message());
       return 2;
     }
     scene = *s;
   }
+  cfg.scene = scene;  // loaded once, here; the server takes it as it is
   fs::create_directories(o.out_dir);
   const auto t_start = std::chrono::steady_clock::now();
   InProcessServer server(cfg);
@@ -70,7 +64,7 @@ int run_demo(const DemoOptions& o) {
   scenarios::Route route;
   route.length_m = scene.road_length_m();
   route.at = [&scene](double s) {
-    const CenterlinePoint c = centerline_at(scene, s);
+    const scenarios::CenterlinePoint c = scenarios::centerline_at(scene, s);
     return scenarios::RoutePoint{c.position_enu.x, c.position_enu.y, c.position_enu.z, c.heading_rad};
   };
   scenarios::DriveProfile profile;
@@ -81,6 +75,7 @@ int run_demo(const DemoOptions& o) {
   const auto drive = scenarios::drive(route, profile);
 
   nlohmann::json frames = nlohmann::json::array();
+  support::ProgressBar bar("demo");
   uint64_t seq = 0;
   for (const auto& ts : drive) {
     ++seq;
@@ -102,8 +97,8 @@ int run_demo(const DemoOptions& o) {
       return 4;
     }
     const std::string name = fmt::format("frame_{:04}.png", seq);
-    if (!write_file_atomically((fs::path(o.out_dir) / name).string(), reply->capture().image(), &err)) {
-      fmt::print(stderr, "\nroadlux demo: {}\n", err);
+    if (auto w = support::write_file_atomically(fs::path(o.out_dir) / name, reply->capture().image()); !w) {
+      fmt::print(stderr, "\nroadlux demo: {}\n", w.message());
       return 4;
     }
     const SunPosition sun = sun_position_noaa(utc, scene.geo_reference.lat_deg, scene.geo_reference.lon_deg);
@@ -116,7 +111,7 @@ int run_demo(const DemoOptions& o) {
                       {"sun_elevation_deg", sun.elevation_rad * 180 / std::numbers::pi},
                       {"render_ms", reply->capture().render_ms()},
                       {"send_to_capture_ms", latency_ms}});
-    progress(static_cast<int>(seq), static_cast<int>(drive.size()), name);
+    bar.update(static_cast<double>(seq), static_cast<double>(drive.size()), name);
   }
   v1::ControlRequest stats_req;
   stats_req.mutable_stats();
@@ -135,8 +130,8 @@ int run_demo(const DemoOptions& o) {
                          {"renderer", s.renderer()}};
   }
   const std::string summary_path = (fs::path(o.out_dir) / "summary.json").string();
-  if (!write_file_atomically(summary_path, summary.dump(2) + "\n", &err)) {
-    fmt::print(stderr, "roadlux demo: {}\n", err);
+  if (auto w = support::write_file_atomically(summary_path, summary.dump(2) + "\n"); !w) {
+    fmt::print(stderr, "roadlux demo: {}\n", w.message());
     return 4;
   }
   fmt::print("roadlux demo: {} frames and summary.json in {}\n", frames.size(), o.out_dir);

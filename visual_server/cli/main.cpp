@@ -8,6 +8,7 @@
 
 #include "roadlux/btf/cli.hpp"
 #include "roadlux/headlamps/cli.hpp"
+#include "roadlux/protocol/bench.hpp"
 #include "roadlux/protocol/cli.hpp"
 #include "roadlux/visual_server/cli.hpp"
 
@@ -22,7 +23,14 @@ int main(int argc, char** argv) {
   roadlux::btf::add_btf_command(app);
   roadlux::headlamps::add_lamp_command(app);
   roadlux::visual_server::add_demo_command(app);
-  roadlux::visual_server::add_bench_command(app);
+  // `bench`: each module measures itself; the parent owns --json.
+  auto* bench = app.add_subcommand("bench", "Measurements that print their figures (--json for machines)");
+  bench->require_subcommand(1);
+  bench->add_flag("--json")->description("Print one JSON object per measurement");
+  roadlux::protocol::add_protocol_bench_commands(*bench);
+  roadlux::headlamps::add_lamp_bench_commands(*bench);
+  roadlux::btf::add_btf_bench_commands(*bench);
+  roadlux::visual_server::add_bench_commands(*bench);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {

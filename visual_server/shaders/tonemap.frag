@@ -2,7 +2,6 @@ in vec2 v_ndc;
 layout(location = 0) out vec4 out_color;  // sRGB-encoded display value
 
 layout(binding = 0) uniform sampler2D u_hdr;  // cd/m2
-uniform float u_exposure;  // 1/(cd/m2): scene luminance to display-referred value
 
 // ACES filmic curve, Narkowicz 2015 fit.
 vec3 aces(vec3 x) {
@@ -15,5 +14,5 @@ vec3 srgb_oetf(vec3 c) {
 
 void main() {
   vec3 L = texelFetch(u_hdr, ivec2(gl_FragCoord.xy), 0).rgb;
-  out_color = vec4(srgb_oetf(aces(L * u_exposure)), 1.0);
+  out_color = vec4(srgb_oetf(aces(L * display.x)), 1.0);
 }

@@ -49,31 +49,6 @@ std::optional<std::string> encode_exr_rgb(const std::vector<float>& rgb, int wid
   return encode("frame.exr", spec, rgb.data(), error);
 }
 
-bool write_file_atomically(const std::string& path, const std::string& bytes, std::string* error) {
-  const std::string tmp = fmt::format("{}.tmp{}", path, ::getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) {
-      *error = fmt::format("cannot write {}", tmp);
-      return false;
-    }
-    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!f) {
-      *error = fmt::format("short write to {}", tmp);
-      std::remove(tmp.c_str());
-      return false;
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    *error = fmt::format("cannot rename {} to {}: {}", tmp, path, ec.message());
-    std::remove(tmp.c_str());
-    return false;
-  }
-  return true;
-}
-
 std::optional<LinearImage> read_image_linear(const std::string& path, std::string* error) {
   OIIO::ImageBuf buf(path);
   if (!buf.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {

@@ -14,32 +14,17 @@
 #include "roadlux/protocol/pose.hpp"
 #include "roadlux/protocol/transport.hpp"
 #include "roadlux/protocol/validate.hpp"
+#include "frame_capture.hpp"
+#include "roadlux/support/atomic_file.hpp"
+#include "roadlux/visual_server/frame_inputs.hpp"
 #include "roadlux/visual_server/gl_context.hpp"
-#include "roadlux/visual_server/image_io.hpp"
 #include "roadlux/visual_server/renderer.hpp"
+#include "state_inbox.hpp"
 
 namespace roadlux::visual_server {
 
 using Clock = std::chrono::steady_clock;
 namespace pr = roadlux::protocol;
-
-void frame_inputs_from_state(const v1::FrameState& s, const SceneDescription& scene, View* view, Lighting* lighting) {
-  view->world_from_vehicle = pr::matrix_from_pose(s.ego_pose());
-  view->eye_point_vehicle = s.has_eye_point() ? pr::to_glm(s.eye_point()) : scene.default_eye_point;
-  SunPosition sun{std::numbers::pi, std::numbers::pi / 4};  // no sun given: south, 45 deg up
-  double clearness = 1.0;
-  if (s.has_sun()) {
-    if (s.sun().has_direction()) {
-      sun = {s.sun().direction().azimuth_rad(), s.sun().direction().elevation_rad()};
-    } else if (s.sun().source_case() == v1::Sun::kUtcUnixS) {
-      sun = sun_position_noaa(s.sun().utc_unix_s(), scene.geo_reference.lat_deg, scene.geo_reference.lon_deg);
-    }
-    if (s.sun().clearness() > 0) clearness = s.sun().clearness();
-  }
-  lighting->daylight = clear_sky_daylight(sun, clearness);
-  lighting->fog_visibility_m.reset();
-  if (s.has_weather() && s.weather().has_fog_visibility_m()) lighting->fog_visibility_m = s.weather().fog_visibility_m();
-}
 
 namespace {
 
@@ -65,6 +50,19 @@ class RateLimitedLog {
   uint64_t suppressed_ = 0;
 };
 
+// ZeroMQ calls are retried when a signal interrupts them (EINTR): SIGTERM during a poll must
+// end the loop through stop(), never abort it.
+template <class F>
+auto retry_eintr(F&& f) {
+  for (;;) {
+    try {
+      return f();
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR) throw;
+    }
+  }
+}
+
 struct PendingCapture {
   uint64_t min_seq = 0;
   v1::ImageFormat format = v1::IMAGE_FORMAT_PNG;
@@ -79,19 +77,18 @@ struct Server::Impl {
   std::unique_ptr<zmq::socket_t> sub, rep;
   std::unique_ptr<GlContext> gl;
   std::unique_ptr<Renderer> renderer;
+  std::unique_ptr<StateInbox> inbox;
   pr::ValidationContext vctx;
   RateLimitedLog stream_log, control_log;
 
-  // The last good state and the frame rendered from it.
-  v1::FrameState state;
-  uint64_t state_seq = 0;
+  // The frame rendered from the newest good state.
   bool state_dirty = true;
   uint64_t rendered_seq = 0;
   uint64_t frames = 0;
   double last_render_ms = 0;
   std::deque<double> frame_ms;
 
-  uint64_t received = 0, rejected = 0, superseded = 0;
+  uint64_t rejected = 0;
   std::string last_error;
   std::string scene_name;
   Clock::time_point started = Clock::now();
@@ -104,44 +101,15 @@ struct Server::Impl {
     (on_stream ? stream_log : control_log).log(fmt::format("rejected {}: {}", on_stream ? "state" : "request", why), cfg.quiet);
   }
 
-  // Reads every message waiting on the state stream; the newest valid state wins.
-  void drain_states() {
-    zmq::message_t msg;
-    const size_t limit = cfg.max_state_bytes ? cfg.max_state_bytes : pr::kMaxStateMessageBytes;
-    bool took = false;
-    while (sub->recv(msg, zmq::recv_flags::dontwait)) {
-      ++received;
-      pr::Decoded d = pr::decode(msg.data(), msg.size(), limit);
-      if (!d) {
-        reject(d.error, true);
-        continue;
-      }
-      if (d.envelope->body_case() != v1::Envelope::kState) {
-        reject("the state stream carries FrameState envelopes only", true);
-        continue;
-      }
-      auto problems = pr::validate_envelope(*d.envelope, vctx);
-      if (!problems.empty()) {
-        reject(fmt::format("seq {}: {}", d.envelope->seq(), pr::format_problems(problems)), true);
-        continue;
-      }
-      if (took) ++superseded;
-      took = true;
-      state = std::move(*d.envelope->mutable_state());
-      state_seq = d.envelope->seq();
-      state_dirty = true;
-    }
-  }
-
   v1::ControlReply stats_reply() const {
     v1::ControlReply r;
     r.set_ok(true);
     auto* s = r.mutable_stats();
     s->set_frames_rendered(frames);
     s->set_last_seq(rendered_seq);
-    s->set_messages_received(received);
+    s->set_messages_received(inbox->received());
     s->set_messages_rejected(rejected);
-    s->set_states_superseded(superseded);
+    s->set_states_superseded(inbox->superseded());
     s->set_uptime_s(std::chrono::duration<double>(Clock::now() - started).count());
     s->set_mean_frame_ms(frame_ms.empty() ? 0.0 : std::accumulate(frame_ms.begin(), frame_ms.end(), 0.0) / frame_ms.size());
     s->set_width(static_cast<uint32_t>(cfg.width));
@@ -149,6 +117,20 @@ struct Server::Impl {
     s->set_last_error(last_error);
     s->set_renderer(gl ? gl->description() : "");
     s->set_scene(scene_name);
+    for (const PassTiming& p : renderer->pass_timings()) {
+      v1::PassStats ps;
+      ps.set_gpu_ms(p.gpu_ms);
+      ps.set_frames(p.frames);
+      (*s->mutable_passes())[p.name] = ps;
+    }
+    for (const std::string& n : variant_names(renderer->last_variant())) s->add_variant(n);
+    s->set_pass_timer(renderer->timer_method());
+    for (const ProgramTiming& p : renderer->program_timings()) {
+      auto* ps = s->add_programs();
+      ps->set_name(p.name);
+      for (const std::string& n : variant_names(p.variant)) ps->add_variant(n);
+      ps->set_compile_ms(p.compile_ms);
+    }
     return r;
   }
 
@@ -156,7 +138,7 @@ struct Server::Impl {
     v1::Envelope env = pr::make_envelope(rendered_seq);
     *env.mutable_reply() = reply;
     const std::string bytes = pr::encode(env);
-    rep->send(zmq::buffer(bytes), zmq::send_flags::none);
+    retry_eintr([&] { return rep->send(zmq::buffer(bytes), zmq::send_flags::none); });
   }
 
   void send_error(const std::string& why) {
@@ -177,13 +159,9 @@ struct Server::Impl {
     c->set_height(static_cast<uint32_t>(cfg.height));
     c->set_format(pc.format);
     c->set_render_ms(last_render_ms);
-    std::string err;
-    std::optional<std::string> bytes = std::string();
-    if (pc.format == v1::IMAGE_FORMAT_EXR) bytes = encode_exr_rgb(renderer->read_linear_rgb(), cfg.width, cfg.height, &err);
-    else if (pc.format != v1::IMAGE_FORMAT_NONE)
-      bytes = encode_png_rgba8(renderer->read_display_rgba8(), cfg.width, cfg.height, &err);
+    auto bytes = encode_frame(*renderer, pc.format);
     if (!bytes) {
-      send_error("capture failed: " + err);
+      send_error("capture failed: " + bytes.message());
       return;
     }
     c->set_image(std::move(*bytes));
@@ -227,10 +205,9 @@ struct Server::Impl {
       case v1::ControlRequest::kStats:
         return send_reply(stats_reply());
       case v1::ControlRequest::kSetState:
-        state = req.set_state().state();
-        state_seq = d.envelope->seq();
+        inbox->set(req.set_state().state(), d.envelope->seq());
         state_dirty = true;
-        ok.set_message(fmt::format("state set (seq {})", state_seq));
+        ok.set_message(fmt::format("state set (seq {})", inbox->seq()));
         return send_reply(ok);
       case v1::ControlRequest::kCapture: {
         PendingCapture pc;
@@ -247,10 +224,9 @@ struct Server::Impl {
         std::string why;
         auto full = resolve_asset(req.load_scene().path(), &why);
         if (!full) return send_error(why);
-        SceneError se;
-        auto scene = load_scene_file(*full, &se);
-        if (!scene) return send_error(se.message);  // the current scene stays
-        renderer->set_scene(*scene);
+        auto scene = scenarios::load_scene_file(*full);
+        if (!scene) return send_error(scene.message());  // the current scene stays
+        if (auto set = renderer->set_scene(*scene); !set) return send_error(set.message());
         scene_name = scene->name;
         state_dirty = true;
         ok.set_message(fmt::format("scene {} loaded from {}", scene->name, req.load_scene().path()));
@@ -269,11 +245,18 @@ struct Server::Impl {
     send_error("empty request");
   }
 
+  // One turn of the loop: wait for input or the next frame, drain, answer, render.
+  void step(Clock::duration period, Clock::time_point& next_frame, const std::atomic<bool>& stop);
+
   void render_frame() {
-    View view;
-    Lighting lighting;
-    frame_inputs_from_state(state, renderer->scene(), &view, &lighting);
-    const FrameTiming t = renderer->render(view, lighting, true);
+    const FrameInputs in = frame_inputs_from_state(inbox->state(), renderer->scene(), cfg.width, cfg.height);
+    auto rendered = renderer->render(in, true);
+    if (!rendered) {
+      reject("render: " + rendered.message(), false);  // the previous frame stays
+      state_dirty = false;
+      return;
+    }
+    const FrameTiming t = *rendered;
     if (gl->is_window()) {
       int fw = 0, fh = 0;
       gl->framebuffer_size(&fw, &fh);
@@ -281,7 +264,7 @@ struct Server::Impl {
       gl->swap_buffers();
     }
     ++frames;
-    rendered_seq = state_seq;
+    rendered_seq = inbox->seq();
     state_dirty = false;
     last_render_ms = t.cpu_ms;
     frame_ms.push_back(t.cpu_ms);
@@ -295,18 +278,16 @@ Server::~Server() = default;
 int Server::run(const std::function<void(const Endpoints&)>& on_ready, std::string* error) {
   Impl& m = *impl_;
   const ServerConfig& cfg = m.cfg;
-  SceneDescription scene = builtin_scene();
+  scenarios::SceneDescription scene = cfg.scene ? *cfg.scene : scenarios::builtin_scene();
   if (!cfg.scene_path.empty()) {
-    SceneError se;
-    auto loaded = load_scene_file(cfg.scene_path, &se);
+    auto loaded = scenarios::load_scene_file(cfg.scene_path);
     if (!loaded) {
-      *error = se.message;
+      *error = loaded.message();
       return 2;
     }
     scene = *loaded;
   }
   m.scene_name = scene.name;
-  pr::set_pose({0, 0, 0}, {}, m.state.mutable_ego_pose());  // until the first state arrives
   std::string err;
   m.gl = cfg.window ? create_window_context(cfg.width, cfg.height, "roadlux", &err)
                     : create_headless_context(cfg.width, cfg.height, &err);
@@ -314,11 +295,12 @@ int Server::run(const std::function<void(const Endpoints&)>& on_ready, std::stri
     *error = err;
     return 3;
   }
-  m.renderer = Renderer::create(cfg.width, cfg.height, scene, &err);
-  if (!m.renderer) {
-    *error = err;
+  auto renderer = Renderer::create(cfg.width, cfg.height, scene);
+  if (!renderer) {
+    *error = renderer.message();
     return 3;
   }
+  m.renderer = std::move(*renderer);
   Endpoints ep;
   try {
     m.sub = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::sub);
@@ -331,14 +313,16 @@ int Server::run(const std::function<void(const Endpoints&)>& on_ready, std::stri
     m.rep->set(zmq::sockopt::maxmsgsize, pr::kTransportMaxMessageBytes);
     m.rep->set(zmq::sockopt::linger, 0);
     ep.control = pr::bind_and_resolve(*m.rep, cfg.control_endpoint);
+    const size_t limit = cfg.max_state_bytes ? cfg.max_state_bytes : pr::kMaxStateMessageBytes;
+    m.inbox = std::make_unique<StateInbox>(*m.sub, limit, [&m](const std::string& why) { m.reject(why, true); });
   } catch (const zmq::error_t& e) {
     *error = fmt::format("cannot bind {} / {}: {}", cfg.state_endpoint, cfg.control_endpoint, e.what());
     return 4;
   }
   if (!cfg.endpoints_file.empty()) {
     const std::string json = fmt::format("{{\"state\": \"{}\", \"control\": \"{}\"}}\n", ep.state, ep.control);
-    if (!write_file_atomically(cfg.endpoints_file, json, &err)) {
-      *error = err;
+    if (auto w = support::write_file_atomically(cfg.endpoints_file, json); !w) {
+      *error = w.message();
       return 4;
     }
   }
@@ -348,17 +332,40 @@ int Server::run(const std::function<void(const Endpoints&)>& on_ready, std::stri
                                   : Clock::duration(std::chrono::milliseconds(100));
   auto next_frame = Clock::now();
   while (!stop_requested_ && !m.shutdown) {
+    try {
+      m.step(period, next_frame, stop_requested_);
+    } catch (const zmq::error_t& e) {
+      // Anything but EINTR (retried where it happens): logged and counted; the loop goes on
+      // with its last good state, as after a bad message.
+      m.reject(fmt::format("ZeroMQ: {}", e.what()), false);
+    }
+  }
+  // GL objects go with the thread whose context they live in.
+  m.renderer.reset();
+  m.gl.reset();
+  return 0;
+}
+
+void Server::Impl::step(Clock::duration period, Clock::time_point& next_frame, const std::atomic<bool>& stop) {
+  Impl& m = *this;
+  const ServerConfig& cfg = m.cfg;
+  {
     const auto now = Clock::now();
     auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(next_frame - now);
     if (cfg.fps <= 0 && m.state_dirty) wait = std::chrono::milliseconds(0);
     wait = std::clamp(wait, std::chrono::milliseconds(0), std::chrono::milliseconds(100));
     zmq::pollitem_t items[] = {{m.sub->handle(), 0, ZMQ_POLLIN, 0}, {m.rep->handle(), 0, ZMQ_POLLIN, 0}};
     // While a capture waits for its frame the REP socket must not take another request.
-    zmq::poll(items, m.pending ? 1 : 2, wait);
-    m.drain_states();
+    try {
+      zmq::poll(items, m.pending ? 1 : 2, wait);
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR) throw;
+      if (stop) return;  // SIGTERM/SIGINT: stop() was called; leave without waiting
+    }
+    if (m.inbox->drain()) m.state_dirty = true;
     if (!m.pending) {
       zmq::message_t req;
-      if (m.rep->recv(req, zmq::recv_flags::dontwait)) m.handle_request(req);
+      if (retry_eintr([&] { return m.rep->recv(req, zmq::recv_flags::dontwait); })) m.handle_request(req);
     }
     const auto t = Clock::now();
     const bool due = cfg.fps > 0 ? t >= next_frame : (m.state_dirty || t >= next_frame);
@@ -374,15 +381,11 @@ int Server::run(const std::function<void(const Endpoints&)>& on_ready, std::stri
         m.pending.reset();
       } else if (Clock::now() >= m.pending->deadline) {
         m.send_error(fmt::format("capture: no frame from seq >= {} before the timeout (newest state seq {}, rendered {})",
-                                 m.pending->min_seq, m.state_seq, m.rendered_seq));
+                                 m.pending->min_seq, m.inbox->seq(), m.rendered_seq));
         m.pending.reset();
       }
     }
   }
-  // GL objects go with the thread whose context they live in.
-  m.renderer.reset();
-  m.gl.reset();
-  return 0;
 }
 
 }  // namespace roadlux::visual_server

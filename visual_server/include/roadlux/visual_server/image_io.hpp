@@ -17,9 +17,6 @@ struct LinearImage {
 std::optional<std::string> encode_png_rgba8(const std::vector<uint8_t>& rgba, int width, int height, std::string* error);
 std::optional<std::string> encode_exr_rgb(const std::vector<float>& rgb, int width, int height, std::string* error);
 
-// Writes bytes to `path` through a temporary name and a rename.
-bool write_file_atomically(const std::string& path, const std::string& bytes, std::string* error);
-
 // Reads any image OpenImageIO knows as linear float RGB (PNG/JPEG are sRGB-decoded).
 std::optional<LinearImage> read_image_linear(const std::string& path, std::string* error);
 

@@ -1,68 +1,54 @@
 #pragma once
-// The renderer: sky, ground and road into an HDR float framebuffer (cd/m2 per linear Rec.709
-// channel), then a tone-mapping pass for display and PNG. Needs a current GL 4.5 context.
+// The renderer: runs the passes (road, sky and ground, fog, tone map) for a FrameInputs into an
+// HDR float target in cd/m2 per linear Rec.709 channel; tone mapping only for display and PNG.
+// Needs a current GL 4.5 context.
 
 #include <cstdint>
-#include <map>
 #include <memory>
-#include <optional>
 #include <string>
-#include <tuple>
 #include <vector>
 
-#include <glm/mat4x4.hpp>
-#include <glm/vec3.hpp>
-
-#include "roadlux/visual_server/scene.hpp"
-#include "roadlux/visual_server/sun.hpp"
+#include "roadlux/scenarios/road_scene.hpp"
+#include "roadlux/support/error.hpp"
+#include "roadlux/visual_server/frame_inputs.hpp"
+#include "roadlux/visual_server/variant.hpp"
 
 namespace roadlux::visual_server {
 
-struct View {
-  glm::dmat4 world_from_vehicle{1.0};
-  glm::dvec3 eye_point_vehicle{1.5, 0.37, 1.2};  // m
-};
-
-struct Lighting {
-  Daylight daylight;
-  std::optional<double> fog_visibility_m;  // meteorological optical range; empty = unlimited
-};
-
-// What a frame needs compiled in; each flag adds code to the shaders only when set.
-struct ShaderFeatures {
-  bool fog = false;
-  bool sky_ambient = true;
-  bool operator<(const ShaderFeatures& o) const {
-    return std::tie(fog, sky_ambient) < std::tie(o.fog, o.sky_ambient);
-  }
-  std::string defines() const;
-};
+using scenarios::SceneDescription;
 
 struct FrameTiming {
   double cpu_ms = 0;  // submit time, plus the wait when `finish` was asked
 };
 
-// The camera's rotation-only view: GL camera axes from the vehicle axes (x fwd -> -z, y left
-// -> -x, z up -> y). Exposed for tests.
-glm::dmat4 view_from_world_rotation(const glm::dmat4& world_from_eye);
-// Reversed-Z infinite perspective for glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE): depth 1 at
-// the near plane, 0 at infinity, so visibility is unlimited and far precision stays high.
-glm::dmat4 reversed_z_infinite_perspective(double vertical_fov_rad, double aspect, double near_m);
+struct PassTiming {
+  std::string name;   // "road", "sky", "fog", "tonemap"
+  double gpu_ms = 0;  // median over the last frames that ran the pass (timer queries)
+  size_t frames = 0;
+};
 
-// Exposure that maps an 18 % grey card under the frame's horizontal illuminance to mid-grey.
-double auto_exposure(const Daylight& d);
+struct ProgramTiming {
+  std::string name;  // shader files
+  Variant variant;
+  double compile_ms = 0;
+};
 
 class Renderer {
  public:
-  static std::unique_ptr<Renderer> create(int width, int height, const SceneDescription& scene, std::string* error);
+  static Result<std::unique_ptr<Renderer>> create(int width, int height, const SceneDescription& scene);
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
-  void set_scene(const SceneDescription& scene);
-  const SceneDescription& scene() const { return scene_; }
+  // Uploads the road tiles and compiles ahead every program the scene can reach (with and
+  // without fog), so that a state that switches variant never waits for a compile. On error
+  // the previous scene stays.
+  Result<void> set_scene(const SceneDescription& scene);
+  const SceneDescription& scene() const;
 
-  // Draws one frame into the HDR target; with finish = true waits for the GPU (timing).
+  // Draws one frame into the HDR target; with finish = true waits for the GPU.
+  Result<FrameTiming> render(const FrameInputs& inputs, bool finish = true);
+  // Tests and benchmarks: view and lighting given directly (see frame_inputs()).
   FrameTiming render(const View& view, const Lighting& lighting, bool finish = true);
 
   // Linear luminance, top row first, width*height*3 floats, cd/m2.
@@ -72,29 +58,31 @@ class Renderer {
   // Tone-maps into the default framebuffer (window mode).
   void present(int framebuffer_width, int framebuffer_height);
 
-  int width() const { return width_; }
-  int height() const { return height_; }
-  double exposure() const { return exposure_; }
-  const ShaderFeatures& last_features() const { return last_features_; }
-  size_t road_vertex_count() const { return road_vertex_count_; }
+  // The variant bits this renderer draws today; FrameInputs may ask for more (HEADLAMPS,
+  // GLARE, BTF come with the later passes), which are dropped.
+  static Variant implemented_bits();
+  Variant last_variant() const;
+  std::vector<PassTiming> pass_timings() const;
+  void reset_timings();
+  // How pass times are taken: timer queries on a GPU; glFinish around each pass on llvmpipe,
+  // whose queries do not cover its deferred rasterisation.
+  const char* timer_method() const;
+  std::vector<ProgramTiming> program_timings() const;
+  // The benchmark references, timed like passes: a flat colour and one full-screen Phong pass.
+  enum class Reference { kFlat, kFullscreenShading };
+  Result<FrameTiming> render_reference(Reference which, bool finish = true);
+  std::vector<PassTiming> reference_timings() const;
+
+  int width() const;
+  int height() const;
+  double exposure() const;
+  size_t road_vertex_count() const;
+  size_t tiles_drawn() const;  // road tiles in view in the last frame
 
  private:
-  Renderer(int w, int h);
-  struct Program;
-  bool init(std::string* error);
-  Program& program(const std::string& vert, const std::string& frag, const ShaderFeatures& f);
-  void tonemap_into(unsigned framebuffer, int w, int h);
-
-  int width_, height_;
-  SceneDescription scene_;
-  unsigned hdr_fbo_ = 0, hdr_color_ = 0, depth_ = 0;
-  unsigned ldr_fbo_ = 0, ldr_color_ = 0;
-  unsigned ubo_ = 0, vao_ = 0, road_vbo_ = 0, ground_vbo_ = 0, empty_vao_ = 0;
-  size_t road_vertex_count_ = 0;
-  double exposure_ = 1.0;
-  ShaderFeatures last_features_;
-  std::map<std::tuple<std::string, std::string, ShaderFeatures>, std::unique_ptr<Program>> programs_;
-  std::string last_program_error_;
+  Renderer();
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace roadlux::visual_server

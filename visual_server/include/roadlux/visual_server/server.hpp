@@ -6,9 +6,10 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
-#include "roadlux/visual_server/scene.hpp"
+#include "roadlux/scenarios/road_scene.hpp"
 #include "roadlux/v1/envelope.pb.h"
 
 namespace roadlux::visual_server {
@@ -18,7 +19,8 @@ struct ServerConfig {
   bool window = false;
   std::string state_endpoint = "tcp://127.0.0.1:5555";    // bound (SUB)
   std::string control_endpoint = "tcp://127.0.0.1:5556";  // bound (REP)
-  std::string scene_path;        // empty: the built-in scene
+  std::string scene_path;        // empty: `scene`, else the built-in scene
+  std::optional<scenarios::SceneDescription> scene;  // already loaded (the demo's), used when scene_path is empty
   std::string asset_root = ".";  // load-scene paths resolve inside it
   double fps = 60.0;             // frame pacing; 0 renders as soon as a new state arrives
   size_t max_state_bytes = 0;    // 0: protocol default
@@ -30,11 +32,6 @@ struct ServerConfig {
 struct Endpoints {
   std::string state, control;
 };
-
-// Applies a FrameState to rendering inputs. Exposed for tests.
-struct View;
-struct Lighting;
-void frame_inputs_from_state(const v1::FrameState& state, const SceneDescription& scene, View* view, Lighting* lighting);
 
 class Server {
  public:

@@ -9,6 +9,7 @@ namespace roadlux::visual_server {
 
 void add_serve_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
-void add_bench_command(CLI::App& app);
+// `bench latency` and `bench frame`, added under `bench`.
+void add_bench_commands(CLI::App& bench);
 
 }  // namespace roadlux::visual_server

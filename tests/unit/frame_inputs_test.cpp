@@ -1,0 +1,128 @@
+// FrameInputs: the pure-CPU step from a FrameState to what the passes need, and the variant
+// table. No GL context.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include <glm/geometric.hpp>
+
+#include "roadlux/protocol/pose.hpp"
+#include "roadlux/visual_server/frame_inputs.hpp"
+
+using namespace roadlux::visual_server;
+namespace pr = roadlux::protocol;
+namespace v1 = roadlux::v1;
+
+namespace {
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+v1::FrameState state_at(glm::dvec3 p, double yaw_deg) {
+  v1::FrameState s;
+  pr::set_pose(p, {yaw_deg * kDeg, 0.0, 0.0}, s.mutable_ego_pose());
+  return s;
+}
+}  // namespace
+
+TEST(FrameInputsTest, CameraIsTheEyePointOfThePoseAndLooksForward) {
+  const SceneDescription scene = roadlux::scenarios::builtin_scene();
+  v1::FrameState s = state_at({100.0, -1.75, 0.0}, 90.0);  // heading north
+  s.mutable_eye_point()->set_x(1.5);
+  s.mutable_eye_point()->set_y(0.4);
+  s.mutable_eye_point()->set_z(1.2);
+  const FrameInputs in = frame_inputs_from_state(s, scene, 640, 480);
+  // Yaw 90 deg: vehicle x is north, y is west.
+  EXPECT_NEAR(in.camera.eye_world.x, 100.0 - 0.4, 1e-9);
+  EXPECT_NEAR(in.camera.eye_world.y, -1.75 + 1.5, 1e-9);
+  EXPECT_NEAR(in.camera.eye_height_m, 1.2, 1e-9);
+  // A point straight ahead (north) projects to the image centre, in front of the near plane.
+  const glm::dvec4 q = in.camera.clip_from_eye * glm::dvec4(0.0, 50.0, 0.0, 1.0);
+  EXPECT_NEAR(q.x / q.w, 0.0, 1e-12);
+  EXPECT_NEAR(q.y / q.w, 0.0, 1e-12);
+  EXPECT_NEAR(q.z / q.w, kNearPlaneM / 50.0, 1e-12);  // reversed-Z: depth = near / distance
+  EXPECT_NEAR(in.camera.aspect, 640.0 / 480.0, 1e-12);
+  EXPECT_NEAR(in.camera.pixel_angle_rad, scene.vertical_fov_rad / 480.0, 1e-15);
+}
+
+TEST(FrameInputsTest, FogFollowsKoschmiederAndSwitchesTheVariant) {
+  const SceneDescription scene = roadlux::scenarios::builtin_scene();
+  v1::FrameState s = state_at({0, 0, 0}, 0);
+  FrameInputs clear = frame_inputs_from_state(s, scene, 64, 48);
+  EXPECT_FALSE(clear.fog.enabled);
+  EXPECT_FALSE(clear.variant.has(kFog));
+  EXPECT_TRUE(clear.variant.has(kSkyAmbient));
+  s.mutable_weather()->set_fog_visibility_m(150.0);
+  const FrameInputs fog = frame_inputs_from_state(s, scene, 64, 48);
+  EXPECT_TRUE(fog.variant.has(kFog));
+  // At the visibility the transmittance is the 5 % contrast threshold.
+  EXPECT_NEAR(std::exp(-fog.fog.beta_per_m * 150.0), 0.05, 1e-12);
+  EXPECT_GT(fog.fog.airlight_cd_m2.g, 0.0);
+}
+
+TEST(FrameInputsTest, LampsTrafficAndWetnessComeFromTheState) {
+  const SceneDescription scene = roadlux::scenarios::builtin_scene();
+  v1::FrameState s = state_at({0, 0, 0}, 0);
+  auto* l0 = s.add_headlamps();
+  l0->set_id(0);
+  l0->set_on(true);
+  l0->set_beam(v1::BEAM_HIGH);
+  l0->set_dimming(0.5);
+  auto* l1 = s.add_headlamps();
+  l1->set_id(1);
+  l1->set_on(false);
+  auto* t = s.add_traffic();
+  t->set_id(7);
+  pr::set_pose({80.0, 1.75, 0.0}, {std::numbers::pi, 0.0, 0.0}, t->mutable_pose());  // oncoming, facing west
+  t->set_lamps_on(true);
+  s.mutable_weather()->set_road_surface(v1::ROAD_SURFACE_WET);
+  s.mutable_weather()->set_water_film_depth_m(0.0005);
+  const FrameInputs in = frame_inputs_from_state(s, scene, 64, 48);
+  ASSERT_EQ(in.lamps.size(), 1u);  // the lamp that is off is left out
+  EXPECT_TRUE(in.lamps[0].high_beam);
+  EXPECT_DOUBLE_EQ(in.lamps[0].intensity_scale, 0.5);
+  ASSERT_EQ(in.glare_sources.size(), 2u);
+  // Facing west, the lamps are 3.7 m west of the reference point, 0.65 m either side.
+  EXPECT_NEAR(in.glare_sources[0].position_world.x, 80.0 - kTrafficLampForwardM, 1e-9);
+  EXPECT_NEAR(std::abs(in.glare_sources[0].position_world.y - in.glare_sources[1].position_world.y), 2 * kTrafficLampSideM, 1e-9);
+  EXPECT_NEAR(in.glare_sources[0].axis_world.x, -1.0, 1e-12);
+  EXPECT_TRUE(in.wetness.wet);
+  EXPECT_DOUBLE_EQ(in.wetness.water_film_m, 0.0005);
+  EXPECT_TRUE(in.variant.has(kHeadlamps));
+  EXPECT_TRUE(in.variant.has(kGlare));
+  EXPECT_FALSE(in.variant.has(kHeadlampAirlight));  // no fog
+  // Dimming absent (0) is read as full intensity.
+  l0->set_dimming(0.0);
+  EXPECT_DOUBLE_EQ(frame_inputs_from_state(s, scene, 64, 48).lamps[0].intensity_scale, 1.0);
+}
+
+TEST(FrameInputsTest, ExposureHasANightFloor) {
+  Daylight noon = clear_sky_daylight({std::numbers::pi, 60 * kDeg});
+  Daylight night = clear_sky_daylight({std::numbers::pi, -30 * kDeg});
+  EXPECT_NEAR(auto_exposure(noon), std::numbers::pi / noon.horizontal_illuminance_lx, 1e-15);
+  EXPECT_NEAR(auto_exposure(night), std::numbers::pi / kMinExposureIlluminanceLx, 1e-15);
+}
+
+TEST(VariantTest, FilterDropsBitsWithoutTheirPrerequisites) {
+  EXPECT_EQ(filter_variant({kHeadlampAirlight | kFog}).bits, uint32_t(kFog));
+  EXPECT_EQ(filter_variant({kHeadlampAirlight | kFog | kHeadlamps}).bits, uint32_t(kHeadlampAirlight | kFog | kHeadlamps));
+  EXPECT_EQ(filter_variant({kBtfWet | kBtfBlend}).bits, 0u);
+  EXPECT_EQ(filter_variant({kBtf | kBtfBlend}).bits, uint32_t(kBtf));
+  EXPECT_TRUE(is_valid_variant({kBtf | kBtfWet | kBtfBlend}));
+  EXPECT_FALSE(is_valid_variant({1u << 30}));  // unknown bits are not a variant
+}
+
+TEST(VariantTest, OneTableGivesNamesAndDefines) {
+  const Variant v{kSkyAmbient | kFog | kGlare};
+  EXPECT_EQ(variant_names(v), (std::vector<std::string>{"SKY_AMBIENT", "FOG", "GLARE"}));
+  EXPECT_EQ(variant_defines(v), "#define ROADLUX_SKY_AMBIENT 1\n#define ROADLUX_FOG 1\n#define ROADLUX_GLARE 1\n");
+  // Every bit has a distinct power of two, a name and a define.
+  uint32_t seen = 0;
+  for (const auto& b : variant_bits()) {
+    EXPECT_EQ(b.bit & (b.bit - 1), 0u);
+    EXPECT_EQ(seen & b.bit, 0u);
+    seen |= b.bit;
+    EXPECT_EQ(std::string(b.define), std::string("ROADLUX_") + b.name);
+  }
+  EXPECT_EQ(variant_bits().size(), 8u);
+}

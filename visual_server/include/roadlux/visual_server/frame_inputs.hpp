@@ -1,0 +1,114 @@
+#pragma once
+// FrameInputs: the pure-CPU step between a FrameState (plus the scene) and the render passes.
+// Everything a pass needs — camera, daylight, fog, lamps, glare sources, wetness, exposure and
+// the shader variant — is computed here, once per frame, in double, and unit-tested without
+// a GL context. The passes only upload and draw.
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include <glm/mat4x4.hpp>
+#include <glm/vec3.hpp>
+
+#include "roadlux/scenarios/road_scene.hpp"
+#include "roadlux/v1/state.pb.h"
+#include "roadlux/visual_server/sun.hpp"
+#include "roadlux/visual_server/variant.hpp"
+
+namespace roadlux::visual_server {
+
+using scenarios::SceneDescription;
+
+// Koschmieder: with the 5 % contrast threshold of the meteorological optical range (WMO, as
+// ASAM OSI), extinction beta = -ln(0.05) / V = 2.996 / V.
+inline constexpr double kKoschmiederContrastLog = 2.995732273553991;  // -ln(0.05)
+// Depth of the fog layer that sky rays cross, m (a radiation fog is tens to a few hundred
+// metres deep; 1000 m makes the zenith sky almost white at V = 100 m, as it looks).
+inline constexpr double kFogLayerDepthM = 1000.0;
+// Fog lit from above scatters nearly without loss: its luminance is close to that of a white
+// diffuser under the horizontal illuminance, 0.9 E/pi, tinted 30 % towards the sky colour.
+inline constexpr double kFogAirlightAlbedo = 0.9;
+// Near plane of the reversed-Z infinite projection, m: closer than the windscreen.
+inline constexpr double kNearPlaneM = 0.1;
+// Exposure floor: a night frame is not pushed up into noise (lx of horizontal illuminance).
+inline constexpr double kMinExposureIlluminanceLx = 10.0;
+// Traffic vehicles carry a default pair of low beams (issue: traffic lamps) at the mounting of
+// the shipped lamp sets: 3.7 m ahead of the rear axle, 0.65 m either side, 0.65 m high.
+inline constexpr double kTrafficLampForwardM = 3.7, kTrafficLampSideM = 0.65, kTrafficLampHeightM = 0.65;
+
+struct View {
+  glm::dmat4 world_from_vehicle{1.0};
+  glm::dvec3 eye_point_vehicle{1.5, 0.37, 1.2};  // m
+};
+
+struct Lighting {
+  Daylight daylight;
+  std::optional<double> fog_visibility_m;  // meteorological optical range; empty = unlimited
+};
+
+struct Camera {
+  glm::dvec3 eye_world{0.0};       // m, ENU
+  glm::dmat4 world_from_eye{1.0};  // axes of the eye = vehicle axes (x forward, y left, z up)
+  // Eye-relative world coordinates (world minus eye_world, ENU axes, m) to clip space: the
+  // rotation and the projection only, so its float copy stays exact far from the origin.
+  glm::dmat4 clip_from_eye{1.0};
+  double vertical_fov_rad = 0.7854, aspect = 4.0 / 3.0, near_m = kNearPlaneM;
+  double pixel_angle_rad = 0;      // vertical field of view over the image height
+  double eye_height_m = 0;         // above the ground plane (the road's start height)
+};
+
+struct FogInputs {
+  bool enabled = false;
+  double visibility_m = 0;         // meteorological optical range
+  double beta_per_m = 0;           // extinction coefficient
+  glm::dvec3 airlight_cd_m2{0.0};  // luminance of an infinitely deep fog (daylight airlight)
+};
+
+// An ego headlamp as the state switches it; photometry and mounting come with the lamp set.
+struct LampInput {
+  uint32_t id = 0;
+  bool high_beam = false;
+  double intensity_scale = 1.0;  // dimming, [0, 1]
+};
+
+// A light that can dazzle the driver: an oncoming vehicle's headlamp, in world coordinates.
+struct GlareSource {
+  uint32_t vehicle_id = 0;
+  glm::dvec3 position_world{0.0};  // m
+  glm::dvec3 axis_world{1, 0, 0};  // the lamp's photometric axis (the vehicle's forward)
+};
+
+struct Wetness {
+  bool wet = false;
+  double water_film_m = 0;          // m
+  double rain_mm_per_h = 0;         // mm/h; 0 without rain
+};
+
+struct FrameInputs {
+  Camera camera;
+  Daylight daylight;
+  FogInputs fog;
+  std::vector<LampInput> lamps;            // lamps that are on
+  std::vector<GlareSource> glare_sources;  // traffic lamps that are on
+  Wetness wetness;
+  double exposure = 1.0;                   // 1/(cd/m2) before the tone curve
+  // What the frame needs compiled in (before the renderer drops what it does not draw yet).
+  Variant variant;
+};
+
+// Camera axes: GL view (x right, y up, looking down -z) from the eye (x forward, y left, z up).
+glm::dmat4 view_from_world_rotation(const glm::dmat4& world_from_eye);
+// Reversed-Z infinite perspective for glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE): depth 1 at
+// the near plane, 0 at infinity, so visibility is unlimited and far precision stays high.
+glm::dmat4 reversed_z_infinite_perspective(double vertical_fov_rad, double aspect, double near_m);
+// Exposure that maps an 18 % grey card under the frame's horizontal illuminance to mid-grey.
+double auto_exposure(const Daylight& d);
+
+// The core step: view and lighting given directly (tests, benchmarks).
+FrameInputs frame_inputs(const View& view, const Lighting& lighting, const SceneDescription& scene, int width, int height);
+// From a validated FrameState: pose, eye point, sun (direction or UTC at the scene's
+// geo-reference), weather, lamps and traffic.
+FrameInputs frame_inputs_from_state(const v1::FrameState& state, const SceneDescription& scene, int width, int height);
+
+}  // namespace roadlux::visual_server

@@ -1,0 +1,18 @@
+// After the variant #defines and the uniform blocks (uniform_blocks.def), before every shader.
+const float kPi = 3.14159265358979;
+
+// Sky luminance for a direction (ENU, unit): the clear-sky illuminance spread over the
+// hemisphere with a horizon brightening g(mu) = 1 + 2 exp(-8 mu), normalised so that the sky
+// produces exactly sky_E on a horizontal plane: integral of L cos(theta) dOmega = sky_E.
+// Normalisation N = 2 * integral_0^1 g(mu) mu dmu = 1 + (1 - 9 e^-8) / 16.
+vec3 sky_luminance(vec3 dir) {
+  const float N = 1.0 + (1.0 - 9.0 * exp(-8.0)) / 16.0;
+  float mu = max(dir.z, 0.0);
+  return sky_E.rgb * (1.0 + 2.0 * exp(-8.0 * mu)) / (kPi * N);
+}
+
+// Unit view direction (ENU, from the eye) through a point of normalised device coordinates.
+vec3 view_direction(vec2 ndc) {
+  vec4 p = eyedir_from_clip * vec4(ndc, 1.0, 1.0);  // a point on the near plane
+  return normalize(p.xyz / p.w);
+}

@@ -1,0 +1,18 @@
+// The Phong material: the baseline shading the BTF work is measured against, Lambert plus
+// normalised Blinn-Phong under the sun and the sky:
+// L = rho/pi * (E_sun cos(theta_i) + E_sky (1 + n_z)/2) + k_s (s + 8)/(8 pi) (n.h)^s E_sun cos(theta_i)
+// n: unit normal, v: unit vector towards the eye.
+vec3 phong_luminance(int material, vec3 n, vec3 v) {
+  vec4 m0 = phong_materials[2 * material];
+  float shininess = phong_materials[2 * material + 1].x;
+  float cos_i = max(dot(n, sun_dir.xyz), 0.0);
+  vec3 L = m0.rgb / kPi * sun_E.rgb * cos_i;
+#ifdef ROADLUX_SKY_AMBIENT
+  L += m0.rgb / kPi * sky_E.rgb * 0.5 * (1.0 + n.z);
+#endif
+  if (m0.a > 0.0 && cos_i > 0.0) {
+    vec3 h = normalize(v + sun_dir.xyz);
+    L += sun_E.rgb * cos_i * m0.a * (shininess + 8.0) / (8.0 * kPi) * pow(max(dot(n, h), 0.0), shininess);
+  }
+  return L;
+}

@@ -1,0 +1,121 @@
+#include "roadlux/visual_server/frame_inputs.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <glm/common.hpp>
+
+#include "roadlux/protocol/pose.hpp"
+
+namespace roadlux::visual_server {
+
+namespace pr = roadlux::protocol;
+
+glm::dmat4 view_from_world_rotation(const glm::dmat4& world_from_eye) {
+  // Rows of viewFromEye: camera x = -vehicle y, camera y = vehicle z, camera z = -vehicle x.
+  glm::dmat4 view_from_eye(0.0);
+  view_from_eye[0] = {0, 0, -1, 0};  // column 0: image of eye x
+  view_from_eye[1] = {-1, 0, 0, 0};  // column 1: image of eye y
+  view_from_eye[2] = {0, 1, 0, 0};   // column 2: image of eye z
+  view_from_eye[3] = {0, 0, 0, 1};
+  glm::dmat4 rot = world_from_eye;
+  rot[3] = {0, 0, 0, 1};
+  return view_from_eye * glm::transpose(rot);  // inverse of a rotation is its transpose
+}
+
+glm::dmat4 reversed_z_infinite_perspective(double fovy, double aspect, double near_m) {
+  const double f = 1.0 / std::tan(0.5 * fovy);
+  glm::dmat4 m(0.0);
+  m[0][0] = f / aspect;
+  m[1][1] = f;
+  m[2][3] = -1.0;    // w_clip = -z_view
+  m[3][2] = near_m;  // z_clip = near, so depth = near / -z_view
+  return m;
+}
+
+double auto_exposure(const Daylight& d) {
+  // Mid-grey card (18 %) at luminance 0.18 E/pi maps to 0.18 before the curve: exposure = pi/E.
+  return std::numbers::pi / std::max(d.horizontal_illuminance_lx, kMinExposureIlluminanceLx);
+}
+
+FrameInputs frame_inputs(const View& view, const Lighting& lighting, const SceneDescription& scene, int width, int height) {
+  FrameInputs in;
+  Camera& c = in.camera;
+  glm::dmat4 eye_offset(1.0);
+  eye_offset[3] = glm::dvec4(view.eye_point_vehicle, 1.0);
+  c.world_from_eye = view.world_from_vehicle * eye_offset;
+  c.eye_world = glm::dvec3(c.world_from_eye[3]);
+  c.vertical_fov_rad = scene.vertical_fov_rad;
+  c.aspect = double(width) / double(height);
+  c.near_m = kNearPlaneM;
+  c.clip_from_eye = reversed_z_infinite_perspective(c.vertical_fov_rad, c.aspect, c.near_m) *
+                    view_from_world_rotation(c.world_from_eye);
+  c.pixel_angle_rad = scene.vertical_fov_rad / height;
+  c.eye_height_m = c.eye_world.z - scene.road_start_enu.z;
+
+  in.daylight = lighting.daylight;
+  if (lighting.fog_visibility_m) {
+    FogInputs& f = in.fog;
+    f.enabled = true;
+    f.visibility_m = *lighting.fog_visibility_m;
+    f.beta_per_m = kKoschmiederContrastLog / f.visibility_m;
+    f.airlight_cd_m2 = glm::dvec3(kFogAirlightAlbedo * in.daylight.horizontal_illuminance_lx / std::numbers::pi) *
+                       glm::mix(glm::dvec3(1.0), in.daylight.sky_tint_rgb, 0.3);
+  }
+  in.exposure = auto_exposure(in.daylight);
+  Variant v;
+  if (scene.sky_ambient) v.bits |= kSkyAmbient;
+  if (in.fog.enabled) v.bits |= kFog;
+  in.variant = filter_variant(v);
+  return in;
+}
+
+FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescription& scene, int width, int height) {
+  View view;
+  view.world_from_vehicle = pr::matrix_from_pose(s.ego_pose());
+  view.eye_point_vehicle = s.has_eye_point() ? pr::to_glm(s.eye_point()) : scene.default_eye_point;
+  SunPosition sun{std::numbers::pi, std::numbers::pi / 4};  // no sun given: south, 45 deg up
+  double clearness = 1.0;
+  if (s.has_sun()) {
+    if (s.sun().has_direction()) {
+      sun = {s.sun().direction().azimuth_rad(), s.sun().direction().elevation_rad()};
+    } else if (s.sun().source_case() == v1::Sun::kUtcUnixS) {
+      sun = sun_position_noaa(s.sun().utc_unix_s(), scene.geo_reference.lat_deg, scene.geo_reference.lon_deg);
+    }
+    if (s.sun().clearness() > 0) clearness = s.sun().clearness();
+  }
+  Lighting lighting;
+  lighting.daylight = clear_sky_daylight(sun, clearness);
+  if (s.has_weather() && s.weather().has_fog_visibility_m()) lighting.fog_visibility_m = s.weather().fog_visibility_m();
+  FrameInputs in = frame_inputs(view, lighting, scene, width, height);
+
+  for (const v1::Headlamp& h : s.headlamps()) {
+    if (!h.on()) continue;
+    // Dimming 0 is the field's absence (proto3), read as full intensity.
+    in.lamps.push_back({h.id(), h.beam() == v1::BEAM_HIGH, h.dimming() > 0 ? h.dimming() : 1.0});
+  }
+  for (const v1::TrafficVehicle& t : s.traffic()) {
+    if (!t.lamps_on()) continue;
+    const glm::dmat4 world_from_vehicle = pr::matrix_from_pose(t.pose());
+    const glm::dvec3 forward = glm::dvec3(world_from_vehicle[0]);
+    for (double side : {kTrafficLampSideM, -kTrafficLampSideM}) {
+      const glm::dvec4 p = world_from_vehicle * glm::dvec4(kTrafficLampForwardM, side, kTrafficLampHeightM, 1.0);
+      in.glare_sources.push_back({t.id(), glm::dvec3(p), forward});
+    }
+  }
+  if (s.has_weather()) {
+    const v1::Weather& w = s.weather();
+    in.wetness.wet = w.road_surface() == v1::ROAD_SURFACE_WET;
+    in.wetness.water_film_m = in.wetness.wet ? w.water_film_depth_m() : 0.0;
+    in.wetness.rain_mm_per_h = w.precipitation() == v1::PRECIPITATION_RAIN ? w.precipitation_rate_mm_per_h() : 0.0;
+  }
+  Variant v = in.variant;
+  if (!in.lamps.empty()) v.bits |= kHeadlamps;
+  if (!in.lamps.empty() && in.fog.enabled) v.bits |= kHeadlampAirlight;
+  if (!in.glare_sources.empty()) v.bits |= kGlare;
+  in.variant = filter_variant(v);
+  return in;
+}
+
+}  // namespace roadlux::visual_server

@@ -1,0 +1,68 @@
+// The full-screen passes: sky, fog, tone map, and the benchmark references. Each draws one
+// triangle that covers the target (fullscreen.vert).
+
+#include "passes.hpp"
+
+namespace roadlux::visual_server {
+
+namespace {
+
+Result<void> fullscreen(const PassContext& ctx, const std::vector<std::string>& frag, Variant v) {
+  auto prog = ctx.programs.get({{"fullscreen.vert"}, frag}, v);
+  if (!prog) return prog.error();
+  glUseProgram(*prog);
+  glBindVertexArray(ctx.empty_vao);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  return {};
+}
+
+}  // namespace
+
+Result<void> SkyPass::draw(const PassContext& ctx, HdrTarget& target) {
+  glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
+  // The triangle lies at depth 0; GEQUAL passes only where nothing nearer was drawn, so the
+  // early depth test skips every road pixel.
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_GEQUAL);
+  glDepthMask(GL_FALSE);
+  auto r = fullscreen(ctx, {"phong.glsl", "sky.frag"}, ctx.variant);
+  glDepthMask(GL_TRUE);
+  glDisable(GL_DEPTH_TEST);
+  return r;
+}
+
+Result<void> FogPass::draw(const PassContext& ctx, HdrTarget& target) {
+  // The depth texture is sampled, so it must not be attached: the colour-only framebuffer.
+  glBindFramebuffer(GL_FRAMEBUFFER, target.color_fbo.id());
+  glDisable(GL_DEPTH_TEST);
+  glBindTextureUnit(0, target.depth.id());
+  glEnable(GL_BLEND);
+  glBlendFuncSeparate(GL_ONE, GL_SRC_ALPHA, GL_ZERO, GL_ONE);  // L T + L_fog (1 - T); alpha kept
+  auto r = fullscreen(ctx, {"fog.frag"}, ctx.variant);
+  glDisable(GL_BLEND);
+  return r;
+}
+
+Result<void> TonemapPass::draw(const PassContext& ctx, const HdrTarget& source, GLuint framebuffer, int width, int height) {
+  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer);
+  glViewport(0, 0, width, height);
+  glDisable(GL_DEPTH_TEST);
+  glBindTextureUnit(0, source.color.id());
+  auto r = fullscreen(ctx, {"tonemap.frag"}, Variant{});
+  glViewport(0, 0, source.width, source.height);
+  return r;
+}
+
+Result<void> ReferencePasses::flat(const PassContext& ctx, HdrTarget& target) {
+  glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
+  glDisable(GL_DEPTH_TEST);
+  return fullscreen(ctx, {"flat.frag"}, Variant{});
+}
+
+Result<void> ReferencePasses::fullscreen_shading(const PassContext& ctx, HdrTarget& target) {
+  glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
+  glDisable(GL_DEPTH_TEST);
+  return fullscreen(ctx, {"phong.glsl", "fullscreen_shading.frag"}, ctx.variant);
+}
+
+}  // namespace roadlux::visual_server

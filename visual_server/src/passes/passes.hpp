@@ -1,0 +1,113 @@
+#pragma once
+// The render passes, one class each, in pipeline order: road (with its Material), sky (sky and
+// the ground plane where the road left the depth buffer empty), fog, tone map. Each reads the
+// textures of the one before and writes its own; none decides what runs: the Renderer picks
+// the passes from the frame's variant. Lights (headlamps) and glare join this list with the
+// night-lighting work, between road and tone map.
+
+#include <string>
+#include <vector>
+
+#include "../gl_objects.hpp"
+#include "../program_cache.hpp"
+#include "roadlux/scenarios/road_scene.hpp"
+#include "roadlux/support/error.hpp"
+#include "roadlux/visual_server/frame_inputs.hpp"
+
+namespace roadlux::visual_server {
+
+// The HDR target every pass draws into: RGBA32F colour in cd/m2 (the sun's disc, ~2e9 cd/m2,
+// is beyond half float's 65504) and a 32-bit float reversed-Z depth.
+struct HdrTarget {
+  int width = 0, height = 0;
+  gl::Texture color, depth;
+  gl::Framebuffer fbo;
+  gl::Framebuffer color_fbo;  // colour only: for passes that sample the depth texture
+  static Result<HdrTarget> create(int width, int height);
+};
+
+// What every pass gets: the program cache, the frame's uniform block (bound at binding 0),
+// a vertex array with no attributes for full-screen triangles, and the frame's variant.
+struct PassContext {
+  ProgramCache& programs;
+  GLuint empty_vao;
+  Variant variant;
+};
+
+// A road material: the shaders that shade a road fragment and what they need bound.
+class Material {
+ public:
+  virtual ~Material() = default;
+  virtual const char* name() const = 0;
+  virtual const ShaderSpec& shaders() const = 0;
+  virtual Variant variant_bits() const = 0;  // bits the material adds (BTF, BTF_WET, ...)
+  virtual void bind() const = 0;
+};
+
+// The Phong baseline: Lambert + normalised Blinn-Phong per scene material slot.
+class PhongMaterial final : public Material {
+ public:
+  PhongMaterial();
+  void set_scene(const scenarios::SceneDescription& scene);
+  const char* name() const override { return "phong"; }
+  const ShaderSpec& shaders() const override { return spec_; }
+  Variant variant_bits() const override { return {}; }
+  void bind() const override;
+
+ private:
+  ShaderSpec spec_;
+  gl::Buffer ubo_;
+};
+
+class RoadPass {
+ public:
+  RoadPass();
+  void set_mesh(const scenarios::RoadMesh& mesh);
+  // Clears depth, draws the tiles that meet the view frustum (eye_from_tile per tile, formed
+  // in double), depth-tested and written.
+  Result<void> draw(const PassContext& ctx, const FrameInputs& in, const Material& material, HdrTarget& target);
+  size_t vertex_count() const { return vertex_count_; }
+  size_t tile_count() const { return tiles_.size(); }
+  size_t tiles_drawn() const { return tiles_drawn_; }
+
+ private:
+  struct Tile {
+    glm::dvec3 origin, bmin, bmax;  // m: world origin; bounds relative to it
+    GLint first = 0;
+    GLsizei count = 0;
+  };
+  std::vector<Tile> tiles_;
+  gl::Buffer vbo_, draw_ubo_;
+  gl::VertexArray vao_;
+  GLint ubo_stride_ = 256;
+  size_t vertex_count_ = 0, tiles_drawn_ = 0;
+  std::vector<unsigned char> staging_;
+};
+
+class SkyPass {
+ public:
+  // Where the depth buffer is still empty: sky, sun disc, and the ground plane.
+  Result<void> draw(const PassContext& ctx, HdrTarget& target);
+};
+
+class FogPass {
+ public:
+  // Koschmieder extinction and airlight over the whole target (blended in place).
+  Result<void> draw(const PassContext& ctx, HdrTarget& target);
+};
+
+class TonemapPass {
+ public:
+  // HDR target -> sRGB display values in `framebuffer` (0 = the window).
+  Result<void> draw(const PassContext& ctx, const HdrTarget& source, GLuint framebuffer, int width, int height);
+};
+
+// Reference passes for benchmarks, measured in the same run as the frame: a flat colour (the
+// fill limit) and one full-screen Phong shading pass.
+class ReferencePasses {
+ public:
+  Result<void> flat(const PassContext& ctx, HdrTarget& target);
+  Result<void> fullscreen_shading(const PassContext& ctx, HdrTarget& target);
+};
+
+}  // namespace roadlux::visual_server

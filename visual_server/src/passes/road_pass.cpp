@@ -1,0 +1,101 @@
+#include <cstring>
+
+#include <glm/mat4x4.hpp>
+
+#include "../uniform_blocks.hpp"
+#include "passes.hpp"
+
+namespace roadlux::visual_server {
+
+namespace {
+
+// True when the box (eye-relative corners lo..hi) lies wholly outside one clip plane of the
+// reversed-Z infinite frustum: left, right, bottom, top, or behind the near plane.
+bool outside_frustum(const glm::dmat4& clip_from_eye, const glm::dvec3& lo, const glm::dvec3& hi, double near_m) {
+  int out[5] = {0, 0, 0, 0, 0};
+  for (int c = 0; c < 8; ++c) {
+    const glm::dvec3 p((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
+    const glm::dvec4 q = clip_from_eye * glm::dvec4(p, 1.0);
+    out[0] += q.x < -q.w;
+    out[1] += q.x > q.w;
+    out[2] += q.y < -q.w;
+    out[3] += q.y > q.w;
+    out[4] += q.w < near_m;
+  }
+  for (int k : out)
+    if (k == 8) return true;
+  return false;
+}
+
+}  // namespace
+
+RoadPass::RoadPass() {
+  vao_ = gl::make_vertex_array();
+  const GLuint v = vao_.id();
+  for (GLuint a = 0; a < 3; ++a) {
+    glEnableVertexArrayAttrib(v, a);
+    glVertexArrayAttribBinding(v, a, 0);
+  }
+  glVertexArrayAttribFormat(v, 0, 3, GL_FLOAT, GL_FALSE, offsetof(scenarios::RoadVertex, position));
+  glVertexArrayAttribFormat(v, 1, 3, GL_FLOAT, GL_FALSE, offsetof(scenarios::RoadVertex, normal));
+  glVertexArrayAttribFormat(v, 2, 1, GL_FLOAT, GL_FALSE, offsetof(scenarios::RoadVertex, material));
+  GLint align = 256;
+  glGetIntegerv(GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT, &align);
+  ubo_stride_ = static_cast<GLint>((sizeof(std140::DrawBlock) + align - 1) / align * align);
+}
+
+void RoadPass::set_mesh(const scenarios::RoadMesh& mesh) {
+  std::vector<scenarios::RoadVertex> all;
+  all.reserve(mesh.vertex_count());
+  tiles_.clear();
+  for (const scenarios::RoadTile& t : mesh.tiles) {
+    if (t.vertices.empty()) continue;
+    tiles_.push_back({t.origin_enu, t.bounds_min, t.bounds_max, static_cast<GLint>(all.size()),
+                      static_cast<GLsizei>(t.vertices.size())});
+    all.insert(all.end(), t.vertices.begin(), t.vertices.end());
+  }
+  vertex_count_ = all.size();
+  vbo_ = gl::make_buffer(static_cast<GLsizeiptr>(std::max<size_t>(all.size(), 1) * sizeof(scenarios::RoadVertex)),
+                         all.empty() ? nullptr : all.data(), 0);
+  glVertexArrayVertexBuffer(vao_.id(), 0, vbo_.id(), 0, sizeof(scenarios::RoadVertex));
+  staging_.assign(std::max<size_t>(tiles_.size(), 1) * static_cast<size_t>(ubo_stride_), 0);
+  draw_ubo_ = gl::make_buffer(static_cast<GLsizeiptr>(staging_.size()), nullptr, GL_DYNAMIC_STORAGE_BIT);
+}
+
+Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in, const Material& material, HdrTarget& target) {
+  Variant v = ctx.variant;
+  v.bits |= material.variant_bits().bits;
+  auto prog = ctx.programs.get(material.shaders(), v);
+  if (!prog) return prog.error();
+  glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
+  const float far_depth = 0.0f;  // reversed-Z: 0 is infinitely far
+  glClearNamedFramebufferfv(target.fbo.id(), GL_DEPTH, 0, &far_depth);
+  // Per-tile translations, in double, for the tiles in view: one upload, then a range each.
+  const Camera& cam = in.camera;
+  std::vector<std::pair<size_t, size_t>> draws;  // tile, slot
+  for (size_t t = 0; t < tiles_.size(); ++t) {
+    const glm::dvec3 eye_from_tile = tiles_[t].origin - cam.eye_world;
+    if (outside_frustum(cam.clip_from_eye, eye_from_tile + tiles_[t].bmin, eye_from_tile + tiles_[t].bmax, cam.near_m)) continue;
+    std140::DrawBlock b{{{static_cast<float>(eye_from_tile.x), static_cast<float>(eye_from_tile.y),
+                          static_cast<float>(eye_from_tile.z), 0.0f}}};
+    std::memcpy(&staging_[draws.size() * static_cast<size_t>(ubo_stride_)], &b, sizeof b);
+    draws.emplace_back(t, draws.size());
+  }
+  tiles_drawn_ = draws.size();
+  if (draws.empty()) return {};
+  glNamedBufferSubData(draw_ubo_.id(), 0, static_cast<GLsizeiptr>(draws.size() * static_cast<size_t>(ubo_stride_)), staging_.data());
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_GREATER);  // reversed-Z: greater is nearer
+  glDepthMask(GL_TRUE);
+  glUseProgram(*prog);
+  material.bind();
+  glBindVertexArray(vao_.id());
+  for (const auto& [t, slot] : draws) {
+    glBindBufferRange(GL_UNIFORM_BUFFER, std140::DrawBlock::kBinding, draw_ubo_.id(),
+                      static_cast<GLintptr>(slot * static_cast<size_t>(ubo_stride_)), sizeof(std140::DrawBlock));
+    glDrawArrays(GL_TRIANGLES, tiles_[t].first, tiles_[t].count);
+  }
+  return {};
+}
+
+}  // namespace roadlux::visual_server
