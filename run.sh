@@ -10,19 +10,23 @@ cd "$(dirname "$0")"
 scripts/setup.sh
 
 preset=default
-[ "${CI:-}" = "true" ] && preset=ci   # same build, warnings as errors
-if [ ! -f build/CMakeCache.txt ] || [ "$preset" = ci ]; then
+dir=build
+if [ "${CI:-}" = "true" ]; then  # same build, warnings as errors, its own directory
+  preset=ci
+  dir=build-ci
+fi
+if [ ! -f "$dir/CMakeCache.txt" ] || [ "$preset" = ci ]; then
   cmake --preset "$preset" >/dev/null
 fi
-cmake --build build --parallel "$(nproc)"
+cmake --build "$dir" --parallel "$(nproc)"
 
 cmd="${1:-demo}"
 shift || true
 case "$cmd" in
   test)
-    exec ctest --test-dir build --output-on-failure --parallel "$(nproc)" "$@"
+    exec ctest --test-dir "$dir" --output-on-failure --parallel "$(nproc)" "$@"
     ;;
   *)
-    exec build/bin/roadlux "$cmd" "$@"
+    exec "$dir/bin/roadlux" "$cmd" "$@"
     ;;
 esac

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Rewrites tests/golden/*.png from the current renderer. Look at each image before committing.
+# Rewrites tests/golden/*.png (display) and *.exr (cd/m2) from the current renderer. Look at
+# each image before committing: the HDR comparison is what catches a change of physics.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cmake --build build --target roadlux_gl_tests

@@ -55,3 +55,8 @@ add_executable(roadlux_fuzz_tests fuzz/photometry_fuzz_test.cpp)
 target_link_libraries(roadlux_fuzz_tests PRIVATE roadlux::headlamps fmt::fmt GTest::gtest_main roadlux::warnings
   roadlux::sanitizers)
 gtest_discover_tests(roadlux_fuzz_tests TEST_PREFIX "fuzz." PROPERTIES LABELS fuzz TIMEOUT 300)
+
+# `cmake --install` into a moved prefix: the installed executable finds its resources.
+add_test(NAME integration.InstallWorksWithTheTreesOutOfReach
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/install_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(integration.InstallWorksWithTheTreesOutOfReach PROPERTIES LABELS integration TIMEOUT 180)

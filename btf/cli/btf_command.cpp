@@ -50,7 +50,7 @@ void write_image(const std::string& path, int w, int h, const std::vector<float>
   support::AtomicFile file(path, support::AtomicFile::Extension::kKeep);
   if (!out.write(file.temp_path().string(), png_display ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT))
     fail(fmt::format("cannot write {}: {}", path, out.geterror()));
-  if (auto c = file.commit(); !c) fail(c.message());
+  if (auto done = file.commit(); !done) fail(done.message());
 }
 
 bool is_png(const std::string& path) {

@@ -151,7 +151,7 @@ void add_compress_commands(CLI::App& btf) {
       support::AtomicFile file(o->out, support::AtomicFile::Extension::kKeep);
       if (!outb.write(file.temp_path().string(), png ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT))
         fail("cannot write " + o->out + ": " + outb.geterror());
-      if (auto c = file.commit(); !c) fail(c.message());
+      if (auto done = file.commit(); !done) fail(done.message());
       fmt::print("{}\n", o->out);
     });
   }

@@ -208,8 +208,8 @@ bool BtfWriter::finish(BtfError* error) {
     *error = {fmt::format("{}: cannot finish writing", tmp_)};
     return false;
   }
-  if (auto c = out_->commit(); !c) {
-    *error = {c.message()};
+  if (auto done = out_->commit(); !done) {
+    *error = {done.message()};
     return false;
   }
   finished_ = true;

@@ -275,8 +275,8 @@ bool write_btfc(const std::string& path, const Compressed& c, std::string* error
       return false;
     }
   }
-  if (auto c = file.commit(); !c) {
-    *error = c.message();
+  if (auto done = file.commit(); !done) {
+    *error = done.message();
     return false;
   }
   return true;

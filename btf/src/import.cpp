@@ -251,8 +251,8 @@ bool rectify_image(const std::string& in, const std::string& out, const std::vec
     *error = fmt::format("cannot write {}: {}", out, enc.geterror());
     return false;
   }
-  if (auto c = file.commit(); !c) {
-    *error = c.message();
+  if (auto done = file.commit(); !done) {
+    *error = done.message();
     return false;
   }
   if (outside > static_cast<size_t>(width) * height / 100)

@@ -65,7 +65,7 @@ int print_reply(const v1::ControlReply& r) {
   if (r.has_stats()) {
     // Numbers as JSON numbers (proto3's JSON mapping would print 64-bit counters as strings).
     const v1::Stats& s = r.stats();
-    const nlohmann::json j = {{"frames_rendered", s.frames_rendered()},
+    nlohmann::json j = {{"frames_rendered", s.frames_rendered()},
                               {"last_seq", s.last_seq()},
                               {"messages_received", s.messages_received()},
                               {"messages_rejected", s.messages_rejected()},
@@ -77,6 +77,16 @@ int print_reply(const v1::ControlReply& r) {
                               {"last_error", s.last_error()},
                               {"renderer", s.renderer()},
                               {"scene", s.scene()}};
+    nlohmann::json passes = nlohmann::json::object();
+    for (const auto& [name, p] : s.passes()) passes[name] = {{"gpu_ms", p.gpu_ms()}, {"frames", p.frames()}};
+    j["passes"] = passes;
+    j["variant"] = std::vector<std::string>(s.variant().begin(), s.variant().end());
+    j["pass_timer"] = s.pass_timer();
+    nlohmann::json programs = nlohmann::json::array();
+    for (const auto& p : s.programs())
+      programs.push_back({{"name", p.name()}, {"variant", std::vector<std::string>(p.variant().begin(), p.variant().end())},
+                          {"compile_ms", p.compile_ms()}});
+    j["programs"] = programs;
     fmt::print("{}\n", j.dump(2));
   } else if (r.result_case() == v1::ControlReply::kMessage) {
     fmt::print("{}\n", r.message());

@@ -241,9 +241,9 @@ TEST_P(GoldenGLTest, MatchesReference) {
   ASSERT_TRUE(want && have) << rerr;
   std::vector<double> rel;
   for (size_t i = 0; i < want->rgb.size(); i += 3) {
-    const double a = luminance({want->rgb[i], want->rgb[i + 1], want->rgb[i + 2]});
-    const double b = luminance({have->rgb[i], have->rgb[i + 1], have->rgb[i + 2]});
-    rel.push_back(std::abs(b - a) / std::max(a, 1e-6));
+    const double lw = luminance({want->rgb[i], want->rgb[i + 1], want->rgb[i + 2]});
+    const double lh = luminance({have->rgb[i], have->rgb[i + 1], have->rgb[i + 2]});
+    rel.push_back(std::abs(lh - lw) / std::max(lw, 1e-6));
   }
   const double over = double(std::count_if(rel.begin(), rel.end(), [](double e) { return e > 0.05; })) / rel.size();
   std::nth_element(rel.begin(), rel.begin() + rel.size() / 2, rel.end());

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -10,6 +11,8 @@
 #include <limits>
 #include <random>
 #include <thread>
+
+#include <signal.h>
 
 #include <nlohmann/json.hpp>
 
@@ -40,7 +43,8 @@ class ServerProcess {
     const std::string endpoints = (dir_ / "endpoints.json").string();
     fs::remove(endpoints);
     std::vector<std::string> args{kRoadlux, "serve", "--headless", "--size", "320x240", "--state-bind", "tcp://127.0.0.1:*",
-                                  "--control", "tcp://127.0.0.1:*", "--endpoints-file", endpoints, "--fps", "30"};
+                                  "--control", "tcp://127.0.0.1:*", "--endpoints-file", endpoints};
+    if (std::find(extra.begin(), extra.end(), "--fps") == extra.end()) extra.insert(extra.end(), {"--fps", "30"});
     args.insert(args.end(), extra.begin(), extra.end());
     proc_ = std::make_unique<Process>(args, (dir_ / "serve.log").string());
     const auto deadline = std::chrono::steady_clock::now() + 30s;
@@ -305,4 +309,37 @@ TEST(ServerIntegrationTest, WindowedServerRendersTheSameWayUnderXvfb) {
   EXPECT_GT(roadlux::testing::grey_column(img->rgb, img->width, 122, 135), 0.0);  // the road is there
   EXPECT_EQ(run_command({kRoadlux, "ctl", "--control", control, "shutdown"}, 30s).exit_code, 0);
   EXPECT_EQ(proc.wait(20s), 0);
+}
+
+// `kill -TERM` ends the server with exit code 0 every time, also while it sits in zmq::poll
+// with --fps 0 (no frame due: the signal interrupts the poll, EINTR, which is retried or ends
+// the loop, never aborts it).
+TEST(ServerIntegrationTest, SigtermExitsZeroEveryTime) {
+  for (int i = 0; i < 6; ++i) {
+    ServerProcess server("sigterm" + std::to_string(i), {"--fps", i % 2 ? "0" : "60"});
+    ASSERT_TRUE(server.ok()) << server.log();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50 + 40 * i));
+    ASSERT_EQ(::kill(server.process().pid(), SIGTERM), 0);
+    EXPECT_EQ(server.process().wait(20s), 0) << "try " << i << ":\n" << server.log();
+  }
+}
+
+// stats names every pass with its median time, the active variant bits and the programs
+// compiled (the contract of the render-architecture issue).
+TEST(ServerIntegrationTest, StatsReportPassesVariantAndPrograms) {
+  START_SERVER(server, "passes");
+  ASSERT_EQ(server.send({"--seq", "3", "--pose", "50,-1.75,0", "--fog", "300"}).exit_code, 0);
+  const auto cap = server.ctl({"capture", server.file("f.png").string(), "--min-seq", "3"});
+  ASSERT_EQ(cap.exit_code, 0) << cap.output;
+  const auto j = server.stats();
+  ASSERT_TRUE(j.contains("passes")) << j.dump();
+  for (const char* pass : {"road", "sky", "fog", "tonemap"}) {
+    ASSERT_TRUE(j["passes"].contains(pass)) << pass << " missing: " << j.dump();
+    EXPECT_GE(j["passes"][pass]["gpu_ms"].get<double>(), 0.0);
+  }
+  const auto variant = j.at("variant").get<std::vector<std::string>>();
+  EXPECT_NE(std::find(variant.begin(), variant.end(), "FOG"), variant.end()) << j.dump();
+  EXPECT_NE(std::find(variant.begin(), variant.end(), "SKY_AMBIENT"), variant.end());
+  ASSERT_GE(j.at("programs").size(), 5u);
+  for (const auto& p : j["programs"]) EXPECT_GT(p.at("compile_ms").get<double>(), 0.0) << p.dump();
 }

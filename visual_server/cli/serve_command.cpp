@@ -1,5 +1,6 @@
 // roadlux serve: run the visual server.
 
+#include <atomic>
 #include <csignal>
 #include <cstdio>
 
@@ -12,9 +13,13 @@
 
 namespace roadlux::visual_server {
 namespace {
-Server* g_server = nullptr;
+// SIGTERM/SIGINT end the loop through Server::stop() (an atomic store: signal-safe). A signal
+// that comes before the server exists is remembered and honoured as soon as it does.
+std::atomic<Server*> g_server{nullptr};
+volatile std::sig_atomic_t g_stop_early = 0;
 extern "C" void on_signal(int) {
-  if (g_server) g_server->stop();
+  if (Server* s = g_server.load()) s->stop();
+  else g_stop_early = 1;
 }
 }  // namespace
 
@@ -44,11 +49,12 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--endpoints-file", cfg->endpoints_file, "Write the bound endpoints to this JSON file");
   cmd->add_flag("--quiet", cfg->quiet, "No log lines on stderr");
   cmd->callback([cfg, size, headless_flag] {  // the flag's storage must outlive parsing
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
     parse_size(*size, &cfg->width, &cfg->height);
     Server server(*cfg);
     g_server = &server;
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
+    if (g_stop_early) server.stop();
     std::string error;
     const int rc = server.run(
         [&](const Endpoints& ep) {

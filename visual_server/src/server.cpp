@@ -348,7 +348,6 @@ int Server::run(const std::function<void(const Endpoints&)>& on_ready, std::stri
 
 void Server::Impl::step(Clock::duration period, Clock::time_point& next_frame, const std::atomic<bool>& stop) {
   Impl& m = *this;
-  const ServerConfig& cfg = m.cfg;
   {
     const auto now = Clock::now();
     auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(next_frame - now);
