@@ -55,9 +55,11 @@ SynthRun synth_child(const std::string& material, int size, int spp, int bounces
 
 int bench_btf(bool full, bool json) {
   namespace rb = roadlux::btf;
-  rb::MaterialError me;
-  auto m = rb::make_material("asphalt-dry", nlohmann::json::object(), 128, 1, "bench", &me);
-  if (!m) return 4;
+  auto m = rb::make_material("asphalt-dry", nlohmann::json::object(), 128, 1, "bench");
+  if (!m) {
+    fmt::print(stderr, "roadlux bench btf: {}\n", m.message());
+    return 4;
+  }
   const double embree = rb::embree_baseline_rays_per_second(*m, 4'000'000);
   const double embree_shadow = rb::embree_baseline_rays_per_second(*m, 4'000'000, 1, true);
   const std::string dir = std::filesystem::temp_directory_path().string();
@@ -127,18 +129,18 @@ int bench_btfc(const std::string& input, int size, bool json) {
     if (std::system(cmd.c_str()) != 0) return 4;
   }
   // Baseline: one pass that only reads (and decompresses) the input.
-  rb::BtfError be;
-  auto reader = rb::BtfReader::open(in, &be);
-  if (!reader) {
-    fmt::print(stderr, "roadlux bench btfc: {}\n", be.message);
+  auto opened = rb::BtfReader::open(in);
+  if (!opened) {
+    fmt::print(stderr, "roadlux bench btfc: {}\n", opened.message());
     return 4;
   }
+  auto& reader = *opened;
   const auto t0 = Clock::now();
   std::vector<float> chunk;
   double sink = 0;
   for (size_t i = 0; i < reader->chunk_count(); ++i) {
     size_t first = 0, count = 0;
-    if (!reader->read_chunk(i, &chunk, &first, &count, &be)) return 4;
+    if (!reader->read_chunk(i, &chunk, &first, &count)) return 4;
     sink += chunk[0];
   }
   const double read_s = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -150,7 +152,7 @@ int bench_btfc(const std::string& input, int size, bool json) {
     Eigen::MatrixXf X(static_cast<Eigen::Index>(N), static_cast<Eigen::Index>(M));
     for (size_t i = 0; i < reader->chunk_count(); ++i) {
       size_t first = 0, count = 0;
-      if (!reader->read_chunk(i, &chunk, &first, &count, &be)) return 4;
+      if (!reader->read_chunk(i, &chunk, &first, &count)) return 4;
       for (size_t t = 0; t < count; ++t)
         X.row(static_cast<Eigen::Index>(first + t)) = Eigen::Map<const Eigen::RowVectorXf>(&chunk[t * M], static_cast<Eigen::Index>(M));
     }
@@ -177,13 +179,13 @@ int bench_btfc(const std::string& input, int size, bool json) {
     const std::string file = fmt::format("{}/bench-{}.btfc", dir, rows.size());
     const CompressRun cr = compress_child(in, label, args, file);
     if (!cr.ok) return 4;
-    std::string err;
-    auto c = rb::read_btfc(file, &err);
-    rb::ErrorReport er;
-    if (!c || !rb::evaluate(in, *c, &er, &err)) {
-      fmt::print(stderr, "roadlux bench btfc: {}\n", err);
+    auto c = rb::read_btfc(file);
+    auto evaluated = c ? rb::evaluate(in, *c) : Result<rb::ErrorReport>(c.error());
+    if (!evaluated) {
+      fmt::print(stderr, "roadlux bench btfc: {}\n", evaluated.message());
       return 4;
     }
+    const rb::ErrorReport& er = *evaluated;
     const double bytes = static_cast<double>(std::filesystem::file_size(file));
     const double values = static_cast<double>(c->width) * c->height * c->lights.size() * c->views.size() * 3;
     if (!sv2.empty() && label.rfind("pca c=", 0) == 0) {

@@ -68,8 +68,7 @@ std::vector<float> slice(BtfReader& r, size_t light, size_t view) {
   support::ProgressBar bar("slice", h.texel_count() > 65536);
   for (size_t c = 0; c < r.chunk_count(); ++c) {
     size_t first = 0, count = 0;
-    BtfError e;
-    if (!r.read_chunk(c, &chunk, &first, &count, &e)) fail(e.message);
+    if (auto rc = r.read_chunk(c, &chunk, &first, &count); !rc) fail(rc.message());
     for (size_t t = 0; t < count; ++t) {
       const size_t texel = first + t, x = texel % h.width, y = texel / h.width;
       const size_t row = static_cast<size_t>(h.height) - 1 - y;  // texture y up, image rows down
@@ -138,26 +137,26 @@ void add_btf_command(CLI::App& app) {
     c->add_option("-o,--out", o->out, "Output .btf")->required();
     c->callback([o] {
       const int res = o->resolution > 0 ? o->resolution : std::clamp(2 * o->size, 64, 1024);
-      MaterialError me;
-      std::optional<Mesostructure> m;
+      std::optional<Result<Mesostructure>> m;
       nlohmann::json provenance = {{"tool", "roadlux btf synth"}, {"seed", o->seed}, {"spp", o->spp}, {"bounces", o->bounces},
                                    {"heightfield_resolution", res}};
       if (!o->heightfield.empty()) {
-        m = heightfield_from_image(o->heightfield, o->height_scale, o->albedo, o->tile_size, &me);
+        m = heightfield_from_image(o->heightfield, o->height_scale, o->albedo, o->tile_size);
         provenance["heightfield"] = o->heightfield;
         provenance["height_scale_m"] = o->height_scale;
         provenance["albedo"] = o->albedo;
       } else if (!o->material_file.empty()) {
-        m = load_material_file(o->material_file, res, o->seed, &me);
+        m = load_material_file(o->material_file, res, o->seed);
         provenance["material_file"] = o->material_file;
       } else if (!o->material.empty()) {
-        m = make_material(o->material, nlohmann::json::object(), res, o->seed, "--material", &me);
+        m = make_material(o->material, nlohmann::json::object(), res, o->seed, "--material");
         provenance["material"] = o->material;
       } else {
         fail("say what to acquire: --material NAME, --material-file F or --heightfield H.png");
       }
-      if (!m) fail(me.message);
-      provenance["tile_size_m"] = m->tile_size_m;
+      if (!*m) fail(m->message());
+      const Mesostructure& meso = **m;
+      provenance["tile_size_m"] = meso.tile_size_m;
       SynthOptions so;
       so.size = o->size;
       so.lights = so.views = sampling_from_name(o->sampling);
@@ -175,23 +174,12 @@ void add_btf_command(CLI::App& app) {
       h.tileable = true;
       h.zstd = !o->no_zstd;
       h.provenance_json = provenance.dump();
-      BtfError be;
-      auto w = BtfWriter::create(o->out, h, &be);
-      if (!w) fail(be.message);
-      SynthStats st;
-      std::string err;
-      const bool ok = synthesize(*m, so,
-                                 [&](const float* v, size_t n, std::string* e) {
-                                   BtfError we;
-                                   if (!w->write_texels(v, n, &we)) {
-                                     *e = we.message;
-                                     return false;
-                                   }
-                                   return true;
-                                 },
-                                 &st, &err);
-      if (!ok) fail(err);
-      if (!w->finish(&be)) fail(be.message);
+      auto w = BtfWriter::create(o->out, h);
+      if (!w) fail(w.message());
+      auto synth = synthesize(meso, so, [&](const float* v, size_t n) { return (*w)->write_texels(v, n); });
+      if (!synth) fail(synth.message());
+      const SynthStats& st = *synth;
+      if (auto fin = (*w)->finish(); !fin) fail(fin.message());
       fmt::print("{}: {}x{} texels, {} lights x {} views, {:.1f} s, {:.2f} Mrays/s ({} primary, {} shadow, {} bounce), "
                  "peak memory {:.0f} MB\n",
                  o->out, o->size, o->size, h.lights.size(), h.views.size(), st.seconds, st.rays() / st.seconds / 1e6,
@@ -207,9 +195,9 @@ void add_btf_command(CLI::App& app) {
     c->add_option("file", *file, ".btf file")->required()->check(CLI::ExistingFile);
     c->add_flag("--json", *json, "Print JSON");
     c->callback([file, json] {
-      BtfError e;
-      auto r = BtfReader::open(*file, &e);
-      if (!r) fail(e.message);
+      auto opened = BtfReader::open(*file);
+      if (!opened) fail(opened.message());
+      auto& r = *opened;
       const BtfHeader& h = r->header();
       double lo = std::numeric_limits<double>::infinity(), hi = -lo, sum = 0;
       uint64_t nonfinite = 0, count = 0;
@@ -217,7 +205,7 @@ void add_btf_command(CLI::App& app) {
       support::ProgressBar bar("info", !*json && h.texel_count() > 65536);
       for (size_t i = 0; i < r->chunk_count(); ++i) {
         size_t first = 0, n = 0;
-        if (!r->read_chunk(i, &chunk, &first, &n, &e)) fail(e.message);
+        if (auto rc = r->read_chunk(i, &chunk, &first, &n); !rc) fail(rc.message());
         for (float v : chunk) {
           if (!std::isfinite(v)) {
             ++nonfinite;
@@ -265,9 +253,9 @@ void add_btf_command(CLI::App& app) {
     c->add_option("-o,--out", o->out, "Output .exr or .png")->required();
     c->callback([o] {
       const bool png = is_png(o->out);
-      BtfError e;
-      auto r = BtfReader::open(o->file, &e);
-      if (!r) fail(e.message);
+      auto opened = BtfReader::open(o->file);
+      if (!opened) fail(opened.message());
+      auto& r = *opened;
       const BtfHeader& h = r->header();
       if (o->light < 0 || o->light >= static_cast<int>(h.lights.size()) || o->view < 0 || o->view >= static_cast<int>(h.views.size()))
         fail(fmt::format("--light must be in 0..{} and --view in 0..{}", h.lights.size() - 1, h.views.size() - 1));
@@ -288,9 +276,9 @@ void add_btf_command(CLI::App& app) {
     c->add_option("file", *file, ".btf file")->required()->check(CLI::ExistingFile);
     c->add_option("-o,--out", *out, "Output .png")->required();
     c->callback([file, out] {
-      BtfError e;
-      auto r = BtfReader::open(*file, &e);
-      if (!r) fail(e.message);
+      auto opened = BtfReader::open(*file);
+      if (!opened) fail(opened.message());
+      auto& r = *opened;
       const BtfHeader& h = r->header();
       // Overhead, oblique and grazing light; retro (view along the light) and mirror pairs.
       struct Pair {

@@ -105,10 +105,10 @@ void add_compress_commands(CLI::App& btf) {
         if (s != stage) stage = s, bar = std::make_unique<support::ProgressBar>(s);
         bar->update(d, t);
       };
-      Compressed cb;
-      std::string err;
-      if (!compress(o->in, co, &cb, &err)) fail(err);
-      if (!write_btfc(o->out, cb, &err)) fail(err);
+      auto made = compress(o->in, co);
+      if (!made) fail(made.message());
+      const Compressed& cb = *made;
+      if (auto w = write_btfc(o->out, cb); !w) fail(w.message());
       const auto p = nlohmann::json::parse(cb.params_json);
       fmt::print("{}: {} {} bytes ({:.1f}:1 against 8-bit RGB), {:.1f} s, peak memory {:.0f} MB\n", o->out,
                  method_name(cb.method), fs::file_size(o->out),
@@ -128,13 +128,13 @@ void add_compress_commands(CLI::App& btf) {
     c->add_option("--view", o->view, "View direction index")->required();
     c->add_option("-o,--out", o->out, "Output .png (apparent albedo) or .exr (B)")->required();
     c->callback([o] {
-      std::string err;
-      auto cb = read_btfc(o->in, &err);
-      if (!cb) fail(err);
+      auto cb = read_btfc(o->in);
+      if (!cb) fail(cb.message());
       if (o->light < 0 || o->light >= static_cast<int>(cb->lights.size()) || o->view < 0 || o->view >= static_cast<int>(cb->views.size()))
         fail(fmt::format("--light must be in 0..{} and --view in 0..{}", cb->lights.size() - 1, cb->views.size() - 1));
-      auto dec = Decoder::create(*cb, &err);
-      if (!dec) fail(o->in + ": " + err);
+      auto made = Decoder::create(*cb);
+      if (!made) fail(o->in + ": " + made.message());
+      auto& dec = *made;
       const int w = cb->width, h = cb->height;
       std::vector<float> img(static_cast<size_t>(w) * h * 3);
       for (int y = 0; y < h; ++y)
@@ -170,11 +170,11 @@ void add_compress_commands(CLI::App& btf) {
     c->callback([o] {
       nlohmann::json results = nlohmann::json::array();
       for (const auto& f : o->compressed) {
-        std::string err;
-        auto cb = read_btfc(f, &err);
-        if (!cb) fail(err);
-        ErrorReport er;
-        if (!evaluate(o->in, *cb, &er, &err)) fail(f + ": " + err);
+        auto cb = read_btfc(f);
+        if (!cb) fail(cb.message());
+        auto evaluated = evaluate(o->in, *cb);
+        if (!evaluated) fail(f + ": " + evaluated.message());
+        const ErrorReport& er = *evaluated;
         results.push_back(result_json(f, *cb, er, fs::file_size(f)));
         fmt::print("{}: {} rmse {:.4g}, psnr {:.1f} dB, {:.0f}:1\n", f, method_name(cb->method), er.rmse, er.psnr_db,
                    results.back()["ratio_8bit"].get<double>());
@@ -213,11 +213,13 @@ void add_compress_commands(CLI::App& btf) {
         const auto& p = points[i];
         CompressOptions co = options_for(p.method, p.k, p.c);
         const std::string file = (fs::path(o->report) / fmt::format("{}-k{}-c{}.btfc", p.method, p.k, p.c)).string();
-        Compressed cb;
-        std::string err;
-        if (!compress(o->in, co, &cb, &err) || !write_btfc(file, cb, &err)) fail(err);
-        ErrorReport er;
-        if (!evaluate(o->in, cb, &er, &err)) fail(err);
+        auto made = compress(o->in, co);
+        if (!made) fail(made.message());
+        const Compressed& cb = *made;
+        if (auto w = write_btfc(file, cb); !w) fail(w.message());
+        auto evaluated = evaluate(o->in, cb);
+        if (!evaluated) fail(evaluated.message());
+        const ErrorReport& er = *evaluated;
         results.push_back(result_json(file, cb, er, fs::file_size(file)));
         bar.update(static_cast<double>(i + 1), static_cast<double>(points.size()));
       }

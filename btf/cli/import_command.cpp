@@ -33,8 +33,7 @@ void add_import_commands(CLI::App& btf) {
       support::ProgressBar bar("import");
       io.progress = [&](double d, double t) { bar.update(d, t); };
       ImportResult r;
-      std::string err;
-      if (!import_ubo2003(io, &r, &err)) throw CLI::RuntimeError("roadlux btf import: " + err, 2);
+      if (auto done = import_ubo2003(io, &r); !done) throw CLI::RuntimeError("roadlux btf import: " + done.message(), 2);
       fmt::print("{}: {} images of {}x{} imported\n", o->out, r.images, r.width, r.height);
     });
   }
@@ -68,8 +67,8 @@ void add_import_commands(CLI::App& btf) {
           throw CLI::RuntimeError("roadlux btf rectify: --texture-points must pair up with --points", 2);
         for (size_t i = 0; i + 1 < o->texture_points.size(); i += 2) tex.push_back({o->texture_points[i], o->texture_points[i + 1]});
       }
-      std::string err;
-      if (!rectify_image(o->in, o->out, img, tex, o->size, o->size, &err)) throw CLI::RuntimeError("roadlux btf rectify: " + err, 2);
+      if (auto done = rectify_image(o->in, o->out, img, tex, o->size, o->size); !done)
+        throw CLI::RuntimeError("roadlux btf rectify: " + done.message(), 2);
       fmt::print("{}: {}x{} texture from {}\n", o->out, o->size, o->size, o->in);
     });
   }

@@ -93,10 +93,9 @@ uint32_t crc32(const void* data, size_t size, uint32_t crc) {
 }
 
 // ---------------------------------------------------------------------------------------------
-std::unique_ptr<BtfWriter> BtfWriter::create(const std::string& path, const BtfHeader& header, BtfError* error) {
+Result<std::unique_ptr<BtfWriter>> BtfWriter::create(const std::string& path, const BtfHeader& header) {
   if (header.width <= 0 || header.height <= 0 || header.lights.empty() || header.views.empty()) {
-    *error = {path + ": a BTF needs a positive size and at least one light and one view direction"};
-    return nullptr;
+    return make_error(path + ": a BTF needs a positive size and at least one light and one view direction");
   }
   std::unique_ptr<BtfWriter> w(new BtfWriter());
   w->path_ = path;
@@ -106,22 +105,19 @@ std::unique_ptr<BtfWriter> BtfWriter::create(const std::string& path, const BtfH
   if (w->header_.texels_per_chunk <= 0) w->header_.texels_per_chunk = 256;
   w->file_ = std::fopen(w->tmp_.c_str(), "wb");
   if (!w->file_) {
-    *error = {fmt::format("{}: cannot create {}", path, w->tmp_)};
-    return nullptr;
+    return make_error(fmt::format("{}: cannot create {}", path, w->tmp_));
   }
   std::string json;
   try {
     json = header_json(w->header_).dump();
   } catch (const nlohmann::json::exception& e) {
-    *error = {fmt::format("{}: provenance is not a JSON object: {}", path, e.what())};
-    return nullptr;
+    return make_error(fmt::format("{}: provenance is not a JSON object: {}", path, e.what()));
   }
   const uint32_t len = static_cast<uint32_t>(json.size());
   const uint32_t crc = crc32(json.data(), json.size());
   if (std::fwrite(kMagic, 1, 8, w->file_) != 8 || !put(w->file_, kVersion) || !put(w->file_, len) ||
       std::fwrite(json.data(), 1, json.size(), w->file_) != json.size() || !put(w->file_, crc)) {
-    *error = {fmt::format("{}: cannot write the header", w->tmp_)};
-    return nullptr;
+    return make_error(fmt::format("{}: cannot write the header", w->tmp_));
   }
   return w;
 }
@@ -130,29 +126,28 @@ BtfWriter::~BtfWriter() {
   if (file_) std::fclose(file_);
 }  // out_ removes the temporary unless finish() committed it
 
-bool BtfWriter::write_texels(const float* values, size_t texel_count, BtfError* error) {
+Result<void> BtfWriter::write_texels(const float* values, size_t texel_count) {
   const size_t n = header_.values_per_texel();
   for (size_t i = 0; i < texel_count * n; ++i) {
     const float v = values[i];
     if (!std::isfinite(v) || v < 0.0f || (header_.value_type == ValueType::kHalf && v > kHalfMax)) {
       const size_t texel = texels_written_ + pending_.size() / n + i / n, within = i % n;
-      *error = {fmt::format("{}: texel {} (x {}, y {}), light {}, view {}, channel {}: value {} cannot be stored ({})", path_,
+      return make_error(fmt::format("{}: texel {} (x {}, y {}), light {}, view {}, channel {}: value {} cannot be stored ({})", path_,
                             texel, texel % header_.width, texel / header_.width, within / 3 / header_.views.size(),
                             within / 3 % header_.views.size(), within % 3, v,
-                            !std::isfinite(v) ? "not finite" : v < 0 ? "negative" : "beyond half range; use float values")};
-      return false;
+                            !std::isfinite(v) ? "not finite" : v < 0 ? "negative" : "beyond half range; use float values"));
     }
   }
   pending_.insert(pending_.end(), values, values + texel_count * n);
   while (pending_.size() >= static_cast<size_t>(header_.texels_per_chunk) * n)
-    if (!flush_chunk(error)) return false;
-  return true;
+    if (auto f = flush_chunk(); !f) return f;
+  return {};
 }
 
-bool BtfWriter::flush_chunk(BtfError* error) {
+Result<void> BtfWriter::flush_chunk() {
   const size_t n = header_.values_per_texel();
   const size_t texels = std::min(pending_.size() / n, static_cast<size_t>(header_.texels_per_chunk));
-  if (texels == 0) return true;
+  if (texels == 0) return {};
   std::vector<unsigned char> raw;
   if (header_.value_type == ValueType::kHalf) {
     raw.resize(texels * n * 2);
@@ -173,8 +168,7 @@ bool BtfWriter::flush_chunk(BtfError* error) {
     stored.resize(ZSTD_compressBound(raw.size()));
     const size_t z = ZSTD_compress(stored.data(), stored.size(), raw.data(), raw.size(), header_.zstd_level);
     if (ZSTD_isError(z)) {
-      *error = {fmt::format("{}: zstd: {}", path_, ZSTD_getErrorName(z))};
-      return false;
+      return make_error(fmt::format("{}: zstd: {}", path_, ZSTD_getErrorName(z)));
     }
     if (z < raw.size()) {
       ch.codec = 1;
@@ -184,72 +178,62 @@ bool BtfWriter::flush_chunk(BtfError* error) {
   }
   ch.stored_bytes = static_cast<uint32_t>(out_size);
   if (!put(file_, ch) || std::fwrite(out, 1, out_size, file_) != out_size) {
-    *error = {fmt::format("{}: write failed (disk full?)", tmp_)};
-    return false;
+    return make_error(fmt::format("{}: write failed (disk full?)", tmp_));
   }
   pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(texels * n));
   texels_written_ += texels;
   ++chunks_;
-  return true;
+  return {};
 }
 
-bool BtfWriter::finish(BtfError* error) {
+Result<void> BtfWriter::finish() {
   while (!pending_.empty())
-    if (!flush_chunk(error)) return false;
+    if (auto f = flush_chunk(); !f) return f;
   if (texels_written_ != header_.texel_count()) {
-    *error = {fmt::format("{}: {} texels written, the header promises {}", path_, texels_written_, header_.texel_count())};
-    return false;
+    return make_error(fmt::format("{}: {} texels written, the header promises {}", path_, texels_written_, header_.texel_count()));
   }
   const Trailer t{kEndTag, chunks_, texels_written_};
   const bool written = put(file_, t) && std::fflush(file_) == 0;
   const bool closed = std::fclose(file_) == 0;
   file_ = nullptr;
   if (!written || !closed) {
-    *error = {fmt::format("{}: cannot finish writing", tmp_)};
-    return false;
+    return make_error(fmt::format("{}: cannot finish writing", tmp_));
   }
   if (auto done = out_->commit(); !done) {
-    *error = {done.message()};
-    return false;
+    return make_error(done.message());
   }
   finished_ = true;
-  return true;
+  return {};
 }
 
 // ---------------------------------------------------------------------------------------------
-std::unique_ptr<BtfReader> BtfReader::open(const std::string& path, BtfError* error) {
+Result<std::unique_ptr<BtfReader>> BtfReader::open(const std::string& path) {
   std::unique_ptr<BtfReader> r(new BtfReader());
   r->path_ = path;
   r->file_ = std::fopen(path.c_str(), "rb");
   if (!r->file_) {
-    *error = {path + ": cannot open"};
-    return nullptr;
+    return make_error(path + ": cannot open");
   }
   std::error_code ec;
   r->file_bytes_ = std::filesystem::file_size(path, ec);
   char magic[8];
   uint32_t version = 0, len = 0;
   if (std::fread(magic, 1, 8, r->file_) != 8 || std::memcmp(magic, kMagic, 8) != 0) {
-    *error = {path + ": not a roadlux .btf file (bad magic)"};
-    return nullptr;
+    return make_error(path + ": not a roadlux .btf file (bad magic)");
   }
   if (!get(r->file_, &version) || version != kVersion) {
-    *error = {fmt::format("{}: format version {}; this roadlux reads version {}", path, version, kVersion)};
-    return nullptr;
+    return make_error(fmt::format("{}: format version {}; this roadlux reads version {}", path, version, kVersion));
   }
   if (!get(r->file_, &len) || len > kMaxHeaderBytes || len + 24ull > r->file_bytes_) {
-    *error = {fmt::format("{}: truncated or corrupted header (length {})", path, len)};
-    return nullptr;
+    return make_error(fmt::format("{}: truncated or corrupted header (length {})", path, len));
   }
   std::string json(len, '\0');
   uint32_t crc = 0;
   if (std::fread(json.data(), 1, len, r->file_) != len || !get(r->file_, &crc)) {
-    *error = {path + ": truncated header"};
-    return nullptr;
+    return make_error(path + ": truncated header");
   }
   if (crc32(json.data(), json.size()) != crc) {
-    *error = {path + ": the header fails its checksum: the file is corrupted"};
-    return nullptr;
+    return make_error(path + ": the header fails its checksum: the file is corrupted");
   }
   try {
     const auto j = nlohmann::json::parse(json);
@@ -267,8 +251,7 @@ std::unique_ptr<BtfReader> BtfReader::open(const std::string& path, BtfError* er
     if (h.width <= 0 || h.height <= 0 || h.width > 65536 || h.height > 65536 || h.lights.empty() || h.views.empty())
       throw std::runtime_error("impossible dimensions");
   } catch (const std::exception& e) {
-    *error = {fmt::format("{}: bad header: {}", path, e.what())};
-    return nullptr;
+    return make_error(fmt::format("{}: bad header: {}", path, e.what()));
   }
   // Index the chunks, checking that they tile the texels in order and fit in the file.
   uint64_t next_texel = 0;
@@ -276,35 +259,31 @@ std::unique_ptr<BtfReader> BtfReader::open(const std::string& path, BtfError* er
     const long pos = std::ftell(r->file_);
     uint32_t tag = 0;
     if (!get(r->file_, &tag)) {
-      *error = {fmt::format("{}: truncated after {} of {} texels (no end marker)", path, next_texel, r->header_.texel_count())};
-      return nullptr;
+      return make_error(fmt::format("{}: truncated after {} of {} texels (no end marker)", path, next_texel, r->header_.texel_count()));
     }
     if (tag == kEndTag) {
       uint32_t chunks = 0;
       uint64_t texels = 0;
       if (!get(r->file_, &chunks) || !get(r->file_, &texels) || chunks != r->chunk_offsets_.size() ||
           texels != next_texel || texels != r->header_.texel_count()) {
-        *error = {fmt::format("{}: the end marker does not match the chunks ({} texels of {})", path, next_texel,
-                              r->header_.texel_count())};
-        return nullptr;
+        return make_error(fmt::format("{}: the end marker does not match the chunks ({} texels of {})", path, next_texel,
+                              r->header_.texel_count()));
       }
       break;
     }
     std::fseek(r->file_, pos, SEEK_SET);
     ChunkHeader ch{};
     if (!get(r->file_, &ch) || ch.tag != kChunkTag) {
-      *error = {fmt::format("{}: chunk {} at byte {} is damaged (bad chunk header)", path, r->chunk_offsets_.size(), pos)};
-      return nullptr;
+      return make_error(fmt::format("{}: chunk {} at byte {} is damaged (bad chunk header)", path, r->chunk_offsets_.size(), pos));
     }
     const uint64_t expect_raw = static_cast<uint64_t>(ch.texel_count) * r->header_.values_per_texel() *
                                 (r->header_.value_type == ValueType::kHalf ? 2 : 4);
     if (ch.first_texel != next_texel || ch.texel_count == 0 || ch.raw_bytes != expect_raw ||
         static_cast<uint64_t>(pos) + sizeof ch + ch.stored_bytes > r->file_bytes_) {
-      *error = {fmt::format("{}: chunk {} (texels from {}) is {}", path, r->chunk_offsets_.size(), ch.first_texel,
+      return make_error(fmt::format("{}: chunk {} (texels from {}) is {}", path, r->chunk_offsets_.size(), ch.first_texel,
                             static_cast<uint64_t>(pos) + sizeof ch + ch.stored_bytes > r->file_bytes_
                                 ? "cut short: the file is truncated"
-                                : "inconsistent with the header")};
-      return nullptr;
+                                : "inconsistent with the header"));
     }
     r->chunk_offsets_.push_back(static_cast<uint64_t>(pos));
     r->payload_bytes_ += ch.stored_bytes;
@@ -318,42 +297,36 @@ BtfReader::~BtfReader() {
   if (file_) std::fclose(file_);
 }
 
-bool BtfReader::read_chunk(size_t i, std::vector<float>* values, size_t* first_texel, size_t* texel_count, BtfError* error) {
+Result<void> BtfReader::read_chunk(size_t i, std::vector<float>* values, size_t* first_texel, size_t* texel_count) {
   if (i >= chunk_offsets_.size()) {
-    *error = {fmt::format("{}: no chunk {}", path_, i)};
-    return false;
+    return make_error(fmt::format("{}: no chunk {}", path_, i));
   }
   std::fseek(file_, static_cast<long>(chunk_offsets_[i]), SEEK_SET);
   ChunkHeader ch{};
   std::vector<unsigned char> stored;
   if (!get(file_, &ch)) {
-    *error = {fmt::format("{}: cannot read chunk {}", path_, i)};
-    return false;
+    return make_error(fmt::format("{}: cannot read chunk {}", path_, i));
   }
   stored.resize(ch.stored_bytes);
   if (std::fread(stored.data(), 1, stored.size(), file_) != stored.size()) {
-    *error = {fmt::format("{}: chunk {} is cut short", path_, i)};
-    return false;
+    return make_error(fmt::format("{}: chunk {} is cut short", path_, i));
   }
   std::vector<unsigned char> raw;
   if (ch.codec == 1) {
     raw.resize(ch.raw_bytes);
     const size_t z = ZSTD_decompress(raw.data(), raw.size(), stored.data(), stored.size());
     if (ZSTD_isError(z) || z != raw.size()) {
-      *error = {fmt::format("{}: chunk {} (texels {}..{}) does not decompress: the file is corrupted", path_, i,
-                            ch.first_texel, ch.first_texel + ch.texel_count - 1)};
-      return false;
+      return make_error(fmt::format("{}: chunk {} (texels {}..{}) does not decompress: the file is corrupted", path_, i,
+                            ch.first_texel, ch.first_texel + ch.texel_count - 1));
     }
   } else if (ch.codec == 0 && ch.stored_bytes == ch.raw_bytes) {
     raw = std::move(stored);
   } else {
-    *error = {fmt::format("{}: chunk {} has an unknown codec {}", path_, i, ch.codec)};
-    return false;
+    return make_error(fmt::format("{}: chunk {} has an unknown codec {}", path_, i, ch.codec));
   }
   if (crc32(raw.data(), raw.size()) != ch.crc) {
-    *error = {fmt::format("{}: chunk {} (texels {}..{}) fails its checksum: the file is corrupted", path_, i,
-                          ch.first_texel, ch.first_texel + ch.texel_count - 1)};
-    return false;
+    return make_error(fmt::format("{}: chunk {} (texels {}..{}) fails its checksum: the file is corrupted", path_, i,
+                          ch.first_texel, ch.first_texel + ch.texel_count - 1));
   }
   const size_t n = static_cast<size_t>(ch.texel_count) * header_.values_per_texel();
   values->resize(n);
@@ -368,32 +341,34 @@ bool BtfReader::read_chunk(size_t i, std::vector<float>* values, size_t* first_t
   }
   for (size_t k = 0; k < n; ++k)
     if (!std::isfinite((*values)[k])) {
-      *error = {fmt::format("{}: chunk {} holds a non-finite value (texel {})", path_, i, ch.first_texel + k / header_.values_per_texel())};
-      return false;
+      return make_error(fmt::format("{}: chunk {} holds a non-finite value (texel {})", path_, i, ch.first_texel + k / header_.values_per_texel()));
     }
   *first_texel = ch.first_texel;
   *texel_count = ch.texel_count;
-  return true;
+  return {};
 }
 
-std::optional<Btf> read_btf(const std::string& path, BtfError* error) {
-  auto r = BtfReader::open(path, error);
-  if (!r) return std::nullopt;
+Result<Btf> read_btf(const std::string& path) {
+  auto opened = BtfReader::open(path);
+  if (!opened) return opened.error();
+  auto& r = *opened;
   Btf b;
   b.header = r->header();
   b.values.reserve(b.header.texel_count() * b.header.values_per_texel());
   std::vector<float> chunk;
   for (size_t i = 0; i < r->chunk_count(); ++i) {
     size_t first = 0, count = 0;
-    if (!r->read_chunk(i, &chunk, &first, &count, error)) return std::nullopt;
+    if (auto c = r->read_chunk(i, &chunk, &first, &count); !c) return c.error();
     b.values.insert(b.values.end(), chunk.begin(), chunk.end());
   }
   return b;
 }
 
-bool write_btf(const std::string& path, const Btf& btf, BtfError* error) {
-  auto w = BtfWriter::create(path, btf.header, error);
-  return w && w->write_texels(btf.values.data(), btf.header.texel_count(), error) && w->finish(error);
+Result<void> write_btf(const std::string& path, const Btf& btf) {
+  auto w = BtfWriter::create(path, btf.header);
+  if (!w) return w.error();
+  if (auto t = (*w)->write_texels(btf.values.data(), btf.header.texel_count()); !t) return t;
+  return (*w)->finish();
 }
 
 }  // namespace roadlux::btf

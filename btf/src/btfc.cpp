@@ -224,7 +224,7 @@ class CmfDecoder final : public Decoder {
 
 }  // namespace
 
-std::unique_ptr<Decoder> Decoder::create(const Compressed& c, std::string* error) {
+static std::unique_ptr<Decoder> make_decoder(const Compressed& c, std::string* error) {
   try {
     if (c.method == Method::kPca) {
       auto d = std::make_unique<PcaDecoder>();
@@ -242,7 +242,7 @@ std::unique_ptr<Decoder> Decoder::create(const Compressed& c, std::string* error
   return nullptr;
 }
 
-bool write_btfc(const std::string& path, const Compressed& c, std::string* error) {
+static bool write_btfc_to(const std::string& path, const Compressed& c, std::string* error) {
   nlohmann::json lights = nlohmann::json::array(), views = nlohmann::json::array(), sections = nlohmann::json::array();
   for (const auto& d : c.lights) lights.push_back({d.theta_deg, d.phi_deg});
   for (const auto& d : c.views) views.push_back({d.theta_deg, d.phi_deg});
@@ -282,7 +282,7 @@ bool write_btfc(const std::string& path, const Compressed& c, std::string* error
   return true;
 }
 
-std::optional<Compressed> read_btfc(const std::string& path, std::string* error) {
+static std::optional<Compressed> read_btfc_from(const std::string& path, std::string* error) {
   std::ifstream f(path, std::ios::binary);
   if (!f) {
     *error = path + ": cannot open";
@@ -336,20 +336,20 @@ std::optional<Compressed> read_btfc(const std::string& path, std::string* error)
   }
 }
 
-bool evaluate(const std::string& btf_path, const Compressed& c, ErrorReport* rep, std::string* error) {
-  BtfError e;
-  auto r = BtfReader::open(btf_path, &e);
-  if (!r) {
-    *error = e.message;
+static bool evaluate_into(const std::string& btf_path, const Compressed& c, ErrorReport* rep, std::string* error) {
+  auto opened = BtfReader::open(btf_path);
+  if (!opened) {
+    *error = opened.message();
     return false;
   }
+  auto& r = *opened;
   const BtfHeader& h = r->header();
   if (h.width != c.width || h.height != c.height || h.lights.size() != c.lights.size() || h.views.size() != c.views.size()) {
     *error = fmt::format("{} ({}x{}, {}x{} directions) is not the BTF this .btfc was made from ({}x{}, {}x{})", btf_path, h.width,
                          h.height, h.lights.size(), h.views.size(), c.width, c.height, c.lights.size(), c.views.size());
     return false;
   }
-  auto dec = Decoder::create(c, error);
+  auto dec = make_decoder(c, error);
   if (!dec) return false;
   // Elevation rings of the sampling.
   std::vector<double> thetas;
@@ -363,8 +363,8 @@ bool evaluate(const std::string& btf_path, const Compressed& c, ErrorReport* rep
   const size_t L = h.lights.size(), V = h.views.size();
   for (size_t ci = 0; ci < r->chunk_count(); ++ci) {
     size_t first = 0, count = 0;
-    if (!r->read_chunk(ci, &chunk, &first, &count, &e)) {
-      *error = e.message;
+    if (auto rc = r->read_chunk(ci, &chunk, &first, &count); !rc) {
+      *error = rc.message();
       return false;
     }
     for (size_t t = 0; t < count; ++t)
@@ -412,6 +412,34 @@ bool evaluate(const std::string& btf_path, const Compressed& c, ErrorReport* rep
   rep->decode_ns_per_sample = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count() / samples +
                               (acc < -1 ? 1 : 0);
   return true;
+}
+
+// The module boundary: one Result for each entry point.
+Result<std::unique_ptr<Decoder>> Decoder::create(const Compressed& c) {
+  std::string e;
+  auto d = make_decoder(c, &e);
+  if (!d) return make_error(e);
+  return d;
+}
+
+Result<void> write_btfc(const std::string& path, const Compressed& c) {
+  std::string e;
+  if (!write_btfc_to(path, c, &e)) return make_error(e);
+  return {};
+}
+
+Result<Compressed> read_btfc(const std::string& path) {
+  std::string e;
+  auto c = read_btfc_from(path, &e);
+  if (!c) return make_error(e);
+  return std::move(*c);
+}
+
+Result<ErrorReport> evaluate(const std::string& btf_path, const Compressed& c) {
+  std::string e;
+  ErrorReport r;
+  if (!evaluate_into(btf_path, c, &r, &e)) return make_error(e);
+  return r;
 }
 
 }  // namespace roadlux::btf

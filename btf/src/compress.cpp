@@ -46,9 +46,8 @@ bool for_each_chunk(BtfReader& r, const std::function<void(size_t, size_t, const
   std::vector<float> chunk;
   for (size_t i = 0; i < r.chunk_count(); ++i) {
     size_t first = 0, count = 0;
-    BtfError e;
-    if (!r.read_chunk(i, &chunk, &first, &count, &e)) {
-      *error = e.message;
+    if (auto rc = r.read_chunk(i, &chunk, &first, &count); !rc) {
+      *error = rc.message();
       return false;
     }
     fn(first, count, chunk);
@@ -604,14 +603,14 @@ uint64_t btfc_payload_bytes(const Compressed& c) {
   return b;
 }
 
-bool compress(const std::string& in_path, const CompressOptions& o, Compressed* out, std::string* error) {
+static bool compress_into(const std::string& in_path, const CompressOptions& o, Compressed* out, std::string* error) {
   const auto t0 = Clock::now();
-  BtfError e;
-  auto r = BtfReader::open(in_path, &e);
-  if (!r) {
-    *error = e.message;
+  auto opened = BtfReader::open(in_path);
+  if (!opened) {
+    *error = opened.message();
     return false;
   }
+  auto& r = *opened;
   out->method = o.method;
   out->width = r->header().width;
   out->height = r->header().height;
@@ -631,6 +630,13 @@ bool compress(const std::string& in_path, const CompressOptions& o, Compressed* 
   params["source"] = in_path;
   out->params_json = params.dump();
   return true;
+}
+
+Result<Compressed> compress(const std::string& in_path, const CompressOptions& options) {
+  std::string e;
+  Compressed out;
+  if (!compress_into(in_path, options, &out, &e)) return make_error(e);
+  return out;
 }
 
 }  // namespace roadlux::btf

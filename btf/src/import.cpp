@@ -40,7 +40,7 @@ std::optional<std::array<int, 4>> parse_ubo_name(const std::string& name) {
 
 std::string ubo_name(int tl, int pl, int tv, int pv) { return fmt::format("tl{:03} pl{:03} tv{:03} pv{:03}.jpg", tl, pl, tv, pv); }
 
-bool import_ubo2003(const ImportOptions& o, ImportResult* res, std::string* error) {
+static bool import_into(const ImportOptions& o, ImportResult* res, std::string* error) {
   std::error_code ec;
   if (!fs::is_directory(o.dir, ec)) {
     *error = o.dir + ": not a directory";
@@ -92,12 +92,12 @@ bool import_ubo2003(const ImportOptions& o, ImportResult* res, std::string* erro
   h.sampling_name = "ubo2003";
   h.value_type = o.half ? ValueType::kHalf : ValueType::kFloat;
   h.provenance_json = fmt::format(R"({{"tool": "roadlux btf import", "source": "{}", "scale": {}}})", fs::absolute(o.dir).string(), o.scale);
-  BtfError be;
-  auto w = BtfWriter::create(o.out, h, &be);
-  if (!w) {
-    *error = be.message;
+  auto created = BtfWriter::create(o.out, h);
+  if (!created) {
+    *error = created.message();
     return false;
   }
+  auto& w = *created;
   const size_t nimg = paths.size(), per_texel = h.values_per_texel();
   const size_t row_bytes = static_cast<size_t>(W) * per_texel * sizeof(float);
   const int strip = std::clamp(static_cast<int>(o.max_strip_bytes / std::max<size_t>(row_bytes, 1)), 1, H);
@@ -140,21 +140,21 @@ bool import_ubo2003(const ImportOptions& o, ImportResult* res, std::string* erro
       in->close();
       if (o.progress) o.progress(static_cast<double>(y0) * nimg + static_cast<double>(k + 1) * rows, static_cast<double>(H) * nimg);
     }
-    if (!w->write_texels(buf.data(), static_cast<size_t>(rows) * W, &be)) {
-      *error = be.message;
+    if (auto wr = w->write_texels(buf.data(), static_cast<size_t>(rows) * W); !wr) {
+      *error = wr.message();
       return false;
     }
   }
   res->images = nimg;
-  if (!w->finish(&be)) {
-    *error = be.message;
+  if (auto fin = w->finish(); !fin) {
+    *error = fin.message();
     return false;
   }
   return true;
 }
 
-std::optional<Homography> homography_dlt(const std::vector<glm::dvec2>& src, const std::vector<glm::dvec2>& dst,
-                                         std::string* error) {
+static std::optional<Homography> dlt(const std::vector<glm::dvec2>& src, const std::vector<glm::dvec2>& dst,
+                                     std::string* error) {
   if (src.size() != dst.size() || src.size() < 4) {
     *error = fmt::format("a homography needs 4 or more point pairs, got {} and {}", src.size(), dst.size());
     return std::nullopt;
@@ -205,10 +205,10 @@ glm::dvec2 apply_homography(const Homography& h, const glm::dvec2& p) {
   return {x / w, y / w};
 }
 
-bool rectify_image(const std::string& in, const std::string& out, const std::vector<glm::dvec2>& image_points,
-                   const std::vector<glm::dvec2>& texture_points, int width, int height, std::string* error) {
+static bool rectify_into(const std::string& in, const std::string& out, const std::vector<glm::dvec2>& image_points,
+                         const std::vector<glm::dvec2>& texture_points, int width, int height, std::string* error) {
   // The inverse map: texture -> image.
-  auto Hinv = homography_dlt(texture_points, image_points, error);
+  auto Hinv = dlt(texture_points, image_points, error);
   if (!Hinv) return false;
   OIIO::ImageBuf src(in);
   if (!src.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
@@ -258,6 +258,27 @@ bool rectify_image(const std::string& in, const std::string& out, const std::vec
   if (outside > static_cast<size_t>(width) * height / 100)
     fmt::print(stderr, "roadlux btf rectify: {} texture pixels map outside the photograph and are black\n", outside);
   return true;
+}
+
+// The module boundary: one Result for each entry point.
+Result<void> import_ubo2003(const ImportOptions& options, ImportResult* result) {
+  std::string e;
+  if (!import_into(options, result, &e)) return make_error(e);
+  return {};
+}
+
+Result<Homography> homography_dlt(const std::vector<glm::dvec2>& src, const std::vector<glm::dvec2>& dst) {
+  std::string e;
+  auto h = dlt(src, dst, &e);
+  if (!h) return make_error(e);
+  return *h;
+}
+
+Result<void> rectify_image(const std::string& in, const std::string& out, const std::vector<glm::dvec2>& image_points,
+                           const std::vector<glm::dvec2>& texture_points, int width, int height) {
+  std::string e;
+  if (!rectify_into(in, out, image_points, texture_points, width, height, &e)) return make_error(e);
+  return {};
 }
 
 }  // namespace roadlux::btf

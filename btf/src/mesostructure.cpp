@@ -325,8 +325,8 @@ std::vector<std::string> material_names() {
   return {"lambert", "asphalt-dry", "asphalt-wet", "marking-paint", "pavement-puddles"};
 }
 
-std::optional<Mesostructure> make_material(const std::string& name, const json& params, int n, uint64_t seed,
-                                           const std::string& source, MaterialError* error) {
+Result<Mesostructure> make_material(const std::string& name, const json& params, int n, uint64_t seed,
+                                    const std::string& source) {
   try {
     if (n < 2 || n > 4096) throw Failure{fmt::format("{}: heightfield resolution {} is outside 2..4096", source, n)};
     Params p(params, source);
@@ -346,42 +346,36 @@ std::optional<Mesostructure> make_material(const std::string& name, const json& 
     for (const auto& k : material_names()) names += (names.empty() ? "" : ", ") + k;
     throw Failure{fmt::format("{}: unknown material \"{}\" (known: {})", source, name, names)};
   } catch (const Failure& f) {
-    if (error) error->message = f.message;
-    return std::nullopt;
+    return make_error(f.message);
   }
 }
 
-std::optional<Mesostructure> load_material_file(const std::string& path, int n, uint64_t seed, MaterialError* error) {
+Result<Mesostructure> load_material_file(const std::string& path, int n, uint64_t seed) {
   std::ifstream f(path);
   if (!f) {
-    if (error) error->message = path + ": cannot open the material file";
-    return std::nullopt;
+    return make_error(path + ": cannot open the material file");
   }
   json j;
   try {
     j = json::parse(f);
   } catch (const json::parse_error& e) {
-    if (error) error->message = fmt::format("{}: not valid JSON: {}", path, e.what());
-    return std::nullopt;
+    return make_error(fmt::format("{}: not valid JSON: {}", path, e.what()));
   }
   if (!j.is_object() || !j.contains("material") || !j["material"].is_string()) {
-    if (error) error->message = path + ": material: is required (a material name, e.g. \"asphalt-wet\")";
-    return std::nullopt;
+    return make_error(path + ": material: is required (a material name, e.g. \"asphalt-wet\")");
   }
-  return make_material(j["material"].get<std::string>(), j, n, seed, path, error);
+  return make_material(j["material"].get<std::string>(), j, n, seed, path);
 }
 
-std::optional<Mesostructure> heightfield_from_image(const std::string& path, double height_scale_m, double albedo,
-                                                    double tile_size_m, MaterialError* error) {
+Result<Mesostructure> heightfield_from_image(const std::string& path, double height_scale_m, double albedo,
+                                                    double tile_size_m) {
   OIIO::ImageBuf buf(path);
   if (!buf.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
-    if (error) error->message = fmt::format("{}: cannot read the height map: {}", path, buf.geterror());
-    return std::nullopt;
+    return make_error(fmt::format("{}: cannot read the height map: {}", path, buf.geterror()));
   }
   const auto& spec = buf.spec();
   if (spec.width != spec.height || spec.width < 2) {
-    if (error) error->message = fmt::format("{}: the height map must be square (it is {}x{})", path, spec.width, spec.height);
-    return std::nullopt;
+    return make_error(fmt::format("{}: the height map must be square (it is {}x{})", path, spec.width, spec.height));
   }
   const int n = spec.width;
   Mesostructure m = blank("heightfield:" + path, n, tile_size_m);
@@ -389,8 +383,7 @@ std::optional<Mesostructure> heightfield_from_image(const std::string& path, dou
   buf.get_pixels(OIIO::ROI(0, n, 0, n, 0, 1, 0, 1), OIIO::TypeDesc::FLOAT, px.data());
   for (size_t c = 0; c < px.size(); ++c) {
     if (!std::isfinite(px[c])) {
-      if (error) error->message = fmt::format("{}: pixel ({}, {}) is not finite", path, c % n, c / n);
-      return std::nullopt;
+      return make_error(fmt::format("{}: pixel ({}, {}) is not finite", path, c % n, c / n));
     }
     // Image rows run top-down; the heightfield's j runs along +y (up in the texture).
     const size_t i = c % n, jrow = c / n;

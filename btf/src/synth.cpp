@@ -347,15 +347,13 @@ double fresnel_dielectric(double cos_i, double eta) {
   return 0.5 * (rs * rs + rp * rp);
 }
 
-bool synthesize(const Mesostructure& m, const SynthOptions& o, const TexelSink& sink, SynthStats* stats, std::string* error) {
+Result<SynthStats> synthesize(const Mesostructure& m, const SynthOptions& o, const TexelSink& sink) {
   if (o.size < 1 || o.lights.empty() || o.views.empty() || o.spp < 1 || o.bounces < 0) {
-    *error = "synth needs a size >= 1, light and view directions, spp >= 1, bounces >= 0";
-    return false;
+    return make_error("synth needs a size >= 1, light and view directions, spp >= 1, bounces >= 0");
   }
   for (const auto& v : o.views)
     if (v.theta_deg >= 89.0) {
-      *error = fmt::format("view direction theta {} deg is too grazing for an orthographic view (< 89 deg)", v.theta_deg);
-      return false;
+      return make_error(fmt::format("view direction theta {} deg is too grazing for an orthographic view (< 89 deg)", v.theta_deg));
     }
   const auto t0 = std::chrono::steady_clock::now();
   const Scene scene(m);
@@ -392,17 +390,16 @@ bool synthesize(const Mesostructure& m, const SynthOptions& o, const TexelSink& 
       shadow += c.shadow;
       bounce += c.bounce;
     });
-    if (!sink(batch.data(), static_cast<size_t>(rows) * o.size, error)) return false;
+    if (auto taken = sink(batch.data(), static_cast<size_t>(rows) * o.size); !taken) return taken.error();
     if (o.progress)
       o.progress(row0 + rows, o.size, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
-  if (stats) {
-    stats->primary_rays = primary;
-    stats->shadow_rays = shadow;
-    stats->bounce_rays = bounce;
-    stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  }
-  return true;
+  SynthStats stats;
+  stats.primary_rays = primary;
+  stats.shadow_rays = shadow;
+  stats.bounce_rays = bounce;
+  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return stats;
 }
 
 double embree_baseline_rays_per_second(const Mesostructure& m, uint64_t rays, uint64_t seed, bool occlusion) {

@@ -50,10 +50,9 @@ int bench_lamp(bool json) {
   t0 = Clock::now();
   size_t values = 0;
   for (int r = 0; r < reps; ++r) {
-    PhotometryError e;
-    auto p = parse_ies(text, "bench.ies", &e);
+    auto p = parse_ies(text, "bench.ies");
     if (!p) {
-      fmt::print(stderr, "roadlux bench lamp: {}\n", e.message);
+      fmt::print(stderr, "roadlux bench lamp: {}\n", p.message());
       return 4;
     }
     values = p->candela.size();

@@ -38,9 +38,8 @@ const char* symmetry_name(HorizontalSymmetry s) {
 }
 
 Photometry load_or_throw(const std::string& path) {
-  PhotometryError e;
-  auto p = load_photometry(path, &e);
-  if (!p) throw CLI::RuntimeError("roadlux lamp: " + e.message, 2);
+  auto p = load_photometry(path);
+  if (!p) throw CLI::RuntimeError("roadlux lamp: " + p.message(), 2);
   return *p;
 }
 
@@ -187,13 +186,13 @@ void add_lamp_command(CLI::App& app) {
         ->check(CLI::ExistingFile);
     c->add_flag("--no-plots", o->no_plots, "Skip the PNGs (they need python3-matplotlib)");
     c->callback([o] {
-      LampSetError le;
-      auto a = load_lamp_set(o->lampset, &le);
-      if (!a) throw CLI::RuntimeError("roadlux lamp assess: " + le.message, 2);
+      auto a = load_lamp_set(o->lampset);
+      if (!a) throw CLI::RuntimeError("roadlux lamp assess: " + a.message(), 2);
       std::optional<LampSet> b;
       if (!o->compare.empty()) {
-        b = load_lamp_set(o->compare, &le);
-        if (!b) throw CLI::RuntimeError("roadlux lamp assess: " + le.message, 2);
+        auto loaded = load_lamp_set(o->compare);
+        if (!loaded) throw CLI::RuntimeError("roadlux lamp assess: " + loaded.message(), 2);
+        b = std::move(*loaded);
       }
       AssessOptions opt;
       opt.role = o->beam == "high" ? BeamRole::kHigh : o->beam == "fog" ? BeamRole::kFog : BeamRole::kLow;

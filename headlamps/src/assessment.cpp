@@ -165,13 +165,10 @@ json screen_json(const LampSet& set, const Assessed& a, const TestTable& table) 
 
 }  // namespace
 
-std::optional<TestTable> load_test_table(const std::string& path, std::string* error) {
+Result<TestTable> load_test_table(const std::string& path) {
   try {
     std::ifstream f(path);
-    if (!f) {
-      *error = path + ": cannot open the test-point table";
-      return std::nullopt;
-    }
+    if (!f) return make_error(path + ": cannot open the test-point table");
     const json j = json::parse(f);
     TestTable t;
     t.name = j.at("name");
@@ -186,8 +183,7 @@ std::optional<TestTable> load_test_table(const std::string& path, std::string* e
     }
     return t;
   } catch (const json::exception& e) {
-    *error = fmt::format("{}: {}", path, e.what());
-    return std::nullopt;
+    return make_error(fmt::format("{}: {}", path, e.what()));
   }
 }
 
@@ -261,9 +257,8 @@ Result<AssessOutput> assess(const LampSet& a, const LampSet* b, const AssessOpti
     if (!shipped) return shipped.error();
     table_path = shipped->string();
   }
-  std::string error;
-  auto table = load_test_table(table_path, &error);
-  if (!table) return make_error(error);
+  auto table = load_test_table(table_path);
+  if (!table) return table.error();
   for (const LampSet* s : {&a, b}) {
     if (!s) continue;
     if (std::none_of(s->lamps.begin(), s->lamps.end(), [&](const MountedLamp& l) { return l.role == opt.role; }))

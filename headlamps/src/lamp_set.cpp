@@ -53,7 +53,7 @@ double LampSet::illuminance_lx(BeamRole role, const glm::dvec3& point, const glm
   return e;
 }
 
-std::optional<LampSet> load_lamp_set(const std::string& path, LampSetError* error) {
+Result<LampSet> load_lamp_set(const std::string& path) {
   try {
     std::ifstream f(path, std::ios::binary);
     if (!f) throw Failure{path + ": cannot open the lamp set file"};
@@ -123,9 +123,8 @@ std::optional<LampSet> load_lamp_set(const std::string& path, LampSetError* erro
       const std::string full = (dir / lamp.file).string();
       auto& cached = cache[full];
       if (!cached) {
-        PhotometryError pe;
-        auto ph = load_photometry(full, &pe);
-        if (!ph) throw Failure{fmt::format("{}: {}.file: {}", path, key, pe.message)};
+        auto ph = load_photometry(full);
+        if (!ph) throw Failure{fmt::format("{}: {}.file: {}", path, key, ph.message())};
         cached = std::make_shared<const Photometry>(std::move(*ph));
       }
       lamp.photometry = cached;
@@ -133,8 +132,7 @@ std::optional<LampSet> load_lamp_set(const std::string& path, LampSetError* erro
     }
     return set;
   } catch (const Failure& f) {
-    if (error) error->message = f.message;
-    return std::nullopt;
+    return make_error(f.message);
   }
 }
 

@@ -218,7 +218,7 @@ Tilt read_tilt_block(Tokens& t) {
 
 }  // namespace
 
-std::optional<Photometry> parse_ies(std::string_view text, const std::string& source, PhotometryError* error,
+Result<Photometry> parse_ies(std::string_view text, const std::string& source,
                                     const std::string& base_dir) {
   try {
     const auto lines = split_lines(text);
@@ -323,12 +323,11 @@ std::optional<Photometry> parse_ies(std::string_view text, const std::string& so
     p.candela = std::move(cd);
     return p;
   } catch (const Failure& f) {
-    if (error) error->message = f.message;
-    return std::nullopt;
+    return make_error(f.message);
   }
 }
 
-std::optional<Photometry> parse_eulumdat(std::string_view text, const std::string& source, PhotometryError* error) {
+Result<Photometry> parse_eulumdat(std::string_view text, const std::string& source) {
   try {
     const auto lines = split_lines(text);
     size_t l = 0;
@@ -434,26 +433,22 @@ std::optional<Photometry> parse_eulumdat(std::string_view text, const std::strin
     if (isym == 1) p.symmetry = HorizontalSymmetry::kRotational;
     return p;
   } catch (const Failure& f) {
-    if (error) error->message = f.message.rfind(source, 0) == 0 ? f.message : source + ": " + f.message;
-    return std::nullopt;
+    return make_error(f.message.rfind(source, 0) == 0 ? f.message : source + ": " + f.message);
   }
 }
 
-std::optional<Photometry> load_photometry(const std::string& path, PhotometryError* error) {
+Result<Photometry> load_photometry(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
-  if (!f) {
-    if (error) error->message = path + ": cannot open the photometry file";
-    return std::nullopt;
-  }
+  if (!f) return make_error(path + ": cannot open the photometry file");
   std::ostringstream ss;
   ss << f.rdbuf();
   const std::string text = ss.str();
   std::string ext = std::filesystem::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
   const std::string dir = std::filesystem::path(path).parent_path().string();
-  if (ext == ".ldt") return parse_eulumdat(text, path, error);
-  if (ext == ".ies" || text.find("TILT=") != std::string::npos) return parse_ies(text, path, error, dir.empty() ? "." : dir);
-  return parse_eulumdat(text, path, error);
+  if (ext == ".ldt") return parse_eulumdat(text, path);
+  if (ext == ".ies" || text.find("TILT=") != std::string::npos) return parse_ies(text, path, dir.empty() ? "." : dir);
+  return parse_eulumdat(text, path);
 }
 
 namespace {

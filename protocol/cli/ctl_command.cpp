@@ -47,11 +47,10 @@ int call(const CtlOptions& o, const v1::ControlRequest& req, double extra_wait_s
          const std::function<int(const v1::ControlReply&)>& on_ok) {
   zmq::context_t ctx;
   ControlClient client(ctx, o.endpoint);
-  std::string err;
   const auto timeout = std::chrono::milliseconds(static_cast<int64_t>((o.timeout_s + extra_wait_s) * 1000));
-  auto reply = client.call(req, timeout, &err);
+  auto reply = client.call(req, timeout);
   if (!reply) {
-    fmt::print(stderr, "roadlux ctl: {}\n", err);
+    fmt::print(stderr, "roadlux ctl: {}\n", reply.message());
     return 3;
   }
   if (!reply->ok()) {
@@ -168,9 +167,8 @@ void add_ctl_command(CLI::App& app) {
   auto* set = cmd->add_subcommand("set-state", "Set the frame state from a proto3 JSON file");
   set->add_option("file", o->path, "FrameState as JSON")->required()->check(CLI::ExistingFile);
   set->callback([o] {
-    std::string err;
-    auto state = state_from_json(slurp(o->path), o->path, &err);
-    if (!state) throw CLI::ValidationError(err);
+    auto state = state_from_json(slurp(o->path), o->path);
+    if (!state) throw CLI::ValidationError(state.message());
     v1::ControlRequest req;
     *req.mutable_set_state()->mutable_state() = *state;
     if (int rc = call(*o, req, 0, print_reply)) throw CLI::RuntimeError(rc);

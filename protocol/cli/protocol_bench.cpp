@@ -54,7 +54,7 @@ int bench_codec(int n, bool json) {
   t0 = Clock::now();
   for (int i = 0; i < n; ++i) {
     auto d = decode(bytes.data(), bytes.size(), kMaxStateMessageBytes);
-    sink += d ? validate_envelope(*d.envelope, ctx).size() : 1;
+    sink += d ? validate_envelope(*d, ctx).size() : 1;
   }
   const double full_s = std::chrono::duration<double>(Clock::now() - t0).count();
   const double rate = n / full_s, parse_rate = n / parse_s;

@@ -51,9 +51,8 @@ std::string read_file(const std::string& path) {
 v1::FrameState build_state(const SendOptions& o) {
   v1::FrameState s;
   if (!o.json_file.empty()) {
-    std::string err;
-    auto parsed = state_from_json(read_file(o.json_file), o.json_file, &err);
-    if (!parsed) throw CLI::ValidationError(err);
+    auto parsed = state_from_json(read_file(o.json_file), o.json_file);
+    if (!parsed) throw CLI::ValidationError(parsed.message());
     s = *parsed;
   }
   if (!o.pose.empty() || !o.ypr.empty() || !s.has_ego_pose()) {

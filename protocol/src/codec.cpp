@@ -4,35 +4,28 @@
 
 namespace roadlux::protocol {
 
-Decoded decode(const void* data, size_t size, size_t max_bytes) {
-  Decoded out;
+Result<v1::Envelope> decode(const void* data, size_t size, size_t max_bytes) {
   if (size > max_bytes) {
-    out.error = fmt::format("message of {} bytes exceeds the limit of {} bytes", size, max_bytes);
-    return out;
+    return make_error(fmt::format("message of {} bytes exceeds the limit of {} bytes", size, max_bytes));
   }
   if (size == 0) {
-    out.error = "empty message";
-    return out;
+    return make_error("empty message");
   }
   v1::Envelope env;
   if (!env.ParseFromArray(data, static_cast<int>(size))) {
-    out.error = fmt::format("{} bytes are not a valid roadlux.v1.Envelope (truncated or not protobuf)", size);
-    return out;
+    return make_error(fmt::format("{} bytes are not a valid roadlux.v1.Envelope (truncated or not protobuf)", size));
   }
   if (env.protocol_version() != kProtocolVersion) {
-    out.error = fmt::format("protocol_version is {}, this server speaks {}", env.protocol_version(),
-                            kProtocolVersion);
-    return out;
+    return make_error(fmt::format("protocol_version is {}, this server speaks {}", env.protocol_version(),
+                            kProtocolVersion));
   }
   if (env.body_case() == v1::Envelope::BODY_NOT_SET) {
-    out.error = "envelope has no body (state, request or reply)";
-    return out;
+    return make_error("envelope has no body (state, request or reply)");
   }
-  out.envelope = std::move(env);
-  return out;
+  return env;
 }
 
-Decoded decode(std::span<const std::byte> bytes, size_t max_bytes) {
+Result<v1::Envelope> decode(std::span<const std::byte> bytes, size_t max_bytes) {
   return decode(bytes.data(), bytes.size(), max_bytes);
 }
 

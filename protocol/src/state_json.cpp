@@ -4,15 +4,12 @@
 
 namespace roadlux::protocol {
 
-std::optional<v1::FrameState> state_from_json(const std::string& text, const std::string& source, std::string* error) {
+Result<v1::FrameState> state_from_json(const std::string& text, const std::string& source) {
   v1::FrameState state;
   google::protobuf::util::JsonParseOptions opts;
   opts.ignore_unknown_fields = false;  // a misspelt key is an error, not a silent default
   const auto status = google::protobuf::util::JsonStringToMessage(text, &state, opts);
-  if (!status.ok()) {
-    if (error) *error = source + ": not a roadlux.v1.FrameState in JSON: " + std::string(status.message());
-    return std::nullopt;
-  }
+  if (!status.ok()) return make_error(source + ": not a roadlux.v1.FrameState in JSON: " + std::string(status.message()));
   return state;
 }
 

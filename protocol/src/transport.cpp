@@ -62,38 +62,27 @@ void ControlClient::reconnect() {
   socket_.connect(endpoint_);
 }
 
-std::optional<std::string> ControlClient::call_bytes(std::string_view bytes, std::chrono::milliseconds timeout,
-                                                     std::string* error) {
+Result<std::string> ControlClient::call_bytes(std::string_view bytes, std::chrono::milliseconds timeout) {
   socket_.send(zmq::buffer(bytes.data(), bytes.size()), zmq::send_flags::none);
   zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
   zmq::poll(&item, 1, timeout);
   zmq::message_t reply;
   if (!(item.revents & ZMQ_POLLIN) || !socket_.recv(reply, zmq::recv_flags::dontwait)) {
-    if (error)
-      *error = fmt::format("no reply from {} within {} ms (is `roadlux serve` running there?)", endpoint_,
-                           timeout.count());
     reconnect();
-    return std::nullopt;
+    return make_error(fmt::format("no reply from {} within {} ms (is `roadlux serve` running there?)", endpoint_, timeout.count()));
   }
   return std::string(static_cast<const char*>(reply.data()), reply.size());
 }
 
-std::optional<v1::ControlReply> ControlClient::call(const v1::ControlRequest& request, std::chrono::milliseconds timeout,
-                                                    std::string* error) {
+Result<v1::ControlReply> ControlClient::call(const v1::ControlRequest& request, std::chrono::milliseconds timeout) {
   v1::Envelope env = make_envelope(++seq_);
   *env.mutable_request() = request;
-  auto raw = call_bytes(encode(env), timeout, error);
-  if (!raw) return std::nullopt;
-  Decoded d = decode(raw->data(), raw->size(), kTransportMaxMessageBytes);
-  if (!d) {
-    if (error) *error = "bad reply from server: " + d.error;
-    return std::nullopt;
-  }
-  if (d.envelope->body_case() != v1::Envelope::kReply) {
-    if (error) *error = "server answered with something other than a reply";
-    return std::nullopt;
-  }
-  return d.envelope->reply();
+  auto raw = call_bytes(encode(env), timeout);
+  if (!raw) return raw.error();
+  auto d = decode(raw->data(), raw->size(), kTransportMaxMessageBytes);
+  if (!d) return make_error("bad reply from server: " + d.message());
+  if (d->body_case() != v1::Envelope::kReply) return make_error("server answered with something other than a reply");
+  return d->reply();
 }
 
 }  // namespace roadlux::protocol

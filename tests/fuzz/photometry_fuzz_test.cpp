@@ -69,11 +69,10 @@ std::vector<std::string> seeds() {
   IesSpec c;
   c.type = 1, c.h = range(0, 90, 15), c.v = range(0, 90, 5), c.tilt = "TILT=INCLUDE", c.tilt_block = "1 2 0 90 1 0.5";
   c.cd = [](double h, double v) { return 500 + h + v; };
-  PhotometryError e;
-  const Photometry pc = *parse_ies(ies_text(c), "seed.ies", &e);
+  const Photometry pc = *parse_ies(ies_text(c), "seed.ies");
   IesSpec full = c;
   full.h = range(0, 345, 15), full.tilt = "TILT=NONE", full.tilt_block.clear();
-  const Photometry pf = *parse_ies(ies_text(full), "seed.ies", &e);
+  const Photometry pf = *parse_ies(ies_text(full), "seed.ies");
   return {ies_text(a), ies_text(c), write_eulumdat(pf, 1000), write_eulumdat(pc, 1000)};
 }
 
@@ -87,8 +86,7 @@ TEST(PhotometryFuzzTest, MutatedFilesGiveAnErrorOrAWholeLamp) {
     for (int i = 0; i < 8000; ++i) {
       const std::string input = mutate(seed, rng);
       for (int reader = 0; reader < 2; ++reader) {
-        PhotometryError e;
-        auto p = reader == 0 ? parse_ies(input, "fuzz.ies", &e) : parse_eulumdat(input, "fuzz.ldt", &e);
+        auto p = reader == 0 ? parse_ies(input, "fuzz.ies") : parse_eulumdat(input, "fuzz.ldt");
         if (p) {
           ++accepted;
           check_whole(*p, rng);
@@ -97,8 +95,8 @@ TEST(PhotometryFuzzTest, MutatedFilesGiveAnErrorOrAWholeLamp) {
           }
         } else {
           ++rejected;
-          ASSERT_FALSE(e.message.empty());
-          ASSERT_EQ(e.message.rfind(reader == 0 ? "fuzz.ies" : "fuzz.ldt", 0), 0u) << e.message;
+          ASSERT_FALSE(p.message().empty());
+          ASSERT_EQ(p.message().rfind(reader == 0 ? "fuzz.ies" : "fuzz.ldt", 0), 0u) << p.message();
         }
       }
     }

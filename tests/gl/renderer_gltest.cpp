@@ -70,7 +70,6 @@ double centre_luminance(const Renderer& r) {
 
 TEST(RendererGLTest, LambertianRoadUnderTheSunGivesRhoEcosOverPi) {
   ROADLUX_REQUIRE_GL(ctx, 64, 48);
-  std::string err;
   const float rho = 0.3f;
   auto r_made = Renderer::create(64, 48, test_scene(rho, false));
   ASSERT_TRUE(r_made) << r_made.message();
@@ -90,7 +89,6 @@ TEST(RendererGLTest, LambertianRoadUnderTheSunGivesRhoEcosOverPi) {
 
 TEST(RendererGLTest, UniformSkyAloneGivesRhoEOverPi) {
   ROADLUX_REQUIRE_GL(ctx, 64, 48);
-  std::string err;
   const float rho = 0.5f;
   auto r_made = Renderer::create(64, 48, test_scene(rho, true));
   ASSERT_TRUE(r_made) << r_made.message();
@@ -105,7 +103,6 @@ TEST(RendererGLTest, UniformSkyAloneGivesRhoEOverPi) {
 
 TEST(RendererGLTest, FogTransmittanceFollowsKoschmieder) {
   ROADLUX_REQUIRE_GL(ctx, 64, 48);
-  std::string err;
   // Two albedos at the same distance: the airlight cancels in the difference, which leaves
   // the transmittance T = exp(-2.996 d / V) times the fog-free difference.
   auto dark_made = Renderer::create(64, 48, test_scene(0.2f, false));
@@ -135,7 +132,6 @@ TEST(RendererGLTest, FogTransmittanceFollowsKoschmieder) {
 
 TEST(RendererGLTest, SunAtTheHorizonAndLookingIntoItStaysFinite) {
   ROADLUX_REQUIRE_GL(ctx, 96, 64);
-  std::string err;
   auto r_made = Renderer::create(96, 64, builtin_scene());
   ASSERT_TRUE(r_made) << r_made.message();
   auto& r = *r_made;
@@ -159,7 +155,6 @@ TEST(RendererGLTest, SunAtTheHorizonAndLookingIntoItStaysFinite) {
 
 TEST(RendererGLTest, YawMovesTheVanishingPointSideways) {
   ROADLUX_REQUIRE_GL(ctx, 160, 120);
-  std::string err;
   auto r_made = Renderer::create(160, 120, builtin_scene());
   ASSERT_TRUE(r_made) << r_made.message();
   auto& r = *r_made;
@@ -183,7 +178,6 @@ class GoldenGLTest : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(GoldenGLTest, MatchesReference) {
   ROADLUX_REQUIRE_GL(ctx, 96, 64);
-  std::string err;
   auto r_made = Renderer::create(96, 64, builtin_scene());
   ASSERT_TRUE(r_made) << r_made.message();
   auto& r = *r_made;
@@ -205,11 +199,11 @@ TEST_P(GoldenGLTest, MatchesReference) {
     view.world_from_vehicle = pr::matrix_from_pose(pose);
   }
   r->render(view, light);
-  const std::string png = *encode_png_rgba8(r->read_display_rgba8(), 96, 64, &err);
+  const std::string png = *encode_png_rgba8(r->read_display_rgba8(), 96, 64);
   const std::filesystem::path ref = std::filesystem::path(ROADLUX_GOLDEN_DIR) / (name + ".png");
   const std::filesystem::path got = std::filesystem::path(::testing::TempDir()) / (name + "-actual.png");
   ASSERT_TRUE(roadlux::support::write_file_atomically(got.string(), png));
-  const std::string exr = *encode_exr_rgb(r->read_linear_rgb(), 96, 64, &err);
+  const std::string exr = *encode_exr_rgb(r->read_linear_rgb(), 96, 64);
   const std::filesystem::path ref_exr = std::filesystem::path(ROADLUX_GOLDEN_DIR) / (name + ".exr");
   if (std::getenv("ROADLUX_UPDATE_GOLDEN")) {
     ASSERT_TRUE(roadlux::support::write_file_atomically(ref.string(), png));
@@ -235,10 +229,10 @@ TEST_P(GoldenGLTest, MatchesReference) {
   const std::filesystem::path got_exr = std::filesystem::path(::testing::TempDir()) / (name + "-actual.exr");
   ASSERT_TRUE(roadlux::support::write_file_atomically(got_exr.string(), exr));
   ASSERT_TRUE(std::filesystem::exists(ref_exr)) << ref_exr << " missing: run scripts/regenerate-golden.sh";
-  std::string rerr;
-  auto want = read_image_linear(ref_exr.string(), &rerr);
-  auto have = read_image_linear(got_exr.string(), &rerr);
-  ASSERT_TRUE(want && have) << rerr;
+  auto want = read_image_linear(ref_exr.string());
+  auto have = read_image_linear(got_exr.string());
+  ASSERT_TRUE(want) << want.message();
+  ASSERT_TRUE(have) << have.message();
   std::vector<double> rel;
   for (size_t i = 0; i < want->rgb.size(); i += 3) {
     const double lw = luminance({want->rgb[i], want->rgb[i + 1], want->rgb[i + 2]});

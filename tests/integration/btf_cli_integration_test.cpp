@@ -56,9 +56,8 @@ TEST(BtfCliTest, SynthInfoSliceContract) {
   const std::string exr = (d / "s.exr").string();
   auto sl = btf({"slice", out, "--light", "37", "--view", "47", "-o", exr});
   ASSERT_EQ(sl.exit_code, 0) << sl.output;
-  roadlux::btf::BtfError e;
-  auto b = roadlux::btf::read_btf(out, &e);
-  ASSERT_TRUE(b) << e.message;
+  auto b = roadlux::btf::read_btf(out);
+  ASSERT_TRUE(b) << b.message();
   OIIO::ImageBuf img(exr);
   ASSERT_TRUE(img.read(0, 0, true, OIIO::TypeDesc::FLOAT));
   for (int y = 0; y < 16; y += 5)
@@ -72,8 +71,8 @@ TEST(BtfCliTest, SynthInfoSliceContract) {
   const std::string again = (d / "wet2.btf").string();
   ASSERT_EQ(btf({"synth", "--material", "asphalt-wet", "--size", "16", "--sampling", "ubo2003", "--spp", "2", "--bounces", "1",
                  "--seed", "3", "-o", again, "--quiet"}).exit_code, 0);
-  auto b2 = roadlux::btf::read_btf(again, &e);
-  ASSERT_TRUE(b2);
+  auto b2 = roadlux::btf::read_btf(again);
+  ASSERT_TRUE(b2) << b2.message();
   EXPECT_EQ(b2->values, b->values);
   EXPECT_EQ(btf({"sheet", out, "-o", (d / "sheet.png").string()}).exit_code, 0);
 }
@@ -91,9 +90,8 @@ TEST(BtfCliTest, HeightfieldFromA16BitPng) {
   auto s = btf({"synth", "--heightfield", (d / "h.png").string(), "--height-scale", "0.001", "--albedo", "0.4", "--size", "8",
                 "--sampling", "ubo2003", "--spp", "1", "-o", out, "--quiet"});
   ASSERT_EQ(s.exit_code, 0) << s.output;
-  roadlux::btf::BtfError e;
-  auto b = roadlux::btf::read_btf(out, &e);
-  ASSERT_TRUE(b) << e.message;
+  auto b = roadlux::btf::read_btf(out);
+  ASSERT_TRUE(b) << b.message();
   // Overhead light and view on a 1.1 deg slope (apart from the drop at the wrap): rho/pi
   // cos(slope), within 1 %.
   double mean = 0;

@@ -48,9 +48,8 @@ TEST(LampCliTest, GenerateInfoAndIntensity) {
   EXPECT_GT(j.at("max_cd").get<double>(), 20000.0);
   EXPECT_GT(j.at("flux_lm").get<double>(), 500.0);
   EXPECT_TRUE(j.at("file_lumens").is_null());  // absolute photometry
-  roadlux::headlamps::PhotometryError e;
-  auto p = roadlux::headlamps::load_photometry(ies, &e);
-  ASSERT_TRUE(p) << e.message;
+  auto p = roadlux::headlamps::load_photometry(ies);
+  ASSERT_TRUE(p) << p.message();
   auto at = lamp({"intensity", ies, "--at", "1.15,-0.57"});
   ASSERT_EQ(at.exit_code, 0) << at.output;
   EXPECT_NEAR(number_of(at.output), p->intensity_at_angles(1.15, -0.57), 1e-5 * p->intensity_at_angles(1.15, -0.57));
@@ -59,8 +58,8 @@ TEST(LampCliTest, GenerateInfoAndIntensity) {
   roadlux::testing::IesSpec c;
   c.type = 1, c.v = roadlux::testing::range(0, 180, 5), c.h = roadlux::testing::range(0, 345, 15), c.lumens = 1000;
   c.cd = [](double, double g) { return 100 + g; };
-  auto pc = roadlux::headlamps::parse_ies(roadlux::testing::ies_text(c), "c.ies", &e);
-  ASSERT_TRUE(pc) << e.message;
+  auto pc = roadlux::headlamps::parse_ies(roadlux::testing::ies_text(c), "c.ies");
+  ASSERT_TRUE(pc) << pc.message();
   std::ofstream(dir / "c.ldt") << roadlux::headlamps::write_eulumdat(*pc, 1000);
   auto ldt = lamp({"info", (dir / "c.ldt").string(), "--json"});
   ASSERT_EQ(ldt.exit_code, 0) << ldt.output;

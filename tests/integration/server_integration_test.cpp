@@ -107,9 +107,8 @@ TEST(ServerIntegrationTest, ContractCommandsWork) {
   const std::string png = server.file("frame.png").string();
   auto cap = server.ctl({"capture", png, "--min-seq", "5", "--timeout", "10"});
   ASSERT_EQ(cap.exit_code, 0) << cap.output << server.log();
-  std::string err;
-  auto img = roadlux::visual_server::read_image_linear(png, &err);
-  ASSERT_TRUE(img) << err;
+  auto img = roadlux::visual_server::read_image_linear(png);
+  ASSERT_TRUE(img) << img.message();
   EXPECT_EQ(img->width, 320);
   EXPECT_EQ(img->height, 240);
 
@@ -142,9 +141,8 @@ TEST(ServerIntegrationTest, YawMovesTheVanishingPointSideways) {
     const std::string exr = server.file("yaw" + std::to_string(seq) + ".exr").string();
     auto cap = server.ctl({"capture", exr, "--min-seq", std::to_string(seq)});
     EXPECT_EQ(cap.exit_code, 0) << cap.output;
-    std::string err;
-    auto img = roadlux::visual_server::read_image_linear(exr, &err);
-    EXPECT_TRUE(img) << err;
+    auto img = roadlux::visual_server::read_image_linear(exr);
+    EXPECT_TRUE(img) << img.message();
     return img ? roadlux::testing::grey_column(img->rgb, img->width, 122, 135) : -1.0;
   };
   const double straight = column(1, "0"), left = column(2, "5"), right = column(3, "-5");
@@ -189,13 +187,12 @@ TEST(ServerIntegrationTest, GarbageIsRejectedAndTheLastGoodStateStays) {
 
   // Control: random bytes, an envelope without a request, a request no verb of which is set.
   pr::ControlClient raw(ctx, server.control());
-  std::string err;
-  auto r1 = raw.call_bytes(junk, 10s, &err);
-  ASSERT_TRUE(r1) << err;
+  auto r1 = raw.call_bytes(junk, 10s);
+  ASSERT_TRUE(r1) << r1.message();
   auto d1 = pr::decode(r1->data(), r1->size(), pr::kTransportMaxMessageBytes);
   ASSERT_TRUE(d1);
-  EXPECT_FALSE(d1.envelope->reply().ok());
-  EXPECT_FALSE(d1.envelope->reply().error().empty());
+  EXPECT_FALSE(d1->reply().ok());
+  EXPECT_FALSE(d1->reply().error().empty());
   ++bad;
   // A verb this server does not know: field 99 of ControlRequest (wire tag 99<<3|2 = 0x9a 0x06).
   roadlux::v1::Envelope unknown_verb = pr::make_envelope(1);
@@ -204,12 +201,12 @@ TEST(ServerIntegrationTest, GarbageIsRejectedAndTheLastGoodStateStays) {
   ASSERT_EQ(static_cast<unsigned char>(bytes[bytes.size() - 2]), 0x5a);  // field 11 (request), length 0
   bytes.back() = 3;
   bytes += std::string("\x9a\x06\x00", 3);
-  auto r2 = raw.call_bytes(bytes, 10s, &err);
-  ASSERT_TRUE(r2) << err;
+  auto r2 = raw.call_bytes(bytes, 10s);
+  ASSERT_TRUE(r2) << r2.message();
   auto d2 = pr::decode(r2->data(), r2->size(), pr::kTransportMaxMessageBytes);
   ASSERT_TRUE(d2);
-  EXPECT_FALSE(d2.envelope->reply().ok());
-  EXPECT_NE(d2.envelope->reply().error().find("no request set"), std::string::npos) << d2.envelope->reply().error();
+  EXPECT_FALSE(d2->reply().ok());
+  EXPECT_NE(d2->reply().error().find("no request set"), std::string::npos) << d2->reply().error();
   ++bad;
   // The CLI refuses a verb it does not know without bothering the server.
   auto cli = server.ctl({"frobnicate"});
@@ -303,9 +300,8 @@ TEST(ServerIntegrationTest, WindowedServerRendersTheSameWayUnderXvfb) {
   ASSERT_EQ(cap.exit_code, 0) << cap.output;
   auto stats = run_command({kRoadlux, "ctl", "--control", control, "stats"}, 30s);
   EXPECT_NE(stats.output.find("GLFW window"), std::string::npos) << stats.output;
-  std::string err;
-  auto img = roadlux::visual_server::read_image_linear(exr, &err);
-  ASSERT_TRUE(img) << err;
+  auto img = roadlux::visual_server::read_image_linear(exr);
+  ASSERT_TRUE(img) << img.message();
   EXPECT_GT(roadlux::testing::grey_column(img->rgb, img->width, 122, 135), 0.0);  // the road is there
   EXPECT_EQ(run_command({kRoadlux, "ctl", "--control", control, "shutdown"}, 30s).exit_code, 0);
   EXPECT_EQ(proc.wait(20s), 0);

@@ -14,13 +14,15 @@
 namespace roadlux::testing {
 
 inline std::unique_ptr<visual_server::GlContext> gl_context_or_skip(int w, int h, bool* skipped) {
-  std::string err;
-  auto ctx = visual_server::create_headless_context(w, h, &err);
+  auto made = visual_server::create_headless_context(w, h);
   *skipped = false;
-  if (!ctx) {
+  std::unique_ptr<visual_server::GlContext> ctx;
+  if (made) {
+    ctx = std::move(*made);
+  } else {
     const char* ci = std::getenv("CI");
     if (ci && std::string(ci) == "true") {
-      ADD_FAILURE() << "CI=true and no GL context: " << err;
+      ADD_FAILURE() << "CI=true and no GL context: " << made.message();
     } else {
       *skipped = true;
     }

@@ -39,8 +39,8 @@ std::string make_btf(const std::string& name, int size, const std::vector<Direct
       for (size_t v = 0; v < dirs.size(); ++v)
         for (int c = 0; c < 3; ++c) b.values[t * b.header.values_per_texel() + b.header.index(l, v, c)] = f(t, dirs[l], dirs[v], c);
   const std::string p = tmp(name).string();
-  BtfError e;
-  EXPECT_TRUE(write_btf(p, b, &e)) << e.message;
+  const auto written = write_btf(p, b);
+  EXPECT_TRUE(written) << written.message();
   return p;
 }
 
@@ -49,22 +49,23 @@ ErrorReport run(const std::string& btf, Method m, int k, int c, Compressed* out 
   o.method = m;
   o.clusters = k;
   o.components = c;
-  Compressed cb;
-  std::string err;
-  EXPECT_TRUE(compress(btf, o, &cb, &err)) << err;
-  ErrorReport r;
-  EXPECT_TRUE(evaluate(btf, cb, &r, &err)) << err;
-  EXPECT_TRUE(std::isfinite(r.rmse)) << method_name(m);
-  if (out) *out = cb;
-  return r;
+  auto cb = compress(btf, o);
+  EXPECT_TRUE(cb) << cb.message();
+  if (!cb) return {};
+  auto r = evaluate(btf, *cb);
+  EXPECT_TRUE(r) << r.message();
+  if (!r) return {};
+  EXPECT_TRUE(std::isfinite(r->rmse)) << method_name(m);
+  if (out) *out = *cb;
+  return *r;
 }
 
 double cos_t(const Direction& d) { return std::cos(d.theta_deg * 3.14159265358979 / 180.0); }
 
 // RMS of the data, to state bounds relative to it.
 double rms_of(const std::string& btf) {
-  BtfError e;
-  auto b = read_btf(btf, &e);
+  auto b = read_btf(btf);
+  EXPECT_TRUE(b) << b.message();
   double s = 0;
   for (float x : b->values) s += double(x) * x;
   return std::sqrt(s / b->values.size());
@@ -101,11 +102,10 @@ TEST(BtfCompressTest, ShadowedTexelsStayFiniteAndDark) {
   Compressed cb;
   const ErrorReport r = run(p, Method::kCmf, 8, 0, &cb);
   EXPECT_LT(r.max_abs, 0.02);  // of a peak of 0.095: the shadowed texels decode to about 0
-  std::string err;
-  auto dec = Decoder::create(cb, &err);
-  ASSERT_TRUE(dec) << err;
+  auto dec = Decoder::create(cb);
+  ASSERT_TRUE(dec) << dec.message();
   float rgb[3];
-  dec->sample(1, 40, 40, rgb);
+  (*dec)->sample(1, 40, 40, rgb);
   EXPECT_LT(rgb[1], 1e-6);
 }
 
@@ -140,10 +140,10 @@ TEST(BtfCompressTest, NanInTheInputIsRejectedWithAClearError) {
   const auto p = make_btf("nan.btf", 2, regular_directions(2, 3, 45), [](size_t, const Direction&, const Direction&, int) { return 0.5f; });
   {
     // Re-write without compression so the payload can be patched in place.
-    BtfError e;
-    auto b = read_btf(p, &e);
+    auto b = read_btf(p);
+    ASSERT_TRUE(b) << b.message();
     b->header.zstd = false;
-    ASSERT_TRUE(write_btf(p, *b, &e));
+    ASSERT_TRUE(write_btf(p, *b));
   }
   std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
   uint32_t n = 0;
@@ -165,9 +165,9 @@ TEST(BtfCompressTest, NanInTheInputIsRejectedWithAClearError) {
   f.write(reinterpret_cast<const char*>(&crc), 4);
   f.close();
   CompressOptions o;
-  Compressed cb;
-  std::string err;
-  EXPECT_FALSE(compress(p, o, &cb, &err));
+  const auto failed = compress(p, o);
+  EXPECT_FALSE(failed);
+  const std::string err = failed.message();
   EXPECT_NE(err.find("non-finite"), std::string::npos) << err;
   EXPECT_NE(err.find("nan.btf"), std::string::npos) << err;
 }
@@ -179,8 +179,8 @@ TEST(BtfCompressTest, PcaErrorEqualsTheTruncatedSvdOptimumWithinOnePercent) {
     return static_cast<float>(0.5 + 0.2 * std::sin(7 * x + l.phi_deg * 0.02) * cos_t(v) + 0.1 * std::cos(11 * y * (1 + c)) * cos_t(l) +
                               0.05 * std::sin(3 * x * y + v.phi_deg * 0.05) + 0.02 * std::cos(x * l.theta_deg * 0.1));
   });
-  BtfError e;
-  auto b = read_btf(p, &e);
+  auto b = read_btf(p);
+  ASSERT_TRUE(b) << b.message();
   const Eigen::Index N = static_cast<Eigen::Index>(b->header.texel_count()), M = static_cast<Eigen::Index>(b->header.values_per_texel());
   const Eigen::MatrixXd X = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(b->values.data(), N, M).cast<double>();
   const Eigen::VectorXd s = Eigen::BDCSVD<Eigen::MatrixXd>(X).singularValues();

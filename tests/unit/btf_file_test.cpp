@@ -60,10 +60,10 @@ TEST(BtfFileTest, RoundTripsHalfAndFloatWithAndWithoutZstd) {
     for (bool z : {false, true}) {
       const Btf in = sample(type, z);
       const fs::path p = tmp("rt.btf");
-      BtfError e;
-      ASSERT_TRUE(write_btf(p.string(), in, &e)) << e.message;
-      auto out = read_btf(p.string(), &e);
-      ASSERT_TRUE(out) << e.message;
+      const auto written = write_btf(p.string(), in);
+      ASSERT_TRUE(written) << written.message();
+      auto out = read_btf(p.string());
+      ASSERT_TRUE(out) << out.message();
       EXPECT_EQ(out->header.width, 7);
       EXPECT_EQ(out->header.lights.size(), in.header.lights.size());
       EXPECT_EQ(out->header.views[2].phi_deg, in.header.views[2].phi_deg);
@@ -74,43 +74,46 @@ TEST(BtfFileTest, RoundTripsHalfAndFloatWithAndWithoutZstd) {
         const float tol = type == ValueType::kHalf ? std::abs(in.values[i]) * (1.0f / 2048) + 1e-7f : 0.0f;
         ASSERT_NEAR(out->values[i], in.values[i], tol) << i;
       }
-      auto r = BtfReader::open(p.string(), &e);
-      ASSERT_TRUE(r);
-      EXPECT_EQ(r->chunk_count(), 9u);  // 35 texels in chunks of 4
+      auto r = BtfReader::open(p.string());
+      ASSERT_TRUE(r) << r.message();
+      EXPECT_EQ((*r)->chunk_count(), 9u);  // 35 texels in chunks of 4
     }
 }
 
 TEST(BtfFileTest, BrokenFilesAreNamedAndExplained) {
   const Btf in = sample(ValueType::kHalf, true);
   const fs::path p = tmp("broken.btf");
-  BtfError e;
-  ASSERT_TRUE(write_btf(p.string(), in, &e));
+  // The error of reading p, which must fail.
+  auto read_error = [&] {
+    auto r = read_btf(p.string());
+    EXPECT_FALSE(r);
+    return r.message();
+  };
+  ASSERT_TRUE(write_btf(p.string(), in));
   const auto size = fs::file_size(p);
   // Truncated.
   fs::resize_file(p, size - 40);
-  EXPECT_FALSE(read_btf(p.string(), &e));
-  EXPECT_NE(e.message.find(p.string()), std::string::npos);
-  EXPECT_NE(e.message.find("truncated"), std::string::npos) << e.message;
+  std::string e = read_error();
+  EXPECT_NE(e.find(p.string()), std::string::npos);
+  EXPECT_NE(e.find("truncated"), std::string::npos) << e;
   // A flipped byte inside a chunk's payload.
-  ASSERT_TRUE(write_btf(p.string(), sample(ValueType::kHalf, false), &e));
+  ASSERT_TRUE(write_btf(p.string(), sample(ValueType::kHalf, false)));
   corrupt(p, 60, 0x5A);
-  auto r = read_btf(p.string(), &e);
-  EXPECT_FALSE(r);
-  EXPECT_NE(e.message.find("checksum"), std::string::npos) << e.message;
+  e = read_error();
+  EXPECT_NE(e.find("checksum"), std::string::npos) << e;
   // Wrong version.
-  ASSERT_TRUE(write_btf(p.string(), in, &e));
+  ASSERT_TRUE(write_btf(p.string(), in));
   {
     std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
     f.seekp(8);
     const uint32_t v = 7;
     f.write(reinterpret_cast<const char*>(&v), 4);
   }
-  EXPECT_FALSE(read_btf(p.string(), &e));
-  EXPECT_NE(e.message.find("format version 7"), std::string::npos) << e.message;
+  e = read_error();
+  EXPECT_NE(e.find("format version 7"), std::string::npos) << e;
   // Not a BTF at all.
   std::ofstream(p) << "hello";
-  EXPECT_FALSE(read_btf(p.string(), &e));
-  EXPECT_NE(e.message.find("not a roadlux .btf"), std::string::npos);
+  EXPECT_NE(read_error().find("not a roadlux .btf"), std::string::npos);
 }
 
 TEST(BtfFileTest, NonFiniteNegativeAndOutOfRangeValuesNeverEnterAFile) {
@@ -119,9 +122,9 @@ TEST(BtfFileTest, NonFiniteNegativeAndOutOfRangeValuesNeverEnterAFile) {
   for (float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(), -1.0f, 1e6f}) {
     Btf b = sample(ValueType::kHalf, true);
     b.values[b.header.values_per_texel() * 9 + 5] = bad;  // texel 9 = (x 2, y 1)
-    BtfError e;
-    EXPECT_FALSE(write_btf(p.string(), b, &e));
-    EXPECT_NE(e.message.find("texel 9 (x 2, y 1)"), std::string::npos) << e.message;
+    const auto w = write_btf(p.string(), b);
+    EXPECT_FALSE(w);
+    EXPECT_NE(w.message().find("texel 9 (x 2, y 1)"), std::string::npos) << w.message();
     EXPECT_FALSE(fs::exists(p)) << "a failed write must not leave the target";
   }
   // Nothing left behind under a temporary name either.

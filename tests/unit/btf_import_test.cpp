@@ -55,11 +55,13 @@ TEST(BtfImportTest, Ubo2003SetImportsTexelMajorAndScaled) {
   o.max_strip_bytes = 1;  // one texel row per strip: exercises the streaming
   ImportResult r;
   std::string err;
-  ASSERT_TRUE(import_ubo2003(o, &r, &err)) << err;
+  {
+    const auto done = import_ubo2003(o, &r);
+    ASSERT_TRUE(done) << done.message();
+  }
   EXPECT_EQ(r.images, 6561u);
-  BtfError e;
-  auto b = read_btf(o.out, &e);
-  ASSERT_TRUE(b) << e.message;
+  auto b = read_btf(o.out);
+  ASSERT_TRUE(b) << b.message();
   EXPECT_EQ(b->header.width, 4);
   EXPECT_EQ(b->header.height, 3);
   for (size_t l : {0ul, 17ul, 80ul})
@@ -81,7 +83,11 @@ TEST(BtfImportTest, MissingImagesAreListedByName) {
   o.out = (dir / "out.btf").string();
   ImportResult r;
   std::string err;
-  EXPECT_FALSE(import_ubo2003(o, &r, &err));
+  {
+    const auto failed = import_ubo2003(o, &r);
+    EXPECT_FALSE(failed);
+    err = failed.message();
+  }
   EXPECT_EQ(r.missing.size(), 2u);
   EXPECT_NE(err.find("2 of the 6561 UBO2003 images are missing"), std::string::npos) << err;
   EXPECT_NE(err.find("tl015 pl060 tv075 pv345"), std::string::npos) << err;
@@ -101,17 +107,21 @@ TEST(HomographyTest, NormalisedDltRecoversAKnownHomography) {
   std::vector<glm::dvec2> src{{0, 0}, {640, 0}, {640, 480}, {0, 480}}, dst;
   for (const auto& p : src) dst.push_back(apply_homography(H, p));
   std::string err;
-  auto h4 = homography_dlt(src, dst, &err);
-  ASSERT_TRUE(h4) << err;
+  auto h4 = homography_dlt(src, dst);
+  ASSERT_TRUE(h4) << h4.message();
   for (size_t i = 0; i < 9; ++i) EXPECT_NEAR((*h4)[i], H[i], 1e-9 * (1 + std::abs(H[i])));
   // More points (markers): least squares, still exact without noise.
   for (double x : {100.0, 333.0, 512.0})
     for (double y : {50.0, 250.0}) src.push_back({x, y}), dst.push_back(apply_homography(H, {x, y}));
-  auto hn = homography_dlt(src, dst, &err);
-  ASSERT_TRUE(hn) << err;
+  auto hn = homography_dlt(src, dst);
+  ASSERT_TRUE(hn) << hn.message();
   for (const auto& p : src) EXPECT_NEAR(glm::length(apply_homography(*hn, p) - apply_homography(H, p)), 0.0, 1e-7);
   // Collinear points determine nothing.
-  EXPECT_FALSE(homography_dlt({{0, 0}, {1, 1}, {2, 2}, {3, 3}}, {{0, 0}, {1, 1}, {2, 2}, {3, 3}}, &err));
+  {
+    const auto failed = homography_dlt({{0, 0}, {1, 1}, {2, 2}, {3, 3}}, {{0, 0}, {1, 1}, {2, 2}, {3, 3}});
+    EXPECT_FALSE(failed);
+    err = failed.message();
+  }
   EXPECT_NE(err.find("collinear"), std::string::npos);
 }
 
@@ -124,8 +134,8 @@ TEST(HomographyTest, RectifyUndoesAPerspectivePhotograph) {
   std::vector<glm::dvec2> tex{{0, 0}, {S, 0}, {S, S}, {0, S}}, img;
   for (const auto& t : tex) img.push_back(apply_homography(H, t));
   std::string err;
-  auto Hinv = homography_dlt(img, tex, &err);  // photo -> texture
-  ASSERT_TRUE(Hinv) << err;
+  auto Hinv = homography_dlt(img, tex);  // photo -> texture
+  ASSERT_TRUE(Hinv) << Hinv.message();
   const int W = 200, Ht = 200;
   std::vector<float> px(static_cast<size_t>(W) * Ht * 3, 0.0f);
   for (int y = 0; y < Ht; ++y)
@@ -135,7 +145,10 @@ TEST(HomographyTest, RectifyUndoesAPerspectivePhotograph) {
     }
   OIIO::ImageBuf photo(OIIO::ImageSpec(W, Ht, 3, OIIO::TypeDesc::FLOAT), px.data());
   ASSERT_TRUE(photo.write((dir / "photo.exr").string()));
-  ASSERT_TRUE(rectify_image((dir / "photo.exr").string(), (dir / "tex.exr").string(), img, tex, S, S, &err)) << err;
+  {
+    const auto done = rectify_image((dir / "photo.exr").string(), (dir / "tex.exr").string(), img, tex, S, S);
+    ASSERT_TRUE(done) << done.message();
+  }
   OIIO::ImageBuf out((dir / "tex.exr").string());
   ASSERT_TRUE(out.read(0, 0, true, OIIO::TypeDesc::FLOAT));
   double worst = 0;

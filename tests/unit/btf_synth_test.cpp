@@ -20,12 +20,12 @@ namespace {
 // Runs synth into memory: values[texel][light][view][rgb].
 std::vector<float> run(const Mesostructure& m, SynthOptions o, SynthStats* stats = nullptr) {
   std::vector<float> all;
-  std::string err;
-  const bool ok = synthesize(m, o, [&](const float* v, size_t n, std::string*) {
+  const auto ran = synthesize(m, o, [&](const float* v, size_t n) -> roadlux::Result<void> {
     all.insert(all.end(), v, v + n * o.lights.size() * o.views.size() * 3);
-    return true;
-  }, stats, &err);
-  EXPECT_TRUE(ok) << err;
+    return {};
+  });
+  EXPECT_TRUE(ran) << ran.message();
+  if (ran && stats) *stats = *ran;
   return all;
 }
 
@@ -34,9 +34,8 @@ float at(const std::vector<float>& v, const SynthOptions& o, size_t texel, size_
 }
 
 Mesostructure material(const std::string& name, nlohmann::json params = nlohmann::json::object(), int n = 128) {
-  MaterialError e;
-  auto m = make_material(name, params, n, 7, "test", &e);
-  EXPECT_TRUE(m) << e.message;
+  auto m = make_material(name, params, n, 7, "test");
+  EXPECT_TRUE(m) << m.message();
   return m ? *m : Mesostructure{};
 }
 
@@ -206,13 +205,16 @@ TEST(BtfSynthTest, SameSeedSameResultAndEveryMaterialBuilds) {
 }
 
 TEST(BtfSynthTest, MaterialErrorsNameTheKey) {
-  MaterialError e;
-  EXPECT_FALSE(make_material("asphalt-dry", {{"stone_radus_m", 0.01}}, 64, 1, "mat.json", &e));
-  EXPECT_NE(e.message.find("mat.json: stone_radus_m: unknown parameter"), std::string::npos) << e.message;
-  EXPECT_FALSE(make_material("asphalt-wet", {{"water_fill", 2.0}}, 64, 1, "mat.json", &e));
-  EXPECT_NE(e.message.find("water_fill: expected a number in [0, 1], got 2"), std::string::npos) << e.message;
-  EXPECT_FALSE(make_material("gravel", {}, 64, 1, "mat.json", &e));
-  EXPECT_NE(e.message.find("unknown material \"gravel\""), std::string::npos) << e.message;
-  EXPECT_FALSE(make_material("lambert", {{"albedo", "white"}}, 64, 1, "mat.json", &e));
-  EXPECT_NE(e.message.find("albedo"), std::string::npos);
+  auto error_of = [](const std::string& name, const nlohmann::json& params) {
+    auto m = make_material(name, params, 64, 1, "mat.json");
+    EXPECT_FALSE(m) << name << " " << params.dump();
+    return m.message();
+  };
+  std::string e = error_of("asphalt-dry", {{"stone_radus_m", 0.01}});
+  EXPECT_NE(e.find("mat.json: stone_radus_m: unknown parameter"), std::string::npos) << e;
+  e = error_of("asphalt-wet", {{"water_fill", 2.0}});
+  EXPECT_NE(e.find("water_fill: expected a number in [0, 1], got 2"), std::string::npos) << e;
+  e = error_of("gravel", nlohmann::json::object());
+  EXPECT_NE(e.find("unknown material \"gravel\""), std::string::npos) << e;
+  EXPECT_NE(error_of("lambert", {{"albedo", "white"}}).find("albedo"), std::string::npos);
 }

@@ -22,8 +22,7 @@ namespace {
 std::shared_ptr<const Photometry> isotropic(double cd) {
   IesSpec s;
   s.type = 1, s.v = range(0, 180, 5), s.h = {0}, s.cd = [cd](double, double) { return cd; };
-  PhotometryError e;
-  return std::make_shared<const Photometry>(*parse_ies(ies_text(s), "iso.ies", &e));
+  return std::make_shared<const Photometry>(*parse_ies(ies_text(s), "iso.ies"));
 }
 
 LampSet one_lamp(std::shared_ptr<const Photometry> p, glm::dvec3 pos, double pitch_deg = 0) {
@@ -37,9 +36,8 @@ LampSet one_lamp(std::shared_ptr<const Photometry> p, glm::dvec3 pos, double pit
 }
 
 TestTable r112() {
-  std::string err;
-  auto t = load_test_table(std::string(ROADLUX_HEADLAMPS_DATA) + "/unece_r112_class_b_passing_beam.json", &err);
-  EXPECT_TRUE(t) << err;
+  auto t = load_test_table(std::string(ROADLUX_HEADLAMPS_DATA) + "/unece_r112_class_b_passing_beam.json");
+  EXPECT_TRUE(t) << t.message();
   return t ? *t : TestTable{};
 }
 
@@ -65,8 +63,7 @@ TEST(LampSetTest, AimAndLevellingTurnTheBeam) {
   IesSpec s;
   s.type = 3, s.h = range(-10, 10, 0.25), s.v = range(-10, 10, 0.25);
   s.cd = [](double hh, double vv) { return 10000 * std::exp(-(hh * hh + vv * vv) / 0.5); };
-  PhotometryError e;
-  auto p = std::make_shared<const Photometry>(*parse_ies(ies_text(s), "spot.ies", &e));
+  auto p = std::make_shared<const Photometry>(*parse_ies(ies_text(s), "spot.ies"));
   LampSet set = one_lamp(p, {0, 0, 1}, 2.0);
   auto at = [&](double hh, double vv) {
     return set.intensity_towards(set.lamps[0], set.lamps[0].position_m + 25.0 * direction_from_angles(PhotometricType::kA, hh, vv));
@@ -125,9 +122,9 @@ TEST(AssessmentTest, LampSetErrorsNameTheKey) {
   std::filesystem::create_directories(dir);
   auto err = [&](const std::string& json) {
     std::ofstream(dir / "set.json") << json;
-    LampSetError e;
-    EXPECT_FALSE(load_lamp_set((dir / "set.json").string(), &e));
-    return e.message;
+    const auto set = load_lamp_set((dir / "set.json").string());
+    EXPECT_FALSE(set);
+    return set.message();
   };
   EXPECT_NE(err(R"({"lamps": [{"file": "x.ies"}]})").find("lamps[0].position_m: is required"), std::string::npos);
   EXPECT_NE(err(R"({"lamps": [{"file": "x.ies", "position_m": [1,2,3], "beam": "dipped"}]})").find("lamps[0].beam"),

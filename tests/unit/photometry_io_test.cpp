@@ -30,16 +30,14 @@ IesSpec small_c() {
   return s;
 }
 std::string error_of(const std::string& text) {
-  PhotometryError e;
-  auto p = parse_ies(text, "lamp.ies", &e);
+  auto p = parse_ies(text, "lamp.ies");
   EXPECT_FALSE(p) << "parsed although it should not";
-  return e.message;
+  return p.message();
 }
 std::string ldt_error_of(const std::string& text) {
-  PhotometryError e;
-  auto p = parse_eulumdat(text, "lamp.ldt", &e);
+  auto p = parse_eulumdat(text, "lamp.ldt");
   EXPECT_FALSE(p) << "parsed although it should not";
-  return e.message;
+  return p.message();
 }
 }  // namespace
 
@@ -50,9 +48,8 @@ TEST(IesReaderTest, ReadsEveryVersionLine) {
     IesSpec s = small_c();
     s.header = header;
     if (header.empty()) s.keywords = {"A 1986 file starts with free label lines", "like this one"};
-    PhotometryError e;
-    auto p = parse_ies(ies_text(s), "lamp.ies", &e);
-    ASSERT_TRUE(p) << header << ": " << e.message;
+    auto p = parse_ies(ies_text(s), "lamp.ies");
+    ASSERT_TRUE(p) << header << ": " << p.message();
     EXPECT_EQ(p->format_version, version);
     EXPECT_EQ(p->intensity_at_angles(30, 20), 1000 - 100 + 30);
   }
@@ -63,13 +60,12 @@ TEST(IesReaderTest, AppliesMultiplierBallastAndOldBallastLampFactor) {
   s.multiplier = 2.0;
   s.ballast = 0.5;
   s.factor2 = 0.8;  // ballast-lamp photometric factor in 1995, ignored ("future use") in 2002
-  PhotometryError e;
-  auto p2002 = parse_ies(ies_text(s), "a.ies", &e);
-  ASSERT_TRUE(p2002) << e.message;
+  auto p2002 = parse_ies(ies_text(s), "a.ies");
+  ASSERT_TRUE(p2002) << p2002.message();
   EXPECT_DOUBLE_EQ(p2002->intensity_at_angles(0, 0), 1000.0);
   s.header = "IESNA:LM-63-1995";
-  auto p1995 = parse_ies(ies_text(s), "a.ies", &e);
-  ASSERT_TRUE(p1995) << e.message;
+  auto p1995 = parse_ies(ies_text(s), "a.ies");
+  ASSERT_TRUE(p1995) << p1995.message();
   EXPECT_DOUBLE_EQ(p1995->intensity_at_angles(0, 0), 800.0);
 }
 
@@ -77,9 +73,8 @@ TEST(IesReaderTest, TiltIncludeAndTiltFile) {
   IesSpec s = small_c();
   s.tilt = "TILT=INCLUDE";
   s.tilt_block = "1\n3\n-10 0 10\n0.9 0.5 0.9";  // factor at 0 deg: 0.5
-  PhotometryError e;
-  auto p = parse_ies(ies_text(s), "t.ies", &e);
-  ASSERT_TRUE(p) << e.message;
+  auto p = parse_ies(ies_text(s), "t.ies");
+  ASSERT_TRUE(p) << p.message();
   EXPECT_DOUBLE_EQ(p->intensity_at_angles(0, 0), 500.0);
   EXPECT_EQ(p->tilt, "INCLUDE");
 
@@ -88,51 +83,50 @@ TEST(IesReaderTest, TiltIncludeAndTiltFile) {
   std::ofstream(dir / "lamp.tlt") << "2\n2\n0 90\n0.25 1\n";
   s.tilt = "TILT=lamp.tlt";
   s.tilt_block.clear();
-  auto q = parse_ies(ies_text(s), "t.ies", &e, dir.string());
-  ASSERT_TRUE(q) << e.message;
+  auto q = parse_ies(ies_text(s), "t.ies", dir.string());
+  ASSERT_TRUE(q) << q.message();
   EXPECT_DOUBLE_EQ(q->intensity_at_angles(0, 0), 250.0);
   s.tilt = "TILT=missing.tlt";
-  auto r = parse_ies(ies_text(s), "t.ies", &e, dir.string());
+  auto r = parse_ies(ies_text(s), "t.ies", dir.string());
   EXPECT_FALSE(r);
-  EXPECT_NE(e.message.find("TILT file"), std::string::npos) << e.message;
+  EXPECT_NE(r.message().find("TILT file"), std::string::npos) << r.message();
   std::filesystem::remove_all(dir);
 }
 
 TEST(IesReaderTest, NumbersMayWrapAnywhereAndCommasSeparate) {
   IesSpec s = small_c();
   s.per_line = 1;
-  PhotometryError e;
-  auto one = parse_ies(ies_text(s), "a.ies", &e);
-  ASSERT_TRUE(one) << e.message;
+  auto one = parse_ies(ies_text(s), "a.ies");
+  ASSERT_TRUE(one) << one.message();
   s.per_line = 1000;
   std::string text = ies_text(s);
-  auto all = parse_ies(text, "a.ies", &e);
-  ASSERT_TRUE(all) << e.message;
+  auto all = parse_ies(text, "a.ies");
+  ASSERT_TRUE(all) << all.message();
   EXPECT_EQ(one->candela, all->candela);
   // Comma-separated lists occur in the wild.
   const size_t data = text.find("TILT=NONE\n") + 10;
   std::string commas = text.substr(0, data);
   for (size_t i = data; i < text.size(); ++i) commas += (text[i] == ' ') ? ',' : text[i];
-  auto c = parse_ies(commas, "a.ies", &e);
-  ASSERT_TRUE(c) << e.message;
+  auto c = parse_ies(commas, "a.ies");
+  ASSERT_TRUE(c) << c.message();
   EXPECT_EQ(c->candela, all->candela);
   // CRLF line ends.
   std::string crlf;
   for (char ch : text) crlf += ch == '\n' ? std::string("\r\n") : std::string(1, ch);
-  EXPECT_TRUE(parse_ies(crlf, "a.ies", &e)) << e.message;
+  const auto from_crlf = parse_ies(crlf, "a.ies");
+  EXPECT_TRUE(from_crlf) << from_crlf.message();
 }
 
 TEST(IesReaderTest, Latin1KeywordsBecomeUtf8AndAbsolutePhotometryHasNoLumens) {
   IesSpec s = small_c();
   s.keywords = {"[MANUFAC] Lumi\xE8re d'\xE9t\xE9"};  // Latin-1
-  PhotometryError e;
-  auto p = parse_ies(ies_text(s), "a.ies", &e);
-  ASSERT_TRUE(p) << e.message;
+  auto p = parse_ies(ies_text(s), "a.ies");
+  ASSERT_TRUE(p) << p.message();
   ASSERT_EQ(p->keywords.size(), 1u);
   EXPECT_EQ(p->keywords[0].second, "Lumi\xC3\xA8re d'\xC3\xA9t\xC3\xA9");
   EXPECT_FALSE(p->file_lumens());
   s.lumens = 1200;
-  EXPECT_EQ(*parse_ies(ies_text(s), "a.ies", &e)->file_lumens(), 1200.0);
+  EXPECT_EQ(*parse_ies(ies_text(s), "a.ies")->file_lumens(), 1200.0);
 }
 
 TEST(IesReaderTest, MalformedFilesNameFileLineAndWhatWasExpected) {
@@ -177,9 +171,8 @@ TEST(IesReaderTest, MalformedFilesNameFileLineAndWhatWasExpected) {
 TEST(IesWriterTest, GeneratedLampsRoundTripBitExactly) {
   for (const Photometry& g : {generate_low_beam(), generate_high_beam()}) {
     const std::string text = write_ies(g);
-    PhotometryError e;
-    auto back = parse_ies(text, "gen.ies", &e);
-    ASSERT_TRUE(back) << e.message;
+    auto back = parse_ies(text, "gen.ies");
+    ASSERT_TRUE(back) << back.message();
     EXPECT_EQ(back->candela, g.candela);
     EXPECT_EQ(back->horizontal_deg, g.horizontal_deg);
     EXPECT_EQ(back->vertical_deg, g.vertical_deg);
@@ -217,13 +210,12 @@ TEST(EulumdatTest, AnLdtAndAnIesOfTheSameLampAgree) {
   for (const auto& cs : cases) {
     IesSpec s;
     s.type = 1, s.v = range(0, 180, 5), s.h = cs.h, s.cd = cs.f;
-    PhotometryError e;
-    auto ies = parse_ies(ies_text(s), "same.ies", &e);
-    ASSERT_TRUE(ies) << e.message;
+    auto ies = parse_ies(ies_text(s), "same.ies");
+    ASSERT_TRUE(ies) << ies.message();
     ASSERT_EQ(ies->symmetry, cs.sym);
     const double flux = 2500;  // lm of the lamp set: cd/klm * 2.5
-    auto ldt = parse_eulumdat(write_eulumdat(*ies, flux), "same.ldt", &e);
-    ASSERT_TRUE(ldt) << e.message;
+    auto ldt = parse_eulumdat(write_eulumdat(*ies, flux), "same.ldt");
+    ASSERT_TRUE(ldt) << ldt.message();
     EXPECT_EQ(ldt->symmetry, cs.sym);
     EXPECT_DOUBLE_EQ(*ldt->file_lumens(), flux);
     for (int k = 0; k < 2000; ++k) {
@@ -237,14 +229,13 @@ TEST(EulumdatTest, AnLdtAndAnIesOfTheSameLampAgree) {
 TEST(EulumdatTest, DecimalCommasAndErrors) {
   IesSpec s;
   s.type = 1, s.v = range(0, 90, 10), s.h = range(0, 345, 15), s.cd = [](double, double g) { return 100.5 - g; };
-  PhotometryError e;
-  auto ies = parse_ies(ies_text(s), "x.ies", &e);
+  auto ies = parse_ies(ies_text(s), "x.ies");
   ASSERT_TRUE(ies);
   std::string ldt = write_eulumdat(*ies, 1000);
   std::string commas;
   for (char ch : ldt) commas += ch == '.' ? ',' : ch;
-  auto p = parse_eulumdat(commas, "c.ldt", &e);
-  ASSERT_TRUE(p) << e.message;
+  auto p = parse_eulumdat(commas, "c.ldt");
+  ASSERT_TRUE(p) << p.message();
   EXPECT_DOUBLE_EQ(p->intensity_at_angles(0, 0), 100.5);
   // Truncated intensities.
   const std::string m = ldt_error_of(ldt.substr(0, ldt.size() - 30));

@@ -20,9 +20,8 @@ constexpr double kDeg = kPi / 180.0;
 
 namespace {
 Photometry parse_or_die(const std::string& text) {
-  PhotometryError e;
-  auto p = parse_ies(text, "test.ies", &e);
-  EXPECT_TRUE(p) << e.message;
+  auto p = parse_ies(text, "test.ies");
+  EXPECT_TRUE(p) << p.message();
   return p ? *p : Photometry{};
 }
 

@@ -55,10 +55,9 @@ int bench_latency(int w, int h, int poses, double fps, bool png, bool json) {
     req.mutable_capture()->set_min_seq(static_cast<uint64_t>(i));
     req.mutable_capture()->set_timeout_s(30);
     req.mutable_capture()->set_format(png ? v1::IMAGE_FORMAT_PNG : v1::IMAGE_FORMAT_NONE);
-    std::string err;
-    auto r = control.call(req, std::chrono::seconds(35), &err);
+    auto r = control.call(req, std::chrono::seconds(35));
     if (!r || !r->ok() || r->capture().seq() < static_cast<uint64_t>(i)) {
-      fmt::print(stderr, "roadlux bench: capture {} failed: {}\n", i, r ? r->error() : err);
+      fmt::print(stderr, "roadlux bench: capture {} failed: {}\n", i, r ? r->error() : r.message());
       return 4;
     }
     if (i > 5) ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());  // 5 warm-up
@@ -82,10 +81,9 @@ int bench_latency(int w, int h, int poses, double fps, bool png, bool json) {
 // and one full-screen Phong shading pass. Frames are reported as multiples of both, since this
 // machine's speed varies by 2x from day to day. Also the compile time of every program.
 int bench_frame(int w, int h, int frames, bool json) {
-  std::string err;
-  auto gl = create_headless_context(w, h, &err);
+  auto gl = create_headless_context(w, h);
   if (!gl) {
-    fmt::print(stderr, "roadlux bench: {}\n", err);
+    fmt::print(stderr, "roadlux bench: {}\n", gl.message());
     return 3;
   }
   auto created = Renderer::create(w, h, scenarios::builtin_scene());
@@ -170,7 +168,7 @@ int bench_frame(int w, int h, int frames, bool json) {
   for (const auto& p : renderer.program_timings())
     programs.push_back({{"program", p.name}, {"variant", variant_names(p.variant)}, {"compile_ms", p.compile_ms}});
   if (json) {
-    fmt::print("{}\n", nlohmann::json{{"width", w}, {"height", h}, {"frames", base.ms.size()}, {"renderer", gl->description()},
+    fmt::print("{}\n", nlohmann::json{{"width", w}, {"height", h}, {"frames", base.ms.size()}, {"renderer", (*gl)->description()},
                                       {"baseline_median_ms", mb}, {"baseline_p99_ms", percentile(base.ms, 0.99)},
                                       {"baseline_passes", pass_json(base.passes)},
                                       {"baseline_variant", variant_names(day.variant)},
@@ -185,7 +183,7 @@ int bench_frame(int w, int h, int frames, bool json) {
                            .dump());
     return flat_ok ? 0 : 5;
   }
-  fmt::print("frame time, {}x{}, {} frames each, {}; pass times by {}:\n", w, h, base.ms.size(), gl->description(),
+  fmt::print("frame time, {}x{}, {} frames each, {}; pass times by {}:\n", w, h, base.ms.size(), (*gl)->description(),
              renderer.timer_method());
   fmt::print("  flat full-screen pass (one colour, RGBA32F; the fill limit): median {:.2f} ms (GPU {:.2f} ms), read back {}\n", mflat,
              ref_gpu("flat"), flat_ok ? "correct" : "WRONG");

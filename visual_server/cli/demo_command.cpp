@@ -89,11 +89,10 @@ int run_demo(const DemoOptions& o) {
     req.mutable_capture()->set_min_seq(seq);
     req.mutable_capture()->set_timeout_s(60);
     req.mutable_capture()->set_format(v1::IMAGE_FORMAT_PNG);
-    std::string err;
-    auto reply = control.call(req, std::chrono::seconds(65), &err);
+    auto reply = control.call(req, std::chrono::seconds(65));
     const double latency_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     if (!reply || !reply->ok()) {
-      fmt::print(stderr, "\nroadlux demo: capture of seq {} failed: {}\n", seq, reply ? reply->error() : err);
+      fmt::print(stderr, "\nroadlux demo: capture of seq {} failed: {}\n", seq, reply ? reply->error() : reply.message());
       return 4;
     }
     const std::string name = fmt::format("frame_{:04}.png", seq);
@@ -115,8 +114,7 @@ int run_demo(const DemoOptions& o) {
   }
   v1::ControlRequest stats_req;
   stats_req.mutable_stats();
-  std::string err;
-  auto stats = control.call(stats_req, std::chrono::seconds(10), &err);
+  auto stats = control.call(stats_req, std::chrono::seconds(10));
   nlohmann::json summary = {
       {"scene", scene.name},
       {"size", {cfg.width, cfg.height}},

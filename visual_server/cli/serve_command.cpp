@@ -55,17 +55,14 @@ void add_serve_command(CLI::App& app) {
     Server server(*cfg);
     g_server = &server;
     if (g_stop_early) server.stop();
-    std::string error;
-    const int rc = server.run(
-        [&](const Endpoints& ep) {
-          fmt::print("roadlux serve: state {} control {} ({}x{})\n", ep.state, ep.control, cfg->width, cfg->height);
-          std::fflush(stdout);
-        },
-        &error);
+    const auto ran = server.run([&](const Endpoints& ep) {
+      fmt::print("roadlux serve: state {} control {} ({}x{})\n", ep.state, ep.control, cfg->width, cfg->height);
+      std::fflush(stdout);
+    });
     g_server = nullptr;
-    if (rc != 0) {
-      fmt::print(stderr, "roadlux serve: {}\n", error);
-      throw CLI::RuntimeError(rc);
+    if (!ran) {
+      fmt::print(stderr, "roadlux serve: {}\n", ran.message());
+      throw CLI::RuntimeError(2);  // could not start: the message says why
     }
   });
 }

@@ -89,7 +89,7 @@ EGLContext make_gl45_context(EGLDisplay display, std::string* why) {
 
 }  // namespace
 
-std::unique_ptr<GlContext> create_headless_context(int width, int height, std::string* error) {
+Result<std::unique_ptr<GlContext>> create_headless_context(int width, int height) {
   const char* forced = std::getenv("ROADLUX_EGL_PLATFORM");
   const std::string force = forced ? forced : "";
   const char* client_ext = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
@@ -112,7 +112,7 @@ std::unique_ptr<GlContext> create_headless_context(int width, int height, std::s
           std::string why;
           EGLContext c = make_gl45_context(d, &why);
           if (c != EGL_NO_CONTEXT)
-            return std::make_unique<EglContext>(d, c, width, height, software ? "device, software" : "device");
+            return std::unique_ptr<GlContext>(std::make_unique<EglContext>(d, c, width, height, software ? "device, software" : "device"));
           tried.push_back("device: " + why);
         }
       }
@@ -127,19 +127,17 @@ std::unique_ptr<GlContext> create_headless_context(int width, int height, std::s
       if (d != EGL_NO_DISPLAY) {
         std::string why;
         EGLContext c = make_gl45_context(d, &why);
-        if (c != EGL_NO_CONTEXT) return std::make_unique<EglContext>(d, c, width, height, "surfaceless");
+        if (c != EGL_NO_CONTEXT) return std::unique_ptr<GlContext>(std::make_unique<EglContext>(d, c, width, height, "surfaceless"));
         tried.push_back("surfaceless: " + why);
       }
     } else {
       tried.push_back("surfaceless: EGL_MESA_platform_surfaceless not offered");
     }
   }
-  if (error) {
-    *error = "no headless OpenGL 4.5 context";
-    for (const auto& t : tried) *error += "; " + t;
-    *error += ". On a machine without a GPU install Mesa: apt-get install libegl-mesa0 libgl1-mesa-dri";
-  }
-  return nullptr;
+  std::string why = "no headless OpenGL 4.5 context";
+  for (const auto& t : tried) why += "; " + t;
+  why += ". On a machine without a GPU install Mesa: apt-get install libegl-mesa0 libgl1-mesa-dri";
+  return make_error(why);
 }
 
 }  // namespace roadlux::visual_server

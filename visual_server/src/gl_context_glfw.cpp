@@ -36,12 +36,9 @@ class GlfwContext final : public GlContext {
 
 }  // namespace
 
-std::unique_ptr<GlContext> create_window_context(int width, int height, const std::string& title, std::string* error) {
+Result<std::unique_ptr<GlContext>> create_window_context(int width, int height, const std::string& title) {
   glfwSetErrorCallback([](int, const char* msg) { g_glfw_error = msg; });
-  if (!glfwInit()) {
-    if (error) *error = "GLFW could not start (" + g_glfw_error + "); is a display set (DISPLAY, or run under Xvfb)?";
-    return nullptr;
-  }
+  if (!glfwInit()) return make_error("GLFW could not start (" + g_glfw_error + "); is a display set (DISPLAY, or run under Xvfb)?");
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 4);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 5);
   glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
@@ -49,13 +46,12 @@ std::unique_ptr<GlContext> create_window_context(int width, int height, const st
   glfwWindowHint(GLFW_RESIZABLE, GLFW_FALSE);
   GLFWwindow* w = glfwCreateWindow(width, height, title.c_str(), nullptr, nullptr);
   if (!w) {
-    if (error) *error = "no OpenGL 4.5 core window: " + g_glfw_error;
     glfwTerminate();
-    return nullptr;
+    return make_error("no OpenGL 4.5 core window: " + g_glfw_error);
   }
   glfwMakeContextCurrent(w);
   glfwSwapInterval(0);  // the server paces frames itself
-  return std::make_unique<GlfwContext>(w);
+  return std::unique_ptr<GlContext>(std::make_unique<GlfwContext>(w));
 }
 
 }  // namespace roadlux::visual_server

@@ -14,47 +14,36 @@
 namespace roadlux::visual_server {
 namespace {
 
-std::optional<std::string> encode(const char* name, const OIIO::ImageSpec& spec, const void* pixels, std::string* error) {
+Result<std::string> encode(const char* name, const OIIO::ImageSpec& spec, const void* pixels) {
   std::vector<unsigned char> buffer;
   OIIO::Filesystem::IOVecOutput vecout(buffer);
   auto out = OIIO::ImageOutput::create(name, &vecout);
-  if (!out) {
-    *error = fmt::format("OpenImageIO has no writer for {}: {}", name, OIIO::geterror());
-    return std::nullopt;
-  }
-  if (!out->supports("ioproxy")) {
-    *error = fmt::format("the OpenImageIO {} writer cannot write to memory", name);
-    return std::nullopt;
-  }
-  if (!out->open(name, spec) || !out->write_image(spec.format, pixels) || !out->close()) {
-    *error = fmt::format("encoding {} failed: {}", name, out->geterror());
-    return std::nullopt;
-  }
+  if (!out) return make_error(fmt::format("OpenImageIO has no writer for {}: {}", name, OIIO::geterror()));
+  if (!out->supports("ioproxy")) return make_error(fmt::format("the OpenImageIO {} writer cannot write to memory", name));
+  if (!out->open(name, spec) || !out->write_image(spec.format, pixels) || !out->close())
+    return make_error(fmt::format("encoding {} failed: {}", name, out->geterror()));
   return std::string(buffer.begin(), buffer.end());
 }
 
 }  // namespace
 
-std::optional<std::string> encode_png_rgba8(const std::vector<uint8_t>& rgba, int width, int height, std::string* error) {
+Result<std::string> encode_png_rgba8(const std::vector<uint8_t>& rgba, int width, int height) {
   OIIO::ImageSpec spec(width, height, 4, OIIO::TypeDesc::UINT8);
   spec.attribute("oiio:ColorSpace", "sRGB");
-  return encode("frame.png", spec, rgba.data(), error);
+  return encode("frame.png", spec, rgba.data());
 }
 
-std::optional<std::string> encode_exr_rgb(const std::vector<float>& rgb, int width, int height, std::string* error) {
+Result<std::string> encode_exr_rgb(const std::vector<float>& rgb, int width, int height) {
   OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::FLOAT);
   spec.attribute("oiio:ColorSpace", "Linear");
   spec.attribute("compression", "zip");
   spec.attribute("roadlux:units", "cd/m2 per linear Rec.709 channel");
-  return encode("frame.exr", spec, rgb.data(), error);
+  return encode("frame.exr", spec, rgb.data());
 }
 
-std::optional<LinearImage> read_image_linear(const std::string& path, std::string* error) {
+Result<LinearImage> read_image_linear(const std::string& path) {
   OIIO::ImageBuf buf(path);
-  if (!buf.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
-    *error = fmt::format("{}: cannot read image: {}", path, buf.geterror());
-    return std::nullopt;
-  }
+  if (!buf.read(0, 0, true, OIIO::TypeDesc::FLOAT)) return make_error(fmt::format("{}: cannot read image: {}", path, buf.geterror()));
   const auto& spec = buf.spec();
   const std::string cs = spec.get_string_attribute("oiio:ColorSpace", "");
   OIIO::ImageBuf lin = buf;

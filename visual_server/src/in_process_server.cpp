@@ -17,16 +17,13 @@ InProcessServer::InProcessServer(ServerConfig config) : server_(with_ephemeral_p
   auto ready_future = ready.get_future();
   thread_ = std::thread([this, &ready] {
     bool signalled = false;
-    std::string err;
-    const int rc = server_.run(
-        [&](const Endpoints& ep) {
-          endpoints_ = ep;
-          signalled = true;
-          ready.set_value(true);
-        },
-        &err);
+    const auto ran = server_.run([&](const Endpoints& ep) {
+      endpoints_ = ep;
+      signalled = true;
+      ready.set_value(true);
+    });
     if (!signalled) {
-      error_ = err.empty() ? "server stopped before binding (exit " + std::to_string(rc) + ")" : err;
+      error_ = ran ? std::string("server stopped before binding") : ran.message();
       ready.set_value(false);
     }
   });

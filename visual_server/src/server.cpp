@@ -188,13 +188,13 @@ struct Server::Impl {
 
   void handle_request(const zmq::message_t& msg) {
     const size_t limit = cfg.max_control_bytes ? cfg.max_control_bytes : pr::kMaxControlMessageBytes;
-    pr::Decoded d = pr::decode(msg.data(), msg.size(), limit);
-    if (!d) return send_error(d.error);
-    if (d.envelope->body_case() != v1::Envelope::kRequest)
+    auto d = pr::decode(msg.data(), msg.size(), limit);
+    if (!d) return send_error(d.message());
+    if (d->body_case() != v1::Envelope::kRequest)
       return send_error("the control socket takes ControlRequest envelopes only");
-    auto problems = pr::validate_envelope(*d.envelope, vctx);
+    auto problems = pr::validate_envelope(*d, vctx);
     if (!problems.empty()) return send_error(pr::format_problems(problems));
-    const v1::ControlRequest& req = d.envelope->request();
+    const v1::ControlRequest& req = d->request();
     v1::ControlReply ok;
     ok.set_ok(true);
     switch (req.request_case()) {
@@ -205,7 +205,7 @@ struct Server::Impl {
       case v1::ControlRequest::kStats:
         return send_reply(stats_reply());
       case v1::ControlRequest::kSetState:
-        inbox->set(req.set_state().state(), d.envelope->seq());
+        inbox->set(req.set_state().state(), d->seq());
         state_dirty = true;
         ok.set_message(fmt::format("state set (seq {})", inbox->seq()));
         return send_reply(ok);
@@ -275,30 +275,24 @@ struct Server::Impl {
 Server::Server(ServerConfig config) : impl_(std::make_unique<Impl>()) { impl_->cfg = std::move(config); }
 Server::~Server() = default;
 
-int Server::run(const std::function<void(const Endpoints&)>& on_ready, std::string* error) {
+Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) {
   Impl& m = *impl_;
   const ServerConfig& cfg = m.cfg;
   scenarios::SceneDescription scene = cfg.scene ? *cfg.scene : scenarios::builtin_scene();
   if (!cfg.scene_path.empty()) {
     auto loaded = scenarios::load_scene_file(cfg.scene_path);
     if (!loaded) {
-      *error = loaded.message();
-      return 2;
+      return make_error(loaded.message());
     }
     scene = *loaded;
   }
   m.scene_name = scene.name;
-  std::string err;
-  m.gl = cfg.window ? create_window_context(cfg.width, cfg.height, "roadlux", &err)
-                    : create_headless_context(cfg.width, cfg.height, &err);
-  if (!m.gl) {
-    *error = err;
-    return 3;
-  }
+  auto gl = cfg.window ? create_window_context(cfg.width, cfg.height, "roadlux") : create_headless_context(cfg.width, cfg.height);
+  if (!gl) return gl.error();
+  m.gl = std::move(*gl);
   auto renderer = Renderer::create(cfg.width, cfg.height, scene);
   if (!renderer) {
-    *error = renderer.message();
-    return 3;
+    return make_error(renderer.message());
   }
   m.renderer = std::move(*renderer);
   Endpoints ep;
@@ -316,14 +310,12 @@ int Server::run(const std::function<void(const Endpoints&)>& on_ready, std::stri
     const size_t limit = cfg.max_state_bytes ? cfg.max_state_bytes : pr::kMaxStateMessageBytes;
     m.inbox = std::make_unique<StateInbox>(*m.sub, limit, [&m](const std::string& why) { m.reject(why, true); });
   } catch (const zmq::error_t& e) {
-    *error = fmt::format("cannot bind {} / {}: {}", cfg.state_endpoint, cfg.control_endpoint, e.what());
-    return 4;
+    return make_error(fmt::format("cannot bind {} / {}: {}", cfg.state_endpoint, cfg.control_endpoint, e.what()));
   }
   if (!cfg.endpoints_file.empty()) {
     const std::string json = fmt::format("{{\"state\": \"{}\", \"control\": \"{}\"}}\n", ep.state, ep.control);
     if (auto w = support::write_file_atomically(cfg.endpoints_file, json); !w) {
-      *error = w.message();
-      return 4;
+      return make_error(w.message());
     }
   }
   if (on_ready) on_ready(ep);
@@ -343,7 +335,7 @@ int Server::run(const std::function<void(const Endpoints&)>& on_ready, std::stri
   // GL objects go with the thread whose context they live in.
   m.renderer.reset();
   m.gl.reset();
-  return 0;
+  return {};
 }
 
 void Server::Impl::step(Clock::duration period, Clock::time_point& next_frame, const std::atomic<bool>& stop) {

@@ -35,24 +35,24 @@ bool StateInbox::drain() {
     }
     if (!got) return took;
     ++received_;
-    pr::Decoded d = pr::decode(msg.data(), msg.size(), max_bytes_);
+    auto d = pr::decode(msg.data(), msg.size(), max_bytes_);
     if (!d) {
-      on_reject_(d.error);
+      on_reject_(d.message());
       continue;
     }
-    if (d.envelope->body_case() != v1::Envelope::kState) {
+    if (d->body_case() != v1::Envelope::kState) {
       on_reject_("the state stream carries FrameState envelopes only");
       continue;
     }
-    auto problems = pr::validate_envelope(*d.envelope, vctx_);
+    auto problems = pr::validate_envelope(*d, vctx_);
     if (!problems.empty()) {
-      on_reject_(fmt::format("seq {}: {}", d.envelope->seq(), pr::format_problems(problems)));
+      on_reject_(fmt::format("seq {}: {}", d->seq(), pr::format_problems(problems)));
       continue;
     }
     if (took) ++superseded_;
     took = true;
-    seq_ = d.envelope->seq();
-    state_ = std::move(*d.envelope->mutable_state());
+    seq_ = d->seq();
+    state_ = std::move(*d->mutable_state());
   }
 }
 

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "roadlux/support/atomic_file.hpp"
+#include "roadlux/support/error.hpp"
 
 #include "roadlux/btf/sampling.hpp"
 
@@ -38,23 +39,20 @@ struct BtfHeader {
   size_t index(size_t light, size_t view, int channel) const { return (light * views.size() + view) * 3 + channel; }
 };
 
-struct BtfError {
-  std::string message;  // names the file and what is wrong
-};
-
 // Streaming writer: texels in order, y then x (row-major), values_per_texel() floats each.
 class BtfWriter {
  public:
-  static std::unique_ptr<BtfWriter> create(const std::string& path, const BtfHeader& header, BtfError* error);
+  // Errors name the file and what is wrong.
+  static Result<std::unique_ptr<BtfWriter>> create(const std::string& path, const BtfHeader& header);
   ~BtfWriter();  // without finish(): the temporary file is removed, the target is untouched
   // Rejects non-finite or negative values, and values beyond half range in a half file.
-  bool write_texels(const float* values, size_t texel_count, BtfError* error);
-  bool finish(BtfError* error);  // writes the trailer, closes, renames into place
+  Result<void> write_texels(const float* values, size_t texel_count);
+  Result<void> finish();  // writes the trailer, closes, renames into place
   const BtfHeader& header() const { return header_; }
 
  private:
   BtfWriter() = default;
-  bool flush_chunk(BtfError* error);
+  Result<void> flush_chunk();
   std::string path_, tmp_;
   std::unique_ptr<support::AtomicFile> out_;  // owns tmp_ until finish() renames it
   BtfHeader header_;
@@ -68,12 +66,12 @@ class BtfWriter {
 // Streaming reader.
 class BtfReader {
  public:
-  static std::unique_ptr<BtfReader> open(const std::string& path, BtfError* error);
+  static Result<std::unique_ptr<BtfReader>> open(const std::string& path);
   ~BtfReader();
   const BtfHeader& header() const { return header_; }
   size_t chunk_count() const { return chunk_offsets_.size(); }
   // Reads chunk i into `values` (texel_count * values_per_texel floats); returns its first texel.
-  bool read_chunk(size_t i, std::vector<float>* values, size_t* first_texel, size_t* texel_count, BtfError* error);
+  Result<void> read_chunk(size_t i, std::vector<float>* values, size_t* first_texel, size_t* texel_count);
   uint64_t file_bytes() const { return file_bytes_; }
   uint64_t stored_payload_bytes() const { return payload_bytes_; }
 
@@ -94,8 +92,8 @@ struct Btf {
     return values[texel * header.values_per_texel() + header.index(light, view, channel)];
   }
 };
-std::optional<Btf> read_btf(const std::string& path, BtfError* error);
-bool write_btf(const std::string& path, const Btf& btf, BtfError* error);
+Result<Btf> read_btf(const std::string& path);
+Result<void> write_btf(const std::string& path, const Btf& btf);
 
 uint32_t crc32(const void* data, size_t size, uint32_t crc = 0);
 

@@ -26,6 +26,8 @@
 
 #include "roadlux/btf/btf_file.hpp"
 
+#include "roadlux/support/error.hpp"
+
 namespace roadlux::btf {
 
 enum class Method { kCmf, kPca, kLpca };
@@ -60,17 +62,17 @@ struct Compressed {
   const Section* section(const std::string& name) const;
 };
 
-bool compress(const std::string& in_path, const CompressOptions& options, Compressed* out, std::string* error);
+Result<Compressed> compress(const std::string& in_path, const CompressOptions& options);
 
-bool write_btfc(const std::string& path, const Compressed& c, std::string* error);
-std::optional<Compressed> read_btfc(const std::string& path, std::string* error);
+Result<void> write_btfc(const std::string& path, const Compressed& c);
+Result<Compressed> read_btfc(const std::string& path);
 uint64_t btfc_payload_bytes(const Compressed& c);  // sum of section sizes
 
 // Decoding with the shader's arithmetic. For cmf any directions work (parabolic lookups);
 // pca and lpca are defined on the sampled directions, so the nearest sample is used.
 class Decoder {
  public:
-  static std::unique_ptr<Decoder> create(const Compressed& c, std::string* error);
+  static Result<std::unique_ptr<Decoder>> create(const Compressed& c);
   virtual ~Decoder() = default;
   // RGB of texel (x, y) for sample directions (light index, view index).
   virtual void sample(size_t texel, size_t light, size_t view, float rgb[3]) const = 0;
@@ -83,6 +85,6 @@ struct ErrorReport {
   std::vector<double> rmse_by_theta_i, rmse_by_theta_o, thetas;  // per elevation ring
   double decode_ns_per_sample = 0;
 };
-bool evaluate(const std::string& btf_path, const Compressed& c, ErrorReport* report, std::string* error);
+Result<ErrorReport> evaluate(const std::string& btf_path, const Compressed& c);
 
 }  // namespace roadlux::btf

@@ -10,6 +10,8 @@
 
 #include <glm/vec2.hpp>
 
+#include "roadlux/support/error.hpp"
+
 namespace roadlux::btf {
 
 struct ImportOptions {
@@ -31,7 +33,8 @@ struct ImportResult {
 // File names "tl015 pl000 tv060 pv000.jpg" and the older "tl015_pl000_tv060_pv000.jpg" /
 // "tl015pl000tv060pv000.png"; JPEG, PNG, TIFF, BMP or EXR; sRGB-encoded formats are decoded to
 // linear. Streams in strips of texel rows: memory stays under max_strip_bytes.
-bool import_ubo2003(const ImportOptions& options, ImportResult* result, std::string* error);
+// `result` lists what was found, missing and unreadable, also when the import fails.
+Result<void> import_ubo2003(const ImportOptions& options, ImportResult* result);
 
 // Parses a UBO2003 name into (theta_l, phi_l, theta_v, phi_v) degrees.
 std::optional<std::array<int, 4>> parse_ubo_name(const std::string& file_name);
@@ -42,14 +45,13 @@ using Homography = std::array<double, 9>;
 // Normalised DLT (Hartley): both point sets moved to their centroid and scaled to mean
 // distance sqrt 2, the 2n x 9 system solved by SVD, the result denormalised. 4 or more
 // correspondences, not all collinear.
-std::optional<Homography> homography_dlt(const std::vector<glm::dvec2>& src, const std::vector<glm::dvec2>& dst,
-                                         std::string* error);
+Result<Homography> homography_dlt(const std::vector<glm::dvec2>& src, const std::vector<glm::dvec2>& dst);
 glm::dvec2 apply_homography(const Homography& h, const glm::dvec2& p);
 
 // Resamples a photograph into a width x height texture: texture point t is read from the image
 // at H^-1 t, bilinearly, in linear light. Pixel coordinates: (0, 0) is the top-left corner of
 // the top-left pixel.
-bool rectify_image(const std::string& in, const std::string& out, const std::vector<glm::dvec2>& image_points,
-                   const std::vector<glm::dvec2>& texture_points, int width, int height, std::string* error);
+Result<void> rectify_image(const std::string& in, const std::string& out, const std::vector<glm::dvec2>& image_points,
+                           const std::vector<glm::dvec2>& texture_points, int width, int height);
 
 }  // namespace roadlux::btf

@@ -11,6 +11,8 @@
 #include <glm/vec3.hpp>
 #include <nlohmann/json_fwd.hpp>
 
+#include "roadlux/support/error.hpp"
+
 namespace roadlux::btf {
 
 enum class SurfaceKind : uint8_t {
@@ -43,21 +45,18 @@ struct Mesostructure {
   float max_height() const;
 };
 
-struct MaterialError {
-  std::string message;  // "asphalt.json: stone_radius_m: expected a number in [...]"
-};
-
 // Built-in procedural materials: "lambert", "asphalt-dry", "asphalt-wet", "marking-paint",
 // "pavement-puddles". `params` overrides the defaults (keys per material, see
 // docs/formats.md); an unknown key or a value out of range is an error naming it.
-std::optional<Mesostructure> make_material(const std::string& name, const nlohmann::json& params, int resolution,
-                                           uint64_t seed, const std::string& source, MaterialError* error);
+// Errors name the file and key: "asphalt.json: stone_radius_m: expected a number in [...]".
+Result<Mesostructure> make_material(const std::string& name, const nlohmann::json& params, int resolution, uint64_t seed,
+                                    const std::string& source);
 // A material file: {"material": "asphalt-wet", ...parameters}.
-std::optional<Mesostructure> load_material_file(const std::string& path, int resolution, uint64_t seed, MaterialError* error);
+Result<Mesostructure> load_material_file(const std::string& path, int resolution, uint64_t seed);
 // A user's height map (16-bit PNG or EXR): height = value (0..1 for PNG) * height_scale_m,
 // uniform Lambertian albedo, tile_size_m the map's physical side.
-std::optional<Mesostructure> heightfield_from_image(const std::string& path, double height_scale_m, double albedo,
-                                                    double tile_size_m, MaterialError* error);
+Result<Mesostructure> heightfield_from_image(const std::string& path, double height_scale_m, double albedo,
+                                             double tile_size_m);
 
 std::vector<std::string> material_names();
 

@@ -33,10 +33,9 @@ struct SynthStats {
 };
 
 // Receives finished texels in row-major order: `count` texels of lights*views*3 floats.
-using TexelSink = std::function<bool(const float* values, size_t count, std::string* error)>;
+using TexelSink = std::function<Result<void>(const float* values, size_t count)>;
 
-bool synthesize(const Mesostructure& m, const SynthOptions& options, const TexelSink& sink, SynthStats* stats,
-                std::string* error);
+Result<SynthStats> synthesize(const Mesostructure& m, const SynthOptions& options, const TexelSink& sink);
 
 // Embree's own throughput on the same scene, for comparison: `rays` random closest-hit
 // queries from above the tile (rtcIntersect1, both cores), rays per second.

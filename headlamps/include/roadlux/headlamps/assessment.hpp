@@ -33,7 +33,7 @@ struct TestTable {
   std::vector<TestZone> zones;
 };
 
-std::optional<TestTable> load_test_table(const std::string& path, std::string* error);
+Result<TestTable> load_test_table(const std::string& path);
 
 struct PointResult {
   std::string name;

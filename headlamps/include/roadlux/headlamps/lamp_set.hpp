@@ -11,6 +11,7 @@
 #include <glm/vec3.hpp>
 
 #include "roadlux/headlamps/photometry.hpp"
+#include "roadlux/support/error.hpp"
 
 namespace roadlux::headlamps {
 
@@ -53,10 +54,7 @@ struct LampSet {
   double illuminance_lx(BeamRole role, const glm::dvec3& point, const glm::dvec3& normal) const;
 };
 
-struct LampSetError {
-  std::string message;  // "lampset.json: lamps[1].position_m: expected 3 numbers"
-};
-
-std::optional<LampSet> load_lamp_set(const std::string& path, LampSetError* error);
+// Errors name the file and the key: "lampset.json: lamps[1].position_m: expected 3 numbers".
+Result<LampSet> load_lamp_set(const std::string& path);
 
 }  // namespace roadlux::headlamps

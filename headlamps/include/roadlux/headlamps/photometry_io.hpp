@@ -8,19 +8,16 @@
 #include <string_view>
 
 #include "roadlux/headlamps/photometry.hpp"
+#include "roadlux/support/error.hpp"
 
 namespace roadlux::headlamps {
 
-struct PhotometryError {
-  std::string message;  // "lamp.ies:14: expected 37 vertical angles, found 36"
-};
-
-// `source` names the file in messages; TILT=<file> is resolved relative to `base_dir`.
-std::optional<Photometry> parse_ies(std::string_view text, const std::string& source, PhotometryError* error,
-                                    const std::string& base_dir = ".");
-std::optional<Photometry> parse_eulumdat(std::string_view text, const std::string& source, PhotometryError* error);
+// `source` names the file in messages ("lamp.ies:14: expected 37 vertical angles, found 36");
+// TILT=<file> is resolved relative to `base_dir`.
+Result<Photometry> parse_ies(std::string_view text, const std::string& source, const std::string& base_dir = ".");
+Result<Photometry> parse_eulumdat(std::string_view text, const std::string& source);
 // By extension (.ies, .ldt; any case), else by content.
-std::optional<Photometry> load_photometry(const std::string& path, PhotometryError* error);
+Result<Photometry> load_photometry(const std::string& path);
 
 // IES LM-63-2002, the photometry's own type and grid, absolute candela (lumens -1 unless the
 // photometry carries lumens), every number written so that it reads back bit-exactly.

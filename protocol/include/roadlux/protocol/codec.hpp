@@ -7,6 +7,7 @@
 #include <span>
 #include <string>
 
+#include "roadlux/support/error.hpp"
 #include "roadlux/v1/envelope.pb.h"
 
 namespace roadlux::protocol {
@@ -19,16 +20,11 @@ inline constexpr size_t kMaxStateMessageBytes = 1u << 20;     // 1 MiB: a state 
 inline constexpr size_t kMaxControlMessageBytes = 64u << 20;  // 64 MiB: photometry uploads
 inline constexpr int64_t kTransportMaxMessageBytes = 256ll << 20;
 
-struct Decoded {
-  std::optional<v1::Envelope> envelope;
-  std::string error;  // set when envelope is empty
-  explicit operator bool() const { return envelope.has_value(); }
-};
 
 // Parses one message. Rejects: more than max_bytes, bytes that are not a valid Envelope,
 // a protocol_version other than kProtocolVersion, an envelope without a body.
-Decoded decode(std::span<const std::byte> bytes, size_t max_bytes);
-Decoded decode(const void* data, size_t size, size_t max_bytes);
+Result<v1::Envelope> decode(std::span<const std::byte> bytes, size_t max_bytes);
+Result<v1::Envelope> decode(const void* data, size_t size, size_t max_bytes);
 
 std::string encode(const v1::Envelope& envelope);
 

@@ -8,6 +8,7 @@
 
 #include <zmq.hpp>
 
+#include "roadlux/support/error.hpp"
 #include "roadlux/v1/envelope.pb.h"
 
 namespace roadlux::protocol {
@@ -40,11 +41,10 @@ class StatePublisher {
 class ControlClient {
  public:
   ControlClient(zmq::context_t& ctx, std::string endpoint);
-  // Sends the request in an envelope; returns the reply, or nullopt with *error set.
-  std::optional<v1::ControlReply> call(const v1::ControlRequest& request, std::chrono::milliseconds timeout,
-                                       std::string* error);
+  // Sends the request in an envelope; returns the reply, or why there is none.
+  Result<v1::ControlReply> call(const v1::ControlRequest& request, std::chrono::milliseconds timeout);
   // Sends raw bytes and returns the raw reply (for tests of bad input).
-  std::optional<std::string> call_bytes(std::string_view bytes, std::chrono::milliseconds timeout, std::string* error);
+  Result<std::string> call_bytes(std::string_view bytes, std::chrono::milliseconds timeout);
 
  private:
   void reconnect();

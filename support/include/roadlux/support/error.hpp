@@ -32,9 +32,11 @@ class [[nodiscard]] Result {
   T* operator->() { return &std::get<0>(v_); }
   const T* operator->() const { return &std::get<0>(v_); }
   const Error& error() const { return std::get<1>(v_); }
-  const std::string& message() const { return std::get<1>(v_).message; }
+  // The error's text; empty when the result holds a value.
+  const std::string& message() const { return ok() ? kNoMessage : std::get<1>(v_).message; }
 
  private:
+  static inline const std::string kNoMessage;
   std::variant<T, Error> v_;
 };
 

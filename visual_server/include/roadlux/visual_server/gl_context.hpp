@@ -8,6 +8,8 @@
 #include <memory>
 #include <string>
 
+#include "roadlux/support/error.hpp"
+
 namespace roadlux::visual_server {
 
 class GlContext {
@@ -23,8 +25,8 @@ class GlContext {
   virtual std::string description() const = 0;
 };
 
-// Returns nullptr and sets *error with the reason (and what to install) on failure.
-std::unique_ptr<GlContext> create_headless_context(int width, int height, std::string* error);
-std::unique_ptr<GlContext> create_window_context(int width, int height, const std::string& title, std::string* error);
+// On failure the error says why, what was tried and what to install.
+Result<std::unique_ptr<GlContext>> create_headless_context(int width, int height);
+Result<std::unique_ptr<GlContext>> create_window_context(int width, int height, const std::string& title);
 
 }  // namespace roadlux::visual_server

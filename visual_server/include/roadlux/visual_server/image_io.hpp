@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "roadlux/support/error.hpp"
+
 namespace roadlux::visual_server {
 
 struct LinearImage {
@@ -13,11 +15,11 @@ struct LinearImage {
   std::vector<float> rgb;  // top row first, cd/m2
 };
 
-// Encoded file bytes, or nullopt with *error.
-std::optional<std::string> encode_png_rgba8(const std::vector<uint8_t>& rgba, int width, int height, std::string* error);
-std::optional<std::string> encode_exr_rgb(const std::vector<float>& rgb, int width, int height, std::string* error);
+// Encoded file bytes.
+Result<std::string> encode_png_rgba8(const std::vector<uint8_t>& rgba, int width, int height);
+Result<std::string> encode_exr_rgb(const std::vector<float>& rgb, int width, int height);
 
 // Reads any image OpenImageIO knows as linear float RGB (PNG/JPEG are sRGB-decoded).
-std::optional<LinearImage> read_image_linear(const std::string& path, std::string* error);
+Result<LinearImage> read_image_linear(const std::string& path);
 
 }  // namespace roadlux::visual_server

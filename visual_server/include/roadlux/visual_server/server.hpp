@@ -10,6 +10,7 @@
 #include <string>
 
 #include "roadlux/scenarios/road_scene.hpp"
+#include "roadlux/support/error.hpp"
 #include "roadlux/v1/envelope.pb.h"
 
 namespace roadlux::visual_server {
@@ -38,9 +39,9 @@ class Server {
   explicit Server(ServerConfig config);
   ~Server();
   // Creates the GL context, the renderer and the sockets, then loops until shutdown or stop().
-  // on_ready runs once the sockets are bound. Returns a process exit code; *error says why on
-  // failure.
-  int run(const std::function<void(const Endpoints&)>& on_ready, std::string* error);
+  // on_ready runs once the sockets are bound. Fails with the reason (scene, GL context,
+  // sockets) when it cannot start; stops cleanly on shutdown, stop() or a signal.
+  Result<void> run(const std::function<void(const Endpoints&)>& on_ready);
   void stop() { stop_requested_ = true; }
 
  private:
