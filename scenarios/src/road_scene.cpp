@@ -323,11 +323,22 @@ RoadMesh build_road_mesh(const SceneDescription& scene, double max_step_m, doubl
   if (sh > 0) bands.push_back({-half, -half - sh, kShoulder, false});
   if (vg > 0) bands.push_back({-half - sh, -half - sh - vg, kVerge, false});
 
-  // Sample positions: a regular step, every dash boundary, every segment boundary.
+  // Sample positions: along arcs a step that keeps the chord within kChordToleranceM of the
+  // arc (sagitta s^2 k / 8), at most max_step_m; straights need none but the tile boundaries;
+  // then every dash boundary and every segment boundary. Fewer, longer triangles on straights
+  // cost the rasteriser less and change no pixel: the road is flat.
+  constexpr double kChordToleranceM = 0.002;
   const double length = scene.road_length_m();
   std::vector<double> s_samples;
-  const int n = static_cast<int>(std::ceil(length / max_step_m));
-  for (int i = 0; i <= n; ++i) s_samples.push_back(length * i / n);
+  double seg_start = 0;
+  for (const auto& seg : scene.segments) {
+    const double k = seg.kind == RoadSegment::Kind::kArc ? std::abs(seg.curvature_per_m) : 0.0;
+    const double step = k > 0 ? std::min(max_step_m, std::sqrt(8.0 * kChordToleranceM / k)) : tile_length_m;
+    const int n = std::max(1, static_cast<int>(std::ceil(seg.length_m / step)));
+    for (int i = 0; i <= n; ++i) s_samples.push_back(seg_start + seg.length_m * i / n);
+    seg_start += seg.length_m;
+  }
+  for (double s0 = 0; s0 < length; s0 += tile_length_m) s_samples.push_back(s0);
   const double period = scene.dash_length_m + scene.dash_gap_m;
   for (double s0 = 0; s0 < length; s0 += period) {
     s_samples.push_back(s0);

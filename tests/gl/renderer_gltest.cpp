@@ -14,6 +14,7 @@
 #include "roadlux/support/atomic_file.hpp"
 #include "roadlux/visual_server/image_io.hpp"
 #include "roadlux/visual_server/renderer.hpp"
+#include "../../visual_server/src/program_cache.hpp"  // white-box: shader error messages
 
 // After the protobuf headers: OpenImageIO's byte-swap macros break protobuf's port.h.
 #include <OpenImageIO/imagebuf.h>
@@ -325,3 +326,25 @@ INSTANTIATE_TEST_SUITE_P(Frames, GoldenGLTest, ::testing::Values("day", "low-sun
                              if (c == '-') c = '_';
                            return n;
                          });
+
+// A shader that does not compile names the files and the variant; a file that is not embedded
+// is named. (White-box: the program cache is internal to visual_server.)
+TEST(RendererGLTest, ShaderErrorsNameTheFileAndTheVariant) {
+  ROADLUX_REQUIRE_GL(ctx, 16, 16);
+  roadlux::visual_server::ProgramCache cache;
+  // surface.frag without phong.glsl: phong_luminance is undefined.
+  auto broken = cache.get({{"surface.vert"}, {"surface.frag"}}, Variant{kSkyAmbient | kFog});
+  ASSERT_FALSE(broken);
+  EXPECT_NE(broken.message().find("surface.frag"), std::string::npos) << broken.message();
+  EXPECT_NE(broken.message().find("SKY_AMBIENT|FOG"), std::string::npos) << broken.message();
+  auto missing = cache.get({{"fullscreen.vert"}, {"no-such.frag"}}, Variant{});
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.message().find("no-such.frag"), std::string::npos) << missing.message();
+  // A good program compiles once per variant and is then served from the cache.
+  auto good = cache.get({{"fullscreen.vert"}, {"flat.frag"}}, Variant{});
+  ASSERT_TRUE(good) << good.message();
+  auto again = cache.get({{"fullscreen.vert"}, {"flat.frag"}}, Variant{});
+  ASSERT_TRUE(again);
+  EXPECT_EQ(*good, *again);
+  EXPECT_EQ(cache.compiled().size(), 1u);
+}

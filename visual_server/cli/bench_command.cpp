@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <string_view>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -107,8 +108,11 @@ int bench_frame(int w, int h, int frames, bool json) {
     std::vector<double> ms;
     std::vector<PassTiming> passes;
   };
+  // Frame times with the default timer (no glFinish between passes), then the same number of
+  // frames with every pass bracketed by glFinish for the per-pass breakdown (on llvmpipe the
+  // timer queries miss the rasterisation; on a GPU both series use the queries' figures).
   auto run_frames = [&](const FrameInputs& in, Series& s) -> bool {
-    renderer.reset_timings();
+    renderer.set_serialized_pass_timing(false);
     for (int i = 0; i < 3; ++i)
       if (!renderer.render(in, true)) return false;  // warm-up
     for (int i = 0; i < frames; ++i) {
@@ -116,10 +120,18 @@ int bench_frame(int w, int h, int frames, bool json) {
       if (!t) return false;
       s.ms.push_back(t->cpu_ms);
     }
+    const bool queries_cover_gpu = std::string_view(renderer.timer_method()).find("queries") != std::string_view::npos;
+    if (!queries_cover_gpu) {
+      renderer.set_serialized_pass_timing(true);
+      for (int i = 0; i < frames; ++i)
+        if (!renderer.render(in, true)) return false;
+    }
     s.passes = renderer.pass_timings();
+    renderer.set_serialized_pass_timing(false);
     return true;
   };
   auto run_reference = [&](Renderer::Reference r, std::vector<double>& ms) -> bool {
+    renderer.set_serialized_pass_timing(true);  // one pass: the bracket costs nothing extra
     for (int i = 0; i < 3; ++i)
       if (!renderer.render_reference(r, true)) return false;
     for (int i = 0; i < frames; ++i) {

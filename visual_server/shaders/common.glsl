@@ -10,9 +10,3 @@ vec3 sky_luminance(vec3 dir) {
   float mu = max(dir.z, 0.0);
   return sky_E.rgb * (1.0 + 2.0 * exp(-8.0 * mu)) / (kPi * N);
 }
-
-// Unit view direction (ENU, from the eye) through a point of normalised device coordinates.
-vec3 view_direction(vec2 ndc) {
-  vec4 p = eyedir_from_clip * vec4(ndc, 1.0, 1.0);  // a point on the near plane
-  return normalize(p.xyz / p.w);
-}

@@ -3,6 +3,7 @@
 // and written once. d comes from the depth buffer; where it is empty, from the fog layer for
 // the sky and from the ground plane under the eye.
 in vec2 v_ndc;
+in vec3 v_ray;
 layout(location = 0) out vec4 out_fog;
 
 layout(binding = 0) uniform sampler2D u_depth;  // reversed-Z: 0 = infinitely far
@@ -14,7 +15,7 @@ void main() {
     vec4 p = eyedir_from_clip * vec4(v_ndc, depth, 1.0);
     d = length(p.xyz / p.w);
   } else {
-    vec3 dir = view_direction(v_ndc);
+    vec3 dir = normalize(v_ray);
     d = dir.z >= 0.0 ? fog.y / max(dir.z, 1e-3) : eye.x / max(-dir.z, 1e-9);
   }
   float T = exp(-fog.x * d);

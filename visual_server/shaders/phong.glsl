@@ -1,10 +1,8 @@
 // The Phong material: the baseline shading the BTF work is measured against, Lambert plus
 // normalised Blinn-Phong under the sun and the sky:
 // L = rho/pi * (E_sun cos(theta_i) + E_sky (1 + n_z)/2) + k_s (s + 8)/(8 pi) (n.h)^s E_sun cos(theta_i)
-// n: unit normal, v: unit vector towards the eye.
-vec3 phong_luminance(int material, vec3 n, vec3 v) {
-  vec4 m0 = phong_materials[2 * material];
-  float shininess = phong_materials[2 * material + 1].x;
+// m0: albedo rgb + specular reflectance k_s; shininess s; n: unit normal; v: unit vector to the eye.
+vec3 phong_shade(vec4 m0, float shininess, vec3 n, vec3 v) {
   float cos_i = max(dot(n, sun_dir.xyz), 0.0);
   vec3 L = m0.rgb / kPi * sun_E.rgb * cos_i;
 #ifdef ROADLUX_SKY_AMBIENT
@@ -15,4 +13,9 @@ vec3 phong_luminance(int material, vec3 n, vec3 v) {
     L += sun_E.rgb * cos_i * m0.a * (shininess + 8.0) / (8.0 * kPi) * pow(max(dot(n, h), 0.0), shininess);
   }
   return L;
+}
+
+// The same for a material slot of the Phong block.
+vec3 phong_luminance(int material, vec3 n, vec3 v) {
+  return phong_shade(phong_materials[2 * material], phong_materials[2 * material + 1].x, n, v);
 }

@@ -3,10 +3,11 @@
 // shaded once. The ground is the infinite plane under the eye, shaded with the Phong ground
 // material; the fog pass finds its distance analytically.
 in vec2 v_ndc;
+in vec3 v_ray;
 layout(location = 0) out vec4 out_luminance;  // cd/m2
 
 void main() {
-  vec3 dir = view_direction(v_ndc);
+  vec3 dir = normalize(v_ray);
   vec3 L;
   if (dir.z >= 0.0) {
     L = sky_luminance(dir);

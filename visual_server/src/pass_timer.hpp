@@ -28,6 +28,7 @@ class PassTimer {
   enum class Mode { kQueries, kFinish };
   PassTimer(std::vector<std::string> pass_names, Mode mode);
   Mode mode() const { return mode_; }
+  void set_mode(Mode m) { mode_ = m; }
   void reset();  // forget the history (a benchmark starting a new series)
   void begin_frame();
   void begin(size_t pass);  // passes are sequential: one query open at a time

@@ -229,6 +229,12 @@ std::vector<PassTiming> timings(const PassTimer& t) {
 
 std::vector<PassTiming> Renderer::pass_timings() const { return timings(impl_->timer); }
 void Renderer::reset_timings() { impl_->timer.reset(); }
+void Renderer::set_serialized_pass_timing(bool serialized) {
+  const PassTimer::Mode m = serialized ? PassTimer::Mode::kFinish : timer_mode();
+  impl_->timer.set_mode(m);
+  impl_->reference_timer.set_mode(m);
+  impl_->timer.reset();
+}
 const char* Renderer::timer_method() const {
   return impl_->timer.mode() == PassTimer::Mode::kQueries ? "GL_TIME_ELAPSED queries" : "glFinish around each pass (llvmpipe)";
 }

@@ -98,8 +98,9 @@ struct RoadMesh {
 };
 
 // Tessellates the road: cross-section bands (verge, shoulder, edge lines, lanes, lane lines),
-// sampled at most every `max_step_m` along the centreline and at every dash boundary, in tiles
-// of about `tile_length_m` along the road.
-RoadMesh build_road_mesh(const SceneDescription& scene, double max_step_m = 1.0, double tile_length_m = 50.0);
+// sampled along arcs at most every `max_step_m` (closer where the chord would leave the arc
+// by more than 2 mm), at every dash, segment and tile boundary, in tiles of about
+// `tile_length_m` along the road.
+RoadMesh build_road_mesh(const SceneDescription& scene, double max_step_m = 4.0, double tile_length_m = 50.0);
 
 }  // namespace roadlux::scenarios

@@ -67,6 +67,9 @@ class Renderer {
   // How pass times are taken: timer queries on a GPU; glFinish around each pass on llvmpipe,
   // whose queries do not cover its deferred rasterisation.
   const char* timer_method() const;
+  // Benchmarks: with serialized = true every pass is bracketed by glFinish (exact per-pass CPU
+  // time on llvmpipe, at the cost of the overlap between passes); false restores the default.
+  void set_serialized_pass_timing(bool serialized);
   std::vector<ProgramTiming> program_timings() const;
   // The benchmark references, timed like passes: a flat colour and one full-screen Phong pass.
   enum class Reference { kFlat, kFullscreenShading };
