@@ -28,7 +28,7 @@ roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_ser
   shaders/surface.frag
   shaders/fullscreen.vert
   shaders/sky.frag
-  shaders/fog.frag
+  shaders/fog.glsl
   shaders/tonemap.frag
   shaders/flat.frag
   shaders/fullscreen_shading.frag)

@@ -287,17 +287,17 @@ TEST(RendererGLTest, SameViewAMillionMetresAwayGivesTheSameImage) {
   }
 }
 
-// The pipeline leaves out what the frame does not need: no fog pass without fog; and every
-// variant the scene can reach was compiled at scene load, so a state that turns fog on never
-// waits for a compile.
-TEST(RendererGLTest, FogPassRunsOnlyWithFogAndItsProgramIsCompiledAhead) {
+// The pipeline leaves out what the frame does not need: no fog code without fog (the FOG
+// variant); and every variant the scene can reach was compiled at scene load, so a state that
+// turns fog on never waits for a compile.
+TEST(RendererGLTest, FogVariantOnlyWithFogAndCompiledAhead) {
   ROADLUX_REQUIRE_GL(ctx, 64, 48);
   auto made = Renderer::create(64, 48, builtin_scene());
   ASSERT_TRUE(made) << made.message();
   Renderer& r = **made;
   const size_t compiled_at_load = r.program_timings().size();
   bool fog_program = false;
-  for (const auto& p : r.program_timings()) fog_program |= p.name.find("fog.frag") != std::string::npos && p.variant.has(kFog);
+  for (const auto& p : r.program_timings()) fog_program |= p.name.find("surface.frag") != std::string::npos && p.variant.has(kFog);
   EXPECT_TRUE(fog_program);
   Lighting clear;
   clear.daylight = clear_sky_daylight({200 * kDeg, 40 * kDeg});
@@ -309,12 +309,11 @@ TEST(RendererGLTest, FogPassRunsOnlyWithFogAndItsProgramIsCompiledAhead) {
   };
   EXPECT_TRUE(has_pass("road"));
   EXPECT_TRUE(has_pass("sky"));
-  EXPECT_FALSE(has_pass("fog"));
+  EXPECT_FALSE(r.last_variant().has(kFog));
   Lighting fog = clear;
   fog.fog_visibility_m = 200.0;
   r.render(driver(0.0), fog);
   EXPECT_TRUE(r.last_variant().has(kFog));
-  EXPECT_TRUE(has_pass("fog"));
   EXPECT_EQ(r.program_timings().size(), compiled_at_load) << "a program was compiled mid-run";
   for (const auto& p : r.pass_timings()) EXPECT_GE(p.gpu_ms, 0.0) << p.name;
 }

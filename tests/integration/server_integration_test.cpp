@@ -329,7 +329,7 @@ TEST(ServerIntegrationTest, StatsReportPassesVariantAndPrograms) {
   ASSERT_EQ(cap.exit_code, 0) << cap.output;
   const auto j = server.stats();
   ASSERT_TRUE(j.contains("passes")) << j.dump();
-  for (const char* pass : {"road", "sky", "fog", "tonemap"}) {
+  for (const char* pass : {"road", "sky", "tonemap"}) {
     ASSERT_TRUE(j["passes"].contains(pass)) << pass << " missing: " << j.dump();
     EXPECT_GE(j["passes"][pass]["gpu_ms"].get<double>(), 0.0);
   }

@@ -98,7 +98,7 @@ int bench_frame(int w, int h, int frames, bool json) {
   view.world_from_vehicle[3] = glm::dvec4(50.0, -1.75, 0.0, 1.0);
   Lighting clear;
   clear.daylight = clear_sky_daylight({3.0, 0.6});
-  // With visibility given as very large, the fog pass runs but changes almost nothing: the
+  // With visibility given as very large, the fog code runs but changes almost nothing: the
   // difference to `clear` is what leaving fog out saves.
   Lighting fog_far = clear;
   fog_far.fog_visibility_m = 1e6;
@@ -201,13 +201,13 @@ int bench_frame(int w, int h, int frames, bool json) {
              ref_gpu("flat"), flat_ok ? "correct" : "WRONG");
   fmt::print("  one full-screen Lambert + Blinn-Phong pass: median {:.2f} ms (GPU {:.2f} ms) = {:.2f} x flat\n", mshade,
              ref_gpu("fullscreen_shading"), mshade / mflat);
-  fmt::print("  day baseline (road, sky and ground; no fog pass): median {:.2f} ms, p99 {:.2f} ms ({:.1f} fps)\n", mb,
+  fmt::print("  day baseline (road, sky and ground; no fog code): median {:.2f} ms, p99 {:.2f} ms ({:.1f} fps)\n", mb,
              percentile(base.ms, 0.99), 1000.0 / mb);
   fmt::print("    = {:.2f} x flat, {:.2f} x one shading pass; {} road tiles in view\n", mb / mflat, mb / mshade,
              renderer.tiles_drawn());
   for (const auto& p : base.passes) fmt::print("    pass {:<8} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
   fmt::print("    sum of passes {:.2f} ms\n", gpu_sum(base.passes));
-  fmt::print("  same frame with the fog pass (V = 1000 km): median {:.2f} ms, ratio {:.3f}\n", mf, mf / mb);
+  fmt::print("  same frame with the fog code compiled in (V = 1000 km): median {:.2f} ms, ratio {:.3f}\n", mf, mf / mb);
   for (const auto& p : with_fog.passes) fmt::print("    pass {:<8} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
   fmt::print("  programs compiled (ahead, at scene load):\n");
   for (const auto& p : renderer.program_timings())

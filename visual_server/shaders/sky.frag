@@ -1,7 +1,7 @@
 // The sky and the ground plane beyond the road, drawn only where the road left the depth
 // buffer empty (depth test GEQUAL against the cleared 0 = infinitely far): each pixel is
 // shaded once. The ground is the infinite plane under the eye, shaded with the Phong ground
-// material; the fog pass finds its distance analytically.
+// material, at its analytic distance for the fog; sky rays cross a fog layer of depth fog.y.
 in vec2 v_ndc;
 in vec3 v_ray;
 layout(location = 0) out vec4 out_luminance;  // cd/m2
@@ -9,6 +9,7 @@ layout(location = 0) out vec4 out_luminance;  // cd/m2
 void main() {
   vec3 dir = normalize(v_ray);
   vec3 L;
+  float d;
   if (dir.z >= 0.0) {
     L = sky_luminance(dir);
     float c = dot(dir, sun_dir.xyz);
@@ -20,8 +21,10 @@ void main() {
     // A faint aureole so that the sun reads as bright when the disc is under a pixel. Beyond
     // 0.5 rad it is below exp(-10) of its peak, under 1e-4 of the sky: not evaluated there.
     if (c > sun_disc.z) L += sun_E.rgb * 0.02 * exp(-acos(min(c, 1.0)) / 0.05);
+    d = fog.y / max(dir.z, 1e-3);
   } else {
     L = phong_luminance(ROADLUX_GROUND_MATERIAL, vec3(0.0, 0.0, 1.0), -dir);
+    d = eye.x / max(-dir.z, 1e-9);
   }
-  out_luminance = vec4(L, 1.0);
+  out_luminance = vec4(apply_fog(L, d), 1.0);
 }

@@ -6,6 +6,7 @@ flat in float v_shininess;
 layout(location = 0) out vec4 out_luminance;  // cd/m2 per linear Rec.709 channel
 
 void main() {
-  vec3 v = -v_eye_position / max(length(v_eye_position), 1e-6);
-  out_luminance = vec4(phong_shade(v_phong0, v_shininess, normalize(v_normal), v), 1.0);
+  float d = length(v_eye_position);
+  vec3 v = -v_eye_position / max(d, 1e-6);
+  out_luminance = vec4(apply_fog(phong_shade(v_phong0, v_shininess, normalize(v_normal), v), d), 1.0);
 }

@@ -37,8 +37,8 @@ constexpr double kSunAngularRadiusRad = 0.004653;
 constexpr double kAureoleReachRad = 0.5;
 
 // Pass indices for the timers, in pipeline order.
-enum PassId : size_t { kRoadPass, kSkyPass, kFogPass, kTonemapPass, kPassCount };
-const std::vector<std::string> kPassNames = {"road", "sky", "fog", "tonemap"};
+enum PassId : size_t { kRoadPass, kSkyPass, kTonemapPass, kPassCount };
+const std::vector<std::string> kPassNames = {"road", "sky", "tonemap"};
 enum RefId : size_t { kFlatRef, kShadingRef };
 const std::vector<std::string> kReferenceNames = {"flat", "fullscreen_shading"};
 
@@ -68,7 +68,6 @@ struct Renderer::Impl {
   PhongMaterial phong;
   RoadPass road;
   SkyPass sky;
-  FogPass fog;
   TonemapPass tonemap;
   ReferencePasses reference;
   PassTimer timer{kPassNames, timer_mode()};
@@ -105,10 +104,8 @@ struct Renderer::Impl {
 
   Result<void> compile_ahead(const SceneDescription& s) {
     for (Variant v : reachable(s)) {
-      for (const ShaderSpec& spec : {phong.shaders(), ShaderSpec{{"fullscreen.vert"}, {"phong.glsl", "sky.frag"}}})
+      for (const ShaderSpec& spec : {phong.shaders(), ShaderSpec{{"fullscreen.vert"}, {"phong.glsl", "fog.glsl", "sky.frag"}}})
         if (auto p = programs.get(spec, v); !p) return p.error();
-      if (v.has(kFog))
-        if (auto p = programs.get({{"fullscreen.vert"}, {"fog.frag"}}, v); !p) return p.error();
     }
     if (auto p = programs.get({{"fullscreen.vert"}, {"tonemap.frag"}}, Variant{}); !p) return p.error();
     return {};
@@ -177,12 +174,6 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   r = m.sky.draw(ctx, m.hdr);
   m.timer.end();
   if (!r) return r.error();
-  if (v.has(kFog)) {
-    m.timer.begin(kFogPass);
-    r = m.fog.draw(ctx, m.hdr);
-    m.timer.end();
-    if (!r) return r.error();
-  }
   if (finish) {
     glFinish();
     m.timer.collect();

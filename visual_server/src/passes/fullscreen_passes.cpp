@@ -1,4 +1,4 @@
-// The full-screen passes: sky, fog, tone map, and the benchmark references. Each draws one
+// The full-screen passes: sky (with the ground), tone map, and the benchmark references. Each draws one
 // triangle that covers the target (fullscreen.vert).
 
 #include "passes.hpp"
@@ -25,21 +25,9 @@ Result<void> SkyPass::draw(const PassContext& ctx, HdrTarget& target) {
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_GEQUAL);
   glDepthMask(GL_FALSE);
-  auto r = fullscreen(ctx, {"phong.glsl", "sky.frag"}, ctx.variant);
+  auto r = fullscreen(ctx, {"phong.glsl", "fog.glsl", "sky.frag"}, ctx.variant);
   glDepthMask(GL_TRUE);
   glDisable(GL_DEPTH_TEST);
-  return r;
-}
-
-Result<void> FogPass::draw(const PassContext& ctx, HdrTarget& target) {
-  // The depth texture is sampled, so it must not be attached: the colour-only framebuffer.
-  glBindFramebuffer(GL_FRAMEBUFFER, target.color_fbo.id());
-  glDisable(GL_DEPTH_TEST);
-  glBindTextureUnit(0, target.depth.id());
-  glEnable(GL_BLEND);
-  glBlendFuncSeparate(GL_ONE, GL_SRC_ALPHA, GL_ZERO, GL_ONE);  // L T + L_fog (1 - T); alpha kept
-  auto r = fullscreen(ctx, {"fog.frag"}, ctx.variant);
-  glDisable(GL_BLEND);
   return r;
 }
 

@@ -13,10 +13,7 @@ Result<HdrTarget> HdrTarget::create(int width, int height) {
   t.fbo = gl::make_framebuffer();
   glNamedFramebufferTexture(t.fbo.id(), GL_COLOR_ATTACHMENT0, t.color.id(), 0);
   glNamedFramebufferTexture(t.fbo.id(), GL_DEPTH_ATTACHMENT, t.depth.id(), 0);
-  t.color_fbo = gl::make_framebuffer();
-  glNamedFramebufferTexture(t.color_fbo.id(), GL_COLOR_ATTACHMENT0, t.color.id(), 0);
-  if (glCheckNamedFramebufferStatus(t.fbo.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE ||
-      glCheckNamedFramebufferStatus(t.color_fbo.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+  if (glCheckNamedFramebufferStatus(t.fbo.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
     return make_error(fmt::format("HDR framebuffer {}x{} (RGBA32F + depth 32F) is incomplete", width, height));
   return t;
 }

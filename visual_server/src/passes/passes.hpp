@@ -1,9 +1,10 @@
 #pragma once
 // The render passes, one class each, in pipeline order: road (with its Material), sky (sky and
-// the ground plane where the road left the depth buffer empty), fog, tone map. Each reads the
+// the ground plane where the road left the depth buffer empty), tone map. Each reads the
 // textures of the one before and writes its own; none decides what runs: the Renderer picks
-// the passes from the frame's variant. Lights (headlamps) and glare join this list with the
-// night-lighting work, between road and tone map.
+// the passes and the variant. Fog is not a pass of its own: it is folded into road and sky
+// under the FOG variant (fog.glsl says why, with the measurement). Lights (headlamps) and
+// glare join this list with the night-lighting work, between sky and tone map.
 
 #include <string>
 #include <vector>
@@ -22,7 +23,6 @@ struct HdrTarget {
   int width = 0, height = 0;
   gl::Texture color, depth;
   gl::Framebuffer fbo;
-  gl::Framebuffer color_fbo;  // colour only: for passes that sample the depth texture
   static Result<HdrTarget> create(int width, int height);
 };
 
@@ -87,12 +87,6 @@ class RoadPass {
 class SkyPass {
  public:
   // Where the depth buffer is still empty: sky, sun disc, and the ground plane.
-  Result<void> draw(const PassContext& ctx, HdrTarget& target);
-};
-
-class FogPass {
- public:
-  // Koschmieder extinction and airlight over the whole target (blended in place).
   Result<void> draw(const PassContext& ctx, HdrTarget& target);
 };
 

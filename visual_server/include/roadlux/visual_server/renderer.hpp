@@ -1,5 +1,5 @@
 #pragma once
-// The renderer: runs the passes (road, sky and ground, fog, tone map) for a FrameInputs into an
+// The renderer: runs the passes (road, sky and ground, tone map; fog inside the first two) for a FrameInputs into an
 // HDR float target in cd/m2 per linear Rec.709 channel; tone mapping only for display and PNG.
 // Needs a current GL 4.5 context.
 
@@ -22,7 +22,7 @@ struct FrameTiming {
 };
 
 struct PassTiming {
-  std::string name;   // "road", "sky", "fog", "tonemap"
+  std::string name;   // "road", "sky", "tonemap"
   double gpu_ms = 0;  // median over the last frames that ran the pass (timer queries)
   size_t frames = 0;
 };

@@ -12,7 +12,7 @@ namespace roadlux::visual_server {
 
 enum VariantBit : uint32_t {
   kSkyAmbient = 1u << 0,        // diffuse sky light on surfaces
-  kFog = 1u << 1,               // Koschmieder extinction and airlight (the fog pass)
+  kFog = 1u << 1,               // Koschmieder extinction and airlight (fog.glsl, in road and sky)
   kHeadlamps = 1u << 2,         // projected headlamp beams
   kHeadlampAirlight = 1u << 3,  // headlamp light scattered in fog (needs kFog and kHeadlamps)
   kBtf = 1u << 4,               // BTF road material instead of the Phong baseline
