@@ -28,6 +28,9 @@ roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_ser
   shaders/surface.frag
   shaders/fullscreen.vert
   shaders/sky.frag
+  shaders/ground.frag
+  shaders/clip_above_horizon.glsl
+  shaders/clip_below_horizon.glsl
   shaders/fog.glsl
   shaders/tonemap.frag
   shaders/flat.frag

@@ -1,6 +1,9 @@
 // One triangle that covers the screen; v_ndc in [-1, 1]. v_ray: the eye-relative point on the
 // near plane under the pixel (ENU, m), an affine function of v_ndc, so interpolating it from
 // the corners is exact and the fragment only normalises it.
+// With ROADLUX_CLIP_SIDE defined (+1 above the horizon, -1 below), the triangle is clipped at
+// the horizon (where the ray's z changes sign, also affine in v_ndc): the sky and the ground
+// each shade only their own pixels, with no branch between them.
 out vec2 v_ndc;
 out vec3 v_ray;
 void main() {
@@ -8,5 +11,8 @@ void main() {
   v_ndc = p;
   vec4 q = eyedir_from_clip * vec4(p, 1.0, 1.0);
   v_ray = q.xyz / q.w;
+#ifdef ROADLUX_CLIP_SIDE
+  gl_ClipDistance[0] = ROADLUX_CLIP_SIDE * v_ray.z;
+#endif
   gl_Position = vec4(p, 0.0, 1.0);
 }

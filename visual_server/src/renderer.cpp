@@ -104,7 +104,7 @@ struct Renderer::Impl {
 
   Result<void> compile_ahead(const SceneDescription& s) {
     for (Variant v : reachable(s)) {
-      for (const ShaderSpec& spec : {phong.shaders(), ShaderSpec{{"fullscreen.vert"}, {"phong.glsl", "fog.glsl", "sky.frag"}}})
+      for (const ShaderSpec& spec : {phong.shaders(), SkyPass::kSkyShaders, SkyPass::kGroundShaders})
         if (auto p = programs.get(spec, v); !p) return p.error();
     }
     if (auto p = programs.get({{"fullscreen.vert"}, {"tonemap.frag"}}, Variant{}); !p) return p.error();

@@ -7,8 +7,9 @@ namespace roadlux::visual_server {
 
 namespace {
 
-Result<void> fullscreen(const PassContext& ctx, const std::vector<std::string>& frag, Variant v) {
-  auto prog = ctx.programs.get({{"fullscreen.vert"}, frag}, v);
+Result<void> fullscreen(const PassContext& ctx, const std::vector<std::string>& frag, Variant v,
+                        const std::vector<std::string>& vert = {"fullscreen.vert"}) {
+  auto prog = ctx.programs.get({vert, frag}, v);
   if (!prog) return prog.error();
   glUseProgram(*prog);
   glBindVertexArray(ctx.empty_vao);
@@ -18,6 +19,9 @@ Result<void> fullscreen(const PassContext& ctx, const std::vector<std::string>& 
 
 }  // namespace
 
+const ShaderSpec SkyPass::kSkyShaders{{"clip_above_horizon.glsl", "fullscreen.vert"}, {"fog.glsl", "sky.frag"}};
+const ShaderSpec SkyPass::kGroundShaders{{"clip_below_horizon.glsl", "fullscreen.vert"}, {"phong.glsl", "fog.glsl", "ground.frag"}};
+
 Result<void> SkyPass::draw(const PassContext& ctx, HdrTarget& target) {
   glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
   // The triangle lies at depth 0; GEQUAL passes only where nothing nearer was drawn, so the
@@ -25,7 +29,12 @@ Result<void> SkyPass::draw(const PassContext& ctx, HdrTarget& target) {
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_GEQUAL);
   glDepthMask(GL_FALSE);
-  auto r = fullscreen(ctx, {"phong.glsl", "fog.glsl", "sky.frag"}, ctx.variant);
+  // Sky above the horizon, ground below: one triangle clipped at the horizon each way, so
+  // neither shader carries the other's work (llvmpipe runs both sides of a branch).
+  glEnable(GL_CLIP_DISTANCE0);
+  auto r = fullscreen(ctx, kSkyShaders.fragment, ctx.variant, kSkyShaders.vertex);
+  if (r) r = fullscreen(ctx, kGroundShaders.fragment, ctx.variant, kGroundShaders.vertex);
+  glDisable(GL_CLIP_DISTANCE0);
   glDepthMask(GL_TRUE);
   glDisable(GL_DEPTH_TEST);
   return r;

@@ -86,8 +86,10 @@ class RoadPass {
 
 class SkyPass {
  public:
-  // Where the depth buffer is still empty: sky, sun disc, and the ground plane.
+  // Where the depth buffer is still empty: sky and sun disc above the horizon, the ground
+  // plane below it.
   Result<void> draw(const PassContext& ctx, HdrTarget& target);
+  static const ShaderSpec kSkyShaders, kGroundShaders;
 };
 
 class TonemapPass {

@@ -1,0 +1,1 @@
+#define ROADLUX_CLIP_SIDE -1.0
