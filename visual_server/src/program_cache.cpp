@@ -79,10 +79,4 @@ Result<GLuint> ProgramCache::get(const ShaderSpec& spec, Variant variant) {
   return id;
 }
 
-void ProgramCache::clear() {
-  programs_.clear();
-  shaders_.clear();
-  compiled_.clear();
-}
-
 }  // namespace roadlux::visual_server

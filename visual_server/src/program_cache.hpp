@@ -31,7 +31,6 @@ class ProgramCache {
   // variant and the file that failed, with the driver's log.
   Result<GLuint> get(const ShaderSpec& spec, Variant variant);
   const std::vector<CompiledProgram>& compiled() const { return compiled_; }
-  void clear();
 
  private:
   Result<GLuint> shader(GLenum stage, const std::vector<std::string>& files, Variant variant);
