@@ -248,42 +248,43 @@ TEST_P(GoldenGLTest, MatchesReference) {
 
 // Precision: the same view with the whole scene and the eye moved 1e6 m east and north (the
 // validator accepts 1.2e6 m). Tiles carry double origins and eye_from_tile is formed in double,
-// so the GPU sees the same small numbers: the images agree to float rounding. With float world
-// positions the marking edges would move by up to 0.06 m (float spacing at 1e6 m), a whole
-// pixel at 20 m ahead here. Bound: every pixel within 1e-4 relative of its luminance, or two
-// pixels of a marking edge that rounds the other way (at most 0.5 % of the pixels).
+// so the GPU sees the same small numbers and the images agree to float rounding. The views
+// look down at the near lane markings (pitch 0.25 rad) from an eye at a fractional position,
+// where float world coordinates (spacing 0.0625 m at 1e6 m) would shift the camera by up to
+// 3 cm and move marking edges. Bound: a pixel counts as different beyond 1e-4 relative
+// luminance; at most 2 of the 76 800 may differ (an edge pixel whose centre lies within float
+// rounding of the edge). Measured: 0 in every view; with eye_from_tile formed from the float
+// origin and eye instead, 6, 51 and 39 pixels differ, so the test fails as it should.
 TEST(RendererGLTest, SameViewAMillionMetresAwayGivesTheSameImage) {
-  ROADLUX_REQUIRE_GL(ctx, 160, 120);
+  constexpr int W = 320, H = 240;
+  ROADLUX_REQUIRE_GL(ctx, W, H);
   const SceneDescription near = builtin_scene();
   SceneDescription far = near;
   far.road_start_enu += glm::dvec3(1e6, 1e6, 0.0);
-  auto a_made = Renderer::create(160, 120, near);
+  auto a_made = Renderer::create(W, H, near);
   ASSERT_TRUE(a_made) << a_made.message();
-  auto b_made = Renderer::create(160, 120, far);
+  auto b_made = Renderer::create(W, H, far);
   ASSERT_TRUE(b_made) << b_made.message();
   Lighting light;
   light.daylight = clear_sky_daylight({200 * kDeg, 40 * kDeg});
   for (double s_m : {30.0, 395.0, 650.0}) {
     const auto c = centerline_at(near, s_m);
+    const glm::dvec3 fraction(0.0313, -0.0291, 0.0);  // far from a multiple of 0.0625 m
     View va, vb;
     roadlux::v1::Pose pose;
-    pr::set_pose(c.position_enu + glm::dvec3(0, 0, 0), {c.heading_rad + 0.02, 0.03, 0.0}, &pose);
+    pr::set_pose(c.position_enu + fraction, {c.heading_rad + 0.02, 0.25, 0.0}, &pose);
     va.world_from_vehicle = pr::matrix_from_pose(pose);
-    pr::set_pose(c.position_enu + glm::dvec3(1e6, 1e6, 0), {c.heading_rad + 0.02, 0.03, 0.0}, &pose);
+    pr::set_pose(c.position_enu + fraction + glm::dvec3(1e6, 1e6, 0), {c.heading_rad + 0.02, 0.25, 0.0}, &pose);
     vb.world_from_vehicle = pr::matrix_from_pose(pose);
     (*a_made)->render(va, light);
     (*b_made)->render(vb, light);
     const auto ia = (*a_made)->read_linear_rgb(), ib = (*b_made)->read_linear_rgb();
     size_t off = 0;
-    double worst_interior = 0;
     for (size_t i = 0; i < ia.size(); i += 3) {
       const double la = luminance({ia[i], ia[i + 1], ia[i + 2]}), lb = luminance({ib[i], ib[i + 1], ib[i + 2]});
-      const double e = std::abs(la - lb) / std::max(la, 1e-6);
-      if (e > 1e-4) ++off;
-      else worst_interior = std::max(worst_interior, e);
+      if (std::abs(la - lb) > 1e-4 * std::max(la, 1e-6)) ++off;
     }
-    EXPECT_LE(double(off) / (ia.size() / 3), 0.005) << "s = " << s_m << ": " << off << " pixels differ";
-    EXPECT_LE(worst_interior, 1e-4);
+    EXPECT_LE(off, 2u) << "s = " << s_m << ": " << off << " pixels differ";
   }
 }
 
