@@ -74,9 +74,25 @@ struct Renderer::Impl {
   PassTimer reference_timer{kReferenceNames, timer_mode()};
   Variant variant;
   double exposure = 1.0;
-  FrameInputs last_inputs;
 
   PassContext context(Variant v) { return {programs, empty_vao.id(), v}; }
+
+  // One pass between its timer's begin and end.
+  template <class Draw>
+  static Result<void> timed(PassTimer& timer, size_t pass, Draw&& draw) {
+    timer.begin(pass);
+    Result<void> r = draw();
+    timer.end();
+    return r;
+  }
+  // With finish: wait for the GPU and collect the timers; the frame's CPU time since t0.
+  static FrameTiming finished(PassTimer& timer, bool finish, Clock::time_point t0) {
+    if (finish) {
+      glFinish();
+      timer.collect();
+    }
+    return FrameTiming{std::chrono::duration<double, std::milli>(Clock::now() - t0).count()};
+  }
 
   void upload_frame(const FrameInputs& in) {
     std140::FrameBlock u{};
@@ -135,6 +151,10 @@ Result<std::unique_ptr<Renderer>> Renderer::create(int width, int height, const 
   m.frame_ubo = gl::make_buffer(sizeof(std140::FrameBlock), nullptr, GL_DYNAMIC_STORAGE_BIT);
   m.empty_vao = gl::make_vertex_array();
   if (auto s = r->set_scene(scene); !s) return s.error();
+  // A valid Frame block before the first frame (the benchmark references may come first).
+  Lighting noon;
+  noon.daylight = clear_sky_daylight({std::numbers::pi, std::numbers::pi / 4});
+  m.upload_frame(frame_inputs(View{}, noon, m.scene, width, height));
   return r;
 }
 
@@ -157,7 +177,6 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   const Variant v = filter_variant(Variant{in.variant.bits & implemented_bits().bits});
   m.variant = v;
   m.exposure = in.exposure;
-  m.last_inputs = in;
   m.upload_frame(in);
   const PassContext ctx = m.context(v);
   glViewport(0, 0, m.width, m.height);
@@ -165,20 +184,10 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   glDisable(GL_CULL_FACE);
   m.timer.begin_frame();
 
-  m.timer.begin(kRoadPass);
-  auto r = m.road.draw(ctx, in, m.phong, m.hdr);
-  m.timer.end();
-  if (!r) return r.error();
-  m.timer.begin(kSkyPass);
+  if (auto r = Impl::timed(m.timer, kRoadPass, [&] { return m.road.draw(ctx, in, m.phong, m.hdr); }); !r) return r.error();
   m.phong.bind();  // the ground is a Phong surface
-  r = m.sky.draw(ctx, m.hdr);
-  m.timer.end();
-  if (!r) return r.error();
-  if (finish) {
-    glFinish();
-    m.timer.collect();
-  }
-  return FrameTiming{std::chrono::duration<double, std::milli>(Clock::now() - t0).count()};
+  if (auto r = Impl::timed(m.timer, kSkyPass, [&] { return m.sky.draw(ctx, m.hdr); }); !r) return r.error();
+  return Impl::finished(m.timer, finish, t0);
 }
 
 FrameTiming Renderer::render(const View& view, const Lighting& lighting, bool finish) {
@@ -193,21 +202,16 @@ FrameTiming Renderer::render(const View& view, const Lighting& lighting, bool fi
 Result<FrameTiming> Renderer::render_reference(Reference which, bool finish) {
   Impl& m = *impl_;
   const auto t0 = Clock::now();
-  m.upload_frame(m.last_inputs);
+  // The Frame block still holds the last frame (or the one create() uploaded): same view.
   m.phong.bind();
   glViewport(0, 0, m.width, m.height);
   m.reference_timer.begin_frame();
-  const size_t id = which == Reference::kFlat ? kFlatRef : kShadingRef;
-  m.reference_timer.begin(id);
   const PassContext ctx = m.context(m.variant);
-  auto r = which == Reference::kFlat ? m.reference.flat(ctx, m.hdr) : m.reference.fullscreen_shading(ctx, m.hdr);
-  m.reference_timer.end();
+  auto r = which == Reference::kFlat
+               ? Impl::timed(m.reference_timer, kFlatRef, [&] { return m.reference.flat(ctx, m.hdr); })
+               : Impl::timed(m.reference_timer, kShadingRef, [&] { return m.reference.fullscreen_shading(ctx, m.hdr); });
   if (!r) return r.error();
-  if (finish) {
-    glFinish();
-    m.reference_timer.collect();
-  }
-  return FrameTiming{std::chrono::duration<double, std::milli>(Clock::now() - t0).count()};
+  return Impl::finished(m.reference_timer, finish, t0);
 }
 
 namespace {
