@@ -221,6 +221,12 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     const char* names[kMaterialCount] = {"ground", "verge", "shoulder", "asphalt", "marking"};
     for (int m = 0; m < kMaterialCount; ++m) s.materials[m] = read_material(mats.object(names[m]), s.materials[m]);
 
+    const double vertices = estimated_road_vertices(s);
+    if (vertices > static_cast<double>(kMaxRoadVertices))
+      road.fail("", fmt::format("the road needs about {:.3g} vertices (length {:.0f} m, dashes every {} m, {} lanes), "
+                                "more than the {} this renderer takes; use fewer or longer segments or longer dashes",
+                                vertices, s.road_length_m(), s.dash_length_m + s.dash_gap_m, s.lane_count, kMaxRoadVertices));
+
     Reader light = top.object("lighting");
     light.only({"sky_ambient"});
     s.sky_ambient = light.boolean("sky_ambient", s.sky_ambient);
@@ -278,6 +284,25 @@ CenterlinePoint centerline_at(const SceneDescription& scene, double s_m) {
   return {p, h};
 }
 
+namespace {
+// Along arcs a step that keeps the chord within kChordToleranceM of the arc (sagitta s^2 k / 8),
+// at most max_step_m; straights need none but the tile boundaries.
+constexpr double kChordToleranceM = 0.002;
+double sample_step(const RoadSegment& seg, double max_step_m, double tile_length_m) {
+  const double k = seg.kind == RoadSegment::Kind::kArc ? std::abs(seg.curvature_per_m) : 0.0;
+  return k > 0 ? std::min(max_step_m, std::sqrt(8.0 * kChordToleranceM / k)) : tile_length_m;
+}
+}  // namespace
+
+double estimated_road_vertices(const SceneDescription& scene, double max_step_m, double tile_length_m) {
+  double samples = 2;
+  for (const auto& seg : scene.segments) samples += seg.length_m / sample_step(seg, max_step_m, tile_length_m) + 2;
+  const double length = scene.road_length_m();
+  samples += 2 * length / (scene.dash_length_m + scene.dash_gap_m) + 2 + length / tile_length_m + 1;
+  const double bands = 7 + 2 * scene.lane_count;  // verges, shoulders, edge lines, lanes, lane lines
+  return samples * bands * 6;
+}
+
 RoadMesh build_road_mesh(const SceneDescription& scene, double max_step_m, double tile_length_m) {
   struct Band {
     double left, right;  // lateral offsets, m, positive = left of the direction of travel
@@ -323,17 +348,14 @@ RoadMesh build_road_mesh(const SceneDescription& scene, double max_step_m, doubl
   if (sh > 0) bands.push_back({-half, -half - sh, kShoulder, false});
   if (vg > 0) bands.push_back({-half - sh, -half - sh - vg, kVerge, false});
 
-  // Sample positions: along arcs a step that keeps the chord within kChordToleranceM of the
-  // arc (sagitta s^2 k / 8), at most max_step_m; straights need none but the tile boundaries;
-  // then every dash boundary and every segment boundary. Fewer, longer triangles on straights
-  // cost the rasteriser less and change no pixel: the road is flat.
-  constexpr double kChordToleranceM = 0.002;
+  // Sample positions: sample_step() along each segment, then every dash, segment and tile
+  // boundary. Fewer, longer triangles on straights cost the rasteriser less and change no
+  // pixel: the road is flat.
   const double length = scene.road_length_m();
   std::vector<double> s_samples;
   double seg_start = 0;
   for (const auto& seg : scene.segments) {
-    const double k = seg.kind == RoadSegment::Kind::kArc ? std::abs(seg.curvature_per_m) : 0.0;
-    const double step = k > 0 ? std::min(max_step_m, std::sqrt(8.0 * kChordToleranceM / k)) : tile_length_m;
+    const double step = sample_step(seg, max_step_m, tile_length_m);
     const int n = std::max(1, static_cast<int>(std::ceil(seg.length_m / step)));
     for (int i = 0; i <= n; ++i) s_samples.push_back(seg_start + seg.length_m * i / n);
     seg_start += seg.length_m;

@@ -152,3 +152,20 @@ TEST(SceneTest, TilesHaveSmallCoordinatesFarFromTheOrigin) {
   EXPECT_LT(largest, 80.0);  // a 50 m tile plus the half width of the road and verges
   EXPECT_LT(worst, 1e-5);    // float spacing at 64 m is 7.6e-6 m
 }
+
+// A valid but huge road (long segments, 0.2 m dash period) is refused before any mesh is built,
+// naming the key and the count; the estimate bounds the real mesh from above.
+TEST(SceneTest, AHugeRoadIsRefusedBeforeItIsBuilt) {
+  std::string segs;
+  for (int i = 0; i < 50; ++i) segs += std::string(i ? "," : "") + R"({"type": "straight", "length_m": 100000})";
+  const std::string e = error_of(R"({"geo_reference": {"lat_deg": 48, "lon_deg": 2}, "road": {"segments": [)" + segs +
+                                 R"(], "markings": {"dash_m": 0.1, "gap_m": 0.1}}})");
+  EXPECT_NE(e.find("scene.json: road: the road needs about"), std::string::npos) << e;
+  EXPECT_NE(e.find("vertices"), std::string::npos) << e;
+  for (const SceneDescription& s : {builtin_scene()}) {
+    const double est = estimated_road_vertices(s);
+    const double got = static_cast<double>(build_road_mesh(s).vertex_count());
+    EXPECT_GE(est, got);
+    EXPECT_LE(est, 3.0 * got);  // and not so loose that it refuses reasonable roads
+  }
+}

@@ -97,6 +97,13 @@ struct RoadMesh {
   size_t vertex_count() const;
 };
 
+// Bound on the mesh a scene may ask for: 8 million vertices, 224 MB (the built-in 1.2 km road
+// needs about 12 000). parse_scene refuses a scene whose estimate is larger, before anything
+// is built: a long road with millimetre dashes must not exhaust memory on load-scene.
+inline constexpr size_t kMaxRoadVertices = 8'000'000;
+// An upper bound on build_road_mesh's vertex count, from the sample and band counts alone.
+double estimated_road_vertices(const SceneDescription& scene, double max_step_m = 4.0, double tile_length_m = 50.0);
+
 // Tessellates the road: cross-section bands (verge, shoulder, edge lines, lanes, lane lines),
 // sampled along arcs at most every `max_step_m` (closer where the chord would leave the arc
 // by more than 2 mm), at every dash, segment and tile boundary, in tiles of about
