@@ -5,6 +5,7 @@ add_library(roadlux_headlamps
   src/photometry_io.cpp
   src/generate.cpp
   src/lamp_set.cpp
+  src/lamp_table.cpp
   src/assessment.cpp)
 add_library(roadlux::headlamps ALIAS roadlux_headlamps)
 target_include_directories(roadlux_headlamps PUBLIC include)

@@ -19,6 +19,7 @@ add_executable(roadlux_unit_tests
   unit/route_drive_test.cpp
   unit/photometry_test.cpp
   unit/photometry_io_test.cpp
+  unit/lamp_table_test.cpp
   unit/lamp_assessment_test.cpp
   unit/btf_file_test.cpp
   unit/btf_synth_test.cpp

@@ -10,6 +10,7 @@
 #include "roadlux/headlamps/assessment.hpp"
 #include "roadlux/headlamps/cli.hpp"
 #include "roadlux/headlamps/generate.hpp"
+#include "roadlux/headlamps/lamp_table.hpp"
 #include "roadlux/headlamps/photometry_io.hpp"
 #include "roadlux/headlamps/point_source.hpp"
 #include "roadlux/support/atomic_file.hpp"
@@ -60,6 +61,7 @@ void add_lamp_command(CLI::App& app) {
       bool json = false;
       std::vector<int> texture;
       std::vector<double> half{30.0, 15.0};
+      bool renderer_table = false;
     };
     auto o = std::make_shared<O>();
     auto* c = lamp->add_subcommand("info", "Format, grid, flux (integrated and the file's), maximum, beam spread");
@@ -68,6 +70,8 @@ void add_lamp_command(CLI::App& app) {
     c->add_option("--texture", o->texture, "Also sample an intensity texture of WxH nodes and report its error")
         ->delimiter('x')->expected(2);
     c->add_option("--texture-half", o->half, "Half range H,V of the texture, degrees (Type A angles)")->delimiter(',')->expected(2);
+    c->add_flag("--renderer-table", o->renderer_table,
+                "Also report the error of the renderer's intensity table (fine core + periphery, see lamp_table.hpp)");
     c->callback([o] {
       const Photometry p = load_or_throw(o->file);
       const PhotometrySummary s = summarize(p);
@@ -102,6 +106,20 @@ void add_lamp_command(CLI::App& app) {
                         {"bytes", t.cd.size() * sizeof(float)}, {"max_abs_error_cd", e.max_abs_cd}, {"rms_error_cd", e.rms_cd},
                         {"max_relative_error_where_above_1pct", e.max_relative_above_1pct}, {"samples", e.samples}};
       }
+      if (o->renderer_table) {
+        const LampTable t = sample_lamp_table(p);
+        const LampTableError e = lamp_table_error(p, t, 20000);
+        auto region = [](const TextureError& r, const AngularGrid& g) {
+          return nlohmann::json{{"h_range_deg", {g.h0_deg, g.h1_deg()}}, {"v_range_deg", {g.v0_deg, g.v1_deg()}},
+                                {"step_deg", {g.step_h_deg, g.step_v_deg}}, {"nodes", {g.nh, g.nv}},
+                                {"max_abs_error_cd", r.max_abs_cd}, {"rms_error_cd", r.rms_cd},
+                                {"max_relative_error_where_above_1pct", r.max_relative_above_1pct}, {"samples", r.samples}};
+        };
+        j["renderer_table"] = {{"core", region(e.core, kLampTableCore)},
+                               {"periphery", region(e.periphery, kLampTablePeriphery)},
+                               {"bytes", (t.core.size() + t.periphery.size()) * sizeof(float)},
+                               {"flux_behind_lamp_lm", e.flux_outside_lm}};
+      }
       if (o->json) {
         fmt::print("{}\n", j.dump(2));
         return;
@@ -119,6 +137,19 @@ void add_lamp_command(CLI::App& app) {
         fmt::print("  texture {}x{} over +-{} x +-{} deg: max error {:.2f} cd, rms {:.3f} cd, max relative {:.4f} where I > 1 % max\n",
                    o->texture[0], o->texture[1], o->half[0], o->half[1], j["texture"]["max_abs_error_cd"].get<double>(),
                    j["texture"]["rms_error_cd"].get<double>(), j["texture"]["max_relative_error_where_above_1pct"].get<double>());
+      if (j.contains("renderer_table")) {
+        const auto& rt = j["renderer_table"];
+        for (const char* name : {"core", "periphery"}) {
+          const auto& r = rt[name];
+          fmt::print("  renderer table {} (H {}..{}, V {}..{} deg by {} x {}): max error {:.2f} cd, rms {:.3f} cd, max relative {:.4f} where I > 1 % max\n",
+                     name, r["h_range_deg"][0].get<double>(), r["h_range_deg"][1].get<double>(), r["v_range_deg"][0].get<double>(),
+                     r["v_range_deg"][1].get<double>(), r["step_deg"][0].get<double>(), r["step_deg"][1].get<double>(),
+                     r["max_abs_error_cd"].get<double>(), r["rms_error_cd"].get<double>(),
+                     r["max_relative_error_where_above_1pct"].get<double>());
+        }
+        fmt::print("  renderer table: {:.1f} MB float; flux behind the lamp (not rendered) {:.2f} lm\n",
+                   rt["bytes"].get<double>() / 1e6, rt["flux_behind_lamp_lm"].get<double>());
+      }
     });
   }
 
