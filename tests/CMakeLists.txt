@@ -33,8 +33,9 @@ target_link_libraries(roadlux_unit_tests PRIVATE roadlux::support roadlux::proto
   roadlux::headlamps roadlux::scenarios fmt::fmt PkgConfig::OIIO Eigen3::Eigen TBB::tbb GTest::gtest_main roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS unit TIMEOUT 60)
 
-add_executable(roadlux_gl_tests gl/renderer_gltest.cpp)
-target_compile_definitions(roadlux_gl_tests PRIVATE ROADLUX_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+add_executable(roadlux_gl_tests gl/renderer_gltest.cpp gl/headlamps_gltest.cpp)
+target_compile_definitions(roadlux_gl_tests PRIVATE ROADLUX_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
+  ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps")
 target_link_libraries(roadlux_gl_tests PRIVATE roadlux::visual_server roadlux::scenarios roadlux::support PkgConfig::OIIO GTest::gtest_main
   roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_gl_tests TEST_PREFIX "gl." PROPERTIES LABELS gl TIMEOUT 120)

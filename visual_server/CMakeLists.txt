@@ -7,12 +7,14 @@ add_library(roadlux_visual_server
   src/sun.cpp
   src/variant.cpp
   src/frame_inputs.cpp
+  src/vehicle_lamps.cpp
   src/uniform_blocks.cpp
   src/program_cache.cpp
   src/pass_timer.cpp
   src/passes/hdr_target.cpp
   src/passes/phong_material.cpp
   src/passes/road_pass.cpp
+  src/passes/lamp_lights.cpp
   src/passes/fullscreen_passes.cpp
   src/renderer.cpp
   src/image_io.cpp
@@ -23,6 +25,7 @@ add_library(roadlux_visual_server
 add_library(roadlux::visual_server ALIAS roadlux_visual_server)
 roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_server FILES
   shaders/common.glsl
+  shaders/lamps.glsl
   shaders/phong.glsl
   shaders/surface.vert
   shaders/surface.frag
@@ -41,7 +44,7 @@ target_compile_definitions(roadlux_visual_server PRIVATE ROADLUX_VERSION="${PROJ
 set_source_files_properties(src/uniform_blocks.cpp src/renderer.cpp src/passes/phong_material.cpp src/passes/road_pass.cpp
   PROPERTIES OBJECT_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/uniform_blocks.def)
 target_link_libraries(roadlux_visual_server
-  PUBLIC roadlux::protocol roadlux::scenarios roadlux::support glm::glm
+  PUBLIC roadlux::protocol roadlux::scenarios roadlux::headlamps roadlux::support glm::glm
   PRIVATE roadlux::warnings roadlux::sanitizers PkgConfig::EPOXY PkgConfig::EGL glfw
           PkgConfig::OIIO fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
 

@@ -46,11 +46,12 @@ double LampSet::intensity_towards(const MountedLamp& lamp, const glm::dvec3& poi
   return lamp.photometry->intensity(d_lamp) * lamp.dimming;
 }
 
+double surface_illuminance_from(const LampSet& set, const MountedLamp& lamp, const glm::dvec3& point, const glm::dvec3& normal) {
+  return surface_illuminance_lx(set.intensity_towards(lamp, point), lamp.position_m, point, normal);
+}
+
 double LampSet::illuminance_lx(BeamRole role, const glm::dvec3& point, const glm::dvec3& normal) const {
-  double e = 0;
-  for (const auto& lamp : lamps)
-    if (lamp.role == role) e += surface_illuminance_lx(intensity_towards(lamp, point), lamp.position_m, point, normal);
-  return e;
+  return illuminance_lx_if([role](const MountedLamp& l) { return l.role == role; }, point, normal);
 }
 
 Result<LampSet> load_lamp_set(const std::string& path) {
@@ -99,8 +100,8 @@ Result<LampSet> load_lamp_set(const std::string& path) {
       if (!o.is_object()) throw fail(key, "expected an object");
       for (const auto& [k, v] : o.items())
         if (k != "id" && k != "name" && k != "beam" && k != "file" && k != "position_m" && k != "yaw_deg" &&
-            k != "pitch_deg" && k != "dimming")
-          throw fail(key + "." + k, "unknown key (expected id, name, beam, file, position_m, yaw_deg, pitch_deg, dimming)");
+            k != "pitch_deg" && k != "dimming" && k != "unit")
+          throw fail(key + "." + k, "unknown key (expected id, name, beam, file, position_m, yaw_deg, pitch_deg, dimming, unit)");
       MountedLamp lamp;
       lamp.id = static_cast<int>(number(o, "id", key + ".id", static_cast<double>(i), 0, 1000));
       lamp.name = o.value("name", fmt::format("lamp {}", lamp.id));
@@ -120,6 +121,9 @@ Result<LampSet> load_lamp_set(const std::string& path) {
       lamp.yaw_deg = number(o, "yaw_deg", key + ".yaw_deg", 0.0, -90.0, 90.0);
       lamp.pitch_deg = number(o, "pitch_deg", key + ".pitch_deg", 0.0, -30.0, 30.0);
       lamp.dimming = number(o, "dimming", key + ".dimming", 1.0, 0.0, 1.0);
+      const double unit = number(o, "unit", key + ".unit", lamp.position_m.y >= 0 ? 0.0 : 1.0, 0.0, 63.0);
+      if (unit != std::floor(unit)) throw fail(key + ".unit", fmt::format("expected a whole number, got {}", unit));
+      lamp.unit = static_cast<int>(unit);
       const std::string full = (dir / lamp.file).string();
       auto& cached = cache[full];
       if (!cached) {

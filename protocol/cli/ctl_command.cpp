@@ -30,6 +30,7 @@ struct CtlOptions {
   std::string path;
   uint32_t lamp_id = 0;
   std::vector<double> mount;  // x,y,z m, yaw,pitch deg
+  std::string beam = "low";
 };
 
 std::string reply_json(const v1::ControlReply& reply) {
@@ -176,18 +177,26 @@ void add_ctl_command(CLI::App& app) {
 
   auto* up = cmd->add_subcommand("upload-photometry", "Send an IES or EULUMDAT file for a lamp");
   up->add_option("file", o->path, "Photometry (.ies or .ldt)")->required()->check(CLI::ExistingFile);
-  up->add_option("--lamp", o->lamp_id, "Lamp id")->capture_default_str();
-  up->add_option("--mount", o->mount, "Mounting X,Y,Z (m),YAW,PITCH (deg) in the vehicle frame")
-      ->delimiter(',')->expected(5)->required();
+  up->footer(
+      "The photometry replaces that of the unit's lamps of the beam (the lamp set's units: by default 0 = left, 1 = right);\n"
+      "with --mount it also moves them, and adds a lamp to a unit that has none of that beam.\n"
+      "Example: roadlux ctl --control tcp://127.0.0.1:5556 upload-photometry --lamp 0 --beam low my-lamp.ies");
+  up->add_option("--lamp", o->lamp_id, "Headlamp unit id (as FrameState.headlamps[].id)")->capture_default_str();
+  up->add_option("--beam", o->beam, "Which of the unit's beams: low or high")
+      ->check(CLI::IsMember({"low", "high"}))->capture_default_str();
+  up->add_option("--mount", o->mount, "Mounting X,Y,Z (m),YAW,PITCH (deg) in the vehicle frame; absent: the lamps stay where they are")
+      ->delimiter(',')->expected(5);
   up->callback([o] {
     v1::ControlRequest req;
     auto* u = req.mutable_upload_photometry();
     u->set_lamp_id(o->lamp_id);
+    u->set_beam(o->beam == "high" ? v1::BEAM_HIGH : v1::BEAM_LOW);
     const std::string ext = std::filesystem::path(o->path).extension().string();
     u->set_format(ext == ".ldt" || ext == ".LDT" ? v1::PHOTOMETRY_FORMAT_EULUMDAT : v1::PHOTOMETRY_FORMAT_IES);
     u->set_data(slurp(o->path));
-    set_pose({o->mount[0], o->mount[1], o->mount[2]}, {deg_to_rad(o->mount[3]), deg_to_rad(o->mount[4]), 0.0},
-             u->mutable_vehicle_from_lamp());
+    if (o->mount.size() == 5)
+      set_pose({o->mount[0], o->mount[1], o->mount[2]}, {deg_to_rad(o->mount[3]), deg_to_rad(o->mount[4]), 0.0},
+               u->mutable_vehicle_from_lamp());
     if (int rc = call(*o, req, 0, print_reply)) throw CLI::RuntimeError(rc);
   });
 }

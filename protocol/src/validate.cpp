@@ -148,6 +148,7 @@ std::vector<Problem> validate_state(const v1::FrameState& s, const ValidationCon
     if (repeated) c.fail("id", fmt::format("lamp id {} appears twice", lamp.id()));
     if (!v1::Beam_IsValid(lamp.beam())) c.fail("beam", fmt::format("unknown value {}", static_cast<int>(lamp.beam())));
     c.range("dimming", lamp.dimming(), 0.0, 1.0, "");
+    if (lamp.has_levelling_deg()) c.range("levelling_deg", lamp.levelling_deg(), -10.0, 10.0, "deg");
   }
 
   std::vector<uint32_t> vehicle_ids;
@@ -196,7 +197,9 @@ std::vector<Problem> validate_request(const v1::ControlRequest& r, const Validat
         c.fail("upload_photometry.format", "must be IES or EULUMDAT");
       if (up.data().empty()) c.fail("upload_photometry.data", "is empty");
       if (up.data().size() > (16u << 20)) c.fail("upload_photometry.data", "exceeds 16 MiB");
-      c.pose("upload_photometry.vehicle_from_lamp", up.vehicle_from_lamp(), ctx, true);
+      if (up.has_vehicle_from_lamp()) c.pose("upload_photometry.vehicle_from_lamp", up.vehicle_from_lamp(), ctx, true);
+      if (!v1::Beam_IsValid(up.beam()))
+        c.fail("upload_photometry.beam", fmt::format("unknown value {}", static_cast<int>(up.beam())));
       break;
     }
     default:

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <sstream>
@@ -146,7 +147,7 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     }
     if (!j.is_object()) throw ParseFailure{fmt::format("{}: expected a JSON object at the top level", source)};
     Reader top(j, source, "");
-    top.only({"name", "geo_reference", "road", "materials", "lighting", "eye_point_m", "camera"});
+    top.only({"name", "geo_reference", "road", "materials", "lighting", "eye_point_m", "camera", "lamps"});
     SceneDescription s = defaults();
     s.source = source;
     s.name = top.string("name", s.name);
@@ -236,6 +237,23 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     Reader cam = top.object("camera");
     cam.only({"vertical_fov_deg"});
     s.vertical_fov_rad = cam.number("vertical_fov_deg", 45.0, 5.0, 150.0) * kDeg;
+
+    Reader lamps = top.object("lamps");
+    lamps.only({"ego", "traffic"});
+    // Beside or below the scene file only: a scene loaded inside the server's asset root
+    // cannot name a file outside it.
+    const std::filesystem::path dir = std::filesystem::path(source).parent_path();
+    auto lamp_set = [&](const char* key) -> std::string {
+      const std::string rel = lamps.string(key, "");
+      if (rel.empty()) return "";
+      const std::filesystem::path p(rel);
+      if (p.is_absolute()) lamps.fail(key, fmt::format("\"{}\": give a path relative to the scene file", rel));
+      for (const auto& part : p)
+        if (part == "..") lamps.fail(key, fmt::format("\"{}\": must not leave the scene file's folder", rel));
+      return (dir / p).string();
+    };
+    s.ego_lamp_set = lamp_set("ego");
+    s.traffic_lamp_set = lamp_set("traffic");
     return s;
   } catch (const ParseFailure& e) {
     return make_error(e.message);

@@ -18,6 +18,15 @@ namespace v1 = roadlux::v1;
 namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
+const VehicleLamps& lamps() {
+  static const VehicleLamps kLamps = [] {
+    auto l = VehicleLamps::load(ROADLUX_LAMPS_DIR "/lampset-a.json", ROADLUX_LAMPS_DIR "/lampset-a.json");
+    EXPECT_TRUE(l) << l.message();
+    return l ? *l : VehicleLamps{};
+  }();
+  return kLamps;
+}
+
 v1::FrameState state_at(glm::dvec3 p, double yaw_deg) {
   v1::FrameState s;
   pr::set_pose(p, {yaw_deg * kDeg, 0.0, 0.0}, s.mutable_ego_pose());
@@ -31,7 +40,7 @@ TEST(FrameInputsTest, CameraIsTheEyePointOfThePoseAndLooksForward) {
   s.mutable_eye_point()->set_x(1.5);
   s.mutable_eye_point()->set_y(0.4);
   s.mutable_eye_point()->set_z(1.2);
-  const FrameInputs in = frame_inputs_from_state(s, scene, 640, 480);
+  const FrameInputs in = frame_inputs_from_state(s, scene, lamps(), 640, 480);
   // Yaw 90 deg: vehicle x is north, y is west.
   EXPECT_NEAR(in.camera.eye_world.x, 100.0 - 0.4, 1e-9);
   EXPECT_NEAR(in.camera.eye_world.y, -1.75 + 1.5, 1e-9);
@@ -48,12 +57,12 @@ TEST(FrameInputsTest, CameraIsTheEyePointOfThePoseAndLooksForward) {
 TEST(FrameInputsTest, FogFollowsKoschmiederAndSwitchesTheVariant) {
   const SceneDescription scene = roadlux::scenarios::builtin_scene();
   v1::FrameState s = state_at({0, 0, 0}, 0);
-  FrameInputs clear = frame_inputs_from_state(s, scene, 64, 48);
+  FrameInputs clear = frame_inputs_from_state(s, scene, lamps(), 64, 48);
   EXPECT_FALSE(clear.fog.enabled);
   EXPECT_FALSE(clear.variant.has(kFog));
   EXPECT_TRUE(clear.variant.has(kSkyAmbient));
   s.mutable_weather()->set_fog_visibility_m(150.0);
-  const FrameInputs fog = frame_inputs_from_state(s, scene, 64, 48);
+  const FrameInputs fog = frame_inputs_from_state(s, scene, lamps(), 64, 48);
   EXPECT_TRUE(fog.variant.has(kFog));
   // At the visibility the transmittance is the 5 % contrast threshold.
   EXPECT_NEAR(std::exp(-fog.fog.beta_per_m * 150.0), 0.05, 1e-12);
@@ -77,14 +86,23 @@ TEST(FrameInputsTest, LampsTrafficAndWetnessComeFromTheState) {
   t->set_lamps_on(true);
   s.mutable_weather()->set_road_surface(v1::ROAD_SURFACE_WET);
   s.mutable_weather()->set_water_film_depth_m(0.0005);
-  const FrameInputs in = frame_inputs_from_state(s, scene, 64, 48);
-  ASSERT_EQ(in.lamps.size(), 1u);  // the lamp that is off is left out
-  EXPECT_TRUE(in.lamps[0].high_beam);
+  const FrameInputs in = frame_inputs_from_state(s, scene, lamps(), 64, 48);
+  // Unit 0 on high beam: lampset-a's "left high" (id 2) alone; unit 1 is off. Then the two
+  // low beams of the traffic vehicle.
+  ASSERT_EQ(in.lamps.size(), 3u);
+  EXPECT_TRUE(in.lamps[0].ego);
+  EXPECT_EQ(in.lamps[0].lamp_id, 2);
   EXPECT_DOUBLE_EQ(in.lamps[0].intensity_scale, 0.5);
+  EXPECT_NEAR(glm::length(in.lamps[0].position_world - glm::dvec3(3.7, 0.55, 0.68)), 0.0, 1e-12);
+  EXPECT_NE(in.lamps[0].layer, in.lamps[1].layer);  // high beam and low beam photometries
+  EXPECT_FALSE(in.lamps[1].ego);
+  EXPECT_EQ(in.lamps[1].vehicle_id, 7u);
+  // The oncoming vehicle's lamps point west: its lamp x axis is world -x.
+  EXPECT_NEAR(in.lamps[1].world_from_lamp[0].x, -1.0, 1e-12);
   ASSERT_EQ(in.glare_sources.size(), 2u);
   // Facing west, the lamps are 3.7 m west of the reference point, 0.65 m either side.
-  EXPECT_NEAR(in.glare_sources[0].position_world.x, 80.0 - kTrafficLampForwardM, 1e-9);
-  EXPECT_NEAR(std::abs(in.glare_sources[0].position_world.y - in.glare_sources[1].position_world.y), 2 * kTrafficLampSideM, 1e-9);
+  EXPECT_NEAR(in.glare_sources[0].position_world.x, 80.0 - 3.7, 1e-9);
+  EXPECT_NEAR(std::abs(in.glare_sources[0].position_world.y - in.glare_sources[1].position_world.y), 2 * 0.65, 1e-9);
   EXPECT_NEAR(in.glare_sources[0].axis_world.x, -1.0, 1e-12);
   EXPECT_TRUE(in.wetness.wet);
   EXPECT_DOUBLE_EQ(in.wetness.water_film_m, 0.0005);
@@ -93,7 +111,31 @@ TEST(FrameInputsTest, LampsTrafficAndWetnessComeFromTheState) {
   EXPECT_FALSE(in.variant.has(kHeadlampAirlight));  // no fog
   // Dimming absent (0) is read as full intensity.
   l0->set_dimming(0.0);
-  EXPECT_DOUBLE_EQ(frame_inputs_from_state(s, scene, 64, 48).lamps[0].intensity_scale, 1.0);
+  EXPECT_DOUBLE_EQ(frame_inputs_from_state(s, scene, lamps(), 64, 48).lamps[0].intensity_scale, 1.0);
+  // Levelling turns the lamp's axis down by the angle given.
+  l0->set_levelling_deg(2.0);
+  const glm::dvec3 axis = frame_inputs_from_state(s, scene, lamps(), 64, 48).lamps[0].world_from_lamp[0];
+  EXPECT_NEAR(std::asin(-axis.z), 2.0 * kDeg, 1e-12);
+}
+
+TEST(FrameInputsTest, TrafficLampsBeyondTheBoundStillDazzleButLightNothing) {
+  const SceneDescription scene = roadlux::scenarios::builtin_scene();
+  v1::FrameState s = state_at({0, 0, 0}, 0);
+  for (uint32_t i = 0; i < 200; ++i) {
+    auto* t = s.add_traffic();
+    t->set_id(i);
+    pr::set_pose({1000.0 - 4.0 * i, 1.75, 0.0}, {std::numbers::pi, 0.0, 0.0}, t->mutable_pose());
+    t->set_lamps_on(true);
+  }
+  const FrameInputs in = frame_inputs_from_state(s, scene, lamps(), 64, 48);
+  EXPECT_EQ(in.glare_sources.size(), 400u);
+  ASSERT_EQ(in.lamps.size(), kMaxLitLamps);
+  EXPECT_EQ(in.lamps_left_out, 400u - kMaxLitLamps);
+  // The nearest vehicles light the road: ids 199, 198, ... (closest to the ego at x = 0).
+  EXPECT_EQ(in.lamps.front().vehicle_id, 199u);
+  for (size_t i = 1; i < in.lamps.size(); ++i)
+    EXPECT_LE(glm::length(in.lamps[i - 1].position_world - in.camera.eye_world),
+              glm::length(in.lamps[i].position_world - in.camera.eye_world));
 }
 
 TEST(FrameInputsTest, ExposureHasANightFloor) {

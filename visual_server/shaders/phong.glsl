@@ -19,3 +19,21 @@ vec3 phong_shade(vec4 m0, float shininess, vec3 n, vec3 v) {
 vec3 phong_luminance(int material, vec3 n, vec3 v) {
   return phong_shade(phong_materials[2 * material], phong_materials[2 * material + 1].x, n, v);
 }
+
+#ifdef ROADLUX_HEADLAMPS
+// Every lamp on a Phong surface at the eye-relative point p: the same BRDF under E_perp cos(theta_i).
+vec3 phong_lamps(vec4 m0, float shininess, vec3 n, vec3 v, vec3 p) {
+  vec3 L = vec3(0.0);
+  int count = int(lamp_count.x + 0.5);
+  for (int i = 0; i < count; ++i) {
+    vec3 l;
+    float E = lamp_E_perp(i, p, l);
+    float cos_i = dot(n, l);
+    if (cos_i <= 0.0 || E <= 0.0) continue;
+    vec3 f = m0.rgb / kPi;
+    if (m0.a > 0.0) f += vec3(m0.a * (shininess + 8.0) / (8.0 * kPi) * pow(max(dot(n, normalize(v + l)), 0.0), shininess));
+    L += f * (E * cos_i);
+  }
+  return L;
+}
+#endif

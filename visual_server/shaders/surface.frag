@@ -8,5 +8,10 @@ layout(location = 0) out vec4 out_luminance;  // cd/m2 per linear Rec.709 channe
 void main() {
   float d = length(v_eye_position);
   vec3 v = -v_eye_position / max(d, 1e-6);
-  out_luminance = vec4(apply_fog(phong_shade(v_phong0, v_shininess, normalize(v_normal), v), d), 1.0);
+  vec3 n = normalize(v_normal);
+  vec3 L = phong_shade(v_phong0, v_shininess, n, v);
+#ifdef ROADLUX_HEADLAMPS
+  L += phong_lamps(v_phong0, v_shininess, n, v, v_eye_position);
+#endif
+  out_luminance = vec4(apply_fog(L, d), 1.0);
 }

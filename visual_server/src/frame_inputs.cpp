@@ -34,6 +34,16 @@ glm::dmat4 reversed_z_infinite_perspective(double fovy, double aspect, double ne
   return m;
 }
 
+glm::dmat4 reversed_z_orthographic(double half_w, double half_h, double near_m, double far_m) {
+  glm::dmat4 m(1.0);
+  m[0][0] = 1.0 / half_w;
+  m[1][1] = 1.0 / half_h;
+  // z_ndc = (-z_view - far) / (near - far): 1 at the near plane, 0 at far.
+  m[2][2] = -1.0 / (near_m - far_m);
+  m[3][2] = -far_m / (near_m - far_m);
+  return m;
+}
+
 double auto_exposure(const Daylight& d) {
   // Mid-grey card (18 %) at luminance 0.18 E/pi maps to 0.18 before the curve: exposure = pi/E.
   return std::numbers::pi / std::max(d.horizontal_illuminance_lx, kMinExposureIlluminanceLx);
@@ -44,14 +54,18 @@ FrameInputs frame_inputs(const View& view, const Lighting& lighting, const Scene
   Camera& c = in.camera;
   glm::dmat4 eye_offset(1.0);
   eye_offset[3] = glm::dvec4(view.eye_point_vehicle, 1.0);
-  c.world_from_eye = view.world_from_vehicle * eye_offset;
+  c.world_from_eye = view.world_from_vehicle * eye_offset * glm::dmat4(view.vehicle_from_eye);
   c.eye_world = glm::dvec3(c.world_from_eye[3]);
   c.vertical_fov_rad = scene.vertical_fov_rad;
   c.aspect = double(width) / double(height);
   c.near_m = kNearPlaneM;
-  c.clip_from_eye = reversed_z_infinite_perspective(c.vertical_fov_rad, c.aspect, c.near_m) *
-                    view_from_world_rotation(c.world_from_eye);
+  const glm::dmat4 projection =
+      view.orthographic ? reversed_z_orthographic(view.orthographic->half_width_m, view.orthographic->half_height_m, c.near_m,
+                                                  view.orthographic->far_m)
+                        : reversed_z_infinite_perspective(c.vertical_fov_rad, c.aspect, c.near_m);
+  c.clip_from_eye = projection * view_from_world_rotation(c.world_from_eye);
   c.pixel_angle_rad = scene.vertical_fov_rad / height;
+  c.orthographic = view.orthographic.has_value();
   c.eye_height_m = c.eye_world.z - scene.road_start_enu.z;
 
   in.daylight = lighting.daylight;
@@ -71,7 +85,24 @@ FrameInputs frame_inputs(const View& view, const Lighting& lighting, const Scene
   return in;
 }
 
-FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescription& scene, int width, int height) {
+LampInput lamp_input(const VehicleLamps& lamps, const headlamps::LampSet& set, const headlamps::MountedLamp& lamp,
+                     const glm::dmat4& world_from_vehicle, double extra_levelling_deg, double dimming) {
+  LampInput li;
+  li.lamp_id = lamp.id;
+  li.layer = std::max(lamps.layer_of(lamp.photometry.get()), 0);
+  li.position_world = glm::dvec3(world_from_vehicle * glm::dvec4(lamp.position_m, 1.0));
+  li.world_from_lamp = glm::dmat3(world_from_vehicle) * lamp.vehicle_from_lamp(set.levelling_pitch_deg + extra_levelling_deg);
+  li.intensity_scale = lamp.dimming * dimming;
+  return li;
+}
+
+void add_lamps(FrameInputs& in, std::vector<LampInput> lamps) {
+  in.lamps.insert(in.lamps.end(), lamps.begin(), lamps.end());
+  if (!in.lamps.empty()) in.variant = filter_variant(Variant{in.variant.bits | kHeadlamps});
+}
+
+FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescription& scene, const VehicleLamps& lamps,
+                                    int width, int height) {
   View view;
   view.world_from_vehicle = pr::matrix_from_pose(s.ego_pose());
   view.eye_point_vehicle = s.has_eye_point() ? pr::to_glm(s.eye_point()) : scene.default_eye_point;
@@ -90,20 +121,45 @@ FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescript
   if (s.has_weather() && s.weather().has_fog_visibility_m()) lighting.fog_visibility_m = s.weather().fog_visibility_m();
   FrameInputs in = frame_inputs(view, lighting, scene, width, height);
 
+  const glm::dvec3 eye = in.camera.eye_world;
+  std::vector<LampInput> lit;
   for (const v1::Headlamp& h : s.headlamps()) {
     if (!h.on()) continue;
+    const headlamps::BeamRole role = h.beam() == v1::BEAM_HIGH ? headlamps::BeamRole::kHigh : headlamps::BeamRole::kLow;
     // Dimming 0 is the field's absence (proto3), read as full intensity.
-    in.lamps.push_back({h.id(), h.beam() == v1::BEAM_HIGH, h.dimming() > 0 ? h.dimming() : 1.0});
+    const double dimming = h.dimming() > 0 ? h.dimming() : 1.0;
+    const double levelling = h.has_levelling_deg() ? h.levelling_deg() : 0.0;
+    for (const headlamps::MountedLamp& l : lamps.ego().lamps)
+      if (static_cast<uint32_t>(l.unit) == h.id() && l.role == role)
+        lit.push_back(lamp_input(lamps, lamps.ego(), l, view.world_from_vehicle, levelling, dimming));
   }
+  const size_t ego_lit = lit.size();
+  std::vector<LampInput> traffic;
   for (const v1::TrafficVehicle& t : s.traffic()) {
     if (!t.lamps_on()) continue;
     const glm::dmat4 world_from_vehicle = pr::matrix_from_pose(t.pose());
     const glm::dvec3 forward = glm::dvec3(world_from_vehicle[0]);
-    for (double side : {kTrafficLampSideM, -kTrafficLampSideM}) {
-      const glm::dvec4 p = world_from_vehicle * glm::dvec4(kTrafficLampForwardM, side, kTrafficLampHeightM, 1.0);
-      in.glare_sources.push_back({t.id(), glm::dvec3(p), forward});
+    for (const headlamps::MountedLamp& l : lamps.traffic().lamps) {
+      if (l.role != headlamps::BeamRole::kLow) continue;
+      LampInput li = lamp_input(lamps, lamps.traffic(), l, world_from_vehicle, 0.0, 1.0);
+      li.ego = false;
+      li.vehicle_id = t.id();
+      in.glare_sources.push_back({t.id(), li.position_world, forward});
+      traffic.push_back(li);
     }
   }
+  // Nearest traffic lamps first; ties keep the state's order.
+  std::stable_sort(traffic.begin(), traffic.end(), [&](const LampInput& a, const LampInput& b) {
+    return glm::length(a.position_world - eye) < glm::length(b.position_world - eye);
+  });
+  const size_t room = kMaxLitLamps > ego_lit ? kMaxLitLamps - ego_lit : 0;
+  in.lamps_left_out = traffic.size() > room ? traffic.size() - room : 0;
+  if (traffic.size() > room) traffic.resize(room);
+  lit.insert(lit.end(), traffic.begin(), traffic.end());
+  if (lit.size() > kMaxLitLamps) {  // a set with more than 16 lamps of one beam
+    lit.resize(kMaxLitLamps);
+  }
+  add_lamps(in, std::move(lit));
   if (s.has_weather()) {
     const v1::Weather& w = s.weather();
     in.wetness.wet = w.road_surface() == v1::ROAD_SURFACE_WET;
@@ -111,7 +167,6 @@ FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescript
     in.wetness.rain_mm_per_h = w.precipitation() == v1::PRECIPITATION_RAIN ? w.precipitation_rate_mm_per_h() : 0.0;
   }
   Variant v = in.variant;
-  if (!in.lamps.empty()) v.bits |= kHeadlamps;
   if (!in.lamps.empty() && in.fog.enabled) v.bits |= kHeadlampAirlight;
   if (!in.glare_sources.empty()) v.bits |= kGlare;
   in.variant = filter_variant(v);

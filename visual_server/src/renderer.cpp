@@ -66,6 +66,7 @@ struct Renderer::Impl {
   gl::VertexArray empty_vao;
   ProgramCache programs;
   PhongMaterial phong;
+  LampLights lights;
   RoadPass road;
   SkyPass sky;
   TonemapPass tonemap;
@@ -98,7 +99,8 @@ struct Renderer::Impl {
     std140::FrameBlock u{};
     put(u.clip_from_eye, in.camera.clip_from_eye);
     put(u.eyedir_from_clip, glm::inverse(in.camera.clip_from_eye));
-    u.eye = {{static_cast<float>(in.camera.eye_height_m), static_cast<float>(in.camera.pixel_angle_rad), 0.0f, 0.0f}};
+    u.eye = {{static_cast<float>(in.camera.eye_height_m), static_cast<float>(in.camera.pixel_angle_rad),
+              in.camera.orthographic ? 1.0f : 0.0f, 0.0f}};
     put(u.sun_dir, in.daylight.sun_direction_enu);
     put(u.sun_E, in.daylight.sun_illuminance_rgb);
     put(u.sky_E, in.daylight.sky_tint_rgb * in.daylight.sky_illuminance_lx);
@@ -112,10 +114,13 @@ struct Renderer::Impl {
     glBindBufferBase(GL_UNIFORM_BUFFER, std140::FrameBlock::kBinding, frame_ubo.id());
   }
 
-  // Every variant the scene can reach: fog comes and goes with the state.
+  // Every variant the scene can reach: fog and lamps come and go with the state.
   std::vector<Variant> reachable(const SceneDescription& s) const {
-    const Variant base{s.sky_ambient ? uint32_t(kSkyAmbient) : 0u};
-    return {base, Variant{base.bits | kFog}};
+    const uint32_t base = s.sky_ambient ? uint32_t(kSkyAmbient) : 0u;
+    std::vector<Variant> out;
+    for (uint32_t extra : {0u, uint32_t(kFog), uint32_t(kHeadlamps), uint32_t(kFog | kHeadlamps)})
+      out.push_back(filter_variant(Variant{base | (extra & implemented_bits().bits)}));
+    return out;
   }
 
   Result<void> compile_ahead(const SceneDescription& s) {
@@ -169,7 +174,11 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
 
 const SceneDescription& Renderer::scene() const { return impl_->scene; }
 
-Variant Renderer::implemented_bits() { return Variant{kSkyAmbient | kFog}; }
+Variant Renderer::implemented_bits() { return Variant{kSkyAmbient | kFog | kHeadlamps}; }
+
+void Renderer::set_lamps(const VehicleLamps& lamps) {
+  if (lamps.version() != impl_->lights.version()) impl_->lights.set_lamps(lamps);
+}
 
 Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   Impl& m = *impl_;
@@ -178,6 +187,10 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   m.variant = v;
   m.exposure = in.exposure;
   m.upload_frame(in);
+  if (v.has(kHeadlamps)) {
+    m.lights.upload_frame(in);
+    m.lights.bind();
+  }
   const PassContext ctx = m.context(v);
   glViewport(0, 0, m.width, m.height);
   glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);

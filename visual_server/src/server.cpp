@@ -1,6 +1,7 @@
 #include "roadlux/visual_server/server.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <deque>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include <fmt/format.h>
 #include <zmq.hpp>
 
+#include "roadlux/headlamps/photometry_io.hpp"
 #include "roadlux/protocol/codec.hpp"
 #include "roadlux/protocol/pose.hpp"
 #include "roadlux/protocol/transport.hpp"
@@ -78,6 +80,7 @@ struct Server::Impl {
   std::unique_ptr<GlContext> gl;
   std::unique_ptr<Renderer> renderer;
   std::unique_ptr<StateInbox> inbox;
+  VehicleLamps lamps;
   pr::ValidationContext vctx;
   RateLimitedLog stream_log, control_log;
 
@@ -226,15 +229,21 @@ struct Server::Impl {
         if (!full) return send_error(why);
         auto scene = scenarios::load_scene_file(*full);
         if (!scene) return send_error(scene.message());  // the current scene stays
+        auto scene_lamps = VehicleLamps::for_scene(*scene);
+        if (!scene_lamps) return send_error(fmt::format("{}: lamps: {}", req.load_scene().path(), scene_lamps.message()));
         if (auto set = renderer->set_scene(*scene); !set) return send_error(set.message());
+        use_lamps(std::move(*scene_lamps));
         scene_name = scene->name;
         state_dirty = true;
         ok.set_message(fmt::format("scene {} loaded from {}", scene->name, req.load_scene().path()));
         return send_reply(ok);
       }
-      case v1::ControlRequest::kUploadPhotometry:
-        return send_error(
-            "upload_photometry: this server does not render headlamps yet; the photometry was not used");
+      case v1::ControlRequest::kUploadPhotometry: {
+        auto done = upload_photometry(req.upload_photometry());
+        if (!done) return send_error("upload_photometry: " + done.message());
+        ok.set_message(*done);
+        return send_reply(ok);
+      }
       case v1::ControlRequest::kShutdown:
         shutdown = true;
         ok.set_message("shutting down");
@@ -245,11 +254,50 @@ struct Server::Impl {
     send_error("empty request");
   }
 
+  void use_lamps(VehicleLamps next) {
+    lamps = std::move(next);
+    renderer->set_lamps(lamps);
+    vctx.known_lamp_ids = lamps.ego_units();
+  }
+
+  // Parsed in memory (never written anywhere); a TILT file is refused, since an upload has no
+  // folder beside it.
+  Result<std::string> upload_photometry(const v1::UploadPhotometry& up) {
+    const std::string source = fmt::format("upload for unit {}", up.lamp_id());
+    const std::string_view text(up.data());
+    if (up.format() == v1::PHOTOMETRY_FORMAT_IES) {
+      const size_t t = text.find("TILT=");
+      if (t != std::string_view::npos) {
+        const std::string_view value = text.substr(t + 5, 7);
+        if (!value.starts_with("NONE") && !value.starts_with("INCLUDE"))
+          return make_error(source + ": TILT=<file> cannot be uploaded; use TILT=INCLUDE or TILT=NONE");
+      }
+    }
+    auto parsed = up.format() == v1::PHOTOMETRY_FORMAT_EULUMDAT ? headlamps::parse_eulumdat(text, source)
+                                                                 : headlamps::parse_ies(text, source, "/nonexistent");
+    if (!parsed) return parsed.error();
+    std::optional<LampMounting> mounting;
+    if (up.has_vehicle_from_lamp()) {
+      const pr::YawPitchRoll ypr = pr::ypr_from_quat(pr::to_glm(up.vehicle_from_lamp().orientation()));
+      if (std::abs(ypr.roll_rad) > 1e-6)
+        return make_error(fmt::format("vehicle_from_lamp: a lamp's roll is not supported (got {:.4f} deg)", pr::rad_to_deg(ypr.roll_rad)));
+      mounting = LampMounting{pr::to_glm(up.vehicle_from_lamp().position()), pr::rad_to_deg(ypr.yaw_rad),
+                              pr::rad_to_deg(ypr.pitch_rad)};
+    }
+    VehicleLamps next = lamps;
+    auto what = next.replace_photometry(up.lamp_id(), up.beam() == v1::BEAM_HIGH ? headlamps::BeamRole::kHigh : headlamps::BeamRole::kLow,
+                                        std::make_shared<const headlamps::Photometry>(std::move(*parsed)), mounting);
+    if (!what) return what.error();
+    use_lamps(std::move(next));
+    state_dirty = true;
+    return *what;
+  }
+
   // One turn of the loop: wait for input or the next frame, drain, answer, render.
   void step(Clock::duration period, Clock::time_point& next_frame, const std::atomic<bool>& stop);
 
   void render_frame() {
-    const FrameInputs in = frame_inputs_from_state(inbox->state(), renderer->scene(), cfg.width, cfg.height);
+    const FrameInputs in = frame_inputs_from_state(inbox->state(), renderer->scene(), lamps, cfg.width, cfg.height);
     auto rendered = renderer->render(in, true);
     if (!rendered) {
       reject("render: " + rendered.message(), false);  // the previous frame stays
@@ -295,6 +343,9 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
     return make_error(renderer.message());
   }
   m.renderer = std::move(*renderer);
+  auto scene_lamps = VehicleLamps::for_scene(scene);
+  if (!scene_lamps) return make_error(fmt::format("{}: lamps: {}", scene.source, scene_lamps.message()));
+  m.use_lamps(std::move(*scene_lamps));
   Endpoints ep;
   try {
     m.sub = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::sub);

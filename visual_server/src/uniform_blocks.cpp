@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include "roadlux/headlamps/lamp_table.hpp"
+
 namespace roadlux::visual_server::std140 {
 
 namespace {
@@ -13,11 +15,23 @@ struct ShaderCount {
 // Every count macro used by uniform_blocks.def, with its value, for the shaders.
 const ShaderCount kShaderCounts[] = {{"ROADLUX_MATERIAL_COUNT", ROADLUX_MATERIAL_COUNT},
                                      {"ROADLUX_GROUND_MATERIAL", scenarios::kGround},
-                                     {"ROADLUX_ASPHALT_MATERIAL", scenarios::kAsphalt}};
+                                     {"ROADLUX_ASPHALT_MATERIAL", scenarios::kAsphalt},
+                                     {"ROADLUX_MAX_LAMPS", ROADLUX_MAX_LAMPS}};
+
+// The intensity tables' grids (headlamps/lamp_table.hpp) for lamps.glsl: first node and
+// node count per axis, and the reciprocal of the step.
+std::string grid_defines(const char* prefix, const headlamps::AngularGrid& g) {
+  return fmt::format(
+      "#define {0}_H0 {1:.9g}\n#define {0}_V0 {2:.9g}\n#define {0}_H1 {3:.9g}\n#define {0}_V1 {4:.9g}\n"
+      "#define {0}_INV_STEP vec2({5:.9g}, {6:.9g})\n#define {0}_NODES ivec2({7}, {8})\n",
+      prefix, g.h0_deg, g.v0_deg, g.h1_deg(), g.v1_deg(), 1.0 / g.step_h_deg, 1.0 / g.step_v_deg, g.nh, g.nv);
+}
 
 std::string build() {
   std::string s;
   for (const auto& c : kShaderCounts) s += fmt::format("#define {} {}\n", c.name, c.value);
+  s += grid_defines("ROADLUX_LAMP_CORE", headlamps::kLampTableCore);
+  s += grid_defines("ROADLUX_LAMP_PERIPHERY", headlamps::kLampTablePeriphery);
 #define ROADLUX_BLOCK_BEGIN(cpp, glsl, binding_index) \
   s += "layout(std140, binding = " #binding_index ") uniform " #glsl " {\n";
 #define ROADLUX_MEMBER(type, name, doc) s += "  " #type " " #name ";  // " doc "\n";

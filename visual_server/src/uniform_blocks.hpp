@@ -4,6 +4,7 @@
 #include <string>
 
 #include "roadlux/scenarios/road_scene.hpp"
+#include "roadlux/visual_server/frame_inputs.hpp"
 
 namespace roadlux::visual_server::std140 {
 
@@ -16,6 +17,7 @@ struct mat4 {
 
 // Counts shared with the shaders (their GLSL #defines come from kShaderCounts).
 #define ROADLUX_MATERIAL_COUNT (::roadlux::scenarios::kMaterialCount)
+#define ROADLUX_MAX_LAMPS (static_cast<int>(::roadlux::visual_server::kMaxLitLamps))
 
 #define ROADLUX_BLOCK_BEGIN(cpp, glsl, binding_index) \
   struct cpp {                                         \
@@ -32,7 +34,8 @@ struct mat4 {
 #undef ROADLUX_BLOCK_END
 
 static_assert(sizeof(vec4) == 16 && sizeof(mat4) == 64, "std140 vec4/mat4");
-static_assert(sizeof(FrameBlock) % 16 == 0 && sizeof(DrawBlock) == 16 && sizeof(PhongBlock) % 16 == 0);
+static_assert(sizeof(FrameBlock) % 16 == 0 && sizeof(DrawBlock) == 16 && sizeof(PhongBlock) % 16 == 0 &&
+              sizeof(LampBlock) % 16 == 0);
 
 // The GLSL declarations of every block plus the #defines of the counts.
 const std::string& glsl_declarations();

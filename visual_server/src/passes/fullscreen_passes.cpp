@@ -20,7 +20,7 @@ Result<void> fullscreen(const PassContext& ctx, const std::vector<std::string>& 
 }  // namespace
 
 const ShaderSpec SkyPass::kSkyShaders{{"clip_above_horizon.glsl", "fullscreen.vert"}, {"fog.glsl", "sky.frag"}};
-const ShaderSpec SkyPass::kGroundShaders{{"clip_below_horizon.glsl", "fullscreen.vert"}, {"phong.glsl", "fog.glsl", "ground.frag"}};
+const ShaderSpec SkyPass::kGroundShaders{{"clip_below_horizon.glsl", "fullscreen.vert"}, {"lamps.glsl", "phong.glsl", "fog.glsl", "ground.frag"}};
 
 Result<void> SkyPass::draw(const PassContext& ctx, HdrTarget& target) {
   glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
@@ -59,7 +59,7 @@ Result<void> ReferencePasses::flat(const PassContext& ctx, HdrTarget& target) {
 Result<void> ReferencePasses::fullscreen_shading(const PassContext& ctx, HdrTarget& target) {
   glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
   glDisable(GL_DEPTH_TEST);
-  return fullscreen(ctx, {"phong.glsl", "fullscreen_shading.frag"}, ctx.variant);
+  return fullscreen(ctx, {"lamps.glsl", "phong.glsl", "fullscreen_shading.frag"}, ctx.variant);
 }
 
 }  // namespace roadlux::visual_server

@@ -14,6 +14,7 @@
 #include "roadlux/scenarios/road_scene.hpp"
 #include "roadlux/support/error.hpp"
 #include "roadlux/visual_server/frame_inputs.hpp"
+#include "roadlux/visual_server/vehicle_lamps.hpp"
 
 namespace roadlux::visual_server {
 
@@ -57,6 +58,25 @@ class PhongMaterial final : public Material {
  private:
   ShaderSpec spec_;
   gl::Buffer ubo_;
+};
+
+// The lamps as the shaders see them (lamps.glsl): every photometry's intensity table as a layer
+// of two R32F texture arrays (core and periphery, headlamps/lamp_table.hpp), bound at units 4
+// and 5, and the frame's lit lamps in the Lamps block (binding 3).
+class LampLights {
+ public:
+  LampLights();
+  // Samples and uploads the tables of every photometry (about 0.1 s each on the CPU).
+  void set_lamps(const VehicleLamps& lamps);
+  uint64_t version() const { return version_; }
+  // The frame's lamps, eye-relative positions formed in double.
+  void upload_frame(const FrameInputs& in);
+  void bind() const;
+
+ private:
+  gl::Texture core_, periphery_;
+  gl::Buffer ubo_;
+  uint64_t version_ = 0;
 };
 
 class RoadPass {

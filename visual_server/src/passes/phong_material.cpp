@@ -4,7 +4,7 @@
 namespace roadlux::visual_server {
 
 PhongMaterial::PhongMaterial() {
-  spec_ = {{"surface.vert"}, {"phong.glsl", "fog.glsl", "surface.frag"}};
+  spec_ = {{"surface.vert"}, {"lamps.glsl", "phong.glsl", "fog.glsl", "surface.frag"}};
   ubo_ = gl::make_buffer(sizeof(std140::PhongBlock), nullptr, GL_DYNAMIC_STORAGE_BIT);
 }
 

@@ -28,6 +28,9 @@ struct MountedLamp {
   double yaw_deg = 0;                        // aim, positive = towards the left
   double pitch_deg = 0;                      // aim, positive = down
   double dimming = 1.0;                      // [0, 1]
+  // The headlamp unit the lamp belongs to, as a frame state names it (Headlamp.id): by default
+  // 0 for a lamp on the left (y >= 0), 1 on the right; the set's "unit" key overrides it.
+  int unit = 0;
 
   // vehicleFromLamp rotation with the set's levelling pitch added (positive = down).
   glm::dmat3 vehicle_from_lamp(double levelling_pitch_deg) const;
@@ -52,7 +55,20 @@ struct LampSet {
   double intensity_towards(const MountedLamp& lamp, const glm::dvec3& point_vehicle) const;
   // Illuminance, lx, at a point of a surface with unit normal, from every lamp of a role.
   double illuminance_lx(BeamRole role, const glm::dvec3& point, const glm::dvec3& normal) const;
+  // The same from the lamps `use` selects (tests: one lamp alone).
+  template <class Pred>
+  double illuminance_lx_if(Pred use, const glm::dvec3& point, const glm::dvec3& normal) const;
 };
+
+double surface_illuminance_from(const LampSet& set, const MountedLamp& lamp, const glm::dvec3& point, const glm::dvec3& normal);
+
+template <class Pred>
+double LampSet::illuminance_lx_if(Pred use, const glm::dvec3& point, const glm::dvec3& normal) const {
+  double e = 0;
+  for (const auto& lamp : lamps)
+    if (use(lamp)) e += surface_illuminance_from(*this, lamp, point, normal);
+  return e;
+}
 
 // Errors name the file and the key: "lampset.json: lamps[1].position_m: expected 3 numbers".
 Result<LampSet> load_lamp_set(const std::string& path);

@@ -57,6 +57,9 @@ struct SceneDescription {
   bool sky_ambient = true;                // false: sun only (for known-answer tests)
   glm::dvec3 default_eye_point{1.5, 0.37, 1.2};  // m, vehicle frame
   double vertical_fov_rad = 0.7854;       // 45 deg
+  // Lamp sets (docs/formats.md#lamp-set-json), paths resolved against the scene file's
+  // folder; empty: the shipped lampset-a.json.
+  std::string ego_lamp_set, traffic_lamp_set;
 
   double road_length_m() const;
 };

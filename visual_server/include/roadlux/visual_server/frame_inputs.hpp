@@ -15,6 +15,7 @@
 #include "roadlux/v1/state.pb.h"
 #include "roadlux/visual_server/sun.hpp"
 #include "roadlux/visual_server/variant.hpp"
+#include "roadlux/visual_server/vehicle_lamps.hpp"
 
 namespace roadlux::visual_server {
 
@@ -33,13 +34,24 @@ inline constexpr double kFogAirlightAlbedo = 0.9;
 inline constexpr double kNearPlaneM = 0.1;
 // Exposure floor: a night frame is not pushed up into noise (lx of horizontal illuminance).
 inline constexpr double kMinExposureIlluminanceLx = 10.0;
-// Traffic vehicles carry a default pair of low beams (issue: traffic lamps) at the mounting of
-// the shipped lamp sets: 3.7 m ahead of the rear axle, 0.65 m either side, 0.65 m high.
-inline constexpr double kTrafficLampForwardM = 3.7, kTrafficLampSideM = 0.65, kTrafficLampHeightM = 0.65;
+// Lamps that light one frame (the shader's loop bound, ROADLUX_MAX_LAMPS): the ego lamps that
+// are on first, then traffic lamps nearest the eye. Every traffic lamp still dazzles (glare).
+inline constexpr size_t kMaxLitLamps = 16;
+
+// A parallel projection (top-down illuminance maps): the eye's x axis is the view direction,
+// the image spans +-half_width_m (eye y) by +-half_height_m (eye z) around the eye.
+struct Orthographic {
+  double half_width_m = 10, half_height_m = 10;
+  double far_m = 1000;
+};
 
 struct View {
   glm::dmat4 world_from_vehicle{1.0};
   glm::dvec3 eye_point_vehicle{1.5, 0.37, 1.2};  // m
+  // The eye's axes in the vehicle frame (columns x forward/view, y left, z up); identity for
+  // a driver.
+  glm::dmat3 vehicle_from_eye{1.0};
+  std::optional<Orthographic> orthographic;
 };
 
 struct Lighting {
@@ -56,6 +68,7 @@ struct Camera {
   double vertical_fov_rad = 0.7854, aspect = 4.0 / 3.0, near_m = kNearPlaneM;
   double pixel_angle_rad = 0;      // vertical field of view over the image height
   double eye_height_m = 0;         // above the ground plane (the road's start height)
+  bool orthographic = false;       // a parallel projection (View::orthographic)
 };
 
 struct FogInputs {
@@ -65,11 +78,16 @@ struct FogInputs {
   glm::dvec3 airlight_cd_m2{0.0};  // luminance of an infinitely deep fog (daylight airlight)
 };
 
-// An ego headlamp as the state switches it; photometry and mounting come with the lamp set.
+// A lamp that lights the frame, resolved in the world: its photometry's table layer, where it
+// is and where it points (levelling and aim applied), and its dimming.
 struct LampInput {
-  uint32_t id = 0;
-  bool high_beam = false;
-  double intensity_scale = 1.0;  // dimming, [0, 1]
+  bool ego = true;
+  uint32_t vehicle_id = 0;       // traffic vehicle id (0 for the ego vehicle)
+  int lamp_id = 0;               // the lamp set's id
+  int layer = 0;                 // VehicleLamps::photometries() index
+  glm::dvec3 position_world{0.0};
+  glm::dmat3 world_from_lamp{1.0};
+  double intensity_scale = 1.0;  // the set's dimming times the state's, [0, 1]
 };
 
 // A light that can dazzle the driver: an oncoming vehicle's headlamp, in world coordinates.
@@ -89,7 +107,8 @@ struct FrameInputs {
   Camera camera;
   Daylight daylight;
   FogInputs fog;
-  std::vector<LampInput> lamps;            // lamps that are on
+  std::vector<LampInput> lamps;            // lamps that are on and light the frame (<= kMaxLitLamps)
+  size_t lamps_left_out = 0;               // traffic lamps beyond kMaxLitLamps (they still dazzle)
   std::vector<GlareSource> glare_sources;  // traffic lamps that are on
   Wetness wetness;
   double exposure = 1.0;                   // 1/(cd/m2) before the tone curve
@@ -102,13 +121,24 @@ glm::dmat4 view_from_world_rotation(const glm::dmat4& world_from_eye);
 // Reversed-Z infinite perspective for glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE): depth 1 at
 // the near plane, 0 at infinity, so visibility is unlimited and far precision stays high.
 glm::dmat4 reversed_z_infinite_perspective(double vertical_fov_rad, double aspect, double near_m);
+// Reversed-Z parallel projection: depth 1 at the near plane, 0 at far_m.
+glm::dmat4 reversed_z_orthographic(double half_width_m, double half_height_m, double near_m, double far_m);
 // Exposure that maps an 18 % grey card under the frame's horizontal illuminance to mid-grey.
 double auto_exposure(const Daylight& d);
 
 // The core step: view and lighting given directly (tests, benchmarks).
 FrameInputs frame_inputs(const View& view, const Lighting& lighting, const SceneDescription& scene, int width, int height);
+// One lamp of a set on a vehicle at world_from_vehicle, with extra levelling (deg, positive
+// down) and a dimming factor on top of the set's.
+LampInput lamp_input(const VehicleLamps& lamps, const headlamps::LampSet& set, const headlamps::MountedLamp& lamp,
+                     const glm::dmat4& world_from_vehicle, double extra_levelling_deg, double dimming);
+// Adds lamps and sets the HEADLAMPS bit (tests, assessment).
+void add_lamps(FrameInputs& in, std::vector<LampInput> lamps);
+
 // From a validated FrameState: pose, eye point, sun (direction or UTC at the scene's
-// geo-reference), weather, lamps and traffic.
-FrameInputs frame_inputs_from_state(const v1::FrameState& state, const SceneDescription& scene, int width, int height);
+// geo-reference), weather, lamps (the state's units switched on the ego set) and traffic (the
+// traffic set's low beams).
+FrameInputs frame_inputs_from_state(const v1::FrameState& state, const SceneDescription& scene, const VehicleLamps& lamps,
+                                    int width, int height);
 
 }  // namespace roadlux::visual_server

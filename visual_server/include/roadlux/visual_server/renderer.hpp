@@ -12,6 +12,7 @@
 #include "roadlux/support/error.hpp"
 #include "roadlux/visual_server/frame_inputs.hpp"
 #include "roadlux/visual_server/variant.hpp"
+#include "roadlux/visual_server/vehicle_lamps.hpp"
 
 namespace roadlux::visual_server {
 
@@ -45,6 +46,9 @@ class Renderer {
   // the previous scene stays.
   Result<void> set_scene(const SceneDescription& scene);
   const SceneDescription& scene() const;
+  // Uploads the intensity tables of every photometry of the lamps (when their version
+  // changed); FrameInputs::lamps[].layer indexes them.
+  void set_lamps(const VehicleLamps& lamps);
 
   // Draws one frame into the HDR target; with finish = true waits for the GPU.
   Result<FrameTiming> render(const FrameInputs& inputs, bool finish = true);

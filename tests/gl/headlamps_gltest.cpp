@@ -1,0 +1,263 @@
+// Headlamps in the renderer against the CPU photometry of headlamps/ (known answers): a flat
+// white Lambertian road (rho = 1 everywhere, no sun, no sky) seen from straight above through
+// a parallel projection, so each pixel's luminance gives the illuminance E = pi L / rho of
+// one known road point.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include <glm/geometric.hpp>
+
+#include "../support/gl_test_context.hpp"
+#include "roadlux/headlamps/lamp_set.hpp"
+#include "roadlux/visual_server/renderer.hpp"
+#include "roadlux/visual_server/vehicle_lamps.hpp"
+
+using namespace roadlux::visual_server;
+using namespace roadlux::scenarios;
+namespace hl = roadlux::headlamps;
+constexpr double kPi = std::numbers::pi;
+constexpr double kDeg = kPi / 180.0;
+
+namespace {
+
+SceneDescription white_scene() {
+  SceneDescription s = builtin_scene();
+  s.segments = {{RoadSegment::Kind::kStraight, 2000.0, 0.0}};  // along +x from the origin
+  for (SurfaceMaterial& m : s.materials) m = {{1.0f, 1.0f, 1.0f}, 0.0f, 1.0f};
+  s.sky_ambient = false;
+  return s;
+}
+
+const VehicleLamps& lamps() {
+  static const VehicleLamps kLamps = [] {
+    auto l = VehicleLamps::load(ROADLUX_LAMPS_DIR "/lampset-a.json", ROADLUX_LAMPS_DIR "/lampset-a.json");
+    EXPECT_TRUE(l) << l.message();
+    return l ? *l : VehicleLamps{};
+  }();
+  return kLamps;
+}
+
+// The top-down map: x (forward) from kX0 to kX1 over the image height, y over the width.
+constexpr int kW = 240, kH = 800;
+constexpr double kX0 = 5.0, kX1 = 105.0, kHalfY = 15.0;
+constexpr double kEyeHeight = 50.0;
+
+View top_down() {
+  View v;
+  v.world_from_vehicle = glm::dmat4(1.0);
+  v.eye_point_vehicle = {0.5 * (kX0 + kX1), 0.0, kEyeHeight};
+  // Eye x looks down, eye y = vehicle y, eye z = vehicle x (up in the image).
+  v.vehicle_from_eye = glm::dmat3(glm::dvec3(0, 0, -1), glm::dvec3(0, 1, 0), glm::dvec3(1, 0, 0));
+  v.orthographic = Orthographic{kHalfY, 0.5 * (kX1 - kX0), 200.0};
+  return v;
+}
+
+// The road point under the centre of pixel (column i, row j from the top).
+glm::dvec3 pixel_point(int i, int j) {
+  const double ndc_x = 2.0 * (i + 0.5) / kW - 1.0, ndc_y = 1.0 - 2.0 * (j + 0.5) / kH;
+  return {0.5 * (kX0 + kX1) + ndc_y * 0.5 * (kX1 - kX0), -ndc_x * kHalfY, 0.0};
+}
+
+struct Lit {
+  const hl::MountedLamp* lamp;
+  double levelling_deg = 0, dimming = 1;
+};
+
+// Rendered illuminance, lx, per pixel (row-major from the top), from E = pi Y / rho, rho = 1.
+std::vector<double> render_illuminance(Renderer& r, const std::vector<Lit>& lit) {
+  Lighting night;  // no sun, no sky: a zero Daylight
+  FrameInputs in = frame_inputs(top_down(), night, r.scene(), kW, kH);
+  std::vector<LampInput> li;
+  for (const Lit& l : lit) li.push_back(lamp_input(lamps(), lamps().ego(), *l.lamp, glm::dmat4(1.0), l.levelling_deg, l.dimming));
+  add_lamps(in, li);
+  auto done = r.render(in, true);
+  EXPECT_TRUE(done) << done.message();
+  const auto rgb = r.read_linear_rgb();
+  std::vector<double> e(static_cast<size_t>(kW) * kH);
+  for (size_t p = 0; p < e.size(); ++p) e[p] = kPi * luminance({rgb[3 * p], rgb[3 * p + 1], rgb[3 * p + 2]});
+  return e;
+}
+
+double cpu_illuminance(const std::vector<Lit>& lit, const glm::dvec3& point, double extra_levelling = 0) {
+  hl::LampSet set = lamps().ego();
+  set.levelling_pitch_deg += extra_levelling;
+  double e = 0;
+  for (const Lit& l : lit) e += hl::surface_illuminance_from(set, *l.lamp, point, {0, 0, 1}) * l.dimming;
+  return e;
+}
+
+const hl::MountedLamp& lamp(int id) {
+  for (const auto& l : lamps().ego().lamps)
+    if (l.id == id) return l;
+  throw std::runtime_error("no such lamp");
+}
+
+// Elevation of the road point at distance x ahead seen from the lamp, deg (negative: down).
+double elevation_deg(const hl::MountedLamp& l, double x) { return -std::atan2(l.position_m.z, x - l.position_m.x) / kDeg; }
+
+// The cut-off along the road column at lateral y, as the elevation (seen from the lamp) where
+// I falls fastest with the elevation (the UNECE locates the line by the steepest gradient; of
+// log I, which for this logistic edge keeps steepening above it, so the inflection of I is
+// used, the same for both models). The rendered intensity is the rendered illuminance with the geometry taken out exactly,
+// I = E d^2 / cos(theta_i); the road's 1/x^3 falloff would otherwise outweigh the cut-off,
+// which on the road at 65 m is only 0.01 deg per metre.
+double cutoff_elevation(const std::vector<double>& e, double y, const hl::MountedLamp& l) {
+  const int i = std::clamp(static_cast<int>((1.0 - y / kHalfY) * 0.5 * kW), 0, kW - 1);
+  auto intensity = [&](int j) {
+    const glm::dvec3 p = pixel_point(i, j), to_lamp = l.position_m - p;
+    const double d = glm::length(to_lamp);
+    return e[static_cast<size_t>(j) * kW + i] * d * d / (to_lamp.z / d);
+  };
+  double best = 0, at = std::nan("");
+  for (int j = kH - 1; j > 0; --j) {  // near to far
+    const double xa = pixel_point(i, j).x, xb = pixel_point(i, j - 1).x;
+    const double ia = intensity(j), ib = intensity(j - 1);
+    if (xa < 12) continue;
+    const double slope = (ib - ia) / (elevation_deg(l, xb) - elevation_deg(l, xa));
+    if (slope < best) best = slope, at = 0.5 * (elevation_deg(l, xa) + elevation_deg(l, xb));
+  }
+  return at;
+}
+
+// The same on the CPU model, by 0.001 deg steps of elevation.
+double cpu_cutoff_elevation(const hl::MountedLamp& l, double y, double extra_levelling = 0) {
+  hl::LampSet set = lamps().ego();
+  set.levelling_pitch_deg += extra_levelling;
+  auto intensity = [&](double el_deg) {
+    const double x = l.position_m.x + l.position_m.z / std::tan(-el_deg * kDeg);
+    return set.intensity_towards(l, {x, y, 0.0});
+  };
+  double best = 0, at = std::nan("");
+  for (double el = -5.0; el < -0.3; el += 0.001) {
+    const double a = intensity(el), b = intensity(el + 0.001);
+    const double slope = (b - a) / 0.001;
+    if (slope < best) best = slope, at = el + 0.0005;
+  }
+  return at;
+}
+
+}  // namespace
+
+TEST(HeadlampsGLTest, RenderedIlluminanceEqualsTheCpuModelAwayFromTheCutOff) {
+  ROADLUX_REQUIRE_GL(ctx, kW, kH);
+  auto made = Renderer::create(kW, kH, white_scene());
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  r.set_lamps(lamps());
+  const std::vector<Lit> lit = {{&lamp(0)}};  // left low beam
+  const auto e = render_illuminance(r, lit);
+  // 200 lit road points (E >= 0.05 lx; the road's horizontal illuminance is a few lx at most
+  // beyond 10 m, as light arrives at grazing incidence) where the model is smooth: it varies by less than 2 %
+  // across the pixel's footprint (the cut-off and the 15 deg rise are excluded, since there a
+  // pixel centre within a few millimetres of the CPU's point changes E by more than 1 %).
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> ui(0, kW - 1), uj(0, kH - 1);
+  const double half = 0.5 * (kX1 - kX0) / kH;
+  int checked = 0, tries = 0, dark = 0, rough = 0;
+  double worst = 0;
+  while (checked < 200 && ++tries < 200000) {
+    const int i = ui(rng), j = uj(rng);
+    const glm::dvec3 p = pixel_point(i, j);
+    const double cpu = cpu_illuminance(lit, p);
+    if (cpu < 0.05) { ++dark; continue; }
+    double lo = cpu, hi = cpu;
+    for (double dx : {-half, half})
+      for (double dy : {-half, half}) {
+        const double v = cpu_illuminance(lit, p + glm::dvec3(dx, dy, 0));
+        lo = std::min(lo, v), hi = std::max(hi, v);
+      }
+    if (hi - lo > 0.02 * cpu) { ++rough; continue; }
+    const double rel = std::abs(e[static_cast<size_t>(j) * kW + i] - cpu) / cpu;
+    worst = std::max(worst, rel);
+    EXPECT_LT(rel, 0.01) << "at x " << p.x << " y " << p.y << ": rendered " << e[static_cast<size_t>(j) * kW + i]
+                         << " lx, CPU " << cpu << " lx";
+    ++checked;
+  }
+  EXPECT_EQ(checked, 200) << dark << " dark, " << rough << " rough of " << tries;
+  RecordProperty("worst_relative_error", std::to_string(worst));
+  std::printf("200 road points: worst relative error %.2e\n", worst);
+}
+
+TEST(HeadlampsGLTest, CutOffLiesWhereTheCpuModelPutsItAndLevellingMovesIt) {
+  ROADLUX_REQUIRE_GL(ctx, kW, kH);
+  auto made = Renderer::create(kW, kH, white_scene());
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  r.set_lamps(lamps());
+  const hl::MountedLamp& l = lamp(0);
+  const double y = 1.2;  // just left of the lamp (y 0.65 m): the horizontal part of the cut-off
+  const double gpu = cutoff_elevation(render_illuminance(r, {{&l}}), y, l);
+  const double cpu = cpu_cutoff_elevation(l, y);
+  ASSERT_TRUE(std::isfinite(gpu) && std::isfinite(cpu));
+  EXPECT_NEAR(gpu, cpu, 0.05);
+  EXPECT_NEAR(cpu, -0.57, 0.05);  // the generated beam's cut-off (generate.hpp)
+  // Levelling 1 deg down moves the cut-off 1 deg down on the road.
+  const double gpu_down = cutoff_elevation(render_illuminance(r, {{&l, 1.0}}), y, l);
+  ASSERT_TRUE(std::isfinite(gpu_down));
+  EXPECT_NEAR(gpu_down - gpu, -1.0, 0.05);
+  EXPECT_NEAR(gpu_down, cpu_cutoff_elevation(l, y, 1.0), 0.05);
+  std::printf("cut-off at y = %.1f m: rendered %.4f deg, CPU %.4f deg; levelled 1 deg down: rendered %.4f deg\n", y, gpu, cpu,
+              gpu_down);
+}
+
+TEST(HeadlampsGLTest, TwoLampsAddAndDimmingScales) {
+  ROADLUX_REQUIRE_GL(ctx, kW, kH);
+  auto made = Renderer::create(kW, kH, white_scene());
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  r.set_lamps(lamps());
+  const auto a = render_illuminance(r, {{&lamp(0)}});
+  const auto b = render_illuminance(r, {{&lamp(1)}});
+  const auto both = render_illuminance(r, {{&lamp(0)}, {&lamp(1)}});
+  const auto dimmed = render_illuminance(r, {{&lamp(0), 0.0, 0.5}});
+  double max_e = 0;
+  for (size_t p = 0; p < a.size(); ++p) max_e = std::max(max_e, both[p]);
+  ASSERT_GT(max_e, 10.0);
+  size_t bad_sum = 0, bad_dim = 0;
+  for (size_t p = 0; p < a.size(); ++p) {
+    // Float sums in a different order: 1e-5 relative.
+    bad_sum += std::abs(both[p] - (a[p] + b[p])) > 1e-5 * both[p] + 1e-7 * max_e;
+    bad_dim += std::abs(dimmed[p] - 0.5 * a[p]) > 1e-6 * a[p] + 1e-7 * max_e;
+  }
+  EXPECT_EQ(bad_sum, 0u);
+  EXPECT_EQ(bad_dim, 0u);
+}
+
+TEST(HeadlampsGLTest, StiffLampsStayFinite) {
+  // A lamp 1 cm above the road (incidence near 90 deg around it) and a lamp pointing at the
+  // camera from 0.5 m: every pixel finite.
+  constexpr int w = 160, h = 120;
+  ROADLUX_REQUIRE_GL(ctx, w, h);
+  auto made = Renderer::create(w, h, white_scene());
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  r.set_lamps(lamps());
+  View driver;
+  driver.eye_point_vehicle = {1.5, 0.37, 1.2};
+  Lighting night;
+  FrameInputs in = frame_inputs(driver, night, r.scene(), w, h);
+  hl::MountedLamp low = lamp(0);
+  low.position_m = {4.0, 0.0, 0.01};
+  hl::MountedLamp facing = lamp(2);
+  facing.position_m = {2.0, 0.37, 1.2};  // 0.5 m in front of the eye
+  facing.yaw_deg = 0;
+  LampInput towards_eye = lamp_input(lamps(), lamps().ego(), facing, glm::dmat4(1.0), 0.0, 1.0);
+  towards_eye.world_from_lamp = glm::dmat3(glm::dvec3(-1, 0, 0), glm::dvec3(0, -1, 0), glm::dvec3(0, 0, 1));
+  add_lamps(in, {lamp_input(lamps(), lamps().ego(), low, glm::dmat4(1.0), 0.0, 1.0), towards_eye});
+  auto done = r.render(in, true);
+  ASSERT_TRUE(done) << done.message();
+  const auto rgb = r.read_linear_rgb();
+  size_t bad = 0;
+  double peak = 0;
+  for (float v : rgb) {
+    bad += !std::isfinite(v) || v < 0;
+    peak = std::max(peak, double(v));
+  }
+  EXPECT_EQ(bad, 0u);
+  EXPECT_GT(peak, 1e3);  // the 1 cm lamp lights the road under it brightly
+}

@@ -1,0 +1,57 @@
+// Headlamps (HEADLAMPS variant): the intensity of each lamp from its photometry's float
+// tables, with the grids and the float bilinear of headlamps/lamp_table.hpp (four texelFetch,
+// no fixed-point filtering weights), so the CPU twin predicts every value; the illuminance
+// perpendicular to the ray E_perp = I / d^2, and in fog the extinction exp(-beta d) of the
+// lamp's leg (the eye's leg is apply_fog's).
+#ifdef ROADLUX_HEADLAMPS
+layout(binding = 4) uniform sampler2DArray lamp_core;       // R32F, cd
+layout(binding = 5) uniform sampler2DArray lamp_periphery;  // R32F, cd
+
+const float kDegPerRad = 57.295779513082321;
+
+float lamp_table(sampler2DArray t, vec2 x, ivec2 nodes, int layer) {
+  x = clamp(x, vec2(0.0), vec2(nodes - 1));
+  ivec2 i = min(ivec2(x), nodes - 2);
+  vec2 f = x - vec2(i);
+  float a = texelFetch(t, ivec3(i, layer), 0).r;
+  float b = texelFetch(t, ivec3(i.x + 1, i.y, layer), 0).r;
+  float c = texelFetch(t, ivec3(i.x, i.y + 1, layer), 0).r;
+  float d = texelFetch(t, ivec3(i + 1, layer), 0).r;
+  float bottom = a + (b - a) * f.x;
+  float top = c + (d - c) * f.x;
+  return bottom + (top - bottom) * f.y;
+}
+
+// cd towards the unit direction d in the lamp frame (x forward, y left, z up); Type A angles.
+float lamp_intensity(vec3 d, int layer) {
+  if (d.x < 0.0) return 0.0;  // nothing behind the lamp
+  float h = asin(clamp(-d.y, -1.0, 1.0)) * kDegPerRad;
+  float v = atan(d.z, d.x) * kDegPerRad;
+  if (h >= ROADLUX_LAMP_CORE_H0 && h <= ROADLUX_LAMP_CORE_H1 && v >= ROADLUX_LAMP_CORE_V0 && v <= ROADLUX_LAMP_CORE_V1)
+    return lamp_table(lamp_core, (vec2(h, v) - vec2(ROADLUX_LAMP_CORE_H0, ROADLUX_LAMP_CORE_V0)) * ROADLUX_LAMP_CORE_INV_STEP,
+                      ROADLUX_LAMP_CORE_NODES, layer);
+  return lamp_table(lamp_periphery,
+                    (vec2(h, v) - vec2(ROADLUX_LAMP_PERIPHERY_H0, ROADLUX_LAMP_PERIPHERY_V0)) * ROADLUX_LAMP_PERIPHERY_INV_STEP,
+                    ROADLUX_LAMP_PERIPHERY_NODES, layer);
+}
+
+// Lamp i at the eye-relative point p: E_perp (lx, with the lamp leg's extinction) and the unit
+// vector l from p towards the lamp. Closer than 1 mm reads as 1 mm, as the CPU model.
+float lamp_E_perp(int i, vec3 p, out vec3 l) {
+  vec4 a = lamp_data[4 * i];
+  vec3 to_lamp = a.xyz - p;
+  float d2 = dot(to_lamp, to_lamp);
+  if (d2 < 1e-12) {
+    l = vec3(0.0, 0.0, 1.0);
+    return 0.0;
+  }
+  float d = sqrt(d2);
+  l = to_lamp / d;
+  vec3 out_dir = vec3(-dot(lamp_data[4 * i + 1].xyz, l), -dot(lamp_data[4 * i + 2].xyz, l), -dot(lamp_data[4 * i + 3].xyz, l));
+  float E = lamp_intensity(out_dir, int(lamp_data[4 * i + 1].w + 0.5)) * a.w / max(d2, 1e-6);
+#ifdef ROADLUX_FOG
+  E *= exp(-fog.x * d);
+#endif
+  return E;
+}
+#endif

@@ -1,0 +1,69 @@
+#include <algorithm>
+
+#include "../uniform_blocks.hpp"
+#include "passes.hpp"
+#include "roadlux/headlamps/lamp_table.hpp"
+
+namespace roadlux::visual_server {
+
+namespace {
+
+gl::Texture make_array(const headlamps::AngularGrid& g, int layers) {
+  GLuint id = 0;
+  glCreateTextures(GL_TEXTURE_2D_ARRAY, 1, &id);
+  glTextureStorage3D(id, 1, GL_R32F, g.nh, g.nv, std::max(layers, 1));
+  // texelFetch only: no filtering, no mip levels.
+  glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  return gl::Texture(id);
+}
+
+}  // namespace
+
+LampLights::LampLights() {
+  core_ = make_array(headlamps::kLampTableCore, 1);
+  periphery_ = make_array(headlamps::kLampTablePeriphery, 1);
+  ubo_ = gl::make_buffer(sizeof(std140::LampBlock), nullptr, GL_DYNAMIC_STORAGE_BIT);
+}
+
+void LampLights::set_lamps(const VehicleLamps& lamps) {
+  const auto& ps = lamps.photometries();
+  const int layers = static_cast<int>(ps.size());
+  core_ = make_array(headlamps::kLampTableCore, layers);
+  periphery_ = make_array(headlamps::kLampTablePeriphery, layers);
+  for (int i = 0; i < layers; ++i) {
+    const headlamps::LampTable t = headlamps::sample_lamp_table(*ps[static_cast<size_t>(i)]);
+    const auto& c = headlamps::kLampTableCore;
+    const auto& p = headlamps::kLampTablePeriphery;
+    glTextureSubImage3D(core_.id(), 0, 0, 0, i, c.nh, c.nv, 1, GL_RED, GL_FLOAT, t.core.data());
+    glTextureSubImage3D(periphery_.id(), 0, 0, 0, i, p.nh, p.nv, 1, GL_RED, GL_FLOAT, t.periphery.data());
+  }
+  version_ = lamps.version();
+}
+
+void LampLights::upload_frame(const FrameInputs& in) {
+  std140::LampBlock b{};
+  const size_t n = std::min(in.lamps.size(), kMaxLitLamps);
+  b.lamp_count = {{static_cast<float>(n), 0.0f, 0.0f, 0.0f}};
+  for (size_t i = 0; i < n; ++i) {
+    const LampInput& l = in.lamps[i];
+    const glm::dvec3 rel = l.position_world - in.camera.eye_world;  // in double
+    b.lamp_data[4 * i] = {{static_cast<float>(rel.x), static_cast<float>(rel.y), static_cast<float>(rel.z),
+                           static_cast<float>(l.intensity_scale)}};
+    // Rows of lamp_from_world = columns of world_from_lamp (a rotation).
+    for (int r = 0; r < 3; ++r) {
+      const glm::dvec3 row = l.world_from_lamp[r];
+      b.lamp_data[4 * i + 1 + r] = {{static_cast<float>(row.x), static_cast<float>(row.y), static_cast<float>(row.z),
+                                     r == 0 ? static_cast<float>(l.layer) : 0.0f}};
+    }
+  }
+  glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
+}
+
+void LampLights::bind() const {
+  glBindBufferBase(GL_UNIFORM_BUFFER, std140::LampBlock::kBinding, ubo_.id());
+  glBindTextureUnit(4, core_.id());
+  glBindTextureUnit(5, periphery_.id());
+}
+
+}  // namespace roadlux::visual_server
