@@ -30,6 +30,8 @@ struct SendOptions {
   std::vector<double> sun;   // azimuth, elevation deg
   std::optional<double> utc_s;
   std::optional<double> fog_m;
+  std::string headlamps;                 // low, high, off; empty: as in --json
+  std::vector<std::string> traffic;      // "X,Y,YAW" each
   bool wet = false;
   double water_film_m = 0.001;
   std::string json_file;
@@ -70,6 +72,34 @@ v1::FrameState build_state(const SendOptions& o) {
   }
   if (o.utc_s) s.mutable_sun()->set_utc_unix_s(*o.utc_s);
   if (o.fog_m) s.mutable_weather()->set_fog_visibility_m(*o.fog_m);
+  if (!o.headlamps.empty()) {
+    s.clear_headlamps();
+    for (uint32_t unit : {0u, 1u}) {  // the default units: left and right
+      auto* h = s.add_headlamps();
+      h->set_id(unit);
+      h->set_on(o.headlamps != "off");
+      h->set_beam(o.headlamps == "high" ? v1::BEAM_HIGH : v1::BEAM_LOW);
+    }
+  }
+  for (size_t i = 0; i < o.traffic.size(); ++i) {
+    std::vector<double> v;
+    std::stringstream ss(o.traffic[i]);
+    for (std::string part; std::getline(ss, part, ',');) {
+      try {
+        size_t used = 0;
+        v.push_back(std::stod(part, &used));
+        if (used != part.size()) throw std::invalid_argument(part);
+      } catch (const std::exception&) {
+        throw CLI::ValidationError(fmt::format("--traffic {}: expected X,Y,YAW (m, m, deg), got \"{}\"", o.traffic[i], part));
+      }
+    }
+    if (v.size() != 3) throw CLI::ValidationError(fmt::format("--traffic {}: expected X,Y,YAW (m, m, deg)", o.traffic[i]));
+    auto* t = s.add_traffic();
+    t->set_id(static_cast<uint32_t>(i + 1));
+    t->set_lamps_on(true);
+    const double z = s.has_ego_pose() ? s.ego_pose().position().z() : 0.0;
+    set_pose({v[0], v[1], z}, {deg_to_rad(v[2]), 0.0, 0.0}, t->mutable_pose());
+  }
   if (o.wet) {
     s.mutable_weather()->set_road_surface(v1::ROAD_SURFACE_WET);
     s.mutable_weather()->set_water_film_depth_m(o.water_film_m);
@@ -124,7 +154,8 @@ void add_send_command(CLI::App& app) {
   cmd->footer(
       "Angles in degrees. Frames: world ENU (x east, y north, z up), vehicle ISO 8855 (x forward, y left).\n"
       "yaw is counter-clockwise from east, pitch positive nose down, roll positive right side down.\n"
-      "Example: roadlux send --connect tcp://127.0.0.1:5555 --seq 7 --pose 0,0,0 --ypr 90,0,0");
+      "Example: roadlux send --connect tcp://127.0.0.1:5555 --seq 7 --pose 0,0,0 --ypr 90,0,0\n"
+      "Night:   roadlux send --seq 8 --pose 0,-1.75,0 --ypr 0,0,0 --sun 270,-10 --headlamps low --traffic 80,1.75,180");
   cmd->add_option("--connect", o->endpoint, "State endpoint of the server")->capture_default_str();
   cmd->add_flag("--bind", o->bind, "Bind the endpoint instead of connecting to it");
   cmd->add_option("--seq", o->seq, "Sequence number (of the first state with --count)")->capture_default_str();
@@ -135,6 +166,10 @@ void add_send_command(CLI::App& app) {
   cmd->add_option("--sun", o->sun, "Sun azimuth (clockwise from north),elevation, degrees")->delimiter(',')->expected(2);
   cmd->add_option("--utc", o->utc_s, "Sun from this UTC time (Unix seconds) and the scene's geo-reference");
   cmd->add_option("--fog", o->fog_m, "Fog: meteorological optical range, m")->check(CLI::Range(1.0, 1e6));
+  cmd->add_option("--headlamps", o->headlamps, "Both headlamp units (0 left, 1 right) on low or high beam, or off")
+      ->check(CLI::IsMember({"low", "high", "off"}));
+  cmd->add_option("--traffic", o->traffic, "A traffic vehicle X,Y,YAW (m, m, deg; yaw counter-clockwise from east) with its lamps on; repeat for more")
+      ->take_all();
   cmd->add_flag("--wet", o->wet, "Wet road");
   cmd->add_option("--water-film", o->water_film_m, "Water film depth with --wet, m")->capture_default_str();
   cmd->add_option("--json", o->json_file, "Start from a FrameState in proto3 JSON; flags override it")

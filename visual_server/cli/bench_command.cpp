@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numbers>
 #include <string_view>
 
 #include <CLI/CLI.hpp>
@@ -14,6 +15,7 @@
 #include "cli_util.hpp"
 #include "roadlux/protocol/bench.hpp"
 #include "roadlux/protocol/codec.hpp"
+#include "roadlux/protocol/pose.hpp"
 #include "roadlux/protocol/transport.hpp"
 #include "roadlux/visual_server/cli.hpp"
 #include "roadlux/visual_server/gl_context.hpp"
@@ -81,7 +83,32 @@ int bench_latency(int w, int h, int poses, double fps, bool png, bool json) {
 // references measured in the same run: a flat full-screen colour (the fill limit of the machine)
 // and one full-screen Phong shading pass. Frames are reported as multiples of both, since this
 // machine's speed varies by 2x from day to day. Also the compile time of every program.
-int bench_frame(int w, int h, int frames, bool json) {
+// The night state of `bench frame --night`: dusk over, low beams on both units, four oncoming
+// vehicles with their lamps on, fog V = 100 m; on the Phong road (wetness is not drawn by it).
+v1::FrameState night_state(bool lamps_on) {
+  v1::FrameState s;
+  protocol::set_pose({50.0, -1.75, 0.0}, {0.0, 0.0, 0.0}, s.mutable_ego_pose());
+  s.mutable_sun()->mutable_direction()->set_azimuth_rad(4.7);
+  s.mutable_sun()->mutable_direction()->set_elevation_rad(-0.3);  // 17 deg below: night
+  s.mutable_weather()->set_fog_visibility_m(100.0);
+  s.mutable_weather()->set_road_surface(v1::ROAD_SURFACE_WET);
+  s.mutable_weather()->set_water_film_depth_m(0.0005);
+  for (uint32_t unit : {0u, 1u}) {
+    auto* l = s.add_headlamps();
+    l->set_id(unit);
+    l->set_on(lamps_on);
+    l->set_beam(v1::BEAM_LOW);
+  }
+  for (uint32_t i = 0; i < 4; ++i) {
+    auto* t = s.add_traffic();
+    t->set_id(i + 1);
+    t->set_lamps_on(lamps_on);
+    protocol::set_pose({110.0 + 60.0 * i, 1.75, 0.0}, {std::numbers::pi, 0.0, 0.0}, t->mutable_pose());
+  }
+  return s;
+}
+
+int bench_frame(int w, int h, int frames, bool night, bool json) {
   auto gl = create_headless_context(w, h);
   if (!gl) {
     fmt::print(stderr, "roadlux bench: {}\n", gl.message());
@@ -104,6 +131,15 @@ int bench_frame(int w, int h, int frames, bool json) {
   fog_far.fog_visibility_m = 1e6;
   const FrameInputs day = frame_inputs(view, clear, renderer.scene(), w, h);
   const FrameInputs fog = frame_inputs(view, fog_far, renderer.scene(), w, h);
+  auto lamps = VehicleLamps::for_scene(renderer.scene());
+  if (!lamps) {
+    fmt::print(stderr, "roadlux bench: {}\n", lamps.message());
+    return 3;
+  }
+  renderer.set_lamps(*lamps);
+  // The server's own path from a FrameState.
+  const FrameInputs night_lit = frame_inputs_from_state(night_state(true), renderer.scene(), *lamps, w, h);
+  const FrameInputs night_dark = frame_inputs_from_state(night_state(false), renderer.scene(), *lamps, w, h);
   struct Series {
     std::vector<double> ms;
     std::vector<PassTiming> passes;
@@ -142,11 +178,12 @@ int bench_frame(int w, int h, int frames, bool json) {
     return true;
   };
   // Interleave everything in rounds so that machine noise hits all alike.
-  Series base, with_fog;
+  Series base, with_fog, lit, dark;
   std::vector<double> flat, shading;
   for (int round = 0; round < 3; ++round) {
     if (!run_reference(Renderer::Reference::kFlat, flat) || !run_frames(day, base) ||
-        !run_reference(Renderer::Reference::kFullscreenShading, shading) || !run_frames(fog, with_fog)) {
+        !run_reference(Renderer::Reference::kFullscreenShading, shading) || !run_frames(fog, with_fog) ||
+        (night && (!run_frames(night_lit, lit) || !run_frames(night_dark, dark)))) {
       fmt::print(stderr, "roadlux bench: rendering failed\n");
       return 4;
     }
@@ -179,8 +216,21 @@ int bench_frame(int w, int h, int frames, bool json) {
   nlohmann::json programs = nlohmann::json::array();
   for (const auto& p : renderer.program_timings())
     programs.push_back({{"program", p.name}, {"variant", variant_names(p.variant)}, {"compile_ms", p.compile_ms}});
+  // What the night frame asks for and what this renderer draws of it.
+  const Variant drawn{night_lit.variant.bits & Renderer::implemented_bits().bits};
+  nlohmann::json night_json = nullptr;
+  if (night) {
+    const double ml = percentile(lit.ms, 0.5), md = percentile(dark.ms, 0.5);
+    night_json = {{"median_ms", ml}, {"p99_ms", percentile(lit.ms, 0.99)}, {"fps", 1000.0 / ml},
+                  {"passes", pass_json(lit.passes)}, {"over_day_baseline", ml / mb}, {"over_flat", ml / mflat},
+                  {"over_fullscreen_shading", ml / mshade}, {"lamps_lighting", night_lit.lamps.size()},
+                  {"glare_sources", night_lit.glare_sources.size()},
+                  {"variant_asked", variant_names(night_lit.variant)}, {"variant_drawn", variant_names(drawn)},
+                  {"lamps_off_median_ms", md}, {"lamps_off_passes", pass_json(dark.passes)},
+                  {"headlamp_cost_ratio", ml / md}};
+  }
   if (json) {
-    fmt::print("{}\n", nlohmann::json{{"width", w}, {"height", h}, {"frames", base.ms.size()}, {"renderer", (*gl)->description()},
+    fmt::print("{}\n", nlohmann::json{{"night", night_json}, {"width", w}, {"height", h}, {"frames", base.ms.size()}, {"renderer", (*gl)->description()},
                                       {"baseline_median_ms", mb}, {"baseline_p99_ms", percentile(base.ms, 0.99)},
                                       {"baseline_passes", pass_json(base.passes)},
                                       {"baseline_variant", variant_names(day.variant)},
@@ -209,6 +259,17 @@ int bench_frame(int w, int h, int frames, bool json) {
   fmt::print("    sum of passes {:.2f} ms\n", gpu_sum(base.passes));
   fmt::print("  same frame with the fog code compiled in (V = 1000 km): median {:.2f} ms, ratio {:.3f}\n", mf, mf / mb);
   for (const auto& p : with_fog.passes) fmt::print("    pass {:<8} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
+  if (night) {
+    const double ml = percentile(lit.ms, 0.5), md = percentile(dark.ms, 0.5);
+    fmt::print("  night: {} lamps lighting (2 ego low beams, 4 oncoming vehicles), fog V = 100 m: median {:.2f} ms, p99 {:.2f} ms ({:.1f} fps)\n",
+               night_lit.lamps.size(), ml, percentile(lit.ms, 0.99), 1000.0 / ml);
+    fmt::print("    = {:.2f} x the day baseline, {:.2f} x flat, {:.2f} x one shading pass\n", ml / mb, ml / mflat, ml / mshade);
+    fmt::print("    variant asked {}, drawn {} (the rest is not implemented yet)\n", fmt::join(variant_names(night_lit.variant), "|"),
+               fmt::join(variant_names(drawn), "|"));
+    for (const auto& p : lit.passes) fmt::print("    pass {:<8} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
+    fmt::print("  same night, lamps off (no HEADLAMPS code): median {:.2f} ms; the lamps cost x{:.2f}\n", md, ml / md);
+    for (const auto& p : dark.passes) fmt::print("    pass {:<8} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
+  }
   fmt::print("  programs compiled (ahead, at scene load):\n");
   for (const auto& p : renderer.program_timings())
     fmt::print("    {:<40} {:<18} {:7.1f} ms\n", p.name, fmt::format("{}", fmt::join(variant_names(p.variant), "|")), p.compile_ms);
@@ -236,14 +297,16 @@ void add_bench_commands(CLI::App& bench) {
 
   auto fsize = std::make_shared<std::string>("1280x1024");
   auto frames = std::make_shared<int>(30);
+  auto night = std::make_shared<bool>(false);
   auto* fr = bench.add_subcommand("frame", "Frame time per pass, against a flat pass and one shading pass; compile times");
   fr->add_option("--size", *fsize, "Frame size")->capture_default_str();
+  fr->add_flag("--night", *night, "Also a night frame: low beams, 4 oncoming vehicles with lamps, fog V = 100 m; and the same with lamps off");
   fr->add_option("--frames", *frames, "Frames per variant and round")->capture_default_str()->check(CLI::Range(1, 100000));
   fr->fallthrough();
-  fr->callback([fsize, frames, fr] {
+  fr->callback([fsize, frames, night, fr] {
     int w = 0, h = 0;
     parse_size(*fsize, &w, &h);
-    if (int rc = bench_frame(w, h, *frames, fr->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
+    if (int rc = bench_frame(w, h, *frames, *night, fr->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
   });
 }
 

@@ -1,38 +1,38 @@
 // Headlamps (HEADLAMPS variant): the intensity of each lamp from its photometry's float
 // tables, with the grids and the float bilinear of headlamps/lamp_table.hpp (four texelFetch,
-// no fixed-point filtering weights), so the CPU twin predicts every value; the illuminance
+// no fixed-point filtering weights, which on GPUs carry 8 bits), so the CPU twin predicts
+// every value; the illuminance
 // perpendicular to the ray E_perp = I / d^2, and in fog the extinction exp(-beta d) of the
 // lamp's leg (the eye's leg is apply_fog's).
 #ifdef ROADLUX_HEADLAMPS
-layout(binding = 4) uniform sampler2DArray lamp_core;       // R32F, cd
-layout(binding = 5) uniform sampler2DArray lamp_periphery;  // R32F, cd
+// One R32F layer per photometry holds both grids: the core in rows [0, core rows), the
+// periphery below it (LampLights packs them), so a lookup is one set of four fetches with no
+// branch between the grids (llvmpipe executes both sides of a divergent branch).
+layout(binding = 4) uniform sampler2DArray lamp_tables;  // cd
 
 const float kDegPerRad = 57.295779513082321;
-
-float lamp_table(sampler2DArray t, vec2 x, ivec2 nodes, int layer) {
-  x = clamp(x, vec2(0.0), vec2(nodes - 1));
-  ivec2 i = min(ivec2(x), nodes - 2);
-  vec2 f = x - vec2(i);
-  float a = texelFetch(t, ivec3(i, layer), 0).r;
-  float b = texelFetch(t, ivec3(i.x + 1, i.y, layer), 0).r;
-  float c = texelFetch(t, ivec3(i.x, i.y + 1, layer), 0).r;
-  float d = texelFetch(t, ivec3(i + 1, layer), 0).r;
-  float bottom = a + (b - a) * f.x;
-  float top = c + (d - c) * f.x;
-  return bottom + (top - bottom) * f.y;
-}
 
 // cd towards the unit direction d in the lamp frame (x forward, y left, z up); Type A angles.
 float lamp_intensity(vec3 d, int layer) {
   if (d.x < 0.0) return 0.0;  // nothing behind the lamp
-  float h = asin(clamp(-d.y, -1.0, 1.0)) * kDegPerRad;
-  float v = atan(d.z, d.x) * kDegPerRad;
-  if (h >= ROADLUX_LAMP_CORE_H0 && h <= ROADLUX_LAMP_CORE_H1 && v >= ROADLUX_LAMP_CORE_V0 && v <= ROADLUX_LAMP_CORE_V1)
-    return lamp_table(lamp_core, (vec2(h, v) - vec2(ROADLUX_LAMP_CORE_H0, ROADLUX_LAMP_CORE_V0)) * ROADLUX_LAMP_CORE_INV_STEP,
-                      ROADLUX_LAMP_CORE_NODES, layer);
-  return lamp_table(lamp_periphery,
-                    (vec2(h, v) - vec2(ROADLUX_LAMP_PERIPHERY_H0, ROADLUX_LAMP_PERIPHERY_V0)) * ROADLUX_LAMP_PERIPHERY_INV_STEP,
-                    ROADLUX_LAMP_PERIPHERY_NODES, layer);
+  vec2 a = vec2(asin(clamp(-d.y, -1.0, 1.0)), atan(d.z, d.x)) * kDegPerRad;
+  const vec2 core_lo = vec2(ROADLUX_LAMP_CORE_H0, ROADLUX_LAMP_CORE_V0), core_hi = vec2(ROADLUX_LAMP_CORE_H1, ROADLUX_LAMP_CORE_V1);
+  const vec2 peri_lo = vec2(ROADLUX_LAMP_PERIPHERY_H0, ROADLUX_LAMP_PERIPHERY_V0);
+  bool core = all(greaterThanEqual(a, core_lo)) && all(lessThanEqual(a, core_hi));
+  vec2 x = core ? (a - core_lo) * ROADLUX_LAMP_CORE_INV_STEP : (a - peri_lo) * ROADLUX_LAMP_PERIPHERY_INV_STEP;
+  ivec2 nodes = core ? ROADLUX_LAMP_CORE_NODES : ROADLUX_LAMP_PERIPHERY_NODES;
+  int row0 = core ? 0 : ROADLUX_LAMP_CORE_NODES.y;
+  x = clamp(x, vec2(0.0), vec2(nodes - 1));
+  ivec2 i = min(ivec2(x), nodes - 2);
+  vec2 f = x - vec2(i);
+  i.y += row0;
+  float t00 = texelFetch(lamp_tables, ivec3(i, layer), 0).r;
+  float t10 = texelFetch(lamp_tables, ivec3(i.x + 1, i.y, layer), 0).r;
+  float t01 = texelFetch(lamp_tables, ivec3(i.x, i.y + 1, layer), 0).r;
+  float t11 = texelFetch(lamp_tables, ivec3(i + 1, layer), 0).r;
+  float bottom = t00 + (t10 - t00) * f.x;
+  float top = t01 + (t11 - t01) * f.x;
+  return bottom + (top - bottom) * f.y;
 }
 
 // Lamp i at the eye-relative point p: E_perp (lx, with the lamp leg's extinction) and the unit

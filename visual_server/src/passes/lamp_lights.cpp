@@ -8,10 +8,16 @@ namespace roadlux::visual_server {
 
 namespace {
 
-gl::Texture make_array(const headlamps::AngularGrid& g, int layers) {
+using headlamps::kLampTableCore;
+using headlamps::kLampTablePeriphery;
+// One layer: the core's rows, then the periphery's (lamps.glsl).
+constexpr int kAtlasWidth = std::max(kLampTableCore.nh, kLampTablePeriphery.nh);
+constexpr int kAtlasHeight = kLampTableCore.nv + kLampTablePeriphery.nv;
+
+gl::Texture make_array(int layers) {
   GLuint id = 0;
   glCreateTextures(GL_TEXTURE_2D_ARRAY, 1, &id);
-  glTextureStorage3D(id, 1, GL_R32F, g.nh, g.nv, std::max(layers, 1));
+  glTextureStorage3D(id, 1, GL_R32F, kAtlasWidth, kAtlasHeight, std::max(layers, 1));
   // texelFetch only: no filtering, no mip levels.
   glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
@@ -21,22 +27,21 @@ gl::Texture make_array(const headlamps::AngularGrid& g, int layers) {
 }  // namespace
 
 LampLights::LampLights() {
-  core_ = make_array(headlamps::kLampTableCore, 1);
-  periphery_ = make_array(headlamps::kLampTablePeriphery, 1);
+  tables_ = make_array(1);
   ubo_ = gl::make_buffer(sizeof(std140::LampBlock), nullptr, GL_DYNAMIC_STORAGE_BIT);
 }
 
 void LampLights::set_lamps(const VehicleLamps& lamps) {
   const auto& ps = lamps.photometries();
   const int layers = static_cast<int>(ps.size());
-  core_ = make_array(headlamps::kLampTableCore, layers);
-  periphery_ = make_array(headlamps::kLampTablePeriphery, layers);
+  tables_ = make_array(layers);
   for (int i = 0; i < layers; ++i) {
     const headlamps::LampTable t = headlamps::sample_lamp_table(*ps[static_cast<size_t>(i)]);
-    const auto& c = headlamps::kLampTableCore;
-    const auto& p = headlamps::kLampTablePeriphery;
-    glTextureSubImage3D(core_.id(), 0, 0, 0, i, c.nh, c.nv, 1, GL_RED, GL_FLOAT, t.core.data());
-    glTextureSubImage3D(periphery_.id(), 0, 0, 0, i, p.nh, p.nv, 1, GL_RED, GL_FLOAT, t.periphery.data());
+    const auto& c = kLampTableCore;
+    const auto& p = kLampTablePeriphery;
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    glTextureSubImage3D(tables_.id(), 0, 0, 0, i, c.nh, c.nv, 1, GL_RED, GL_FLOAT, t.core.data());
+    glTextureSubImage3D(tables_.id(), 0, 0, c.nv, i, p.nh, p.nv, 1, GL_RED, GL_FLOAT, t.periphery.data());
   }
   version_ = lamps.version();
 }
@@ -62,8 +67,7 @@ void LampLights::upload_frame(const FrameInputs& in) {
 
 void LampLights::bind() const {
   glBindBufferBase(GL_UNIFORM_BUFFER, std140::LampBlock::kBinding, ubo_.id());
-  glBindTextureUnit(4, core_.id());
-  glBindTextureUnit(5, periphery_.id());
+  glBindTextureUnit(4, tables_.id());
 }
 
 }  // namespace roadlux::visual_server

@@ -60,9 +60,9 @@ class PhongMaterial final : public Material {
   gl::Buffer ubo_;
 };
 
-// The lamps as the shaders see them (lamps.glsl): every photometry's intensity table as a layer
-// of two R32F texture arrays (core and periphery, headlamps/lamp_table.hpp), bound at units 4
-// and 5, and the frame's lit lamps in the Lamps block (binding 3).
+// The lamps as the shaders see them (lamps.glsl): every photometry's intensity tables (core
+// and periphery, headlamps/lamp_table.hpp) packed into one layer of an R32F texture array
+// bound at unit 4, and the frame's lit lamps in the Lamps block (binding 3).
 class LampLights {
  public:
   LampLights();
@@ -74,7 +74,7 @@ class LampLights {
   void bind() const;
 
  private:
-  gl::Texture core_, periphery_;
+  gl::Texture tables_;
   gl::Buffer ubo_;
   uint64_t version_ = 0;
 };
