@@ -50,6 +50,12 @@ void write_atomically(const std::string& path, const std::string& text) {
 
 }  // namespace
 
+namespace {
+RenderIsolux g_isolux_renderer;
+}  // namespace
+
+void set_isolux_renderer(RenderIsolux render) { g_isolux_renderer = std::move(render); }
+
 void add_lamp_command(CLI::App& app) {
   auto* lamp = app.add_subcommand("lamp", "Headlamp photometry: read IES/EULUMDAT, query, generate, assess");
   lamp->require_subcommand(1);
@@ -205,7 +211,7 @@ void add_lamp_command(CLI::App& app) {
   {
     struct O {
       std::string lampset, compare, report, beam = "low", table;
-      bool no_plots = false;
+      bool no_plots = false, rendered = false;
     };
     auto o = std::make_shared<O>();
     auto* c = lamp->add_subcommand("assess", "UNECE screen points, isolux, range, glare: JSON, PNGs, report.md");
@@ -216,6 +222,9 @@ void add_lamp_command(CLI::App& app) {
     c->add_option("--table", o->table, "Test-point table (JSON; default: the shipped UNECE R112 class B table)")
         ->check(CLI::ExistingFile);
     c->add_flag("--no-plots", o->no_plots, "Skip the PNGs (they need python3-matplotlib)");
+    c->add_flag("--rendered", o->rendered,
+                "Also render the road illuminance with the server's renderer (EXR in lx, its isolux, rendered minus CPU; "
+                "report.json gains \"rendered\")");
     c->callback([o] {
       auto a = load_lamp_set(o->lampset);
       if (!a) throw CLI::RuntimeError("roadlux lamp assess: " + a.message(), 2);
@@ -229,6 +238,10 @@ void add_lamp_command(CLI::App& app) {
       opt.role = o->beam == "high" ? BeamRole::kHigh : o->beam == "fog" ? BeamRole::kFog : BeamRole::kLow;
       opt.report_dir = o->report;
       opt.test_table_path = o->table;
+      if (o->rendered) {
+        if (!g_isolux_renderer) throw CLI::RuntimeError("roadlux lamp assess: --rendered: this build has no renderer", 2);
+        opt.render_isolux = g_isolux_renderer;
+      }
       const bool plots = !o->no_plots;
       fmt::print(stderr, "roadlux lamp assess: computing{}...\n", plots ? " and plotting" : "");
       auto out = assess(*a, b ? &*b : nullptr, opt);

@@ -46,10 +46,11 @@ json road_json(const RoadLayout& r) {
 struct Assessed {
   json j;
   IsoluxGrid grid;
+  std::optional<IsoluxGrid> rendered;
   std::vector<LampTestResult> screen;
 };
 
-Assessed assess_one(const LampSet& set, const AssessOptions& opt, const TestTable& table) {
+Assessed assess_one(const LampSet& set, const AssessOptions& opt, const TestTable& table, const std::string& exr_path) {
   Assessed a;
   json lamps = json::array();
   for (const auto& l : set.lamps) {
@@ -76,6 +77,18 @@ Assessed assess_one(const LampSet& set, const AssessOptions& opt, const TestTabl
                     {"lamps", screen}, {"pass", all}};
   }
   a.grid = isolux_grid(set, opt.role, 0.0, 120.0, -20.0, 20.0, 481, 161);
+  if (opt.render_isolux) {
+    auto r = opt.render_isolux(set, opt.role, a.grid, exr_path);
+    if (!r) {
+      a.j["rendered"] = {{"error", r.message()}};
+    } else {
+      a.rendered = std::move(*r);
+      const IsoluxComparison c = compare_isolux(*a.rendered, a.grid, 1.0);
+      a.j["rendered"] = {{"exr", fs::path(exr_path).filename().string()}, {"where", "CPU illuminance >= 1 lx"},
+                         {"nodes", c.nodes}, {"max_abs_diff_lx", c.max_abs_diff_lx}, {"rel_diff_p95", c.rel_diff_p95},
+                         {"rel_diff_max", c.rel_diff_max}};
+    }
+  }
   double emax = 0;
   for (double e : a.grid.lx) emax = std::max(emax, e);
   a.j["isolux"] = {{"x_range_m", {a.grid.x0, a.grid.x1}}, {"y_range_m", {a.grid.y0, a.grid.y1}},
@@ -134,6 +147,18 @@ std::string markdown(const json& a, const json* b) {
   md += "\n## Isolux diagrams\n\n";
   md += b ? "![A](isolux_A.png)\n![B](isolux_B.png)\n![A - B](isolux_difference.png)\n" : "![isolux](isolux.png)\n";
   if (a.contains("unece")) md += b ? "\n![screen A](screen_A.png)\n![screen B](screen_B.png)\n" : "\n![screen](screen.png)\n";
+  if (a.contains("rendered")) {
+    md += "\n## Rendered by the server's renderer\n\nA white Lambertian road (rho = 1) under the same lamps, drawn from above; "
+          "E = pi L. Against the CPU model where it gives at least 1 lx:\n\n| set | nodes | max abs diff (lx) | p95 relative | max relative |\n|---|---|---|---|---|\n";
+    for (const auto& [tag, s] : sets) {
+      const json& r = (*s)["rendered"];
+      md += fmt::format("| {} | {} | {:.4f} | {:.2e} | {:.2e} |\n", tag.empty() ? "-" : tag, r["nodes"].get<size_t>(),
+                        r["max_abs_diff_lx"].get<double>(), r["rel_diff_p95"].get<double>(), r["rel_diff_max"].get<double>());
+    }
+    md += b ? "\n![rendered A](isolux_rendered_A.png)\n![rendered A minus CPU](isolux_rendered_minus_cpu_A.png)\n"
+              "![rendered B](isolux_rendered_B.png)\n![rendered B minus CPU](isolux_rendered_minus_cpu_B.png)\n"
+            : "\n![rendered](isolux_rendered.png)\n![rendered minus CPU](isolux_rendered_minus_cpu.png)\n";
+  }
   return md;
 }
 
@@ -218,6 +243,24 @@ std::vector<LampTestResult> screen_test(const LampSet& set, BeamRole role, const
   return out;
 }
 
+IsoluxComparison compare_isolux(const IsoluxGrid& rendered, const IsoluxGrid& cpu, double floor_lx) {
+  IsoluxComparison c;
+  std::vector<double> rel;
+  for (size_t i = 0; i < cpu.lx.size() && i < rendered.lx.size(); ++i) {
+    if (!(cpu.lx[i] >= floor_lx)) continue;
+    const double d = std::abs(rendered.lx[i] - cpu.lx[i]);
+    c.max_abs_diff_lx = std::max(c.max_abs_diff_lx, d);
+    rel.push_back(d / cpu.lx[i]);
+  }
+  c.nodes = rel.size();
+  if (!rel.empty()) {
+    std::sort(rel.begin(), rel.end());
+    c.rel_diff_p95 = rel[static_cast<size_t>(0.95 * static_cast<double>(rel.size() - 1))];
+    c.rel_diff_max = rel.back();
+  }
+  return c;
+}
+
 IsoluxGrid isolux_grid(const LampSet& set, BeamRole role, double x0, double x1, double y0, double y1, int nx, int ny) {
   IsoluxGrid g{x0, x1, y0, y1, nx, ny, {}};
   g.lx.resize(static_cast<size_t>(nx) * ny);
@@ -268,9 +311,12 @@ Result<AssessOutput> assess(const LampSet& a, const LampSet* b, const AssessOpti
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) return make_error("cannot create " + dir.string() + ": " + ec.message());
-  Assessed ra = assess_one(a, opt, *table);
+  Assessed ra = assess_one(a, opt, *table, (dir / (b ? "rendered_A_lx.exr" : "rendered_lx.exr")).string());
   std::optional<Assessed> rb;
-  if (b) rb = assess_one(*b, opt, *table);
+  if (b) rb = assess_one(*b, opt, *table, (dir / "rendered_B_lx.exr").string());
+  for (const Assessed* r : {&ra, rb ? &*rb : nullptr})
+    if (r && r->j.contains("rendered") && r->j["rendered"].contains("error"))
+      return make_error("rendered isolux: " + r->j["rendered"]["error"].get<std::string>());
   json report = b ? json{{"a", ra.j}, {"b", rb->j}} : ra.j;
   AssessOutput out;
   json images = json::object();
@@ -291,6 +337,28 @@ Result<AssessOutput> assess(const LampSet& a, const LampSet* b, const AssessOpti
   };
   const bool low = opt.role == BeamRole::kLow;
   Result<void> w;
+  // With --rendered: the renderer's isolux beside the CPU one, and rendered minus CPU.
+  auto rendered = [&](const Assessed& r, const LampSet& s, const std::string& suffix) -> Result<void> {
+    if (!r.rendered) return {};
+    IsoluxGrid diff = *r.rendered;
+    for (size_t i = 0; i < diff.lx.size(); ++i) diff.lx[i] -= r.grid.lx[i];
+    if (auto v = add_plot("isolux", "isolux_rendered" + suffix + ".png",
+                          {{"title", fmt::format("{} — {} beam, rendered by the server's renderer", s.name, role_name(opt.role))},
+                           {"grid", grid_json(*r.rendered)}, {"road", road_json(s.road)}, {"levels_lx", {1, 3, 5, 10, 20}}});
+        !v)
+      return v;
+    if (auto v = add_plot("difference", "isolux_rendered_minus_cpu" + suffix + ".png",
+                          {{"title", fmt::format("{}: rendered minus CPU model", s.name)},
+                           {"note", " (red: rendered brighter)"}, {"colorbar", "E_rendered - E_CPU (lx)"},
+                           {"crop_lx", 0.002},
+                           {"grid", grid_json(diff)}, {"road", road_json(s.road)}, {"levels_lx", {-0.01, 0.01}}});
+        !v)
+      return v;
+    images["isolux_rendered" + suffix] = "isolux_rendered" + suffix + ".png";
+    images["rendered_minus_cpu" + suffix] = "isolux_rendered_minus_cpu" + suffix + ".png";
+    return {};
+  };
+  if (!(w = rendered(ra, a, b ? "_A" : "")) || (rb && !(w = rendered(*rb, *b, "_B")))) return w.error();
   if (!b) {
     if (!(w = isolux(ra, a, "isolux.png")) || (low && !(w = screen(ra, a, "screen.png")))) return w.error();
     images["isolux"] = "isolux.png";
@@ -304,7 +372,9 @@ Result<AssessOutput> assess(const LampSet& a, const LampSet* b, const AssessOpti
                  {{"title", fmt::format("{} minus {} — {} beam, lx", a.name, b->name, role_name(opt.role))},
                   {"grid", grid_json(diff)}, {"road", road_json(a.road)}, {"levels_lx", {-5, -3, -1, 1, 3, 5}}});
     if (!w) return w.error();
-    images = {{"isolux_a", "isolux_A.png"}, {"isolux_b", "isolux_B.png"}, {"difference", "isolux_difference.png"}};
+    images["isolux_a"] = "isolux_A.png";
+    images["isolux_b"] = "isolux_B.png";
+    images["difference"] = "isolux_difference.png";
     if (low) images["screen_a"] = "screen_A.png", images["screen_b"] = "screen_B.png";
   }
   report["images"] = images;

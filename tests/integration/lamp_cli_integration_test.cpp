@@ -105,6 +105,23 @@ TEST(LampCliTest, AssessWritesReportAndPlotsAndCompares) {
     EXPECT_GT(fs::file_size(dir / "two" / png), 1000u) << png;
 }
 
+TEST(LampCliTest, RenderedAssessmentAgreesWithTheCpuModel) {
+  // The contract: `lamp assess SET.json --rendered --report DIR`; the renderer's road
+  // illuminance within 2 % of the CPU model where E >= 1 lx (measured: p95 9e-4).
+  const fs::path dir = temp_dir("rendered");
+  const std::string a = std::string(ROADLUX_LAMPS_DIR) + "/lampset-a.json";
+  auto r = lamp({"assess", a, "--rendered", "--report", dir.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto j = nlohmann::json::parse(roadlux::testing::read_text_file((dir / "report.json").string()));
+  const auto& rendered = j.at("rendered");
+  EXPECT_GT(rendered.at("nodes").get<size_t>(), 1000u);
+  EXPECT_LT(rendered.at("rel_diff_p95").get<double>(), 0.02);
+  EXPECT_LT(rendered.at("max_abs_diff_lx").get<double>(), 1.0);
+  EXPECT_GT(fs::file_size(dir / "rendered_lx.exr"), 1000u);
+  for (const char* png : {"isolux_rendered.png", "isolux_rendered_minus_cpu.png"})
+    EXPECT_GT(fs::file_size(dir / png), 1000u) << png;
+}
+
 TEST(LampCliTest, BadFilesGiveTheFileAndLine) {
   const fs::path dir = temp_dir("bad");
   std::ofstream(dir / "bad.ies") << "IESNA:LM-63-2002\n[TEST] x\nTILT=NONE\n1 -1 1 3 1 1 2 0 0 0\n1 1 10\n0 45 90\n0\n100 -5 20\n";

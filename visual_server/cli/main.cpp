@@ -11,6 +11,7 @@
 #include "roadlux/protocol/bench.hpp"
 #include "roadlux/protocol/cli.hpp"
 #include "roadlux/visual_server/cli.hpp"
+#include "roadlux/visual_server/rendered_assessment.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"roadlux: visual module for driving simulators (BTF road materials, headlamps, fog)"};
@@ -22,6 +23,7 @@ int main(int argc, char** argv) {
   roadlux::protocol::add_ctl_command(app);
   roadlux::btf::add_btf_command(app);
   roadlux::headlamps::add_lamp_command(app);
+  roadlux::headlamps::set_isolux_renderer(roadlux::visual_server::render_isolux);
   roadlux::visual_server::add_demo_command(app);
   // `bench`: each module measures itself; the parent owns --json.
   auto* bench = app.add_subcommand("bench", "Measurements that print their figures (--json for machines)");

@@ -9,13 +9,17 @@ namespace roadlux::visual_server {
 namespace hl = roadlux::headlamps;
 
 Result<VehicleLamps> VehicleLamps::load(const std::string& ego_path, const std::string& traffic_path) {
-  VehicleLamps v;
   auto ego = hl::load_lamp_set(ego_path);
   if (!ego) return ego.error();
   auto traffic = hl::load_lamp_set(traffic_path);
   if (!traffic) return traffic.error();
-  v.ego_ = std::move(*ego);
-  v.traffic_ = std::move(*traffic);
+  return from_sets(std::move(*ego), std::move(*traffic));
+}
+
+Result<VehicleLamps> VehicleLamps::from_sets(hl::LampSet ego, hl::LampSet traffic) {
+  VehicleLamps v;
+  v.ego_ = std::move(ego);
+  v.traffic_ = std::move(traffic);
   if (auto r = v.rebuild_layers(); !r) return r.error();
   return v;
 }

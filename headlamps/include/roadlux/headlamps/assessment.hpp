@@ -3,6 +3,7 @@
 // points on the 25 m screen, an isolux grid of the road, range along the road edges, and the
 // illuminance at an oncoming driver's eye.
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -76,11 +77,26 @@ struct GlarePoint {
 // Illuminance at an oncoming driver's eye (1.1 m high, oncoming lane centre), facing the vehicle.
 std::vector<GlarePoint> oncoming_glare(const LampSet& set, BeamRole role);
 
+// Renders the road illuminance of `set`'s lamps of `role` on the nodes of `like` (same extent
+// and steps), writes it as an EXR in lx to `exr_path`, and returns it. The visual server
+// provides it (`lamp assess --rendered`); headlamps/ does not depend on the renderer.
+using RenderIsolux = std::function<Result<IsoluxGrid>(const LampSet& set, BeamRole role, const IsoluxGrid& like,
+                                                      const std::string& exr_path)>;
+
 struct AssessOptions {
   BeamRole role = BeamRole::kLow;
   std::string report_dir;
   std::string test_table_path;  // default: the shipped R112 table (share/roadlux/headlamps)
+  RenderIsolux render_isolux;   // set: also the rendered isolux, compared where E >= 1 lx
 };
+
+// Rendered against CPU where the CPU's illuminance is at least `floor_lx`.
+struct IsoluxComparison {
+  double max_abs_diff_lx = 0;
+  double rel_diff_p95 = 0, rel_diff_max = 0;
+  size_t nodes = 0;
+};
+IsoluxComparison compare_isolux(const IsoluxGrid& rendered, const IsoluxGrid& cpu, double floor_lx = 1.0);
 
 // A picture to draw: the CLI runs plot_photometry.py KIND DATA PNG (plots belong to the CLI).
 struct PlotJob {

@@ -33,6 +33,8 @@ class VehicleLamps {
   // Both sets from files (errors name the file and key). Photometries shared between lamps
   // (same file) are one layer.
   static Result<VehicleLamps> load(const std::string& ego_set_path, const std::string& traffic_set_path);
+  // From sets already loaded.
+  static Result<VehicleLamps> from_sets(headlamps::LampSet ego, headlamps::LampSet traffic);
   // The shipped lampset-a.json for both, found through support::find_resource.
   static Result<VehicleLamps> shipped();
   // The sets a scene names (SceneDescription::ego_lamp_set, traffic_lamp_set), the shipped
