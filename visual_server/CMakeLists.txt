@@ -36,6 +36,7 @@ roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_ser
   shaders/clip_above_horizon.glsl
   shaders/clip_below_horizon.glsl
   shaders/fog.glsl
+  shaders/glare.frag
   shaders/tonemap.frag
   shaders/flat.frag
   shaders/fullscreen_shading.frag)

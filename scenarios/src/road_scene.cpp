@@ -126,6 +126,7 @@ SceneDescription defaults() {
   s.materials[kShoulder] = {{0.16f, 0.15f, 0.14f}, 0.01f, 20.0f};  // lighter, worn asphalt
   s.materials[kAsphalt] = {{0.09f, 0.09f, 0.09f}, 0.02f, 30.0f};   // dry asphalt, ~0.07-0.12
   s.materials[kMarking] = {{0.75f, 0.75f, 0.72f}, 0.03f, 20.0f};   // white paint without beads
+  s.materials[kVehicle] = {{0.05f, 0.05f, 0.06f}, 0.05f, 60.0f};   // dark car paint, clear-coat sheen
   return s;
 }
 
@@ -147,7 +148,7 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     }
     if (!j.is_object()) throw ParseFailure{fmt::format("{}: expected a JSON object at the top level", source)};
     Reader top(j, source, "");
-    top.only({"name", "geo_reference", "road", "materials", "lighting", "eye_point_m", "camera", "lamps"});
+    top.only({"name", "geo_reference", "road", "materials", "lighting", "eye_point_m", "camera", "lamps", "observer"});
     SceneDescription s = defaults();
     s.source = source;
     s.name = top.string("name", s.name);
@@ -218,8 +219,8 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     s.dash_gap_m = mk.number("gap_m", s.dash_gap_m, 0.1, 100.0);
 
     Reader mats = top.object("materials");
-    mats.only({"ground", "verge", "shoulder", "asphalt", "marking"});
-    const char* names[kMaterialCount] = {"ground", "verge", "shoulder", "asphalt", "marking"};
+    mats.only({"ground", "verge", "shoulder", "asphalt", "marking", "vehicle"});
+    const char* names[kMaterialCount] = {"ground", "verge", "shoulder", "asphalt", "marking", "vehicle"};
     for (int m = 0; m < kMaterialCount; ++m) s.materials[m] = read_material(mats.object(names[m]), s.materials[m]);
 
     const double vertices = estimated_road_vertices(s);
@@ -237,6 +238,11 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     Reader cam = top.object("camera");
     cam.only({"vertical_fov_deg"});
     s.vertical_fov_rad = cam.number("vertical_fov_deg", 45.0, 5.0, 150.0) * kDeg;
+
+    Reader observer = top.object("observer");
+    observer.only({"age_years", "eye_pigmentation"});
+    s.observer_age_years = observer.number("age_years", s.observer_age_years, 1.0, 100.0);
+    s.eye_pigmentation = observer.number("eye_pigmentation", s.eye_pigmentation, 0.0, 1.0);
 
     Reader lamps = top.object("lamps");
     lamps.only({"ego", "traffic"});

@@ -1,5 +1,6 @@
 // After the variant #defines and the uniform blocks (uniform_blocks.def), before every shader.
 const float kPi = 3.14159265358979;
+const float kDegPerRad = 57.295779513082321;
 
 // Sky luminance for a direction (ENU, unit): the clear-sky illuminance spread over the
 // hemisphere with a horizon brightening g(mu) = 1 + 2 exp(-8 mu), normalised so that the sky

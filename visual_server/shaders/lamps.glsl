@@ -10,8 +10,6 @@
 // branch between the grids (llvmpipe executes both sides of a divergent branch).
 layout(binding = 4) uniform sampler2DArray lamp_tables;  // cd
 
-const float kDegPerRad = 57.295779513082321;
-
 // cd towards the unit direction d in the lamp frame (x forward, y left, z up); Type A angles.
 float lamp_intensity(vec3 d, int layer) {
   if (d.x < 0.0) return 0.0;  // nothing behind the lamp

@@ -85,6 +85,13 @@ FrameInputs frame_inputs(const View& view, const Lighting& lighting, const Scene
   return in;
 }
 
+double cie146_veil_per_lux(double theta_deg, double age_years, double p) {
+  if (theta_deg > 100.0) return 0.0;
+  const double t = std::max(theta_deg, 0.1);
+  const double age = 1.0 + std::pow(age_years / 62.5, 4.0);
+  return 10.0 / (t * t * t) + (5.0 / (t * t) + 0.1 * p / t) * age + 0.0025 * p;
+}
+
 LampInput lamp_input(const VehicleLamps& lamps, const headlamps::LampSet& set, const headlamps::MountedLamp& lamp,
                      const glm::dmat4& world_from_vehicle, double extra_levelling_deg, double dimming) {
   LampInput li;
@@ -136,17 +143,39 @@ FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescript
   const size_t ego_lit = lit.size();
   std::vector<LampInput> traffic;
   for (const v1::TrafficVehicle& t : s.traffic()) {
-    if (!t.lamps_on()) continue;
     const glm::dmat4 world_from_vehicle = pr::matrix_from_pose(t.pose());
+    in.traffic.push_back({t.id(), world_from_vehicle});
+    if (!t.lamps_on()) continue;
     const glm::dvec3 forward = glm::dvec3(world_from_vehicle[0]);
     for (const headlamps::MountedLamp& l : lamps.traffic().lamps) {
       if (l.role != headlamps::BeamRole::kLow) continue;
       LampInput li = lamp_input(lamps, lamps.traffic(), l, world_from_vehicle, 0.0, 1.0);
       li.ego = false;
       li.vehicle_id = t.id();
-      in.glare_sources.push_back({t.id(), li.position_world, forward});
+      GlareSource g;
+      g.vehicle_id = t.id();
+      g.lamp_id = l.id;
+      g.position_world = li.position_world;
+      g.axis_world = forward;
+      const glm::dvec3 to_eye = eye - li.position_world;
+      g.distance_m = std::max(glm::length(to_eye), 1e-3);
+      g.intensity_cd = l.photometry->intensity(glm::transpose(li.world_from_lamp) * to_eye) * li.intensity_scale;
+      const double transmittance = in.fog.enabled ? std::exp(-in.fog.beta_per_m * g.distance_m) : 1.0;
+      g.e_eye_lx = g.intensity_cd * transmittance / (g.distance_m * g.distance_m);
+      const glm::dvec3 view_axis = glm::dvec3(in.camera.world_from_eye[0]);
+      const glm::dvec3 from_eye = -to_eye / g.distance_m;
+      g.angle_from_view_axis_deg = 2.0 * std::asin(std::min(0.5 * glm::length(from_eye - view_axis), 1.0)) * 180.0 / std::numbers::pi;
+      const glm::dvec4 clip = in.camera.clip_from_eye * glm::dvec4(-to_eye, 1.0);
+      g.in_view = clip.w > in.camera.near_m * 0.5 && std::abs(clip.x) <= clip.w && std::abs(clip.y) <= clip.w;
+      in.glare_sources.push_back(g);
       traffic.push_back(li);
     }
+  }
+  if (in.traffic.size() > kMaxTrafficBodies) {
+    std::stable_sort(in.traffic.begin(), in.traffic.end(), [&](const TrafficBody& a, const TrafficBody& b) {
+      return glm::length(glm::dvec3(a.world_from_vehicle[3]) - eye) < glm::length(glm::dvec3(b.world_from_vehicle[3]) - eye);
+    });
+    in.traffic.resize(kMaxTrafficBodies);
   }
   // Nearest traffic lamps first; ties keep the state's order.
   std::stable_sort(traffic.begin(), traffic.end(), [&](const LampInput& a, const LampInput& b) {
@@ -168,7 +197,8 @@ FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescript
   }
   Variant v = in.variant;
   if (!in.lamps.empty() && in.fog.enabled) v.bits |= kHeadlampAirlight;
-  if (!in.glare_sources.empty()) v.bits |= kGlare;
+  if (std::any_of(in.glare_sources.begin(), in.glare_sources.end(), [](const GlareSource& g) { return g.in_view && g.e_eye_lx > 0; }))
+    v.bits |= kGlare;
   in.variant = filter_variant(v);
   return in;
 }

@@ -37,8 +37,8 @@ constexpr double kSunAngularRadiusRad = 0.004653;
 constexpr double kAureoleReachRad = 0.5;
 
 // Pass indices for the timers, in pipeline order.
-enum PassId : size_t { kRoadPass, kSkyPass, kTonemapPass, kPassCount };
-const std::vector<std::string> kPassNames = {"road", "sky", "tonemap"};
+enum PassId : size_t { kRoadPass, kTrafficPass, kSkyPass, kGlarePass, kTonemapPass, kPassCount };
+const std::vector<std::string> kPassNames = {"road", "traffic", "sky", "glare", "tonemap"};
 enum RefId : size_t { kFlatRef, kShadingRef };
 const std::vector<std::string> kReferenceNames = {"flat", "fullscreen_shading"};
 
@@ -69,12 +69,14 @@ struct Renderer::Impl {
   LampLights lights;
   RoadPass road;
   SkyPass sky;
+  GlarePass glare;
   TonemapPass tonemap;
   ReferencePasses reference;
   PassTimer timer{kPassNames, timer_mode()};
   PassTimer reference_timer{kReferenceNames, timer_mode()};
   Variant variant;
   double exposure = 1.0;
+  size_t glare_sources = 0;
 
   PassContext context(Variant v) { return {programs, empty_vao.id(), v}; }
 
@@ -129,6 +131,7 @@ struct Renderer::Impl {
         if (auto p = programs.get(spec, v); !p) return p.error();
     }
     if (auto p = programs.get({{"fullscreen.vert"}, {"tonemap.frag"}}, Variant{}); !p) return p.error();
+    if (auto p = programs.get(GlarePass::kShaders, Variant{}); !p) return p.error();
     return {};
   }
 };
@@ -148,6 +151,7 @@ Result<std::unique_ptr<Renderer>> Renderer::create(int width, int height, const 
   auto hdr = HdrTarget::create(width, height);
   if (!hdr) return hdr.error();
   m.hdr = std::move(*hdr);
+  m.glare.set_target(m.hdr);
   m.ldr_color = gl::make_texture_2d(GL_RGBA8, width, height);
   m.ldr_fbo = gl::make_framebuffer();
   glNamedFramebufferTexture(m.ldr_fbo.id(), GL_COLOR_ATTACHMENT0, m.ldr_color.id(), 0);
@@ -174,7 +178,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
 
 const SceneDescription& Renderer::scene() const { return impl_->scene; }
 
-Variant Renderer::implemented_bits() { return Variant{kSkyAmbient | kFog | kHeadlamps}; }
+Variant Renderer::implemented_bits() { return Variant{kSkyAmbient | kFog | kHeadlamps | kGlare}; }
 
 void Renderer::set_lamps(const VehicleLamps& lamps) {
   if (lamps.version() != impl_->lights.version()) impl_->lights.set_lamps(lamps);
@@ -198,8 +202,13 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   m.timer.begin_frame();
 
   if (auto r = Impl::timed(m.timer, kRoadPass, [&] { return m.road.draw(ctx, in, m.phong, m.hdr); }); !r) return r.error();
+  if (!in.traffic.empty())
+    if (auto r = Impl::timed(m.timer, kTrafficPass, [&] { return m.road.draw_traffic(ctx, in, m.phong, m.hdr); }); !r) return r.error();
   m.phong.bind();  // the ground is a Phong surface
   if (auto r = Impl::timed(m.timer, kSkyPass, [&] { return m.sky.draw(ctx, m.hdr); }); !r) return r.error();
+  m.glare_sources = 0;
+  if (v.has(kGlare) && (m.glare_sources = m.glare.upload(in, m.scene, m.width, m.height)) > 0)
+    if (auto r = Impl::timed(m.timer, kGlarePass, [&] { return m.glare.draw(ctx, m.hdr); }); !r) return r.error();
   return Impl::finished(m.timer, finish, t0);
 }
 

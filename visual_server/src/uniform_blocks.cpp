@@ -16,7 +16,8 @@ struct ShaderCount {
 const ShaderCount kShaderCounts[] = {{"ROADLUX_MATERIAL_COUNT", ROADLUX_MATERIAL_COUNT},
                                      {"ROADLUX_GROUND_MATERIAL", scenarios::kGround},
                                      {"ROADLUX_ASPHALT_MATERIAL", scenarios::kAsphalt},
-                                     {"ROADLUX_MAX_LAMPS", ROADLUX_MAX_LAMPS}};
+                                     {"ROADLUX_MAX_LAMPS", ROADLUX_MAX_LAMPS},
+                                     {"ROADLUX_MAX_GLARE", ROADLUX_MAX_GLARE}};
 
 // The intensity tables' grids (headlamps/lamp_table.hpp) for lamps.glsl: first node and
 // node count per axis, and the reciprocal of the step.

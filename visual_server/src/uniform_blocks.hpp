@@ -18,6 +18,7 @@ struct mat4 {
 // Counts shared with the shaders (their GLSL #defines come from kShaderCounts).
 #define ROADLUX_MATERIAL_COUNT (::roadlux::scenarios::kMaterialCount)
 #define ROADLUX_MAX_LAMPS (static_cast<int>(::roadlux::visual_server::kMaxLitLamps))
+#define ROADLUX_MAX_GLARE (static_cast<int>(::roadlux::visual_server::kMaxGlareSources))
 
 #define ROADLUX_BLOCK_BEGIN(cpp, glsl, binding_index) \
   struct cpp {                                         \
@@ -35,7 +36,7 @@ struct mat4 {
 
 static_assert(sizeof(vec4) == 16 && sizeof(mat4) == 64, "std140 vec4/mat4");
 static_assert(sizeof(FrameBlock) % 16 == 0 && sizeof(DrawBlock) == 16 && sizeof(PhongBlock) % 16 == 0 &&
-              sizeof(LampBlock) % 16 == 0);
+              sizeof(LampBlock) % 16 == 0 && sizeof(GlareBlock) % 16 == 0);
 
 // The GLSL declarations of every block plus the #defines of the counts.
 const std::string& glsl_declarations();

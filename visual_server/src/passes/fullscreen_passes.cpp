@@ -1,6 +1,12 @@
 // The full-screen passes: sky (with the ground), tone map, and the benchmark references. Each draws one
 // triangle that covers the target (fullscreen.vert).
 
+#include <algorithm>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+
+#include "../uniform_blocks.hpp"
 #include "passes.hpp"
 
 namespace roadlux::visual_server {
@@ -37,6 +43,61 @@ Result<void> SkyPass::draw(const PassContext& ctx, HdrTarget& target) {
   glDisable(GL_CLIP_DISTANCE0);
   glDepthMask(GL_TRUE);
   glDisable(GL_DEPTH_TEST);
+  return r;
+}
+
+const ShaderSpec GlarePass::kShaders{{"fullscreen.vert"}, {"glare.frag"}};
+
+GlarePass::GlarePass() { ubo_ = gl::make_buffer(sizeof(std140::GlareBlock), nullptr, GL_DYNAMIC_STORAGE_BIT); }
+
+void GlarePass::set_target(const HdrTarget& target) {
+  fbo_ = gl::make_framebuffer();
+  glNamedFramebufferTexture(fbo_.id(), GL_COLOR_ATTACHMENT0, target.color.id(), 0);
+}
+
+size_t GlarePass::upload(const FrameInputs& in, const scenarios::SceneDescription& scene, int width, int height) {
+  sources_.clear();
+  window_.clear();
+  for (const GlareSource& g : in.glare_sources)
+    if (g.in_view && g.e_eye_lx > 0) sources_.push_back(g);
+  std::stable_sort(sources_.begin(), sources_.end(), [](const GlareSource& a, const GlareSource& b) { return a.e_eye_lx > b.e_eye_lx; });
+  if (sources_.size() > kMaxGlareSources) sources_.resize(kMaxGlareSources);
+  std140::GlareBlock b{};
+  b.glare_params = {{static_cast<float>(sources_.size()), static_cast<float>(1.0 + std::pow(scene.observer_age_years / 62.5, 4.0)),
+                     static_cast<float>(scene.eye_pigmentation), 0.0f}};
+  // A pixel's solid angle: (2 tan(fov/2) / height)^2 cos^3 of its angle off the axis (square pixels).
+  const double pixel = 2.0 * std::tan(0.5 * in.camera.vertical_fov_rad) / height;
+  const glm::dvec3 axis = glm::dvec3(in.camera.world_from_eye[0]);
+  for (size_t i = 0; i < sources_.size(); ++i) {
+    const GlareSource& g = sources_[i];
+    const glm::dvec3 rel = g.position_world - in.camera.eye_world;
+    const glm::dvec4 clip = in.camera.clip_from_eye * glm::dvec4(rel, 1.0);
+    const glm::dvec3 ndc = glm::dvec3(clip) / clip.w;
+    const glm::dvec3 win{std::clamp(std::floor((ndc.x * 0.5 + 0.5) * width), 0.0, width - 1.0) + 0.5,
+                         std::clamp(std::floor((ndc.y * 0.5 + 0.5) * height), 0.0, height - 1.0) + 0.5, ndc.z};
+    window_.push_back(win);
+    const glm::dvec3 dir = rel / glm::length(rel);
+    const double cos_off = std::max(glm::dot(dir, axis), 1e-3);
+    const double omega = pixel * pixel * cos_off * cos_off * cos_off;
+    b.glare_sources[2 * i] = {{static_cast<float>(dir.x), static_cast<float>(dir.y), static_cast<float>(dir.z),
+                               static_cast<float>(g.e_eye_lx)}};
+    b.glare_sources[2 * i + 1] = {{static_cast<float>(win.x), static_cast<float>(win.y), static_cast<float>(win.z),
+                                   static_cast<float>(g.e_eye_lx / omega)}};
+  }
+  glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
+  return sources_.size();
+}
+
+Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target) {
+  if (sources_.empty()) return {};
+  glBindBufferBase(GL_UNIFORM_BUFFER, std140::GlareBlock::kBinding, ubo_.id());
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
+  glDisable(GL_DEPTH_TEST);
+  glEnable(GL_BLEND);
+  glBlendFunc(GL_ONE, GL_ONE);
+  glBindTextureUnit(6, target.depth.id());
+  auto r = fullscreen(ctx, kShaders.fragment, Variant{}, kShaders.vertex);
+  glDisable(GL_BLEND);
   return r;
 }
 

@@ -86,6 +86,9 @@ class RoadPass {
   // Clears depth, draws the tiles that meet the view frustum (eye_from_tile per tile, formed
   // in double), depth-tested and written.
   Result<void> draw(const PassContext& ctx, const FrameInputs& in, const Material& material, HdrTarget& target);
+  // Then the traffic bodies (boxes, the scene's vehicle material), built eye-relative in
+  // double on the CPU each frame, depth-tested against the road.
+  Result<void> draw_traffic(const PassContext& ctx, const FrameInputs& in, const Material& material, HdrTarget& target);
   size_t vertex_count() const { return vertex_count_; }
   size_t tile_count() const { return tiles_.size(); }
   size_t tiles_drawn() const { return tiles_drawn_; }
@@ -97,8 +100,9 @@ class RoadPass {
     GLsizei count = 0;
   };
   std::vector<Tile> tiles_;
-  gl::Buffer vbo_, draw_ubo_;
-  gl::VertexArray vao_;
+  gl::Buffer vbo_, draw_ubo_, traffic_vbo_, zero_draw_ubo_;
+  size_t traffic_capacity_ = 0;
+  gl::VertexArray vao_, traffic_vao_;
   GLint ubo_stride_ = 256;
   size_t vertex_count_ = 0, tiles_drawn_ = 0;
   std::vector<unsigned char> staging_;
@@ -110,6 +114,28 @@ class SkyPass {
   // plane below it.
   Result<void> draw(const PassContext& ctx, HdrTarget& target);
   static const ShaderSpec kSkyShaders, kGroundShaders;
+};
+
+// The glare of oncoming lamps (glare.frag): up to kMaxGlareSources in view, largest E_eye
+// first, each with the CIE 146 veil and its own image, added to the HDR colour. Draws into a
+// framebuffer with the colour only, so that it can read the depth (occlusion) meanwhile.
+class GlarePass {
+ public:
+  GlarePass();
+  void set_target(const HdrTarget& target);
+  // Chooses and uploads the frame's sources; returns how many.
+  size_t upload(const FrameInputs& in, const scenarios::SceneDescription& scene, int width, int height);
+  Result<void> draw(const PassContext& ctx, const HdrTarget& target);
+  static const ShaderSpec kShaders;
+  // The chosen sources of the last upload, in order (for the capture's side file).
+  const std::vector<GlareSource>& sources() const { return sources_; }
+  const std::vector<glm::dvec3>& window_positions() const { return window_; }  // pixel x, y (GL, bottom up), depth
+
+ private:
+  gl::Framebuffer fbo_;
+  gl::Buffer ubo_;
+  std::vector<GlareSource> sources_;
+  std::vector<glm::dvec3> window_;
 };
 
 class TonemapPass {

@@ -27,11 +27,9 @@ bool outside_frustum(const glm::dmat4& clip_from_eye, const glm::dvec3& lo, cons
   return false;
 }
 
-}  // namespace
-
-RoadPass::RoadPass() {
-  vao_ = gl::make_vertex_array();
-  const GLuint v = vao_.id();
+gl::VertexArray road_vertex_array() {
+  gl::VertexArray vao = gl::make_vertex_array();
+  const GLuint v = vao.id();
   for (GLuint a = 0; a < 3; ++a) {
     glEnableVertexArrayAttrib(v, a);
     glVertexArrayAttribBinding(v, a, 0);
@@ -39,6 +37,49 @@ RoadPass::RoadPass() {
   glVertexArrayAttribFormat(v, 0, 3, GL_FLOAT, GL_FALSE, offsetof(scenarios::RoadVertex, position));
   glVertexArrayAttribFormat(v, 1, 3, GL_FLOAT, GL_FALSE, offsetof(scenarios::RoadVertex, normal));
   glVertexArrayAttribFormat(v, 2, 1, GL_FLOAT, GL_FALSE, offsetof(scenarios::RoadVertex, material));
+  return vao;
+}
+
+// The six faces of a body box, two triangles each, in the vehicle frame.
+void append_box(std::vector<scenarios::RoadVertex>& out, const glm::dmat4& eye_from_vehicle) {
+  const double x[2] = {kBodyRearM, kBodyFrontM}, y[2] = {-kBodyHalfWidthM, kBodyHalfWidthM}, z[2] = {kBodyBottomM, kBodyTopM};
+  const glm::dmat3 rot(eye_from_vehicle);
+  // Face: axis a (0 x, 1 y, 2 z) at side s (0 low, 1 high).
+  for (int a = 0; a < 3; ++a)
+    for (int side = 0; side < 2; ++side) {
+      glm::dvec3 n(0.0);
+      n[a] = side ? 1.0 : -1.0;
+      const int b = (a + 1) % 3, c = (a + 2) % 3;
+      glm::dvec3 corner[4];
+      for (int k = 0; k < 4; ++k) {
+        const int ib = (k == 1 || k == 2) ? 1 : 0, ic = k >= 2 ? 1 : 0;
+        glm::dvec3 p;
+        const double* ext[3] = {x, y, z};
+        p[a] = ext[a][side];
+        p[b] = ext[b][ib];
+        p[c] = ext[c][ic];
+        corner[k] = glm::dvec3(eye_from_vehicle * glm::dvec4(p, 1.0));
+      }
+      const glm::dvec3 nw = rot * n;
+      for (int k : {0, 1, 2, 0, 2, 3}) {
+        scenarios::RoadVertex v{};
+        for (int i = 0; i < 3; ++i) {
+          v.position[i] = static_cast<float>(corner[k][i]);
+          v.normal[i] = static_cast<float>(nw[i]);
+        }
+        v.material = static_cast<float>(scenarios::kVehicle);
+        out.push_back(v);
+      }
+    }
+}
+
+}  // namespace
+
+RoadPass::RoadPass() {
+  vao_ = road_vertex_array();
+  traffic_vao_ = road_vertex_array();
+  const std140::DrawBlock zero{};
+  zero_draw_ubo_ = gl::make_buffer(sizeof zero, &zero, 0);
   GLint align = 256;
   glGetIntegerv(GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT, &align);
   ubo_stride_ = static_cast<GLint>((sizeof(std140::DrawBlock) + align - 1) / align * align);
@@ -95,6 +136,36 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in, const
                       static_cast<GLintptr>(slot * static_cast<size_t>(ubo_stride_)), sizeof(std140::DrawBlock));
     glDrawArrays(GL_TRIANGLES, tiles_[t].first, tiles_[t].count);
   }
+  return {};
+}
+
+Result<void> RoadPass::draw_traffic(const PassContext& ctx, const FrameInputs& in, const Material& material, HdrTarget& target) {
+  if (in.traffic.empty()) return {};
+  Variant v = ctx.variant;
+  v.bits |= material.variant_bits().bits;
+  auto prog = ctx.programs.get(material.shaders(), v);
+  if (!prog) return prog.error();
+  std::vector<scenarios::RoadVertex> verts;
+  verts.reserve(in.traffic.size() * 36);
+  glm::dmat4 eye_from_world(1.0);
+  eye_from_world[3] = glm::dvec4(-in.camera.eye_world, 1.0);  // eye-relative, world axes
+  for (const TrafficBody& b : in.traffic) append_box(verts, eye_from_world * b.world_from_vehicle);
+  const size_t bytes = verts.size() * sizeof(scenarios::RoadVertex);
+  if (bytes > traffic_capacity_) {
+    traffic_capacity_ = std::max(bytes, traffic_capacity_ * 2);
+    traffic_vbo_ = gl::make_buffer(static_cast<GLsizeiptr>(traffic_capacity_), nullptr, GL_DYNAMIC_STORAGE_BIT);
+    glVertexArrayVertexBuffer(traffic_vao_.id(), 0, traffic_vbo_.id(), 0, sizeof(scenarios::RoadVertex));
+  }
+  glNamedBufferSubData(traffic_vbo_.id(), 0, static_cast<GLsizeiptr>(bytes), verts.data());
+  glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_GREATER);
+  glDepthMask(GL_TRUE);
+  glUseProgram(*prog);
+  material.bind();
+  glBindBufferBase(GL_UNIFORM_BUFFER, std140::DrawBlock::kBinding, zero_draw_ubo_.id());
+  glBindVertexArray(traffic_vao_.id());
+  glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(verts.size()));
   return {};
 }
 

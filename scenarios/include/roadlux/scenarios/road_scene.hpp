@@ -35,7 +35,8 @@ struct SurfaceMaterial {
 };
 
 // Material slots, in the order the shader's material table holds them.
-enum MaterialId : int { kGround = 0, kVerge, kShoulder, kAsphalt, kMarking, kMaterialCount };
+// kVehicle: the bodies of traffic vehicles (not part of the road mesh).
+enum MaterialId : int { kGround = 0, kVerge, kShoulder, kAsphalt, kMarking, kVehicle, kMaterialCount };
 
 struct SceneDescription {
   std::string name = "unnamed";
@@ -57,6 +58,9 @@ struct SceneDescription {
   bool sky_ambient = true;                // false: sun only (for known-answer tests)
   glm::dvec3 default_eye_point{1.5, 0.37, 1.2};  // m, vehicle frame
   double vertical_fov_rad = 0.7854;       // 45 deg
+  // The driver whose eye the glare veil is for (CIE 146:2002 general disability glare).
+  double observer_age_years = 40.0;
+  double eye_pigmentation = 0.5;          // 0 very dark eyes, 0.5 brown, 1.0 light blue
   // Lamp sets (docs/formats.md#lamp-set-json), paths resolved against the scene file's
   // folder; empty: the shipped lampset-a.json.
   std::string ego_lamp_set, traffic_lamp_set;

@@ -93,9 +93,37 @@ struct LampInput {
 // A light that can dazzle the driver: an oncoming vehicle's headlamp, in world coordinates.
 struct GlareSource {
   uint32_t vehicle_id = 0;
+  int lamp_id = 0;
   glm::dvec3 position_world{0.0};  // m
   glm::dvec3 axis_world{1, 0, 0};  // the lamp's photometric axis (the vehicle's forward)
+  double intensity_cd = 0;         // towards the eye (photometry, dimming)
+  double distance_m = 0;           // from the eye
+  // Illuminance at the eye on a plane facing the source, I T / d^2 with the fog's
+  // transmittance T, lx (CIE 146's E_gl: at the angles where the veil matters, under 10 deg,
+  // the plane facing the line of sight gets at most 1.5 % less).
+  double e_eye_lx = 0;
+  double angle_from_view_axis_deg = 0;
+  bool in_view = false;            // inside the view frustum, in front of the eye (occlusion is the GPU's)
 };
+
+// CIE 146:2002 general disability glare equation: the veiling luminance per lux at the eye,
+// L_veil / E = 10/theta^3 + (5/theta^2 + 0.1 p/theta) (1 + (A/62.5)^4) + 0.0025 p, theta in
+// degrees (valid 0.1 to 100 deg; clamped to 0.1 below, 0 beyond 100), A the age in years, p the
+// eye pigmentation factor. cd/m2 per lx.
+double cie146_veil_per_lux(double theta_deg, double age_years, double pigmentation);
+// Glare sources drawn with a veil (the GLARE pass): those in view with the largest E_eye.
+inline constexpr size_t kMaxGlareSources = 32;
+
+// A traffic vehicle's body: a box in its vehicle frame (ISO 8855, reference point on the
+// ground under the rear axle), ending just behind its lamps so that they show.
+struct TrafficBody {
+  uint32_t vehicle_id = 0;
+  glm::dmat4 world_from_vehicle{1.0};
+};
+inline constexpr double kBodyRearM = -0.9, kBodyFrontM = 3.65, kBodyHalfWidthM = 0.9;
+inline constexpr double kBodyBottomM = 0.25, kBodyTopM = 1.45;
+// Bodies drawn at most (nearest first); the validator bounds the state long before that.
+inline constexpr size_t kMaxTrafficBodies = 1024;
 
 struct Wetness {
   bool wet = false;
@@ -110,6 +138,7 @@ struct FrameInputs {
   std::vector<LampInput> lamps;            // lamps that are on and light the frame (<= kMaxLitLamps)
   size_t lamps_left_out = 0;               // traffic lamps beyond kMaxLitLamps (they still dazzle)
   std::vector<GlareSource> glare_sources;  // traffic lamps that are on
+  std::vector<TrafficBody> traffic;        // every traffic vehicle, lamps on or off
   Wetness wetness;
   double exposure = 1.0;                   // 1/(cd/m2) before the tone curve
   // What the frame needs compiled in (before the renderer drops what it does not draw yet).
