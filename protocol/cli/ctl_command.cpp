@@ -150,8 +150,13 @@ void add_ctl_command(CLI::App& app) {
       }
       if (auto w = support::write_file_atomically(o->capture_file, r.capture().image()); !w)
         throw CLI::RuntimeError("roadlux ctl: " + w.message(), 2);
-      fmt::print("{} ({}x{}, frame {}, seq {})\n", o->capture_file, r.capture().width(), r.capture().height(),
-                 r.capture().frame_index(), r.capture().seq());
+      // The frame's glare sources and veil, beside the image: F.exr -> F.json.
+      const std::string side = std::filesystem::path(o->capture_file).replace_extension(".json").string();
+      if (!r.capture().frame_json().empty())
+        if (auto w = support::write_file_atomically(side, r.capture().frame_json() + "\n"); !w)
+          throw CLI::RuntimeError("roadlux ctl: " + w.message(), 2);
+      fmt::print("{} ({}x{}, frame {}, seq {}){}\n", o->capture_file, r.capture().width(), r.capture().height(),
+                 r.capture().frame_index(), r.capture().seq(), r.capture().frame_json().empty() ? "" : ", " + side);
       return 0;
     });
     if (rc) throw CLI::RuntimeError(rc);

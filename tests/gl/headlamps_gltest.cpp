@@ -261,3 +261,85 @@ TEST(HeadlampsGLTest, StiffLampsStayFinite) {
   EXPECT_EQ(bad, 0u);
   EXPECT_GT(peak, 1e3);  // the 1 cm lamp lights the road under it brightly
 }
+
+namespace {
+
+SceneDescription black_scene() {
+  SceneDescription s = white_scene();
+  for (SurfaceMaterial& m : s.materials) m = {{0.0f, 0.0f, 0.0f}, 0.0f, 1.0f};
+  return s;
+}
+
+// A source in view, along `dir` (unit, world) from the eye, at distance d, giving E at the eye.
+GlareSource source_at(const FrameInputs& in, glm::dvec3 dir, double d, double e_lx) {
+  GlareSource g;
+  g.position_world = in.camera.eye_world + d * dir;
+  g.e_eye_lx = e_lx;
+  g.distance_m = d;
+  g.in_view = true;
+  return g;
+}
+
+// The unit world direction through the centre of pixel (i, j from the top).
+glm::dvec3 pixel_direction(const FrameInputs& in, int i, int j, int w, int h) {
+  const glm::dmat4 inv = glm::inverse(in.camera.clip_from_eye);
+  const glm::dvec4 q = inv * glm::dvec4(2.0 * (i + 0.5) / w - 1.0, 1.0 - 2.0 * (j + 0.5) / h, 1.0, 1.0);
+  return glm::normalize(glm::dvec3(q) / q.w);
+}
+
+}  // namespace
+
+TEST(GlareGLTest, VeilAtTheViewCentreFollowsCie146) {
+  constexpr int w = 160, h = 120;
+  ROADLUX_REQUIRE_GL(ctx, w, h);
+  SceneDescription scene = black_scene();
+  auto made = Renderer::create(w, h, scene);
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  View driver;
+  Lighting night;
+  for (double theta_deg : {1.0, 5.0, 20.0}) {
+    FrameInputs in = frame_inputs(driver, night, scene, w, h);
+    const int ci = w / 2, cj = h / 2;
+    const glm::dvec3 centre = pixel_direction(in, ci, cj, w, h);
+    // The source theta to the left of the centre pixel's direction, at 80 m, 2 lx at the eye.
+    const double t = theta_deg * kDeg;
+    const glm::dvec3 left = glm::normalize(glm::cross(glm::dvec3(0, 0, 1), centre));
+    in.glare_sources = {source_at(in, std::cos(t) * centre + std::sin(t) * left, 80.0, 2.0)};
+    in.variant = filter_variant(Variant{in.variant.bits | kGlare});
+    ASSERT_TRUE(r.render(in, true));
+    const auto rgb = r.read_linear_rgb();
+    const double got = luminance({rgb[(static_cast<size_t>(cj) * w + ci) * 3], rgb[(static_cast<size_t>(cj) * w + ci) * 3 + 1],
+                                  rgb[(static_cast<size_t>(cj) * w + ci) * 3 + 2]});
+    const double want = 2.0 * cie146_veil_per_lux(theta_deg, scene.observer_age_years, scene.eye_pigmentation);
+    EXPECT_NEAR(got, want, 0.01 * want) << "theta " << theta_deg << " deg";
+    std::printf("veil at %g deg: rendered %.5g cd/m2, CIE 146 %.5g cd/m2\n", theta_deg, got, want);
+  }
+}
+
+TEST(GlareGLTest, AnOccludedLampAddsNothing) {
+  constexpr int w = 160, h = 120;
+  ROADLUX_REQUIRE_GL(ctx, w, h);
+  SceneDescription scene = black_scene();
+  auto made = Renderer::create(w, h, scene);
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  View driver;  // at the origin looking east, eye 1.2 m high
+  Lighting night;
+  auto peak = [&](bool occluded) {
+    FrameInputs in = frame_inputs(driver, night, scene, w, h);
+    in.glare_sources = {source_at(in, glm::dvec3(in.camera.world_from_eye[0]), 60.0, 1.0)};
+    if (occluded) {  // a (black) vehicle 20 m ahead, across the line of sight
+      TrafficBody b;
+      b.world_from_vehicle[3] = glm::dvec4(20.0, 0.37, 0.0, 1.0);
+      in.traffic.push_back(b);
+    }
+    in.variant = filter_variant(Variant{in.variant.bits | kGlare});
+    EXPECT_TRUE(r.render(in, true));
+    double m = 0;
+    for (float v : r.read_linear_rgb()) m = std::max(m, double(v));
+    return m;
+  };
+  EXPECT_GT(peak(false), 1e3);  // the veil next to the source and the source's own image
+  EXPECT_EQ(peak(true), 0.0);
+}

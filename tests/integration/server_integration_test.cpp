@@ -339,3 +339,85 @@ TEST(ServerIntegrationTest, StatsReportPassesVariantAndPrograms) {
   ASSERT_GE(j.at("programs").size(), 5u);
   for (const auto& p : j["programs"]) EXPECT_GT(p.at("compile_ms").get<double>(), 0.0) << p.dump();
 }
+
+namespace {
+// Mean luminance Y over a rectangle of a linear image (fractions of width and height).
+double mean_y(const roadlux::visual_server::LinearImage& im, double x0, double x1, double y0, double y1) {
+  double s = 0;
+  int n = 0;
+  for (int y = static_cast<int>(y0 * im.height); y < static_cast<int>(y1 * im.height); ++y)
+    for (int x = static_cast<int>(x0 * im.width); x < static_cast<int>(x1 * im.width); ++x, ++n) {
+      const float* p = &im.rgb[(static_cast<size_t>(y) * im.width + x) * 3];
+      s += 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2];
+    }
+  return n ? s / n : 0.0;
+}
+}  // namespace
+
+TEST(ServerIntegrationTest, NightContractHeadlampsTrafficGlareAndUploadedPhotometry) {
+  ServerProcess server("night", {"--fps", "0"});
+  ASSERT_TRUE(server.ok()) << server.log();
+  const std::vector<std::string> night = {"--pose", "0,-1.75,0", "--ypr", "0,0,0", "--sun", "270,-10"};
+  auto send = [&](int seq, std::vector<std::string> more) {
+    std::vector<std::string> f = night;
+    f.insert(f.end(), {"--seq", std::to_string(seq)});
+    f.insert(f.end(), more.begin(), more.end());
+    const auto r = server.send(f);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+  };
+  auto capture = [&](int seq, const std::string& name) {
+    const std::string exr = server.file(name).string();
+    const auto r = server.ctl({"capture", exr, "--min-seq", std::to_string(seq)});
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    auto im = roadlux::visual_server::read_image_linear(exr);
+    EXPECT_TRUE(im) << im.message();
+    return im ? *im : roadlux::visual_server::LinearImage{};
+  };
+  send(2, {"--headlamps", "off"});
+  const auto dark = capture(2, "dark.exr");
+  send(3, {"--headlamps", "low", "--traffic", "60,1.75,180"});
+  const auto lit = capture(3, "lit.exr");
+  // The road ahead (lower middle of the frame) is lit by the low beams.
+  const double road_dark = mean_y(dark, 0.4, 0.6, 0.7, 0.9), road_lit = mean_y(lit, 0.4, 0.6, 0.7, 0.9);
+  EXPECT_GT(road_lit, 20.0 * road_dark + 0.05) << road_lit << " vs " << road_dark;
+  // The side file: two oncoming lamps, visible, with their illuminance at the eye.
+  const auto side = nlohmann::json::parse(roadlux::testing::read_text_file(server.file("lit.json").string()));
+  ASSERT_EQ(side.at("glare_sources").size(), 2u) << side.dump();
+  for (const auto& g : side.at("glare_sources")) {
+    EXPECT_TRUE(g.at("visible").get<bool>());
+    EXPECT_GT(g.at("e_eye_lx").get<double>(), 0.001);
+  }
+  EXPECT_GT(side.at("veil_at_centre_cd_m2").get<double>(), 0.0);
+  const auto stats = server.stats();
+  std::vector<std::string> variant = stats.at("variant");
+  EXPECT_NE(std::find(variant.begin(), variant.end(), "HEADLAMPS"), variant.end());
+  EXPECT_NE(std::find(variant.begin(), variant.end(), "GLARE"), variant.end());
+
+  // upload-photometry: the high beam's photometry for unit 0's low beam lights the far road more.
+  // (Without traffic, whose glare would cover the far road.)
+  const std::string high = std::string(ROADLUX_LAMPS_DIR) + "/high-beam.ies";
+  send(4, {"--headlamps", "low"});
+  const auto before = capture(4, "before.exr");
+  const auto up = server.ctl({"upload-photometry", "--lamp", "0", high});
+  ASSERT_EQ(up.exit_code, 0) << up.output;
+  send(5, {"--headlamps", "low"});
+  const auto uploaded = capture(5, "uploaded.exr");
+  const double far_before = mean_y(before, 0.45, 0.55, 0.52, 0.58), far_after = mean_y(uploaded, 0.45, 0.55, 0.52, 0.58);
+  EXPECT_GT(far_after, 1.5 * far_before) << far_after << " vs " << far_before;
+  // Refused with a reason, and the server goes on: an unknown unit, and a TILT file.
+  const auto unknown = server.ctl({"upload-photometry", "--lamp", "9", high});
+  EXPECT_NE(unknown.exit_code, 0);
+  EXPECT_NE(unknown.output.find("lamp_id"), std::string::npos) << unknown.output;
+  const fs::path tilt = server.file("tilt.ies");
+  {
+    std::string text = roadlux::testing::read_text_file(high);
+    const size_t t = text.find("TILT=NONE");
+    ASSERT_NE(t, std::string::npos);
+    text.replace(t, 9, "TILT=/etc/passwd");
+    std::ofstream(tilt) << text;
+  }
+  const auto tilted = server.ctl({"upload-photometry", "--lamp", "0", tilt.string()});
+  EXPECT_NE(tilted.exit_code, 0);
+  EXPECT_NE(tilted.output.find("TILT"), std::string::npos) << tilted.output;
+  EXPECT_EQ(server.ctl({"ping"}).exit_code, 0);
+}

@@ -168,3 +168,42 @@ TEST(VariantTest, OneTableGivesNamesAndDefines) {
   }
   EXPECT_EQ(variant_bits().size(), 8u);
 }
+
+TEST(FrameInputsTest, Cie146VeilKnownValues) {
+  // theta 1 deg, 40 years, p 0.5: 10 + (5 + 0.05) (1 + 0.64^4) + 0.00125.
+  EXPECT_NEAR(cie146_veil_per_lux(1.0, 40.0, 0.5), 10.0 + 5.05 * (1.0 + std::pow(0.64, 4)) + 0.00125, 1e-12);
+  // Young, dark eyes: close to Stiles-Holladay's 10/theta^2 at a few degrees (within 25 %).
+  EXPECT_NEAR(cie146_veil_per_lux(3.0, 1.0, 0.0) / (10.0 / 9.0), 1.0, 0.25);
+  // Below 0.1 deg the equation is held at 0.1 deg; beyond 100 deg there is no veil.
+  EXPECT_EQ(cie146_veil_per_lux(0.01, 40, 0.5), cie146_veil_per_lux(0.1, 40, 0.5));
+  EXPECT_EQ(cie146_veil_per_lux(120.0, 40, 0.5), 0.0);
+  // Older eyes scatter more.
+  EXPECT_GT(cie146_veil_per_lux(5.0, 70, 0.5), cie146_veil_per_lux(5.0, 20, 0.5));
+}
+
+TEST(FrameInputsTest, GlareSourcesCarryTheIlluminanceAtTheEye) {
+  const SceneDescription scene = roadlux::scenarios::builtin_scene();
+  v1::FrameState s = state_at({0, -1.75, 0}, 0);
+  auto* t = s.add_traffic();
+  t->set_id(3);
+  pr::set_pose({100.0, 1.75, 0.0}, {std::numbers::pi, 0.0, 0.0}, t->mutable_pose());
+  t->set_lamps_on(true);
+  const FrameInputs clear = frame_inputs_from_state(s, scene, lamps(), 64, 48);
+  ASSERT_EQ(clear.glare_sources.size(), 2u);
+  for (const GlareSource& g : clear.glare_sources) {
+    EXPECT_TRUE(g.in_view);
+    EXPECT_GT(g.intensity_cd, 0.0);
+    EXPECT_NEAR(g.e_eye_lx, g.intensity_cd / (g.distance_m * g.distance_m), 1e-12);
+    EXPECT_LT(g.angle_from_view_axis_deg, 5.0);
+  }
+  EXPECT_TRUE(clear.variant.has(kGlare));
+  s.mutable_weather()->set_fog_visibility_m(100.0);
+  const FrameInputs fog = frame_inputs_from_state(s, scene, lamps(), 64, 48);
+  const GlareSource& g = fog.glare_sources[0];
+  EXPECT_NEAR(g.e_eye_lx, clear.glare_sources[0].e_eye_lx * std::exp(-kKoschmiederContrastLog / 100.0 * g.distance_m), 1e-9);
+  // Behind the eye: not in view, and no GLARE code.
+  pr::set_pose({-100.0, 1.75, 0.0}, {0.0, 0.0, 0.0}, t->mutable_pose());
+  const FrameInputs behind = frame_inputs_from_state(s, scene, lamps(), 64, 48);
+  EXPECT_FALSE(behind.glare_sources[0].in_view);
+  EXPECT_FALSE(behind.variant.has(kGlare));
+}

@@ -9,6 +9,8 @@
 
 #include <epoxy/gl.h>
 #include <fmt/format.h>
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
 #include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
@@ -77,6 +79,7 @@ struct Renderer::Impl {
   Variant variant;
   double exposure = 1.0;
   size_t glare_sources = 0;
+  Camera last_camera;
 
   PassContext context(Variant v) { return {programs, empty_vao.id(), v}; }
 
@@ -190,6 +193,7 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   const Variant v = filter_variant(Variant{in.variant.bits & implemented_bits().bits});
   m.variant = v;
   m.exposure = in.exposure;
+  m.last_camera = in.camera;
   m.upload_frame(in);
   if (v.has(kHeadlamps)) {
     m.lights.upload_frame(in);
@@ -269,6 +273,37 @@ int Renderer::height() const { return impl_->height; }
 double Renderer::exposure() const { return impl_->exposure; }
 size_t Renderer::road_vertex_count() const { return impl_->road.vertex_count(); }
 size_t Renderer::tiles_drawn() const { return impl_->road.tiles_drawn(); }
+
+std::string Renderer::glare_report_json() const {
+  const Impl& m = *impl_;
+  nlohmann::json sources = nlohmann::json::array();
+  double veil_centre = 0;
+  if (m.glare_sources > 0) {
+    const auto& src = m.glare.sources();
+    const auto& win = m.glare.window_positions();
+    // The view centre's direction (the eye's x axis).
+    const glm::dvec3 axis = glm::dvec3(m.last_camera.world_from_eye[0]);
+    for (size_t i = 0; i < src.size(); ++i) {
+      float depth = 0;
+      glGetTextureSubImage(m.hdr.depth.id(), 0, static_cast<GLint>(win[i].x), static_cast<GLint>(win[i].y), 0, 1, 1, 1,
+                           GL_DEPTH_COMPONENT, GL_FLOAT, sizeof depth, &depth);
+      const bool visible = !(depth > static_cast<float>(win[i].z) * (1.0f + 1e-4f));
+      const glm::dvec3 dir = glm::normalize(src[i].position_world - m.last_camera.eye_world);
+      const double theta = 2.0 * std::asin(std::min(0.5 * glm::length(dir - axis), 1.0)) * 180.0 / std::numbers::pi;
+      const double veil = visible ? src[i].e_eye_lx * cie146_veil_per_lux(theta, m.scene.observer_age_years, m.scene.eye_pigmentation) : 0.0;
+      veil_centre += veil;
+      sources.push_back({{"vehicle_id", src[i].vehicle_id}, {"lamp_id", src[i].lamp_id}, {"e_eye_lx", src[i].e_eye_lx},
+                         {"intensity_cd", src[i].intensity_cd}, {"distance_m", src[i].distance_m},
+                         {"angle_from_view_axis_deg", theta}, {"visible", visible}, {"veil_at_centre_cd_m2", veil}});
+    }
+  }
+  return nlohmann::json{{"glare_sources", sources},
+                        {"veil_at_centre_cd_m2", veil_centre},
+                        {"observer", {{"age_years", m.scene.observer_age_years}, {"eye_pigmentation", m.scene.eye_pigmentation}}},
+                        {"glare_model", "CIE 146:2002 general disability glare equation"},
+                        {"exposure", m.exposure}}
+      .dump(2);
+}
 
 std::vector<float> Renderer::read_linear_rgb() const {
   const Impl& m = *impl_;

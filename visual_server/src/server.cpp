@@ -168,6 +168,7 @@ struct Server::Impl {
       return;
     }
     c->set_image(std::move(*bytes));
+    c->set_frame_json(renderer->glare_report_json());
     send_reply(r);
   }
 

@@ -55,6 +55,10 @@ class Renderer {
   // Tests and benchmarks: view and lighting given directly (see frame_inputs()).
   FrameTiming render(const View& view, const Lighting& lighting, bool finish = true);
 
+  // The last frame's glare sources as JSON: per source (largest E_eye first) vehicle and lamp,
+  // E_eye (lx), distance, angle from the view axis, visible (its pixel's depth read back), and
+  // the CIE 146 veil it adds at the view centre; their sum. Reads the depth buffer back.
+  std::string glare_report_json() const;
   // Linear luminance, top row first, width*height*3 floats, cd/m2.
   std::vector<float> read_linear_rgb() const;
   // Tone-mapped sRGB, top row first, width*height*4 bytes.
