@@ -1,8 +1,10 @@
 // roadlux demo: start a server in-process, drive the built-in route headless, write PNG
-// frames and summary.json to out/demo/.
+// frames and summary.json to out/demo/. The clock runs fast: afternoon, dusk, then night with
+// low beams, oncoming traffic and a fog bank.
 
 #include <chrono>
 #include <filesystem>
+#include <numbers>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -10,6 +12,7 @@
 
 #include "cli_util.hpp"
 #include "roadlux/protocol/codec.hpp"
+#include "roadlux/protocol/pose.hpp"
 #include "roadlux/protocol/transport.hpp"
 #include "roadlux/scenarios/road_scene.hpp"
 #include "roadlux/scenarios/route_drive.hpp"
@@ -28,7 +31,14 @@ struct DemoOptions {
   int frames = 12;
   std::string scene_path;
   double utc_s = 1781272800.0;  // 2026-06-12 14:00 UTC: a summer afternoon
+  // The clock runs this many hours over the drive (a time-lapse): from the afternoon through
+  // dusk into the night (sunset near Paris in June is about 19:58 UTC).
+  double time_lapse_h = 8.5;
 };
+
+// The demo's night: low beams below this sun elevation, oncoming traffic, a fog bank at the end.
+constexpr double kLampsOnBelowDeg = 2.0;
+constexpr double kFogBankVisibilityM = 120.0;
 
 int run_demo(const DemoOptions& o) {
   namespace fs = std::filesystem;
@@ -71,8 +81,9 @@ int run_demo(const DemoOptions& o) {
   profile.count = o.frames;
   profile.speed_mps = 25.0;
   profile.lateral_offset_m = -0.5 * scene.lane_width_m;
-  profile.dt_s = std::max(route.length_m - 50.0, 0.0) / std::max(o.frames - 1, 1) / profile.speed_mps;
+  profile.dt_s = std::max(route.length_m - 200.0, 0.0) / std::max(o.frames - 1, 1) / profile.speed_mps;
   const auto drive = scenarios::drive(route, profile);
+  const double clock_per_sim_s = drive.size() > 1 ? o.time_lapse_h * 3600.0 / drive.back().sim_time_s : 0.0;
 
   nlohmann::json frames = nlohmann::json::array();
   support::ProgressBar bar("demo");
@@ -81,8 +92,33 @@ int run_demo(const DemoOptions& o) {
     ++seq;
     v1::Envelope env = protocol::make_envelope(seq, ts.sim_time_s);
     *env.mutable_state() = ts.state;
-    const double utc = o.utc_s + ts.sim_time_s;
+    const double utc = o.utc_s + ts.sim_time_s * clock_per_sim_s;
     env.mutable_state()->mutable_sun()->set_utc_unix_s(utc);
+    const SunPosition sun_now = sun_position_noaa(utc, scene.geo_reference.lat_deg, scene.geo_reference.lon_deg);
+    const bool night = sun_now.elevation_rad * 180 / std::numbers::pi < kLampsOnBelowDeg;
+    const bool fog = night && seq + 2 > drive.size();  // the last two frames: into a fog bank
+    v1::FrameState& st = *env.mutable_state();
+    if (night) {
+      for (uint32_t unit : {0u, 1u}) {
+        auto* l = st.add_headlamps();
+        l->set_id(unit);
+        l->set_on(true);
+        l->set_beam(v1::BEAM_LOW);
+      }
+      // Two oncoming vehicles in the other lane, 70 and 160 m ahead along the road.
+      const double s_here = profile.start_s_m + profile.speed_mps * ts.sim_time_s;
+      for (double ahead : {70.0, 160.0}) {
+        const scenarios::CenterlinePoint c = scenarios::centerline_at(scene, std::min(s_here + ahead, route.length_m));
+        const double off = 0.5 * scene.lane_width_m;  // left of the centreline
+        auto* t = st.add_traffic();
+        t->set_id(static_cast<uint32_t>(ahead));
+        t->set_lamps_on(true);
+        protocol::set_pose({c.position_enu.x - std::sin(c.heading_rad) * off, c.position_enu.y + std::cos(c.heading_rad) * off,
+                            c.position_enu.z},
+                           {c.heading_rad + std::numbers::pi, 0.0, 0.0}, t->mutable_pose());
+      }
+    }
+    if (fog) st.mutable_weather()->set_fog_visibility_m(kFogBankVisibilityM);
     const auto t0 = std::chrono::steady_clock::now();
     pub.publish(env);
     v1::ControlRequest req;
@@ -108,6 +144,10 @@ int run_demo(const DemoOptions& o) {
                       {"position_m", {p.x(), p.y(), p.z()}},
                       {"sun_azimuth_deg", sun.azimuth_rad * 180 / std::numbers::pi},
                       {"sun_elevation_deg", sun.elevation_rad * 180 / std::numbers::pi},
+                      {"utc_unix_s", utc},
+                      {"headlamps", night ? "low" : "off"},
+                      {"oncoming_vehicles", night ? 2 : 0},
+                      {"fog_visibility_m", fog ? nlohmann::json(kFogBankVisibilityM) : nlohmann::json(nullptr)},
                       {"render_ms", reply->capture().render_ms()},
                       {"send_to_capture_ms", latency_ms}});
     bar.update(static_cast<double>(seq), static_cast<double>(drive.size()), name);
@@ -147,6 +187,10 @@ void add_demo_command(CLI::App& app) {
       ->check(CLI::Range(1, 10000));
   cmd->add_option("--scene", o->scene_path, "Scene file instead of the built-in road")->check(CLI::ExistingFile);
   cmd->add_option("--utc", o->utc_s, "UTC time of the drive's start, Unix seconds (sets the sun)")->capture_default_str();
+  cmd->add_option("--time-lapse", o->time_lapse_h,
+                  "Hours the clock runs over the drive: the default takes it from the afternoon into the night (low beams, "
+                  "oncoming traffic and its glare, a fog bank at the end); 0 keeps the sun where it is")
+      ->capture_default_str()->check(CLI::Range(0.0, 48.0));
   cmd->callback([o] {
     if (int rc = run_demo(*o)) throw CLI::RuntimeError(rc);
   });
