@@ -20,6 +20,7 @@ add_executable(roadlux_unit_tests
   unit/photometry_test.cpp
   unit/photometry_io_test.cpp
   unit/lamp_table_test.cpp
+  unit/airlight_test.cpp
   unit/lamp_assessment_test.cpp
   unit/btf_file_test.cpp
   unit/btf_synth_test.cpp

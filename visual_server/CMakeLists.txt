@@ -8,6 +8,7 @@ add_library(roadlux_visual_server
   src/variant.cpp
   src/frame_inputs.cpp
   src/vehicle_lamps.cpp
+  src/airlight.cpp
   src/rendered_assessment.cpp
   src/uniform_blocks.cpp
   src/program_cache.cpp
@@ -37,6 +38,8 @@ roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_ser
   shaders/clip_below_horizon.glsl
   shaders/fog.glsl
   shaders/glare.frag
+  shaders/airlight_march.frag
+  shaders/airlight_composite.frag
   shaders/tonemap.frag
   shaders/flat.frag
   shaders/fullscreen_shading.frag)

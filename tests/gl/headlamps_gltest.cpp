@@ -343,3 +343,124 @@ TEST(GlareGLTest, AnOccludedLampAddsNothing) {
   EXPECT_GT(peak(false), 1e3);  // the veil next to the source and the source's own image
   EXPECT_EQ(peak(true), 0.0);
 }
+
+#include "roadlux/visual_server/airlight.hpp"
+
+namespace {
+
+// The single-scattering integral along a ray for any intensity function of the lamp-frame
+// direction (midpoint rule on a fine non-uniform grid around the closest approach).
+template <class Intensity>
+double scattered_along(double beta, const glm::dvec3& lamp, const glm::dmat3& world_from_lamp, const glm::dvec3& dir,
+                       double ray_len, Intensity&& intensity) {
+  const double tc = glm::dot(lamp, dir), h = std::max(glm::length(lamp - tc * dir), 1e-6);
+  // In theta (x = tc + h tan theta) the integrand is smooth: 20000 midpoints.
+  const double ta = std::atan(-tc / h), tb = std::atan((ray_len - tc) / h);
+  const int n = 20000;
+  double s = 0;
+  for (int k = 0; k < n; ++k) {
+    const double th = ta + (tb - ta) * (k + 0.5) / n;
+    const double x = tc + h * std::tan(th);
+    const glm::dvec3 to_lamp = lamp - x * dir;
+    const double d = glm::length(to_lamp);
+    s += intensity(glm::transpose(world_from_lamp) * (-to_lamp / d)) * std::exp(-beta * (x + d));
+  }
+  return beta / (4.0 * kPi * h) * (tb - ta) / n * s;
+}
+
+double pixel_y(const std::vector<float>& rgb, int w, int i, int j) {
+  const float* p = &rgb[(static_cast<size_t>(j) * w + i) * 3];
+  return luminance({p[0], p[1], p[2]});
+}
+
+}  // namespace
+
+TEST(AirlightGLTest, TrafficLampAirlightFollowsTheAnalyticModel) {
+  constexpr int w = 160, h = 120;
+  ROADLUX_REQUIRE_GL(ctx, w, h);
+  SceneDescription scene = black_scene();
+  auto made = Renderer::create(w, h, scene);
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  r.set_lamps(lamps());
+  View driver;
+  for (double visibility : {30.0, 100.0, 1000.0}) {
+    Lighting fog;  // night: no daylight, so the fog's own airlight is 0
+    fog.fog_visibility_m = visibility;
+    FrameInputs in = frame_inputs(driver, fog, scene, w, h);
+    // An oncoming lamp 40 m ahead, 3 m left, 0.65 m high; 1000 cd towards the eye.
+    hl::MountedLamp l = lamp(0);
+    l.position_m = {41.5, 3.37, 0.65};
+    LampInput li = lamp_input(lamps(), lamps().ego(), l, glm::dmat4(1.0), 0.0, 1.0);
+    li.ego = false;
+    li.intensity_towards_eye_cd = 1000.0;
+    add_lamps(in, {li});
+    in.variant = filter_variant(Variant{in.variant.bits | kHeadlampAirlight});
+    ASSERT_TRUE(in.variant.has(kHeadlampAirlight));
+    ASSERT_TRUE(r.render(in, true));
+    const auto rgb = r.read_linear_rgb();
+    // Sky pixels above the horizon around the lamp: the ray runs to the fog layer's top.
+    const AirlightTable table = make_airlight_table(kAirlightTableS, kAirlightTableV);
+    const glm::dvec3 lamp_rel = li.position_world - in.camera.eye_world;
+    std::vector<double> rel;
+    for (int j = 5; j < h / 2 - 3; j += 7)
+      for (int i = 5; i < w; i += 11) {
+        const glm::dvec3 dir = pixel_direction(in, i, j, w, h);
+        const double gamma = std::acos(std::clamp(glm::dot(dir, glm::normalize(lamp_rel)), -1.0, 1.0));
+        const double ray = kFogLayerDepthM / std::max(dir.z, 1e-3);
+        const double beta = kKoschmiederContrastLog / visibility;
+        const double want = point_airlight_quadrature(beta, 1000.0, glm::length(lamp_rel), gamma, ray);
+        if (want < 1e-6) continue;
+        rel.push_back(std::abs(pixel_y(rgb, w, i, j) - want) / want);
+      }
+    ASSERT_GT(rel.size(), 50u);
+    std::sort(rel.begin(), rel.end());
+    const double med = rel[rel.size() / 2], p95 = rel[static_cast<size_t>(0.95 * (rel.size() - 1))];
+    std::printf("V %g m: %zu sky pixels, rendered against quadrature: median %.2e, p95 %.2e\n", visibility, rel.size(), med, p95);
+    EXPECT_LT(med, 0.01);
+    EXPECT_LT(p95, 0.03);
+  }
+}
+
+TEST(AirlightGLTest, EgoBeamAirlightFollowsTheIntensityTable) {
+  constexpr int w = 160, h = 120;
+  ROADLUX_REQUIRE_GL(ctx, w, h);
+  SceneDescription scene = black_scene();
+  auto made = Renderer::create(w, h, scene);
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  r.set_lamps(lamps());
+  r.set_airlight_downsample(1);  // every pixel marched: compared pixel by pixel
+  r.set_airlight_samples(64);
+  View driver;
+  Lighting fog;
+  fog.fog_visibility_m = 100.0;
+  FrameInputs in = frame_inputs(driver, fog, scene, w, h);
+  const hl::MountedLamp& l = lamp(0);
+  const LampInput li = lamp_input(lamps(), lamps().ego(), l, glm::dmat4(1.0), 0.0, 1.0);
+  add_lamps(in, {li});
+  ASSERT_TRUE(in.variant.has(kHeadlampAirlight));
+  ASSERT_TRUE(r.render(in, true));
+  const auto rgb = r.read_linear_rgb();
+  const double beta = kKoschmiederContrastLog / 100.0;
+  const glm::dvec3 lamp_rel = li.position_world - in.camera.eye_world;
+  std::vector<double> rel;
+  double brightest = 0;
+  for (int j = 3; j < h / 2 - 2; j += 5)  // sky pixels: the ray ends at the fog layer's top
+    for (int i = 3; i < w; i += 7) {
+      const glm::dvec3 dir = pixel_direction(in, i, j, w, h);
+      const double ray = kFogLayerDepthM / std::max(dir.z, 1e-3);
+      const double want = scattered_along(beta, lamp_rel, li.world_from_lamp, dir, ray,
+                                          [&](const glm::dvec3& d) { return l.photometry->intensity(d); });
+      brightest = std::max(brightest, want);
+      if (want < 1e-3) continue;
+      rel.push_back(std::abs(pixel_y(rgb, w, i, j) - want) / want);
+    }
+  ASSERT_GT(rel.size(), 50u);
+  std::sort(rel.begin(), rel.end());
+  const double med = rel[rel.size() / 2], p95 = rel[static_cast<size_t>(0.95 * (rel.size() - 1))];
+  std::printf("ego low beam, V 100 m: %zu sky pixels (brightest %.3g cd/m2), 64 samples against quadrature: median %.2e, p95 %.2e\n",
+              rel.size(), brightest, med, p95);
+  EXPECT_LT(med, 0.01);
+  EXPECT_LT(p95, 0.03);
+}

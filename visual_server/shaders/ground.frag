@@ -14,5 +14,5 @@ void main() {
 #ifdef ROADLUX_HEADLAMPS
   L += phong_lamps(phong_materials[2 * ROADLUX_GROUND_MATERIAL], phong_materials[2 * ROADLUX_GROUND_MATERIAL + 1].x, n, -dir, p);
 #endif
-  out_luminance = vec4(apply_fog(L, length(p)), 1.0);
+  out_luminance = vec4(apply_fog(L, length(p), dir), 1.0);
 }

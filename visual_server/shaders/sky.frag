@@ -17,5 +17,5 @@ void main() {
   // A faint aureole so that the sun reads as bright when the disc is under a pixel. Beyond
   // 0.5 rad it is below exp(-10) of its peak, under 1e-4 of the sky: not evaluated there.
   if (c > sun_disc.z) L += sun_E.rgb * 0.02 * exp(-acos(min(c, 1.0)) / 0.05);
-  out_luminance = vec4(apply_fog(L, fog.y / max(dir.z, 1e-3)), 1.0);
+  out_luminance = vec4(apply_fog(L, fog.y / max(dir.z, 1e-3), dir), 1.0);
 }

@@ -13,5 +13,5 @@ void main() {
 #ifdef ROADLUX_HEADLAMPS
   L += phong_lamps(v_phong0, v_shininess, n, v, v_eye_position);
 #endif
-  out_luminance = vec4(apply_fog(L, d), 1.0);
+  out_luminance = vec4(apply_fog(L, d, -v), 1.0);
 }

@@ -105,7 +105,10 @@ LampInput lamp_input(const VehicleLamps& lamps, const headlamps::LampSet& set, c
 
 void add_lamps(FrameInputs& in, std::vector<LampInput> lamps) {
   in.lamps.insert(in.lamps.end(), lamps.begin(), lamps.end());
-  if (!in.lamps.empty()) in.variant = filter_variant(Variant{in.variant.bits | kHeadlamps});
+  if (in.lamps.empty()) return;
+  uint32_t bits = in.variant.bits | kHeadlamps;
+  if (in.fog.enabled) bits |= kHeadlampAirlight;
+  in.variant = filter_variant(Variant{bits});
 }
 
 FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescription& scene, const VehicleLamps& lamps,
@@ -168,6 +171,7 @@ FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescript
       const glm::dvec4 clip = in.camera.clip_from_eye * glm::dvec4(-to_eye, 1.0);
       g.in_view = clip.w > in.camera.near_m * 0.5 && std::abs(clip.x) <= clip.w && std::abs(clip.y) <= clip.w;
       in.glare_sources.push_back(g);
+      li.intensity_towards_eye_cd = g.intensity_cd;
       traffic.push_back(li);
     }
   }
@@ -196,7 +200,6 @@ FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescript
     in.wetness.rain_mm_per_h = w.precipitation() == v1::PRECIPITATION_RAIN ? w.precipitation_rate_mm_per_h() : 0.0;
   }
   Variant v = in.variant;
-  if (!in.lamps.empty() && in.fog.enabled) v.bits |= kHeadlampAirlight;
   if (std::any_of(in.glare_sources.begin(), in.glare_sources.end(), [](const GlareSource& g) { return g.in_view && g.e_eye_lx > 0; }))
     v.bits |= kGlare;
   in.variant = filter_variant(v);

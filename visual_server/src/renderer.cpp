@@ -39,8 +39,8 @@ constexpr double kSunAngularRadiusRad = 0.004653;
 constexpr double kAureoleReachRad = 0.5;
 
 // Pass indices for the timers, in pipeline order.
-enum PassId : size_t { kRoadPass, kTrafficPass, kSkyPass, kGlarePass, kTonemapPass, kPassCount };
-const std::vector<std::string> kPassNames = {"road", "traffic", "sky", "glare", "tonemap"};
+enum PassId : size_t { kRoadPass, kTrafficPass, kSkyPass, kAirlightPass, kGlarePass, kTonemapPass, kPassCount };
+const std::vector<std::string> kPassNames = {"road", "traffic", "sky", "beam_airlight", "glare", "tonemap"};
 enum RefId : size_t { kFlatRef, kShadingRef };
 const std::vector<std::string> kReferenceNames = {"flat", "fullscreen_shading"};
 
@@ -72,6 +72,8 @@ struct Renderer::Impl {
   RoadPass road;
   SkyPass sky;
   GlarePass glare;
+  BeamAirlightPass beam_airlight;
+  int airlight_samples = kDefaultAirlightSamples;
   TonemapPass tonemap;
   ReferencePasses reference;
   PassTimer timer{kPassNames, timer_mode()};
@@ -112,7 +114,7 @@ struct Renderer::Impl {
     const double r = std::max(kSunAngularRadiusRad, in.camera.pixel_angle_rad);
     u.sun_disc = {{static_cast<float>(std::cos(r)), static_cast<float>(1.0 / (2.0 * std::numbers::pi * (1.0 - std::cos(r)))),
                    static_cast<float>(std::cos(kAureoleReachRad)), 0.0f}};
-    u.fog = {{static_cast<float>(in.fog.beta_per_m), static_cast<float>(kFogLayerDepthM), 0.0f, 0.0f}};
+    u.fog = {{static_cast<float>(in.fog.beta_per_m), static_cast<float>(kFogLayerDepthM), static_cast<float>(airlight_samples), 0.0f}};
     put(u.fog_L, in.fog.airlight_cd_m2);
     u.display = {{static_cast<float>(in.exposure), 0.0f, 0.0f, 0.0f}};
     glNamedBufferSubData(frame_ubo.id(), 0, sizeof u, &u);
@@ -123,7 +125,7 @@ struct Renderer::Impl {
   std::vector<Variant> reachable(const SceneDescription& s) const {
     const uint32_t base = s.sky_ambient ? uint32_t(kSkyAmbient) : 0u;
     std::vector<Variant> out;
-    for (uint32_t extra : {0u, uint32_t(kFog), uint32_t(kHeadlamps), uint32_t(kFog | kHeadlamps)})
+    for (uint32_t extra : {0u, uint32_t(kFog), uint32_t(kHeadlamps), uint32_t(kFog | kHeadlamps), uint32_t(kFog | kHeadlamps | kHeadlampAirlight)})
       out.push_back(filter_variant(Variant{base | (extra & implemented_bits().bits)}));
     return out;
   }
@@ -135,6 +137,10 @@ struct Renderer::Impl {
     }
     if (auto p = programs.get({{"fullscreen.vert"}, {"tonemap.frag"}}, Variant{}); !p) return p.error();
     if (auto p = programs.get(GlarePass::kShaders, Variant{}); !p) return p.error();
+    if (auto p = programs.get(BeamAirlightPass::kComposite, Variant{}); !p) return p.error();
+    for (Variant v : reachable(s))
+      if (v.has(kHeadlampAirlight))
+        if (auto p = programs.get(BeamAirlightPass::kMarch, v); !p) return p.error();
     return {};
   }
 };
@@ -155,6 +161,7 @@ Result<std::unique_ptr<Renderer>> Renderer::create(int width, int height, const 
   if (!hdr) return hdr.error();
   m.hdr = std::move(*hdr);
   m.glare.set_target(m.hdr);
+  m.beam_airlight.set_target(m.hdr);
   m.ldr_color = gl::make_texture_2d(GL_RGBA8, width, height);
   m.ldr_fbo = gl::make_framebuffer();
   glNamedFramebufferTexture(m.ldr_fbo.id(), GL_COLOR_ATTACHMENT0, m.ldr_color.id(), 0);
@@ -181,7 +188,10 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
 
 const SceneDescription& Renderer::scene() const { return impl_->scene; }
 
-Variant Renderer::implemented_bits() { return Variant{kSkyAmbient | kFog | kHeadlamps | kGlare}; }
+Variant Renderer::implemented_bits() { return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare}; }
+
+void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }
+void Renderer::set_airlight_downsample(int factor) { impl_->beam_airlight.set_target(impl_->hdr, std::clamp(factor, 1, 16)); }
 
 void Renderer::set_lamps(const VehicleLamps& lamps) {
   if (lamps.version() != impl_->lights.version()) impl_->lights.set_lamps(lamps);
@@ -199,6 +209,7 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
     m.lights.upload_frame(in);
     m.lights.bind();
   }
+  if (v.has(kHeadlampAirlight)) m.lights.bind_airlight_table();
   const PassContext ctx = m.context(v);
   glViewport(0, 0, m.width, m.height);
   glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
@@ -210,6 +221,8 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
     if (auto r = Impl::timed(m.timer, kTrafficPass, [&] { return m.road.draw_traffic(ctx, in, m.phong, m.hdr); }); !r) return r.error();
   m.phong.bind();  // the ground is a Phong surface
   if (auto r = Impl::timed(m.timer, kSkyPass, [&] { return m.sky.draw(ctx, m.hdr); }); !r) return r.error();
+  if (v.has(kHeadlampAirlight))
+    if (auto r = Impl::timed(m.timer, kAirlightPass, [&] { return m.beam_airlight.draw(ctx, m.hdr); }); !r) return r.error();
   m.glare_sources = 0;
   if (v.has(kGlare) && (m.glare_sources = m.glare.upload(in, m.scene, m.width, m.height)) > 0)
     if (auto r = Impl::timed(m.timer, kGlarePass, [&] { return m.glare.draw(ctx, m.hdr); }); !r) return r.error();

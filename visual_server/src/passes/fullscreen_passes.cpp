@@ -101,6 +101,40 @@ Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target) {
   return r;
 }
 
+const ShaderSpec BeamAirlightPass::kMarch{{"fullscreen.vert"}, {"lamps.glsl", "airlight_march.frag"}};
+const ShaderSpec BeamAirlightPass::kComposite{{"fullscreen.vert"}, {"airlight_composite.frag"}};
+
+void BeamAirlightPass::set_target(const HdrTarget& target, int downsample) {
+  width_ = std::max(1, (target.width + downsample - 1) / downsample);
+  height_ = std::max(1, (target.height + downsample - 1) / downsample);
+  low_ = gl::make_texture_2d(GL_R32F, width_, height_);
+  glTextureParameteri(low_.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTextureParameteri(low_.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTextureParameteri(low_.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTextureParameteri(low_.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  low_fbo_ = gl::make_framebuffer();
+  glNamedFramebufferTexture(low_fbo_.id(), GL_COLOR_ATTACHMENT0, low_.id(), 0);
+  add_fbo_ = gl::make_framebuffer();
+  glNamedFramebufferTexture(add_fbo_.id(), GL_COLOR_ATTACHMENT0, target.color.id(), 0);
+}
+
+Result<void> BeamAirlightPass::draw(const PassContext& ctx, const HdrTarget& target) {
+  glDisable(GL_DEPTH_TEST);
+  glBindFramebuffer(GL_FRAMEBUFFER, low_fbo_.id());
+  glViewport(0, 0, width_, height_);
+  glBindTextureUnit(6, target.depth.id());
+  auto r = fullscreen(ctx, kMarch.fragment, ctx.variant, kMarch.vertex);
+  glViewport(0, 0, target.width, target.height);
+  if (!r) return r;
+  glBindFramebuffer(GL_FRAMEBUFFER, add_fbo_.id());
+  glEnable(GL_BLEND);
+  glBlendFunc(GL_ONE, GL_ONE);
+  glBindTextureUnit(8, low_.id());
+  r = fullscreen(ctx, kComposite.fragment, Variant{}, kComposite.vertex);
+  glDisable(GL_BLEND);
+  return r;
+}
+
 Result<void> TonemapPass::draw(const PassContext& ctx, const HdrTarget& source, GLuint framebuffer, int width, int height) {
   glBindFramebuffer(GL_FRAMEBUFFER, framebuffer);
   glViewport(0, 0, width, height);

@@ -3,6 +3,7 @@
 #include "../uniform_blocks.hpp"
 #include "passes.hpp"
 #include "roadlux/headlamps/lamp_table.hpp"
+#include "roadlux/visual_server/airlight.hpp"
 
 namespace roadlux::visual_server {
 
@@ -58,11 +59,29 @@ void LampLights::upload_frame(const FrameInputs& in) {
     // Rows of lamp_from_world = columns of world_from_lamp (a rotation).
     for (int r = 0; r < 3; ++r) {
       const glm::dvec3 row = l.world_from_lamp[r];
-      b.lamp_data[4 * i + 1 + r] = {{static_cast<float>(row.x), static_cast<float>(row.y), static_cast<float>(row.z),
-                                     r == 0 ? static_cast<float>(l.layer) : 0.0f}};
+      // w: the table layer; the intensity towards the eye (analytic airlight); 1 for an ego lamp.
+      const float w[3] = {static_cast<float>(l.layer), static_cast<float>(l.intensity_towards_eye_cd * l.intensity_scale),
+                          l.ego ? 1.0f : 0.0f};
+      b.lamp_data[4 * i + 1 + r] = {{static_cast<float>(row.x), static_cast<float>(row.y), static_cast<float>(row.z), w[r]}};
     }
   }
   glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
+}
+
+void LampLights::bind_airlight_table() {
+  if (!airlight_) {
+    const AirlightTable t = make_airlight_table(kAirlightTableS, kAirlightTableV);
+    GLuint id = 0;
+    glCreateTextures(GL_TEXTURE_2D, 1, &id);
+    glTextureStorage2D(id, 1, GL_R32F, t.ns, t.nv);
+    glTextureSubImage2D(id, 0, 0, 0, t.ns, t.nv, GL_RED, GL_FLOAT, t.g.data());
+    glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTextureParameteri(id, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTextureParameteri(id, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    airlight_ = gl::Texture(id);
+  }
+  glBindTextureUnit(7, airlight_.id());
 }
 
 void LampLights::bind() const {

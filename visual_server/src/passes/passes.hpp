@@ -72,9 +72,11 @@ class LampLights {
   // The frame's lamps, eye-relative positions formed in double.
   void upload_frame(const FrameInputs& in);
   void bind() const;
+  // The tabulated F of the analytic airlight (fog.glsl) at unit 7, built on first use.
+  void bind_airlight_table();
 
  private:
-  gl::Texture tables_;
+  gl::Texture tables_, airlight_;
   gl::Buffer ubo_;
   uint64_t version_ = 0;
 };
@@ -136,6 +138,21 @@ class GlarePass {
   gl::Buffer ubo_;
   std::vector<GlareSource> sources_;
   std::vector<glm::dvec3> window_;
+};
+
+// The ego beams' airlight in fog (airlight_march.frag): marched at 1/kDownsample of the
+// resolution in each axis into an R32F target, then added to the HDR colour upsampled.
+class BeamAirlightPass {
+ public:
+  static constexpr int kDefaultDownsample = 4;
+  void set_target(const HdrTarget& target, int downsample = kDefaultDownsample);
+  Result<void> draw(const PassContext& ctx, const HdrTarget& target);
+  static const ShaderSpec kMarch, kComposite;
+
+ private:
+  int width_ = 0, height_ = 0;
+  gl::Texture low_;
+  gl::Framebuffer low_fbo_, add_fbo_;
 };
 
 class TonemapPass {

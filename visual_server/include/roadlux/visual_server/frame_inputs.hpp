@@ -88,6 +88,9 @@ struct LampInput {
   glm::dvec3 position_world{0.0};
   glm::dmat3 world_from_lamp{1.0};
   double intensity_scale = 1.0;  // the set's dimming times the state's, [0, 1]
+  // Traffic lamps: intensity towards the eye, cd (the analytic airlight takes the lamp as an
+  // isotropic source of this intensity); ego lamps are ray-marched through their table.
+  double intensity_towards_eye_cd = 0;
 };
 
 // A light that can dazzle the driver: an oncoming vehicle's headlamp, in world coordinates.
@@ -161,7 +164,7 @@ FrameInputs frame_inputs(const View& view, const Lighting& lighting, const Scene
 // down) and a dimming factor on top of the set's.
 LampInput lamp_input(const VehicleLamps& lamps, const headlamps::LampSet& set, const headlamps::MountedLamp& lamp,
                      const glm::dmat4& world_from_vehicle, double extra_levelling_deg, double dimming);
-// Adds lamps and sets the HEADLAMPS bit (tests, assessment).
+// Adds lamps and sets the HEADLAMPS bit, and HEADLAMP_AIRLIGHT in fog (tests, assessment).
 void add_lamps(FrameInputs& in, std::vector<LampInput> lamps);
 
 // From a validated FrameState: pose, eye point, sun (direction or UTC at the scene's

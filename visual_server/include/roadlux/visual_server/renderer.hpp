@@ -49,6 +49,11 @@ class Renderer {
   // Uploads the intensity tables of every photometry of the lamps (when their version
   // changed); FrameInputs::lamps[].layer indexes them.
   void set_lamps(const VehicleLamps& lamps);
+  // Samples a lamp in the ego beams' airlight march (HEADLAMP_AIRLIGHT), 1...256.
+  static constexpr int kDefaultAirlightSamples = 12;
+  void set_airlight_samples(int samples);
+  // The march runs at 1/factor of the resolution in each axis (default 4), 1...16.
+  void set_airlight_downsample(int factor);
 
   // Draws one frame into the HDR target; with finish = true waits for the GPU.
   Result<FrameTiming> render(const FrameInputs& inputs, bool finish = true);
