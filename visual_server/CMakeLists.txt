@@ -66,3 +66,4 @@ target_link_libraries(roadlux PRIVATE roadlux::visual_server_cli roadlux::protoc
   roadlux::sanitizers)
 add_dependencies(roadlux roadlux_resources)
 install(TARGETS roadlux RUNTIME DESTINATION bin)
+roadlux_add_resources(DESTINATION plots FILES tools/plot_fog.py)

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <numbers>
 #include <string_view>
 
@@ -17,6 +18,9 @@
 #include "roadlux/protocol/codec.hpp"
 #include "roadlux/protocol/pose.hpp"
 #include "roadlux/protocol/transport.hpp"
+#include "roadlux/support/atomic_file.hpp"
+#include "roadlux/support/plot.hpp"
+#include "roadlux/visual_server/airlight.hpp"
 #include "roadlux/visual_server/cli.hpp"
 #include "roadlux/visual_server/gl_context.hpp"
 #include "roadlux/visual_server/in_process_server.hpp"
@@ -276,6 +280,125 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
   return flat_ok ? 0 : 5;
 }
 
+// Fog: error against run time for the analytic airlight's table size (CPU twin against
+// quadrature, lookups timed on the CPU) and for the ego beams' march (samples a lamp and
+// resolution; GPU pass time against a frame marched at full resolution with 128 samples).
+int bench_fog(int w, int h, const std::string& report_dir, bool json) {
+  namespace fs = std::filesystem;
+  using Clock = std::chrono::steady_clock;
+  nlohmann::json tables = nlohmann::json::array();
+  struct G {
+    double beta, dist, gamma, ray, ref;
+  };
+  std::vector<G> geos;
+  for (double v : {30.0, 60.0, 100.0, 300.0, 1000.0})
+    for (double d : {2.0, 8.0, 30.0, 100.0, 300.0})
+      for (double deg : {0.5, 2.0, 8.0, 25.0, 60.0, 110.0, 150.0})
+        for (double ray : {3.0, 20.0, 80.0, 300.0, 1e30}) {
+          G g{kKoschmiederContrastLog / v, d, deg * std::numbers::pi / 180.0, ray, 0.0};
+          g.ref = point_airlight_quadrature(g.beta, 1000.0, g.dist, g.gamma, g.ray);
+          if (g.ref >= 1e-6) geos.push_back(g);
+        }
+  for (auto [ns, nv] : std::vector<std::pair<int, int>>{{16, 16}, {32, 16}, {64, 32}, {128, 64}, {128, 128}, {256, 128}, {512, 256}}) {
+    const auto t0 = Clock::now();
+    const AirlightTable t = make_airlight_table(ns, nv);
+    const double build_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    std::vector<double> rel;
+    double sink = 0;
+    const auto t1 = Clock::now();
+    for (int rep = 0; rep < 20; ++rep)
+      for (const G& g : geos) sink += point_airlight(g.beta, 1000.0, g.dist, g.gamma, g.ray, &t);
+    const double ns_per = std::chrono::duration<double, std::nano>(Clock::now() - t1).count() / (20.0 * geos.size());
+    for (const G& g : geos) rel.push_back(std::abs(point_airlight(g.beta, 1000.0, g.dist, g.gamma, g.ray, &t) - g.ref) / g.ref);
+    tables.push_back({{"nodes", {ns, nv}}, {"bytes", ns * nv * 4}, {"build_ms", build_ms}, {"lookup_ns", ns_per},
+                      {"median_rel", percentile(rel, 0.5)}, {"p95_rel", percentile(rel, 0.95)}, {"max_rel", percentile(rel, 1.0)},
+                      {"checksum", sink}, {"in_use", ns == kAirlightTableS && nv == kAirlightTableV}});
+  }
+
+  auto gl = create_headless_context(w, h);
+  if (!gl) {
+    fmt::print(stderr, "roadlux bench: {}\n", gl.message());
+    return 3;
+  }
+  auto created = Renderer::create(w, h, scenarios::builtin_scene());
+  if (!created) {
+    fmt::print(stderr, "roadlux bench: {}\n", created.message());
+    return 3;
+  }
+  Renderer& r = **created;
+  auto lamps = VehicleLamps::for_scene(r.scene());
+  if (!lamps) {
+    fmt::print(stderr, "roadlux bench: {}\n", lamps.message());
+    return 3;
+  }
+  r.set_lamps(*lamps);
+  v1::FrameState st = night_state(true);
+  st.clear_traffic();  // the ego beams alone
+  const FrameInputs in = frame_inputs_from_state(st, r.scene(), *lamps, w, h);
+  auto frame = [&](int down, int samples, int frames, double* pass_ms) -> std::vector<float> {
+    r.set_airlight_downsample(down);
+    r.set_airlight_samples(samples);
+    r.set_serialized_pass_timing(true);
+    for (int i = 0; i < frames; ++i) (void)r.render(in, true);
+    *pass_ms = 0;
+    for (const auto& p : r.pass_timings())
+      if (p.name == "beam_airlight") *pass_ms = p.gpu_ms;
+    return r.read_linear_rgb();
+  };
+  double ref_ms = 0;
+  const std::vector<float> ref = frame(1, 128, 1, &ref_ms);
+  nlohmann::json marches = nlohmann::json::array();
+  for (int down : {2, 4, 8})
+    for (int samples : {2, 4, 8, 12, 16, 32}) {
+      double ms = 0;
+      const auto img = frame(down, samples, 8, &ms);
+      // Per pixel, the relative error of the frame's luminance (the march's part dominates in
+      // fog); median and p95 over the pixels. A frame RMS would be all the few pixels whose rays
+      // pass centimetres from a lamp, where the airlight peaks as 1/h.
+      std::vector<double> rel;
+      for (size_t i = 0; i + 2 < img.size(); i += 3) {
+        const double a = luminance({img[i], img[i + 1], img[i + 2]}), b = luminance({ref[i], ref[i + 1], ref[i + 2]});
+        if (b > 0) rel.push_back(std::abs(a - b) / b);
+      }
+      marches.push_back({{"downsample", down}, {"samples", samples}, {"pass_ms", ms}, {"median_rel", percentile(rel, 0.5)},
+                         {"p95_rel", percentile(rel, 0.95)},
+                         {"in_use", down == Renderer::kDefaultAirlightDownsample && samples == Renderer::kDefaultAirlightSamples}});
+    }
+  const nlohmann::json out = {{"width", w}, {"height", h}, {"renderer", (*gl)->description()},
+                              {"table_geometries", geos.size()}, {"tables", tables},
+                              {"march_reference", {{"downsample", 1}, {"samples", 128}, {"pass_ms", ref_ms}}},
+                              {"march", marches}, {"pass_timer", r.timer_method()}};
+  if (!report_dir.empty()) {
+    fs::create_directories(report_dir);
+    const fs::path data = fs::path(report_dir) / "fog.json";
+    if (auto wr = support::write_file_atomically(data, out.dump(2) + "\n"); !wr) {
+      fmt::print(stderr, "roadlux bench: {}\n", wr.message());
+      return 4;
+    }
+    if (auto p = support::run_plot_script("plot_fog.py", {data.string(), (fs::path(report_dir) / "fog.png").string()}); !p) {
+      fmt::print(stderr, "roadlux bench: {}\n", p.message());
+      return 4;
+    }
+  }
+  if (json) {
+    fmt::print("{}\n", out.dump());
+    return 0;
+  }
+  fmt::print("fog airlight: error against run time ({}x{}, {}):\n", w, h, (*gl)->description());
+  fmt::print("  analytic (traffic lamps), F table against quadrature over {} lamp-eye-ray geometries, V 30-1000 m:\n", geos.size());
+  for (const auto& t : tables)
+    fmt::print("    {:>3} x {:<3} {:8.0f} B  median {:.1e}  p95 {:.1e}  max {:.1e}  lookup {:5.1f} ns (CPU){}\n",
+               t["nodes"][0].get<int>(), t["nodes"][1].get<int>(), t["bytes"].get<double>(), t["median_rel"].get<double>(),
+               t["p95_rel"].get<double>(), t["max_rel"].get<double>(), t["lookup_ns"].get<double>(), t["in_use"].get<bool>() ? "  <- in use" : "");
+  fmt::print("  ego beams' march against full resolution x 128 samples ({:.1f} ms), per-pixel relative error of the frame:\n", ref_ms);
+  for (const auto& m : marches)
+    fmt::print("    1/{} resolution, {:>2} samples: {:7.2f} ms  median {:.1e}  p95 {:.1e}{}\n", m["downsample"].get<int>(),
+               m["samples"].get<int>(), m["pass_ms"].get<double>(), m["median_rel"].get<double>(), m["p95_rel"].get<double>(),
+               m["in_use"].get<bool>() ? "  <- in use" : "");
+  if (!report_dir.empty()) fmt::print("  {}/fog.json, fog.png\n", report_dir);
+  return 0;
+}
+
 }  // namespace
 
 void add_bench_commands(CLI::App& bench) {
@@ -303,6 +426,18 @@ void add_bench_commands(CLI::App& bench) {
   fr->add_flag("--night", *night, "Also a night frame: low beams, 4 oncoming vehicles with lamps, fog V = 100 m; and the same with lamps off");
   fr->add_option("--frames", *frames, "Frames per variant and round")->capture_default_str()->check(CLI::Range(1, 100000));
   fr->fallthrough();
+  auto fog_size = std::make_shared<std::string>("640x512");
+  auto fog_report = std::make_shared<std::string>();
+  auto* fg = bench.add_subcommand("fog", "Airlight error against run time: F table size (analytic), march samples and resolution");
+  fg->add_option("--size", *fog_size, "Frame size for the march")->capture_default_str();
+  fg->add_option("--report", *fog_report, "Also write DIR/fog.json and the plot DIR/fog.png");
+  fg->fallthrough();
+  fg->callback([fog_size, fog_report, fg] {
+    int w = 0, h = 0;
+    parse_size(*fog_size, &w, &h);
+    if (int rc = bench_fog(w, h, *fog_report, fg->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
+  });
+
   fr->callback([fsize, frames, night, fr] {
     int w = 0, h = 0;
     parse_size(*fsize, &w, &h);

@@ -3,7 +3,8 @@
 // fog), L = integral beta I(omega(x)) exp(-beta (x + d(x))) / (4 pi d(x)^2) dx. Equiangular
 // samples (Kulla & Fajardo 2012): with x = t_c + h tan(theta) around the ray's closest approach
 // to the lamp, dx / d^2 = dtheta / h, so the 1/d^2 peak near the lamp costs nothing and the
-// midpoint rule in theta is exact for an isotropic lamp in clear air. Drawn at a reduced
+// midpoint rule in theta is exact for an isotropic lamp in clear air; only the part of the ray
+// in front of the lamp is sampled. Drawn at a reduced
 // resolution (airlight_composite.frag adds it, bilinearly upsampled); fog.z samples a lamp.
 in vec2 v_ndc;
 in vec3 v_ray;
@@ -35,7 +36,16 @@ void main() {
     vec3 s = lamp_data[4 * i].xyz - v_origin;
     float tc = dot(s, dir);
     float h = max(length(s - tc * dir), 1e-3);
-    float ta = atan(-tc / h), tb = atan((ray_len - tc) / h);
+    // Only the part of the ray in front of the lamp (lamp-frame x > 0) can be lit: samples go
+    // there. With a the lamp's axis, (x dir - s).a > 0 gives x > s.a / dir.a when dir.a > 0.
+    vec3 axis = lamp_data[4 * i + 1].xyz;
+    float k = dot(dir, axis), c = dot(s, axis);
+    float x0 = 0.0, x1 = ray_len;
+    if (k > 1e-6) x0 = max(x0, c / k);
+    else if (k < -1e-6) x1 = min(x1, c / k);
+    else if (c > 0.0) continue;
+    if (x1 <= x0) continue;
+    float ta = atan((x0 - tc) / h), tb = atan((x1 - tc) / h);
     float sum = 0.0;
     int layer = int(lamp_data[4 * i + 1].w + 0.5);
     for (int k = 0; k < samples; ++k) {

@@ -140,12 +140,11 @@ class GlarePass {
   std::vector<glm::dvec3> window_;
 };
 
-// The ego beams' airlight in fog (airlight_march.frag): marched at 1/kDownsample of the
+// The ego beams' airlight in fog (airlight_march.frag): marched at 1/downsample of the
 // resolution in each axis into an R32F target, then added to the HDR colour upsampled.
 class BeamAirlightPass {
  public:
-  static constexpr int kDefaultDownsample = 4;
-  void set_target(const HdrTarget& target, int downsample = kDefaultDownsample);
+  void set_target(const HdrTarget& target, int downsample);
   Result<void> draw(const PassContext& ctx, const HdrTarget& target);
   static const ShaderSpec kMarch, kComposite;
 

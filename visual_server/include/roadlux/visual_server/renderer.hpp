@@ -50,9 +50,10 @@ class Renderer {
   // changed); FrameInputs::lamps[].layer indexes them.
   void set_lamps(const VehicleLamps& lamps);
   // Samples a lamp in the ego beams' airlight march (HEADLAMP_AIRLIGHT), 1...256.
-  static constexpr int kDefaultAirlightSamples = 12;
+  static constexpr int kDefaultAirlightSamples = 32;
   void set_airlight_samples(int samples);
-  // The march runs at 1/factor of the resolution in each axis (default 4), 1...16.
+  // The march runs at 1/factor of the resolution in each axis, 1...16.
+  static constexpr int kDefaultAirlightDownsample = 8;
   void set_airlight_downsample(int factor);
 
   // Draws one frame into the HDR target; with finish = true waits for the GPU.
