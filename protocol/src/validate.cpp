@@ -120,6 +120,8 @@ std::vector<Problem> validate_state(const v1::FrameState& s, const ValidationCon
       c.range("sun.utc_unix_s", sun.utc_unix_s(), -2208988800.0, 7258118400.0, "s");
     }
     c.range("sun.clearness", sun.clearness(), 0.0, 1.0, "");
+    if (sun.has_pressure_hpa()) c.range("sun.pressure_hpa", sun.pressure_hpa(), 300.0, 1100.0, "hPa");
+    if (sun.has_temperature_c()) c.range("sun.temperature_c", sun.temperature_c(), -60.0, 60.0, "deg C");
   }
 
   if (s.has_weather()) {

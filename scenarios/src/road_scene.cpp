@@ -148,7 +148,7 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     }
     if (!j.is_object()) throw ParseFailure{fmt::format("{}: expected a JSON object at the top level", source)};
     Reader top(j, source, "");
-    top.only({"name", "geo_reference", "road", "materials", "lighting", "eye_point_m", "camera", "lamps", "observer"});
+    top.only({"name", "geo_reference", "road", "materials", "lighting", "eye_point_m", "camera", "lamps", "observer", "atmosphere"});
     SceneDescription s = defaults();
     s.source = source;
     s.name = top.string("name", s.name);
@@ -238,6 +238,11 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     Reader cam = top.object("camera");
     cam.only({"vertical_fov_deg"});
     s.vertical_fov_rad = cam.number("vertical_fov_deg", 45.0, 5.0, 150.0) * kDeg;
+
+    Reader atmosphere = top.object("atmosphere");
+    atmosphere.only({"pressure_hpa", "temperature_c"});
+    s.pressure_hpa = atmosphere.number("pressure_hpa", s.pressure_hpa, 300.0, 1100.0);
+    s.temperature_c = atmosphere.number("temperature_c", s.temperature_c, -60.0, 60.0);
 
     Reader observer = top.object("observer");
     observer.only({"age_years", "eye_pigmentation"});

@@ -94,7 +94,8 @@ int run_demo(const DemoOptions& o) {
     *env.mutable_state() = ts.state;
     const double utc = o.utc_s + ts.sim_time_s * clock_per_sim_s;
     env.mutable_state()->mutable_sun()->set_utc_unix_s(utc);
-    const SunPosition sun_now = sun_position_noaa(utc, scene.geo_reference.lat_deg, scene.geo_reference.lon_deg);
+    const SunPosition sun_now = sun_position_spa(utc, scene.geo_reference.lat_deg, scene.geo_reference.lon_deg,
+                                                 {scene.geo_reference.height_m, scene.pressure_hpa, scene.temperature_c});
     const bool night = sun_now.elevation_rad * 180 / std::numbers::pi < kLampsOnBelowDeg;
     const bool fog = night && seq + 2 > drive.size();  // the last two frames: into a fog bank
     v1::FrameState& st = *env.mutable_state();
@@ -136,7 +137,7 @@ int run_demo(const DemoOptions& o) {
       fmt::print(stderr, "\nroadlux demo: {}\n", w.message());
       return 4;
     }
-    const SunPosition sun = sun_position_noaa(utc, scene.geo_reference.lat_deg, scene.geo_reference.lon_deg);
+    const SunPosition& sun = sun_now;
     const auto& p = ts.state.ego_pose().position();
     frames.push_back({{"file", name},
                       {"seq", seq},

@@ -117,12 +117,19 @@ FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescript
   view.world_from_vehicle = pr::matrix_from_pose(s.ego_pose());
   view.eye_point_vehicle = s.has_eye_point() ? pr::to_glm(s.eye_point()) : scene.default_eye_point;
   SunPosition sun{std::numbers::pi, std::numbers::pi / 4};  // no sun given: south, 45 deg up
+  const char* sun_source = "default (south, 45 deg up)";
   double clearness = 1.0;
   if (s.has_sun()) {
     if (s.sun().has_direction()) {
       sun = {s.sun().direction().azimuth_rad(), s.sun().direction().elevation_rad()};
+      sun_source = "direction";
     } else if (s.sun().source_case() == v1::Sun::kUtcUnixS) {
-      sun = sun_position_noaa(s.sun().utc_unix_s(), scene.geo_reference.lat_deg, scene.geo_reference.lon_deg);
+      SpaAtmosphere atm;
+      atm.elevation_m = scene.geo_reference.height_m;
+      atm.pressure_hpa = s.sun().has_pressure_hpa() ? s.sun().pressure_hpa() : scene.pressure_hpa;
+      atm.temperature_c = s.sun().has_temperature_c() ? s.sun().temperature_c() : scene.temperature_c;
+      sun = sun_position_spa(s.sun().utc_unix_s(), scene.geo_reference.lat_deg, scene.geo_reference.lon_deg, atm);
+      sun_source = "utc (SPA)";
     }
     if (s.sun().clearness() > 0) clearness = s.sun().clearness();
   }
@@ -130,6 +137,8 @@ FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescript
   lighting.daylight = clear_sky_daylight(sun, clearness);
   if (s.has_weather() && s.weather().has_fog_visibility_m()) lighting.fog_visibility_m = s.weather().fog_visibility_m();
   FrameInputs in = frame_inputs(view, lighting, scene, width, height);
+  in.sun = sun;
+  in.sun_source = sun_source;
 
   const glm::dvec3 eye = in.camera.eye_world;
   std::vector<LampInput> lit;

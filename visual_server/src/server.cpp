@@ -96,6 +96,8 @@ struct Server::Impl {
   std::string scene_name;
   Clock::time_point started = Clock::now();
   std::optional<PendingCapture> pending;
+  SunPosition last_sun{};
+  std::string last_sun_source = "none (no frame yet)";
   bool shutdown = false;
 
   void reject(const std::string& why, bool on_stream) {
@@ -128,6 +130,9 @@ struct Server::Impl {
     }
     for (const std::string& n : variant_names(renderer->last_variant())) s->add_variant(n);
     s->set_pass_timer(renderer->timer_method());
+    s->set_sun_azimuth_rad(last_sun.azimuth_rad);
+    s->set_sun_elevation_rad(last_sun.elevation_rad);
+    s->set_sun_source(last_sun_source);
     for (const ProgramTiming& p : renderer->program_timings()) {
       auto* ps = s->add_programs();
       ps->set_name(p.name);
@@ -299,6 +304,8 @@ struct Server::Impl {
 
   void render_frame() {
     const FrameInputs in = frame_inputs_from_state(inbox->state(), renderer->scene(), lamps, cfg.width, cfg.height);
+    last_sun = in.sun;
+    last_sun_source = in.sun_source;
     auto rendered = renderer->render(in, true);
     if (!rendered) {
       reject("render: " + rendered.message(), false);  // the previous frame stays

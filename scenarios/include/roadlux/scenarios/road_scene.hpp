@@ -58,6 +58,9 @@ struct SceneDescription {
   bool sky_ambient = true;                // false: sun only (for known-answer tests)
   glm::dvec3 default_eye_point{1.5, 0.37, 1.2};  // m, vehicle frame
   double vertical_fov_rad = 0.7854;       // 45 deg
+  // Annual mean air pressure and temperature at the site, for the sun's refraction (SPA).
+  double pressure_hpa = 1013.25;
+  double temperature_c = 12.0;
   // The driver whose eye the glare veil is for (CIE 146:2002 general disability glare).
   double observer_age_years = 40.0;
   double eye_pigmentation = 0.5;          // 0 very dark eyes, 0.5 brown, 1.0 light blue

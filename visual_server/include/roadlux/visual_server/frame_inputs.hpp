@@ -136,6 +136,8 @@ struct Wetness {
 
 struct FrameInputs {
   Camera camera;
+  SunPosition sun;          // azimuth clockwise from north, apparent elevation
+  const char* sun_source = "given";  // "direction", "utc (SPA)", "default (south, 45 deg up)"
   Daylight daylight;
   FogInputs fog;
   std::vector<LampInput> lamps;            // lamps that are on and light the frame (<= kMaxLitLamps)
@@ -167,8 +169,8 @@ LampInput lamp_input(const VehicleLamps& lamps, const headlamps::LampSet& set, c
 // Adds lamps and sets the HEADLAMPS bit, and HEADLAMP_AIRLIGHT in fog (tests, assessment).
 void add_lamps(FrameInputs& in, std::vector<LampInput> lamps);
 
-// From a validated FrameState: pose, eye point, sun (direction or UTC at the scene's
-// geo-reference), weather, lamps (the state's units switched on the ego set) and traffic (the
+// From a validated FrameState: pose, eye point, sun (direction, or SPA from UTC at the scene's
+// geo-reference with the scene's or the state's pressure and temperature), weather, lamps (the state's units switched on the ego set) and traffic (the
 // traffic set's low beams).
 FrameInputs frame_inputs_from_state(const v1::FrameState& state, const SceneDescription& scene, const VehicleLamps& lamps,
                                     int width, int height);

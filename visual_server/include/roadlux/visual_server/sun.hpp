@@ -11,9 +11,20 @@ struct SunPosition {
   double elevation_rad = 0;  // apparent (refracted) elevation above the horizon
 };
 
-// NOAA solar position algorithm (after Meeus, "Astronomical Algorithms"), about 0.01 deg for
-// years 1900-2100, with the NOAA atmospheric refraction correction near the horizon.
-SunPosition sun_position_noaa(double utc_unix_s, double lat_deg, double lon_deg);
+// NREL's Solar Position Algorithm (Reda & Andreas 2004, revised 2008), written from the report:
+// +-0.0003 deg for the years -2000 to 6000. The observer's height, the air's pressure and
+// temperature (refraction) and Delta T = TT - UT are inputs.
+struct SpaAtmosphere {
+  double elevation_m = 0;        // observer, above the ellipsoid (the report's "elevation")
+  double pressure_hpa = 1013.25; // annual mean local pressure
+  double temperature_c = 12.0;   // annual mean local temperature
+  double delta_t_s = 69.2;       // TT - UT1, s (about 69.2 s in 2024-2026)
+};
+// Refraction is added only at or above this true elevation: the upper limb (0.26667 deg) plus
+// the refraction at the horizon (0.5667 deg). Below it the elevation is the true one.
+inline constexpr double kSpaRefractionLimitDeg = 0.8333;
+SunPosition sun_position_spa(double utc_unix_s, double lat_deg, double lon_deg, const SpaAtmosphere& atmosphere = {},
+                             double* true_elevation_deg = nullptr);
 
 // Unit vector towards the sun in the ENU frame.
 glm::dvec3 sun_direction_enu(const SunPosition& p);
