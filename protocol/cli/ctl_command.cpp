@@ -31,6 +31,7 @@ struct CtlOptions {
   uint32_t lamp_id = 0;
   std::vector<double> mount;  // x,y,z m, yaw,pitch deg
   std::string beam = "low";
+  bool traffic = false;
 };
 
 std::string reply_json(const v1::ControlReply& reply) {
@@ -189,6 +190,7 @@ void add_ctl_command(CLI::App& app) {
   up->add_option("--lamp", o->lamp_id, "Headlamp unit id (as FrameState.headlamps[].id)")->capture_default_str();
   up->add_option("--beam", o->beam, "Which of the unit's beams: low or high")
       ->check(CLI::IsMember({"low", "high"}))->capture_default_str();
+  up->add_flag("--traffic", o->traffic, "For the lamps every traffic vehicle carries instead of the ego vehicle's");
   up->add_option("--mount", o->mount, "Mounting X,Y,Z (m),YAW,PITCH (deg) in the vehicle frame; absent: the lamps stay where they are")
       ->delimiter(',')->expected(5);
   up->callback([o] {
@@ -196,6 +198,7 @@ void add_ctl_command(CLI::App& app) {
     auto* u = req.mutable_upload_photometry();
     u->set_lamp_id(o->lamp_id);
     u->set_beam(o->beam == "high" ? v1::BEAM_HIGH : v1::BEAM_LOW);
+    u->set_traffic(o->traffic);
     const std::string ext = std::filesystem::path(o->path).extension().string();
     u->set_format(ext == ".ldt" || ext == ".LDT" ? v1::PHOTOMETRY_FORMAT_EULUMDAT : v1::PHOTOMETRY_FORMAT_IES);
     u->set_data(slurp(o->path));

@@ -193,7 +193,8 @@ std::vector<Problem> validate_request(const v1::ControlRequest& r, const Validat
       break;
     case v1::ControlRequest::kUploadPhotometry: {
       const auto& up = r.upload_photometry();
-      if (!ctx.known_lamp_ids.contains(up.lamp_id()))
+      // Traffic units are checked by the server against the traffic lamp set.
+      if (!up.traffic() && !ctx.known_lamp_ids.contains(up.lamp_id()))
         c.fail("upload_photometry.lamp_id", fmt::format("unknown lamp id {}", up.lamp_id()));
       if (up.format() == v1::PHOTOMETRY_FORMAT_UNSPECIFIED || !v1::PhotometryFormat_IsValid(up.format()))
         c.fail("upload_photometry.format", "must be IES or EULUMDAT");

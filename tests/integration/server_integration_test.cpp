@@ -404,6 +404,10 @@ TEST(ServerIntegrationTest, NightContractHeadlampsTrafficGlareAndUploadedPhotome
   const auto uploaded = capture(5, "uploaded.exr");
   const double far_before = mean_y(before, 0.45, 0.55, 0.52, 0.58), far_after = mean_y(uploaded, 0.45, 0.55, 0.52, 0.58);
   EXPECT_GT(far_after, 1.5 * far_before) << far_after << " vs " << far_before;
+  // Traffic vehicles carry the uploaded lamp too.
+  const auto traffic_up = server.ctl({"upload-photometry", "--traffic", "--lamp", "1", high});
+  ASSERT_EQ(traffic_up.exit_code, 0) << traffic_up.output;
+  EXPECT_NE(traffic_up.output.find("traffic unit 1"), std::string::npos) << traffic_up.output;
   // Refused with a reason, and the server goes on: an unknown unit, and a TILT file.
   const auto unknown = server.ctl({"upload-photometry", "--lamp", "9", high});
   EXPECT_NE(unknown.exit_code, 0);

@@ -143,6 +143,8 @@ TEST(FrameInputsTest, ExposureHasANightFloor) {
   Daylight night = clear_sky_daylight({std::numbers::pi, -30 * kDeg});
   EXPECT_NEAR(auto_exposure(noon), std::numbers::pi / noon.horizontal_illuminance_lx, 1e-15);
   EXPECT_NEAR(auto_exposure(night), std::numbers::pi / kMinExposureIlluminanceLx, 1e-15);
+  // The mesopic floor is an adaptation to the grey card under 10 lx: 0.18 * 10 / pi cd/m2.
+  EXPECT_NEAR(auto_exposure(night), exposure_for_adaptation(kGreyCardReflectance * kMinExposureIlluminanceLx / std::numbers::pi), 1e-12);
 }
 
 TEST(VariantTest, FilterDropsBitsWithoutTheirPrerequisites) {

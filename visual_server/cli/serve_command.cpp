@@ -48,6 +48,10 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--max-message-bytes", cfg->max_state_bytes, "Largest state message accepted, bytes (default 1 MiB)");
   cmd->add_option("--endpoints-file", cfg->endpoints_file, "Write the bound endpoints to this JSON file");
   cmd->add_flag("--quiet", cfg->quiet, "No log lines on stderr");
+  cmd->add_option("--exposure", cfg->adaptation_cd_m2,
+                  "Fixed adaptation luminance of the tone map, cd/m2, shown as mid-grey (default: automatic, never below the "
+                  "mesopic 0.57 cd/m2 at night); PNG only, EXR keeps cd/m2")
+      ->check(CLI::Range(1e-4, 1e6));
   cmd->callback([cfg, size, headless_flag] {  // the flag's storage must outlive parsing
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);

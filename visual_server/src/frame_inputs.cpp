@@ -44,6 +44,8 @@ glm::dmat4 reversed_z_orthographic(double half_w, double half_h, double near_m, 
   return m;
 }
 
+double exposure_for_adaptation(double l) { return kGreyCardReflectance / std::max(l, 1e-6); }
+
 double auto_exposure(const Daylight& d) {
   // Mid-grey card (18 %) at luminance 0.18 E/pi maps to 0.18 before the curve: exposure = pi/E.
   return std::numbers::pi / std::max(d.horizontal_illuminance_lx, kMinExposureIlluminanceLx);

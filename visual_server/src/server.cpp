@@ -292,7 +292,7 @@ struct Server::Impl {
     }
     VehicleLamps next = lamps;
     auto what = next.replace_photometry(up.lamp_id(), up.beam() == v1::BEAM_HIGH ? headlamps::BeamRole::kHigh : headlamps::BeamRole::kLow,
-                                        std::make_shared<const headlamps::Photometry>(std::move(*parsed)), mounting);
+                                        std::make_shared<const headlamps::Photometry>(std::move(*parsed)), mounting, up.traffic());
     if (!what) return what.error();
     use_lamps(std::move(next));
     state_dirty = true;
@@ -303,7 +303,8 @@ struct Server::Impl {
   void step(Clock::duration period, Clock::time_point& next_frame, const std::atomic<bool>& stop);
 
   void render_frame() {
-    const FrameInputs in = frame_inputs_from_state(inbox->state(), renderer->scene(), lamps, cfg.width, cfg.height);
+    FrameInputs in = frame_inputs_from_state(inbox->state(), renderer->scene(), lamps, cfg.width, cfg.height);
+    if (cfg.adaptation_cd_m2) in.exposure = exposure_for_adaptation(*cfg.adaptation_cd_m2);
     last_sun = in.sun;
     last_sun_source = in.sun_source;
     auto rendered = renderer->render(in, true);

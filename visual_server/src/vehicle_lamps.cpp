@@ -74,10 +74,12 @@ Result<void> VehicleLamps::rebuild_layers() {
 
 Result<std::string> VehicleLamps::replace_photometry(uint32_t unit, hl::BeamRole role,
                                                      std::shared_ptr<const hl::Photometry> photometry,
-                                                     const std::optional<LampMounting>& mounting) {
+                                                     const std::optional<LampMounting>& mounting, bool traffic) {
   VehicleLamps next = *this;  // nothing changes on error
+  hl::LampSet& set = traffic ? next.traffic_ : next.ego_;
+  const char* whose = traffic ? "traffic " : "";
   int replaced = 0;
-  for (hl::MountedLamp& l : next.ego_.lamps) {
+  for (hl::MountedLamp& l : set.lamps) {
     if (static_cast<uint32_t>(l.unit) != unit || l.role != role) continue;
     l.photometry = photometry;
     l.file = photometry->source;
@@ -90,11 +92,11 @@ Result<std::string> VehicleLamps::replace_photometry(uint32_t unit, hl::BeamRole
   }
   if (replaced == 0) {
     if (!mounting)
-      return make_error(fmt::format("unit {} has no {} beam lamp: give its mounting (vehicle_from_lamp) to add one", unit,
-                                    hl::role_name(role)));
+      return make_error(fmt::format("{}unit {} has no {} beam lamp: give its mounting (vehicle_from_lamp) to add one", whose,
+                                    unit, hl::role_name(role)));
     hl::MountedLamp l;
     int id = 0;
-    for (const hl::MountedLamp& o : next.ego_.lamps) id = std::max(id, o.id + 1);
+    for (const hl::MountedLamp& o : set.lamps) id = std::max(id, o.id + 1);
     l.id = id;
     l.name = fmt::format("uploaded unit {} {}", unit, hl::role_name(role));
     l.role = role;
@@ -104,13 +106,13 @@ Result<std::string> VehicleLamps::replace_photometry(uint32_t unit, hl::BeamRole
     l.position_m = mounting->position_m;
     l.yaw_deg = mounting->yaw_deg;
     l.pitch_deg = mounting->pitch_deg;
-    next.ego_.lamps.push_back(std::move(l));
+    set.lamps.push_back(std::move(l));
   }
   if (auto r = next.rebuild_layers(); !r) return r.error();
   next.version_ = version_ + 1;
   *this = std::move(next);
-  return replaced ? fmt::format("unit {} {} beam: photometry replaced on {} lamp(s)", unit, hl::role_name(role), replaced)
-                  : fmt::format("unit {} {} beam: lamp added", unit, hl::role_name(role));
+  return replaced ? fmt::format("{}unit {} {} beam: photometry replaced on {} lamp(s)", whose, unit, hl::role_name(role), replaced)
+                  : fmt::format("{}unit {} {} beam: lamp added", whose, unit, hl::role_name(role));
 }
 
 }  // namespace roadlux::visual_server

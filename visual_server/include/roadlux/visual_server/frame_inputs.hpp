@@ -32,8 +32,13 @@ inline constexpr double kFogLayerDepthM = 1000.0;
 inline constexpr double kFogAirlightAlbedo = 0.9;
 // Near plane of the reversed-Z infinite projection, m: closer than the windscreen.
 inline constexpr double kNearPlaneM = 0.1;
-// Exposure floor: a night frame is not pushed up into noise (lx of horizontal illuminance).
+// Exposure: the eye adapts to the luminance of an 18 % grey card under the horizontal daylight
+// illuminance E, 0.18 E / pi, shown as mid-grey; at night never below the mesopic key: the
+// card under 10 lx, 0.57 cd/m2 (the mesopic range runs from about 0.005 to 5 cd/m2; a road
+// under low beams is 0.5-2 cd/m2 near the car), so a night frame looks like night rather than
+// being pushed up into day. `serve --exposure L` fixes the adaptation luminance instead.
 inline constexpr double kMinExposureIlluminanceLx = 10.0;
+inline constexpr double kGreyCardReflectance = 0.18;
 // Lamps that light one frame (the shader's loop bound, ROADLUX_MAX_LAMPS): the ego lamps that
 // are on first, then traffic lamps nearest the eye. Every traffic lamp still dazzles (glare).
 inline constexpr size_t kMaxLitLamps = 16;
@@ -159,6 +164,8 @@ glm::dmat4 reversed_z_infinite_perspective(double vertical_fov_rad, double aspec
 glm::dmat4 reversed_z_orthographic(double half_width_m, double half_height_m, double near_m, double far_m);
 // Exposure that maps an 18 % grey card under the frame's horizontal illuminance to mid-grey.
 double auto_exposure(const Daylight& d);
+// Exposure for a fixed adaptation luminance L (cd/m2), shown as mid-grey: 0.18 / L.
+double exposure_for_adaptation(double luminance_cd_m2);
 
 // The core step: view and lighting given directly (tests, benchmarks).
 FrameInputs frame_inputs(const View& view, const Lighting& lighting, const SceneDescription& scene, int width, int height);

@@ -28,6 +28,9 @@ struct ServerConfig {
   size_t max_control_bytes = 0;  // 0: protocol default
   std::string endpoints_file;    // written (JSON) once the sockets are bound
   bool quiet = false;
+  // A fixed adaptation luminance for the tone map, cd/m2 (shown as mid-grey); empty: the
+  // automatic exposure with its mesopic floor (frame_inputs.hpp). EXR captures are unaffected.
+  std::optional<double> adaptation_cd_m2;
 };
 
 struct Endpoints {

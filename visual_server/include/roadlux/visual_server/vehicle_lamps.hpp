@@ -54,9 +54,10 @@ class VehicleLamps {
   // upload_photometry: the lamps of `unit` with `role` get this photometry (and the mounting,
   // when given); a unit without such a lamp gets a new one, which needs a mounting. Nothing
   // changes on error. Returns what was done, for the reply.
+  // With traffic = true the same on the set every traffic vehicle carries.
   Result<std::string> replace_photometry(uint32_t unit, headlamps::BeamRole role,
                                          std::shared_ptr<const headlamps::Photometry> photometry,
-                                         const std::optional<LampMounting>& mounting);
+                                         const std::optional<LampMounting>& mounting, bool traffic = false);
 
  private:
   Result<void> rebuild_layers();
