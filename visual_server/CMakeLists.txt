@@ -38,6 +38,7 @@ roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_ser
   shaders/clip_below_horizon.glsl
   shaders/fog.glsl
   shaders/glare.frag
+  shaders/glare_visibility.frag
   shaders/airlight_march.frag
   shaders/airlight_composite.frag
   shaders/tonemap.frag

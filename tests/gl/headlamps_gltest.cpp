@@ -14,6 +14,7 @@
 
 #include "../support/gl_test_context.hpp"
 #include "roadlux/headlamps/lamp_set.hpp"
+#include "roadlux/protocol/pose.hpp"
 #include "roadlux/visual_server/renderer.hpp"
 #include "roadlux/visual_server/vehicle_lamps.hpp"
 
@@ -383,6 +384,7 @@ TEST(AirlightGLTest, TrafficLampAirlightFollowsTheAnalyticModel) {
   ASSERT_TRUE(made) << made.message();
   Renderer& r = **made;
   r.set_lamps(lamps());
+  r.set_airlight_downsample(1);  // every pixel evaluated: compared pixel by pixel
   View driver;
   for (double visibility : {30.0, 100.0, 1000.0}) {
     Lighting fog;  // night: no daylight, so the fog's own airlight is 0
@@ -463,4 +465,60 @@ TEST(AirlightGLTest, EgoBeamAirlightFollowsTheIntensityTable) {
               rel.size(), brightest, med, p95);
   EXPECT_LT(med, 0.01);
   EXPECT_LT(p95, 0.03);
+}
+
+TEST(HeadlampsGLTest, StiffNightsStayFinite) {
+  // V = 1 m and unlimited, 200 oncoming vehicles with lamps, a vehicle's lamps 0.5 m from the
+  // eye: every pixel finite and non-negative, and the dynamic range of one frame above 1e5.
+  constexpr int w = 160, h = 120;
+  ROADLUX_REQUIRE_GL(ctx, w, h);
+  auto made = Renderer::create(w, h, white_scene());
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  r.set_lamps(lamps());
+  auto state = [](std::optional<double> fog, int vehicles, double first_x) {
+    roadlux::v1::FrameState s;
+    roadlux::protocol::set_pose({0, -1.75, 0}, {0, 0, 0}, s.mutable_ego_pose());
+    s.mutable_sun()->mutable_direction()->set_azimuth_rad(4.7);
+    s.mutable_sun()->mutable_direction()->set_elevation_rad(-0.3);
+    if (fog) s.mutable_weather()->set_fog_visibility_m(*fog);
+    for (uint32_t u : {0u, 1u}) {
+      auto* l = s.add_headlamps();
+      l->set_id(u);
+      l->set_on(true);
+    }
+    for (int i = 0; i < vehicles; ++i) {
+      auto* t = s.add_traffic();
+      t->set_id(static_cast<uint32_t>(i + 1));
+      t->set_lamps_on(true);
+      roadlux::protocol::set_pose({first_x + 6.0 * i, i == 0 ? -1.75 : 1.75, 0}, {std::numbers::pi, 0, 0}, t->mutable_pose());
+    }
+    return s;
+  };
+  struct Case {
+    const char* name;
+    std::optional<double> fog;
+    int vehicles;
+    double first_x;
+  };
+  for (const Case& c : {Case{"V 1 m", 1.0, 4, 30.0}, Case{"unlimited", std::nullopt, 4, 30.0}, Case{"200 vehicles", 150.0, 200, 30.0},
+                        Case{"lamp 0.5 m from the eye", std::nullopt, 0, 0.0}}) {
+    FrameInputs in = frame_inputs_from_state(state(c.fog, c.vehicles, c.first_x), r.scene(), lamps(), w, h);
+    if (c.vehicles == 0) {  // a 20 000 cd lamp 0.5 m straight ahead, facing the eye: 80 klx at the eye
+      GlareSource g = source_at(in, glm::dvec3(in.camera.world_from_eye[0]), 0.5, 20000.0 / 0.25);
+      in.glare_sources = {g};
+      in.variant = filter_variant(Variant{in.variant.bits | kGlare});
+    }
+    auto done = r.render(in, true);
+    ASSERT_TRUE(done) << c.name << ": " << done.message();
+    const auto rgb = r.read_linear_rgb();
+    size_t bad = 0;
+    double lo = 1e30, hi = 0;
+    for (float v : rgb) {
+      bad += !std::isfinite(v) || v < 0;
+      if (v > 0) lo = std::min(lo, double(v)), hi = std::max(hi, double(v));
+    }
+    EXPECT_EQ(bad, 0u) << c.name;
+    if (std::string(c.name) == "lamp 0.5 m from the eye") EXPECT_GT(hi / lo, 1e5) << c.name;
+  }
 }

@@ -89,7 +89,7 @@ int bench_latency(int w, int h, int poses, double fps, bool png, bool json) {
 // machine's speed varies by 2x from day to day. Also the compile time of every program.
 // The night state of `bench frame --night`: dusk over, low beams on both units, four oncoming
 // vehicles with their lamps on, fog V = 100 m; on the Phong road (wetness is not drawn by it).
-v1::FrameState night_state(bool lamps_on) {
+v1::FrameState night_state(bool lamps_on, int vehicles = 4) {
   v1::FrameState s;
   protocol::set_pose({50.0, -1.75, 0.0}, {0.0, 0.0, 0.0}, s.mutable_ego_pose());
   s.mutable_sun()->mutable_direction()->set_azimuth_rad(4.7);
@@ -103,11 +103,13 @@ v1::FrameState night_state(bool lamps_on) {
     l->set_on(lamps_on);
     l->set_beam(v1::BEAM_LOW);
   }
-  for (uint32_t i = 0; i < 4; ++i) {
+  for (int i = 0; i < vehicles; ++i) {
     auto* t = s.add_traffic();
-    t->set_id(i + 1);
+    t->set_id(static_cast<uint32_t>(i + 1));
     t->set_lamps_on(lamps_on);
-    protocol::set_pose({110.0 + 60.0 * i, 1.75, 0.0}, {std::numbers::pi, 0.0, 0.0}, t->mutable_pose());
+    // Four at 60 m spacing from 110 m; beyond four, queued every 8 m behind them.
+    const double x = i < 4 ? 110.0 + 60.0 * i : 290.0 + 8.0 * (i - 3);
+    protocol::set_pose({x, 1.75, 0.0}, {std::numbers::pi, 0.0, 0.0}, t->mutable_pose());
   }
   return s;
 }
@@ -144,6 +146,12 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
   // The server's own path from a FrameState.
   const FrameInputs night_lit = frame_inputs_from_state(night_state(true), renderer.scene(), *lamps, w, h);
   const FrameInputs night_dark = frame_inputs_from_state(night_state(false), renderer.scene(), *lamps, w, h);
+  // What leaving each out saves: the same night without the airlight code, without the glare
+  // code; and with 200 oncoming vehicles (lamps, glare sources and bodies bounded).
+  FrameInputs night_no_airlight = night_lit, night_no_glare = night_lit;
+  night_no_airlight.variant.bits &= ~uint32_t(kHeadlampAirlight);
+  night_no_glare.variant.bits &= ~uint32_t(kGlare);
+  const FrameInputs night_200 = frame_inputs_from_state(night_state(true, 200), renderer.scene(), *lamps, w, h);
   struct Series {
     std::vector<double> ms;
     std::vector<PassTiming> passes;
@@ -182,12 +190,13 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
     return true;
   };
   // Interleave everything in rounds so that machine noise hits all alike.
-  Series base, with_fog, lit, dark;
+  Series base, with_fog, lit, dark, no_airlight, no_glare, crowd;
   std::vector<double> flat, shading;
   for (int round = 0; round < 3; ++round) {
     if (!run_reference(Renderer::Reference::kFlat, flat) || !run_frames(day, base) ||
         !run_reference(Renderer::Reference::kFullscreenShading, shading) || !run_frames(fog, with_fog) ||
-        (night && (!run_frames(night_lit, lit) || !run_frames(night_dark, dark)))) {
+        (night && (!run_frames(night_lit, lit) || !run_frames(night_dark, dark) || !run_frames(night_no_airlight, no_airlight) ||
+                   !run_frames(night_no_glare, no_glare) || !run_frames(night_200, crowd)))) {
       fmt::print(stderr, "roadlux bench: rendering failed\n");
       return 4;
     }
@@ -231,7 +240,12 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
                   {"glare_sources", night_lit.glare_sources.size()},
                   {"variant_asked", variant_names(night_lit.variant)}, {"variant_drawn", variant_names(drawn)},
                   {"lamps_off_median_ms", md}, {"lamps_off_passes", pass_json(dark.passes)},
-                  {"headlamp_cost_ratio", ml / md}};
+                  {"headlamp_cost_ratio", ml / md},
+                  {"without_airlight_median_ms", percentile(no_airlight.ms, 0.5)},
+                  {"airlight_cost_ratio", ml / percentile(no_airlight.ms, 0.5)},
+                  {"without_glare_median_ms", percentile(no_glare.ms, 0.5)},
+                  {"glare_cost_ratio", ml / percentile(no_glare.ms, 0.5)},
+                  {"vehicles_200_median_ms", percentile(crowd.ms, 0.5)}, {"vehicles_200_passes", pass_json(crowd.passes)}};
   }
   if (json) {
     fmt::print("{}\n", nlohmann::json{{"night", night_json}, {"width", w}, {"height", h}, {"frames", base.ms.size()}, {"renderer", (*gl)->description()},
@@ -270,9 +284,15 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
     fmt::print("    = {:.2f} x the day baseline, {:.2f} x flat, {:.2f} x one shading pass\n", ml / mb, ml / mflat, ml / mshade);
     fmt::print("    variant asked {}, drawn {} (the rest is not implemented yet)\n", fmt::join(variant_names(night_lit.variant), "|"),
                fmt::join(variant_names(drawn), "|"));
-    for (const auto& p : lit.passes) fmt::print("    pass {:<8} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
+    for (const auto& p : lit.passes) fmt::print("    pass {:<14} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
     fmt::print("  same night, lamps off (no HEADLAMPS code): median {:.2f} ms; the lamps cost x{:.2f}\n", md, ml / md);
     for (const auto& p : dark.passes) fmt::print("    pass {:<8} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
+    const double mna = percentile(no_airlight.ms, 0.5), mng = percentile(no_glare.ms, 0.5), mc = percentile(crowd.ms, 0.5);
+    fmt::print("  same night without the airlight code: median {:.2f} ms (airlight x{:.2f}); without the glare code: {:.2f} ms (glare x{:.2f})\n",
+               mna, ml / mna, mng, ml / mng);
+    fmt::print("  200 oncoming vehicles ({} lamps lighting, {} glare sources, at most {} with a veil): median {:.2f} ms (x{:.2f} the 4-vehicle night)\n",
+               night_200.lamps.size(), night_200.glare_sources.size(), kMaxGlareSources, mc, mc / ml);
+    for (const auto& p : crowd.passes) fmt::print("    pass {:<14} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
   }
   fmt::print("  programs compiled (ahead, at scene load):\n");
   for (const auto& p : renderer.program_timings())
@@ -342,7 +362,7 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
     for (int i = 0; i < frames; ++i) (void)r.render(in, true);
     *pass_ms = 0;
     for (const auto& p : r.pass_timings())
-      if (p.name == "beam_airlight") *pass_ms = p.gpu_ms;
+      if (p.name == "airlight") *pass_ms = p.gpu_ms;
     return r.read_linear_rgb();
   };
   double ref_ms = 0;

@@ -1,4 +1,5 @@
-// The airlight of the ego beams in fog (HEADLAMP_AIRLIGHT): single scattering along the view
+// The airlight of the lamps in fog (HEADLAMP_AIRLIGHT), at reduced resolution: the traffic
+// lamps' by the analytic model (fog.glsl), and the ego beams': single scattering along the view
 // ray of light that follows each lamp's intensity table (anisotropic; the cut-off shows in the
 // fog), L = integral beta I(omega(x)) exp(-beta (x + d(x))) / (4 pi d(x)^2) dx. Equiangular
 // samples (Kulla & Fajardo 2012): with x = t_c + h tan(theta) around the ray's closest approach
@@ -32,7 +33,7 @@ void main() {
   float L = 0.0;
   int count = int(lamp_count.x + 0.5);
   for (int i = 0; i < count; ++i) {
-    if (lamp_data[4 * i + 3].w < 0.5) continue;  // traffic lamps: analytic (fog.glsl)
+    if (lamp_data[4 * i + 3].w < 0.5) continue;  // traffic lamps: analytic, below
     vec3 s = lamp_data[4 * i].xyz - v_origin;
     float tc = dot(s, dir);
     float h = max(length(s - tc * dir), 1e-3);
@@ -59,5 +60,6 @@ void main() {
     }
     L += beta / (4.0 * kPi * h) * (tb - ta) / float(samples) * sum * lamp_data[4 * i].w;
   }
+  L += lamp_airlight(dir, ray_len);  // the traffic lamps, analytic (fog.glsl)
   out_airlight = vec4(L, 0.0, 0.0, 0.0);
 }

@@ -7,7 +7,9 @@
 // The analytic single scattering of point lamps (Sun et al. 2005; airlight.hpp derives it and
 // its CPU twin is tested against quadrature): the traffic lamps, each taken as isotropic with
 // its intensity towards the eye. The ego beams point away from the eye and are ray-marched
-// through their intensity tables instead (airlight_march.frag).
+// through their intensity tables instead. Both are evaluated by the reduced-resolution
+// airlight pass (airlight_march.frag): airlight is smooth, and per full-resolution pixel in
+// the road and sky shaders 8 traffic lamps cost 100 ms a frame at 1280x1024 on llvmpipe.
 layout(binding = 7) uniform sampler2D airlight_table;  // G = (1 + u) F(u, v) over (u / (1 + u), v / (pi / 2))
 
 float airlight_F(float u, float v) {
@@ -43,15 +45,12 @@ float lamp_airlight(vec3 dir, float ray_len) {
 }
 #endif
 
-// dir: the unit view ray, d: the distance along it.
+// dir: the unit view ray, d: the distance along it (the lamps' airlight is the airlight
+// pass's: airlight_march.frag).
 vec3 apply_fog(vec3 L, float d, vec3 dir) {
 #ifdef ROADLUX_FOG
   float T = exp(-fog.x * d);
-  vec3 out_L = L * T + fog_L.rgb * (1.0 - T);
-#ifdef ROADLUX_HEADLAMP_AIRLIGHT
-  out_L += vec3(lamp_airlight(dir, d));
-#endif
-  return out_L;
+  return L * T + fog_L.rgb * (1.0 - T);
 #else
   return L;
 #endif

@@ -40,7 +40,7 @@ constexpr double kAureoleReachRad = 0.5;
 
 // Pass indices for the timers, in pipeline order.
 enum PassId : size_t { kRoadPass, kTrafficPass, kSkyPass, kAirlightPass, kGlarePass, kTonemapPass, kPassCount };
-const std::vector<std::string> kPassNames = {"road", "traffic", "sky", "beam_airlight", "glare", "tonemap"};
+const std::vector<std::string> kPassNames = {"road", "traffic", "sky", "airlight", "glare", "tonemap"};
 enum RefId : size_t { kFlatRef, kShadingRef };
 const std::vector<std::string> kReferenceNames = {"flat", "fullscreen_shading"};
 
@@ -72,7 +72,7 @@ struct Renderer::Impl {
   RoadPass road;
   SkyPass sky;
   GlarePass glare;
-  BeamAirlightPass beam_airlight;
+  AirlightPass airlight_pass;
   int airlight_samples = kDefaultAirlightSamples;
   TonemapPass tonemap;
   ReferencePasses reference;
@@ -137,10 +137,11 @@ struct Renderer::Impl {
     }
     if (auto p = programs.get({{"fullscreen.vert"}, {"tonemap.frag"}}, Variant{}); !p) return p.error();
     if (auto p = programs.get(GlarePass::kShaders, Variant{}); !p) return p.error();
-    if (auto p = programs.get(BeamAirlightPass::kComposite, Variant{}); !p) return p.error();
+    if (auto p = programs.get(GlarePass::kVisibilityShaders, Variant{}); !p) return p.error();
+    if (auto p = programs.get(AirlightPass::kComposite, Variant{}); !p) return p.error();
     for (Variant v : reachable(s))
       if (v.has(kHeadlampAirlight))
-        if (auto p = programs.get(BeamAirlightPass::kMarch, v); !p) return p.error();
+        if (auto p = programs.get(AirlightPass::kMarch, v); !p) return p.error();
     return {};
   }
 };
@@ -161,7 +162,7 @@ Result<std::unique_ptr<Renderer>> Renderer::create(int width, int height, const 
   if (!hdr) return hdr.error();
   m.hdr = std::move(*hdr);
   m.glare.set_target(m.hdr);
-  m.beam_airlight.set_target(m.hdr, kDefaultAirlightDownsample);
+  m.airlight_pass.set_target(m.hdr, kDefaultAirlightDownsample);
   m.ldr_color = gl::make_texture_2d(GL_RGBA8, width, height);
   m.ldr_fbo = gl::make_framebuffer();
   glNamedFramebufferTexture(m.ldr_fbo.id(), GL_COLOR_ATTACHMENT0, m.ldr_color.id(), 0);
@@ -191,7 +192,7 @@ const SceneDescription& Renderer::scene() const { return impl_->scene; }
 Variant Renderer::implemented_bits() { return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare}; }
 
 void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }
-void Renderer::set_airlight_downsample(int factor) { impl_->beam_airlight.set_target(impl_->hdr, std::clamp(factor, 1, 16)); }
+void Renderer::set_airlight_downsample(int factor) { impl_->airlight_pass.set_target(impl_->hdr, std::clamp(factor, 1, 16)); }
 
 void Renderer::set_lamps(const VehicleLamps& lamps) {
   if (lamps.version() != impl_->lights.version()) impl_->lights.set_lamps(lamps);
@@ -222,7 +223,7 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   m.phong.bind();  // the ground is a Phong surface
   if (auto r = Impl::timed(m.timer, kSkyPass, [&] { return m.sky.draw(ctx, m.hdr); }); !r) return r.error();
   if (v.has(kHeadlampAirlight))
-    if (auto r = Impl::timed(m.timer, kAirlightPass, [&] { return m.beam_airlight.draw(ctx, m.hdr); }); !r) return r.error();
+    if (auto r = Impl::timed(m.timer, kAirlightPass, [&] { return m.airlight_pass.draw(ctx, m.hdr); }); !r) return r.error();
   m.glare_sources = 0;
   if (v.has(kGlare) && (m.glare_sources = m.glare.upload(in, m.scene, m.width, m.height)) > 0)
     if (auto r = Impl::timed(m.timer, kGlarePass, [&] { return m.glare.draw(ctx, m.hdr); }); !r) return r.error();

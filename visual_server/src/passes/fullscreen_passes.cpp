@@ -48,11 +48,20 @@ Result<void> SkyPass::draw(const PassContext& ctx, HdrTarget& target) {
 
 const ShaderSpec GlarePass::kShaders{{"fullscreen.vert"}, {"glare.frag"}};
 
-GlarePass::GlarePass() { ubo_ = gl::make_buffer(sizeof(std140::GlareBlock), nullptr, GL_DYNAMIC_STORAGE_BIT); }
+const ShaderSpec GlarePass::kVisibilityShaders{{"fullscreen.vert"}, {"glare_visibility.frag"}};
+
+GlarePass::GlarePass() {
+  ubo_ = gl::make_buffer(sizeof(std140::GlareBlock), nullptr, GL_DYNAMIC_STORAGE_BIT);
+  visible_ = gl::make_buffer(static_cast<GLsizeiptr>(kMaxGlareSources * sizeof(float)), nullptr, 0);
+}
 
 void GlarePass::set_target(const HdrTarget& target) {
   fbo_ = gl::make_framebuffer();
   glNamedFramebufferTexture(fbo_.id(), GL_COLOR_ATTACHMENT0, target.color.id(), 0);
+  // The visibility pass draws into nothing that matters: a 32 x 1 scratch colour target.
+  scratch_ = gl::make_texture_2d(GL_R8, static_cast<int>(kMaxGlareSources), 1);
+  scratch_fbo_ = gl::make_framebuffer();
+  glNamedFramebufferTexture(scratch_fbo_.id(), GL_COLOR_ATTACHMENT0, scratch_.id(), 0);
 }
 
 size_t GlarePass::upload(const FrameInputs& in, const scenarios::SceneDescription& scene, int width, int height) {
@@ -91,20 +100,29 @@ size_t GlarePass::upload(const FrameInputs& in, const scenarios::SceneDescriptio
 Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target) {
   if (sources_.empty()) return {};
   glBindBufferBase(GL_UNIFORM_BUFFER, std140::GlareBlock::kBinding, ubo_.id());
-  glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, visible_.id());
   glDisable(GL_DEPTH_TEST);
+  // Visibility: one fragment a source.
+  glBindFramebuffer(GL_FRAMEBUFFER, scratch_fbo_.id());
+  glViewport(0, 0, static_cast<GLsizei>(sources_.size()), 1);
+  glBindTextureUnit(6, target.depth.id());
+  auto r = fullscreen(ctx, kVisibilityShaders.fragment, Variant{}, kVisibilityShaders.vertex);
+  glViewport(0, 0, target.width, target.height);
+  if (!r) return r;
+  glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+  // The veil and the lamps' images.
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
   glEnable(GL_BLEND);
   glBlendFunc(GL_ONE, GL_ONE);
-  glBindTextureUnit(6, target.depth.id());
-  auto r = fullscreen(ctx, kShaders.fragment, Variant{}, kShaders.vertex);
+  r = fullscreen(ctx, kShaders.fragment, Variant{}, kShaders.vertex);
   glDisable(GL_BLEND);
   return r;
 }
 
-const ShaderSpec BeamAirlightPass::kMarch{{"fullscreen.vert"}, {"lamps.glsl", "airlight_march.frag"}};
-const ShaderSpec BeamAirlightPass::kComposite{{"fullscreen.vert"}, {"airlight_composite.frag"}};
+const ShaderSpec AirlightPass::kMarch{{"fullscreen.vert"}, {"lamps.glsl", "fog.glsl", "airlight_march.frag"}};
+const ShaderSpec AirlightPass::kComposite{{"fullscreen.vert"}, {"airlight_composite.frag"}};
 
-void BeamAirlightPass::set_target(const HdrTarget& target, int downsample) {
+void AirlightPass::set_target(const HdrTarget& target, int downsample) {
   width_ = std::max(1, (target.width + downsample - 1) / downsample);
   height_ = std::max(1, (target.height + downsample - 1) / downsample);
   low_ = gl::make_texture_2d(GL_R32F, width_, height_);
@@ -118,7 +136,7 @@ void BeamAirlightPass::set_target(const HdrTarget& target, int downsample) {
   glNamedFramebufferTexture(add_fbo_.id(), GL_COLOR_ATTACHMENT0, target.color.id(), 0);
 }
 
-Result<void> BeamAirlightPass::draw(const PassContext& ctx, const HdrTarget& target) {
+Result<void> AirlightPass::draw(const PassContext& ctx, const HdrTarget& target) {
   glDisable(GL_DEPTH_TEST);
   glBindFramebuffer(GL_FRAMEBUFFER, low_fbo_.id());
   glViewport(0, 0, width_, height_);

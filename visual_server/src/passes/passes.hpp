@@ -128,21 +128,23 @@ class GlarePass {
   // Chooses and uploads the frame's sources; returns how many.
   size_t upload(const FrameInputs& in, const scenarios::SceneDescription& scene, int width, int height);
   Result<void> draw(const PassContext& ctx, const HdrTarget& target);
-  static const ShaderSpec kShaders;
+  static const ShaderSpec kShaders, kVisibilityShaders;
   // The chosen sources of the last upload, in order (for the capture's side file).
   const std::vector<GlareSource>& sources() const { return sources_; }
   const std::vector<glm::dvec3>& window_positions() const { return window_; }  // pixel x, y (GL, bottom up), depth
 
  private:
-  gl::Framebuffer fbo_;
-  gl::Buffer ubo_;
+  gl::Framebuffer fbo_, scratch_fbo_;
+  gl::Texture scratch_;
+  gl::Buffer ubo_, visible_;
   std::vector<GlareSource> sources_;
   std::vector<glm::dvec3> window_;
 };
 
-// The ego beams' airlight in fog (airlight_march.frag): marched at 1/downsample of the
-// resolution in each axis into an R32F target, then added to the HDR colour upsampled.
-class BeamAirlightPass {
+// The lamps' airlight in fog (airlight_march.frag): the ego beams marched, the traffic lamps
+// analytic, at 1/downsample of the resolution in each axis into an R32F target, then added to
+// the HDR colour upsampled.
+class AirlightPass {
  public:
   void set_target(const HdrTarget& target, int downsample);
   Result<void> draw(const PassContext& ctx, const HdrTarget& target);
