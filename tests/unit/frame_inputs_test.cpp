@@ -209,3 +209,20 @@ TEST(FrameInputsTest, GlareSourcesCarryTheIlluminanceAtTheEye) {
   EXPECT_FALSE(behind.glare_sources[0].in_view);
   EXPECT_FALSE(behind.variant.has(kGlare));
 }
+
+TEST(FrameInputsTest, LampSetVersionsDifferAcrossSetsAndUploads) {
+  auto a = VehicleLamps::load(ROADLUX_LAMPS_DIR "/lampset-a.json", ROADLUX_LAMPS_DIR "/lampset-a.json");
+  auto b = VehicleLamps::load(ROADLUX_LAMPS_DIR "/lampset-b.json", ROADLUX_LAMPS_DIR "/lampset-a.json");
+  ASSERT_TRUE(a && b);
+  EXPECT_NE(a->version(), b->version());  // a renderer holding one must re-upload for the other
+  const uint64_t before = a->version();
+  auto ph = std::make_shared<const roadlux::headlamps::Photometry>(*a->ego().lamps[0].photometry);
+  auto r = a->replace_photometry(0, roadlux::headlamps::BeamRole::kLow, ph, std::nullopt);
+  ASSERT_TRUE(r) << r.message();
+  EXPECT_NE(a->version(), before);
+  // A unit without such a lamp and no mounting: refused, nothing changes.
+  const uint64_t now = a->version();
+  EXPECT_FALSE(a->replace_photometry(7, roadlux::headlamps::BeamRole::kLow, ph, std::nullopt));
+  EXPECT_EQ(a->version(), now);
+  EXPECT_EQ(a->ego_units(), (std::set<uint32_t>{0, 1}));
+}

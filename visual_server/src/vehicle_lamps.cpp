@@ -1,5 +1,7 @@
 #include "roadlux/visual_server/vehicle_lamps.hpp"
 
+#include <atomic>
+
 #include <fmt/format.h>
 
 #include "roadlux/support/resources.hpp"
@@ -7,6 +9,15 @@
 namespace roadlux::visual_server {
 
 namespace hl = roadlux::headlamps;
+
+namespace {
+// Versions are unique across every VehicleLamps of the process, so that a renderer handed a
+// different set (a new scene's) never mistakes it for the one it holds.
+uint64_t next_version() {
+  static std::atomic<uint64_t> counter{1};
+  return counter.fetch_add(1) + 1;
+}
+}  // namespace
 
 Result<VehicleLamps> VehicleLamps::load(const std::string& ego_path, const std::string& traffic_path) {
   auto ego = hl::load_lamp_set(ego_path);
@@ -68,7 +79,7 @@ Result<void> VehicleLamps::rebuild_layers() {
     return make_error(fmt::format("{} distinct photometries on the ego and traffic lamp sets; the renderer holds at most {}",
                                   layers.size(), kMaxPhotometries));
   photometries_ = std::move(layers);
-  ++version_;
+  version_ = next_version();
   return {};
 }
 
@@ -109,7 +120,6 @@ Result<std::string> VehicleLamps::replace_photometry(uint32_t unit, hl::BeamRole
     set.lamps.push_back(std::move(l));
   }
   if (auto r = next.rebuild_layers(); !r) return r.error();
-  next.version_ = version_ + 1;
   *this = std::move(next);
   return replaced ? fmt::format("{}unit {} {} beam: photometry replaced on {} lamp(s)", whose, unit, hl::role_name(role), replaced)
                   : fmt::format("{}unit {} {} beam: lamp added", whose, unit, hl::role_name(role));

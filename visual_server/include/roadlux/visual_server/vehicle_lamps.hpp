@@ -48,7 +48,8 @@ class VehicleLamps {
   // Table layers, in order; a lamp's layer is the index of its photometry here.
   const std::vector<std::shared_ptr<const headlamps::Photometry>>& photometries() const { return photometries_; }
   int layer_of(const headlamps::Photometry* p) const;
-  // Changes whenever a photometry changes (the renderer re-uploads its tables then).
+  // Changes whenever a photometry changes, and differs between any two sets of the process
+  // (the renderer re-uploads its tables when it sees a new one).
   uint64_t version() const { return version_; }
 
   // upload_photometry: the lamps of `unit` with `role` get this photometry (and the mounting,
@@ -63,7 +64,7 @@ class VehicleLamps {
   Result<void> rebuild_layers();
   headlamps::LampSet ego_, traffic_;
   std::vector<std::shared_ptr<const headlamps::Photometry>> photometries_;
-  uint64_t version_ = 1;
+  uint64_t version_ = 0;
 };
 
 }  // namespace roadlux::visual_server
