@@ -282,8 +282,8 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
     fmt::print("  night: {} lamps lighting (2 ego low beams, 4 oncoming vehicles), fog V = 100 m: median {:.2f} ms, p99 {:.2f} ms ({:.1f} fps)\n",
                night_lit.lamps.size(), ml, percentile(lit.ms, 0.99), 1000.0 / ml);
     fmt::print("    = {:.2f} x the day baseline, {:.2f} x flat, {:.2f} x one shading pass\n", ml / mb, ml / mflat, ml / mshade);
-    fmt::print("    variant asked {}, drawn {} (the rest is not implemented yet)\n", fmt::join(variant_names(night_lit.variant), "|"),
-               fmt::join(variant_names(drawn), "|"));
+    fmt::print("    variant asked {}, drawn {}{}\n", fmt::join(variant_names(night_lit.variant), "|"),
+               fmt::join(variant_names(drawn), "|"), drawn == night_lit.variant ? "" : " (the rest is not implemented yet)");
     for (const auto& p : lit.passes) fmt::print("    pass {:<14} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
     fmt::print("  same night, lamps off (no HEADLAMPS code): median {:.2f} ms; the lamps cost x{:.2f}\n", md, ml / md);
     for (const auto& p : dark.passes) fmt::print("    pass {:<8} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
