@@ -519,6 +519,8 @@ TEST(HeadlampsGLTest, StiffNightsStayFinite) {
       if (v > 0) lo = std::min(lo, double(v)), hi = std::max(hi, double(v));
     }
     EXPECT_EQ(bad, 0u) << c.name;
-    if (std::string(c.name) == "lamp 0.5 m from the eye") EXPECT_GT(hi / lo, 1e5) << c.name;
+    if (std::string(c.name) == "lamp 0.5 m from the eye") {
+      EXPECT_GT(hi / lo, 1e5) << c.name;
+    }
   }
 }

@@ -305,7 +305,6 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
 // resolution; GPU pass time against a frame marched at full resolution with 128 samples).
 int bench_fog(int w, int h, const std::string& report_dir, bool json) {
   namespace fs = std::filesystem;
-  using Clock = std::chrono::steady_clock;
   nlohmann::json tables = nlohmann::json::array();
   struct G {
     double beta, dist, gamma, ray, ref;
