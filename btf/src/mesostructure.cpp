@@ -358,13 +358,17 @@ Result<Mesostructure> load_material_file(const std::string& path, int n, uint64_
   json j;
   try {
     j = json::parse(f);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers like 1e999
     return make_error(fmt::format("{}: not valid JSON: {}", path, e.what()));
   }
   if (!j.is_object() || !j.contains("material") || !j["material"].is_string()) {
     return make_error(path + ": material: is required (a material name, e.g. \"asphalt-wet\")");
   }
-  return make_material(j["material"].get<std::string>(), j, n, seed, path);
+  try {
+    return make_material(j["material"].get<std::string>(), j, n, seed, path);
+  } catch (const json::exception& e) {  // no JSON error may cross the module
+    return make_error(fmt::format("{}: {}", path, e.what()));
+  }
 }
 
 Result<Mesostructure> heightfield_from_image(const std::string& path, double height_scale_m, double albedo,

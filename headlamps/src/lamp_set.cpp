@@ -63,7 +63,7 @@ Result<LampSet> load_lamp_set(const std::string& path) {
     nlohmann::json j;
     try {
       j = nlohmann::json::parse(ss.str());
-    } catch (const nlohmann::json::parse_error& e) {
+    } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for numbers like 1e999
       throw Failure{fmt::format("{}: not valid JSON: {}", path, e.what())};
     }
     auto fail = [&](const std::string& key, const std::string& what) -> Failure {
@@ -137,6 +137,8 @@ Result<LampSet> load_lamp_set(const std::string& path) {
     return set;
   } catch (const Failure& f) {
     return make_error(f.message);
+  } catch (const nlohmann::json::exception& e) {  // no JSON error may cross the module
+    return make_error(fmt::format("{}: {}", path, e.what()));
   }
 }
 

@@ -153,14 +153,19 @@ std::vector<Problem> validate_state(const v1::FrameState& s, const ValidationCon
     if (lamp.has_levelling_deg()) c.range("levelling_deg", lamp.levelling_deg(), -10.0, 10.0, "deg");
   }
 
-  std::vector<uint32_t> vehicle_ids;
-  vehicle_ids.reserve(static_cast<size_t>(s.traffic_size()));
+  // Duplicate ids in O(n log n): the ids sorted with their index (a state of 1 MiB holds up to
+  // about 180 000 vehicles; a linear search per vehicle took 8.8 s there).
+  std::vector<std::pair<uint32_t, int>> ids;
+  ids.reserve(static_cast<size_t>(s.traffic_size()));
+  for (int i = 0; i < s.traffic_size(); ++i) ids.emplace_back(s.traffic(i).id(), i);
+  std::sort(ids.begin(), ids.end());
+  std::vector<bool> repeated_vehicle(static_cast<size_t>(s.traffic_size()), false);
+  for (size_t k = 1; k < ids.size(); ++k)
+    if (ids[k].first == ids[k - 1].first) repeated_vehicle[static_cast<size_t>(ids[k].second)] = true;
   for (int i = 0; i < s.traffic_size(); ++i) {
     const auto& v = s.traffic(i);
     c.enter(base, "traffic", i);
-    if (std::find(vehicle_ids.begin(), vehicle_ids.end(), v.id()) != vehicle_ids.end())
-      c.fail("id", fmt::format("vehicle id {} appears twice", v.id()));
-    vehicle_ids.push_back(v.id());
+    if (repeated_vehicle[static_cast<size_t>(i)]) c.fail("id", fmt::format("vehicle id {} appears twice", v.id()));
     c.pose("pose", v.pose(), ctx, true);
   }
   c.leave(base);
@@ -230,10 +235,12 @@ std::vector<Problem> validate_envelope(const v1::Envelope& e, const ValidationCo
 
 std::string format_problems(const std::vector<Problem>& problems) {
   std::string s;
-  for (const auto& pr : problems) {
+  const size_t shown = std::min(problems.size(), kMaxProblemsShown);
+  for (size_t i = 0; i < shown; ++i) {
     if (!s.empty()) s += "; ";
-    s += pr.field + ": " + pr.message;
+    s += problems[i].field + ": " + problems[i].message;
   }
+  if (problems.size() > shown) s += fmt::format("; and {} more problems", problems.size() - shown);
   return s;
 }
 

@@ -143,7 +143,7 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     json j;
     try {
       j = json::parse(text);
-    } catch (const json::parse_error& e) {
+    } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers like 1e999
       throw ParseFailure{fmt::format("{}: not valid JSON: {}", source, e.what())};
     }
     if (!j.is_object()) throw ParseFailure{fmt::format("{}: expected a JSON object at the top level", source)};
@@ -268,6 +268,8 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     return s;
   } catch (const ParseFailure& e) {
     return make_error(e.message);
+  } catch (const json::exception& e) {  // no JSON error may cross the module
+    return make_error(fmt::format("{}: {}", source, e.what()));
   }
 }
 

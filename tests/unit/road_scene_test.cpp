@@ -169,3 +169,10 @@ TEST(SceneTest, AHugeRoadIsRefusedBeforeItIsBuilt) {
     EXPECT_LE(est, 3.0 * got);  // and not so loose that it refuses reasonable roads
   }
 }
+
+TEST(SceneTest, NumbersOutOfRangeAreErrorsNotAborts) {
+  // nlohmann throws out_of_range (not parse_error) for 1e999: it must come back as an error.
+  auto r = roadlux::scenarios::parse_scene(R"({"name": 1e999})", "huge.json");
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.message().find("huge.json"), std::string::npos) << r.message();
+}

@@ -111,3 +111,19 @@ TEST(ValidateTest, ControlRequestsAreChecked) {
   EXPECT_TRUE(mentions(ps, "request.upload_photometry.format"));
   EXPECT_TRUE(mentions(ps, "request.upload_photometry.data"));
 }
+
+TEST(ValidateTest, HugeTrafficFindsEveryRepeatedIdWithABoundedMessage) {
+  // The crafted case of the reliability issue: 177 485 pose-less vehicles in one 1 MiB state
+  // took 8.8 s (a linear search per vehicle; now sorted) and made an 18 MB error text.
+  FrameState s;
+  pr::set_pose({0, 0, 0}, {0, 0, 0}, s.mutable_ego_pose());
+  for (int i = 0; i < 177485; ++i) s.add_traffic()->set_id(static_cast<uint32_t>(i % 1000));
+  const auto problems = pr::validate_state(s, pr::ValidationContext{});
+  // Every vehicle lacks a pose; all but the first 1000 repeat an id.
+  size_t dup = 0;
+  for (const auto& p : problems) dup += p.message.find("appears twice") != std::string::npos;
+  EXPECT_EQ(dup, 177485u - 1000u);
+  const std::string text = pr::format_problems(problems);
+  EXPECT_LT(text.size(), 4000u);
+  EXPECT_NE(text.find(std::to_string(problems.size() - pr::kMaxProblemsShown) + " more problems"), std::string::npos);
+}

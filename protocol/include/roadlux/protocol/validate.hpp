@@ -28,7 +28,9 @@ std::vector<Problem> validate_request(const v1::ControlRequest& request, const V
 // Envelope-level checks (version, finite sim time) plus those of its body.
 std::vector<Problem> validate_envelope(const v1::Envelope& envelope, const ValidationContext& ctx);
 
-// "field: message; field: message" for logs and replies.
+// "field: message; field: message" for logs and replies: the first kMaxProblemsShown, then
+// "and N more problems" (a crafted state with 180 000 bad vehicles made an 18 MB reply).
+inline constexpr size_t kMaxProblemsShown = 20;
 std::string format_problems(const std::vector<Problem>& problems);
 
 }  // namespace roadlux::protocol
