@@ -238,18 +238,35 @@ Result<std::unique_ptr<BtfReader>> BtfReader::open(const std::string& path) {
   try {
     const auto j = nlohmann::json::parse(json);
     BtfHeader& h = r->header_;
-    h.width = j.at("width");
-    h.height = j.at("height");
+    // Integers checked before conversion: a width of 1e10 must not become an int.
+    auto dimension = [&](const char* key) {
+      const auto& v = j.at(key);
+      if (!v.is_number_integer() || v.get<int64_t>() <= 0 || v.get<int64_t>() > kMaxBtfDimension)
+        throw std::runtime_error(fmt::format("{} must be a whole number in [1, {}], got {}", key, kMaxBtfDimension, v.dump()));
+      return static_cast<int>(v.get<int64_t>());
+    };
+    h.width = dimension("width");
+    h.height = dimension("height");
     h.value_type = j.at("value_type") == "half" ? ValueType::kHalf : ValueType::kFloat;
     h.tileable = j.value("tileable", false);
     h.sampling_name = j.value("sampling", "custom");
-    h.texels_per_chunk = j.value("texels_per_chunk", 256);
+    const auto& tpc = j.value("texels_per_chunk", nlohmann::json(256));
+    if (!tpc.is_number_integer() || tpc.get<int64_t>() <= 0 || tpc.get<int64_t>() > (int64_t(1) << 30))
+      throw std::runtime_error(fmt::format("texels_per_chunk must be a whole number in [1, 2^30], got {}", tpc.dump()));
+    h.texels_per_chunk = static_cast<int>(tpc.get<int64_t>());
     h.zstd = j.value("compression", "none") == "zstd";
     h.provenance_json = j.value("provenance", nlohmann::json::object()).dump();
+    // Bounded before anything is allocated: the direction lists, then every product of sizes
+    // (64-bit, each factor bounded, so none can wrap).
+    if (!j.at("lights").is_array() || !j.at("views").is_array() || j.at("lights").size() > kMaxBtfDirections ||
+        j.at("views").size() > kMaxBtfDirections)
+      throw std::runtime_error(fmt::format("lights and views must be lists of at most {} directions", kMaxBtfDirections));
     for (const auto& d : j.at("lights")) h.lights.push_back({d.at(0), d.at(1)});
     for (const auto& d : j.at("views")) h.views.push_back({d.at(0), d.at(1)});
-    if (h.width <= 0 || h.height <= 0 || h.width > 65536 || h.height > 65536 || h.lights.empty() || h.views.empty())
-      throw std::runtime_error("impossible dimensions");
+    if (h.lights.empty() || h.views.empty()) throw std::runtime_error("no light or no view directions");
+    if (h.values_per_texel() > kMaxBtfValuesPerTexel)
+      throw std::runtime_error(fmt::format("{} lights x {} views is more than {} values a texel", h.lights.size(), h.views.size(),
+                                           kMaxBtfValuesPerTexel));
   } catch (const std::exception& e) {
     return make_error(fmt::format("{}: bad header: {}", path, e.what()));
   }
@@ -278,6 +295,14 @@ Result<std::unique_ptr<BtfReader>> BtfReader::open(const std::string& path) {
     }
     const uint64_t expect_raw = static_cast<uint64_t>(ch.texel_count) * r->header_.values_per_texel() *
                                 (r->header_.value_type == ValueType::kHalf ? 2 : 4);
+    // A chunk never holds more texels than the header's chunk size or than are left, so a
+    // crafted chunk header cannot make read_chunk allocate gigabytes.
+    if (ch.texel_count > static_cast<uint64_t>(r->header_.texels_per_chunk) ||
+        ch.texel_count > r->header_.texel_count() - std::min<uint64_t>(next_texel, r->header_.texel_count()) ||
+        expect_raw > kMaxBtfChunkBytes) {
+      return make_error(fmt::format("{}: chunk {} (texels from {}) claims {} texels, more than the header allows", path,
+                                    r->chunk_offsets_.size(), ch.first_texel, ch.texel_count));
+    }
     if (ch.first_texel != next_texel || ch.texel_count == 0 || ch.raw_bytes != expect_raw ||
         static_cast<uint64_t>(pos) + sizeof ch + ch.stored_bytes > r->file_bytes_) {
       return make_error(fmt::format("{}: chunk {} (texels from {}) is {}", path, r->chunk_offsets_.size(), ch.first_texel,
@@ -354,6 +379,11 @@ Result<Btf> read_btf(const std::string& path) {
   auto& r = *opened;
   Btf b;
   b.header = r->header();
+  const uint64_t bytes = static_cast<uint64_t>(b.header.texel_count()) * b.header.values_per_texel() * sizeof(float);
+  if (bytes > kMaxBtfInMemoryBytes)
+    return make_error(fmt::format("{}: {:.1f} GB as floats, more than the {} GB read_btf holds in memory; the streaming "
+                                  "commands (btf compress, btf slice) read it chunk by chunk",
+                                  path, bytes / 1e9, kMaxBtfInMemoryBytes >> 30));
   b.values.reserve(b.header.texel_count() * b.header.values_per_texel());
   std::vector<float> chunk;
   for (size_t i = 0; i < r->chunk_count(); ++i) {

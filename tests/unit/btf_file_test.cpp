@@ -131,3 +131,57 @@ TEST(BtfFileTest, NonFiniteNegativeAndOutOfRangeValuesNeverEnterAFile) {
   for (const auto& f : fs::directory_iterator(p.parent_path()))
     EXPECT_EQ(f.path().filename().string().find("nan.btf.tmp"), std::string::npos) << f.path();
 }
+
+namespace {
+
+// A .btf from parts, with a valid header checksum, so that the reader gets past it: the
+// header JSON, then one chunk header (and no payload) as given.
+void write_crafted(const fs::path& p, const std::string& header, uint32_t texel_count, uint32_t raw_bytes, uint32_t stored_bytes) {
+  std::ofstream f(p, std::ios::binary);
+  f.write("RLXBTF\r\n", 8);
+  const uint32_t version = 1, len = static_cast<uint32_t>(header.size()), crc = crc32(header.data(), header.size());
+  f.write(reinterpret_cast<const char*>(&version), 4);
+  f.write(reinterpret_cast<const char*>(&len), 4);
+  f.write(header.data(), static_cast<std::streamsize>(header.size()));
+  f.write(reinterpret_cast<const char*>(&crc), 4);
+  struct {
+    uint32_t tag = 0x4B4E4843, codec = 1;
+    uint64_t first = 0;
+    uint32_t texels, stored, raw, crc = 0;
+  } ch{.texels = texel_count, .stored = stored_bytes, .raw = raw_bytes};
+  f.write(reinterpret_cast<const char*>(&ch), sizeof ch);
+  const std::string payload(stored_bytes, 'x');
+  f.write(payload.data(), static_cast<std::streamsize>(payload.size()));
+}
+
+std::string directions(int n) {
+  std::string s = "[";
+  for (int i = 0; i < n; ++i) s += std::string(i ? "," : "") + "[0.1,0.2]";
+  return s + "]";
+}
+
+}  // namespace
+
+TEST(BtfFileTest, CraftedSizesAreRefusedBeforeAnythingIsAllocated) {
+  const fs::path p = tmp("crafted.btf");
+  auto error_of = [&] {
+    auto r = BtfReader::open(p.string());
+    EXPECT_FALSE(r);
+    return r ? std::string() : r.message();
+  };
+  // A width of 1e10 (a float-to-int conversion, undefined behaviour, before).
+  write_crafted(p, R"({"width": 1e10, "height": 4, "value_type": "half", "lights": [[0,0]], "views": [[0,0]]})", 1, 6, 0);
+  EXPECT_NE(error_of().find("width must be a whole number"), std::string::npos);
+  // More directions than any sampling.
+  write_crafted(p, R"({"width": 4, "height": 4, "value_type": "half", "lights": )" + directions(5000) + R"(, "views": [[0,0]]})", 1, 6, 0);
+  EXPECT_NE(error_of().find("at most 4096 directions"), std::string::npos);
+  // The 1.4 KB file of the reliability issue: a chunk claiming 109 000 texels of 81 x 81 pairs
+  // with raw bytes consistent with it, 4.29 GB (zero-filled by read_chunk before zstd failed).
+  const std::string ubo = R"({"width": 512, "height": 512, "value_type": "half", "compression": "zstd", "lights": )" +
+                          directions(81) + R"(, "views": )" + directions(81) + "}";
+  write_crafted(p, ubo, 109000, 109000u * 81 * 81 * 3 * 2, 16);
+  EXPECT_NE(error_of().find("more than the header allows"), std::string::npos) << error_of();
+  // A chunk of more texels than the header's chunk size.
+  write_crafted(p, ubo, 257, 257u * 81 * 81 * 3 * 2, 16);
+  EXPECT_NE(error_of().find("more than the header allows"), std::string::npos);
+}

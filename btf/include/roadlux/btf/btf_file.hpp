@@ -22,6 +22,15 @@ namespace roadlux::btf {
 
 enum class ValueType { kHalf, kFloat };
 
+// What a reader accepts, checked before allocating (a crafted 1.4 KB file once made a reader
+// zero-fill 4.2 GB): dimensions, direction lists, values a texel, one chunk's raw bytes, and
+// what read_btf holds in memory at once.
+inline constexpr int64_t kMaxBtfDimension = 65536;
+inline constexpr size_t kMaxBtfDirections = 4096;
+inline constexpr size_t kMaxBtfValuesPerTexel = size_t(1) << 22;  // 1.4 M direction pairs x 3
+inline constexpr uint64_t kMaxBtfChunkBytes = uint64_t(1) << 30;
+inline constexpr uint64_t kMaxBtfInMemoryBytes = uint64_t(16) << 30;
+
 struct BtfHeader {
   int width = 0, height = 0;
   std::vector<Direction> lights, views;
