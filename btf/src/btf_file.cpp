@@ -97,6 +97,16 @@ Result<std::unique_ptr<BtfWriter>> BtfWriter::create(const std::string& path, co
   if (header.width <= 0 || header.height <= 0 || header.lights.empty() || header.views.empty()) {
     return make_error(path + ": a BTF needs a positive size and at least one light and one view direction");
   }
+  // Nothing the reader would refuse (btf_file.hpp's limits).
+  if (header.width > kMaxBtfDimension || header.height > kMaxBtfDimension || header.lights.size() > kMaxBtfDirections ||
+      header.views.size() > kMaxBtfDirections || header.values_per_texel() > kMaxBtfValuesPerTexel ||
+      header.texels_per_chunk <= 0 || header.texels_per_chunk > (1 << 30) ||
+      static_cast<uint64_t>(header.texels_per_chunk) * header.values_per_texel() * 4 > kMaxBtfChunkBytes) {
+    return make_error(fmt::format("{}: {}x{} texels, {} lights x {} views, {} texels a chunk: beyond what a .btf holds "
+                                  "(sides up to {}, up to {} directions each, chunks up to 1 GiB)",
+                                  path, header.width, header.height, header.lights.size(), header.views.size(),
+                                  header.texels_per_chunk, kMaxBtfDimension, kMaxBtfDirections));
+  }
   std::unique_ptr<BtfWriter> w(new BtfWriter());
   w->path_ = path;
   w->out_ = std::make_unique<support::AtomicFile>(path);
