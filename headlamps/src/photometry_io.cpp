@@ -261,12 +261,22 @@ Result<Photometry> parse_ies(std::string_view text, const std::string& source,
     } else if (tilt_value.empty()) {
       throw Failure{fmt::format("{}:{}: TILT= needs NONE, INCLUDE or the name of a tilt file", source, tilt_line + 1)};
     } else if (tilt_value != "NONE") {
-      const auto path = std::filesystem::path(base_dir) / tilt_value;
+      // A TILT file lies beside the IES file: a bare file name, no folder, no "..", no absolute
+      // path (an IES file must not make the reader open, and quote, any file of the machine).
+      const std::filesystem::path name(tilt_value);
+      if (name.is_absolute() || name.has_parent_path() || tilt_value == "." || tilt_value == ".." ||
+          tilt_value.find_first_of("/\\") != std::string::npos)
+        throw Failure{fmt::format("{}:{}: TILT file \"{}\": only a file beside the IES file is read (a bare name)", source,
+                                  tilt_line + 1, tilt_value)};
+      const auto path = std::filesystem::path(base_dir) / name;
       std::error_code ec;
       std::ifstream f;
-      if (std::filesystem::is_regular_file(path, ec)) f.open(path, std::ios::binary);
+      // A regular file of at most 1 MiB (a tilt table is a few hundred numbers): no FIFO, no device.
+      if (std::filesystem::is_regular_file(path, ec) && std::filesystem::file_size(path, ec) <= (1u << 20) && !ec)
+        f.open(path, std::ios::binary);
       if (!f)
-        throw Failure{fmt::format("{}:{}: TILT file {} cannot be opened", source, tilt_line + 1, path.string())};
+        throw Failure{fmt::format("{}:{}: TILT file {} cannot be opened (a regular file of at most 1 MiB beside the IES file)",
+                                  source, tilt_line + 1, path.string())};
       std::ostringstream ss;
       ss << f.rdbuf();
       const std::string tilt_text = ss.str();

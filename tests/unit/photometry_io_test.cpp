@@ -90,6 +90,13 @@ TEST(IesReaderTest, TiltIncludeAndTiltFile) {
   auto r = parse_ies(ies_text(s), "t.ies", dir.string());
   EXPECT_FALSE(r);
   EXPECT_NE(r.message().find("TILT file"), std::string::npos) << r.message();
+  // Only beside the IES file: no path may reach another file of the machine.
+  for (const char* bad : {"TILT=/etc/passwd", "TILT=../lamp.tlt", "TILT=sub/lamp.tlt", "TILT=.."}) {
+    s.tilt = bad;
+    auto b = parse_ies(ies_text(s), "t.ies", dir.string());
+    EXPECT_FALSE(b) << bad;
+    EXPECT_NE(b.message().find("only a file beside the IES file"), std::string::npos) << b.message();
+  }
   std::filesystem::remove_all(dir);
 }
 
