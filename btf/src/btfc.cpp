@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
+#include "roadlux/btf/btf_file.hpp"
 #include "roadlux/btf/compress.hpp"
 #include "roadlux/btf/half.hpp"
 #include "roadlux/support/atomic_file.hpp"
@@ -311,17 +312,39 @@ static std::optional<Compressed> read_btfc_from(const std::string& path, std::st
     const std::string m = j.at("method");
     c.method = m == "pca" ? Method::kPca : m == "lpca" ? Method::kLpca : Method::kCmf;
     if (m != "pca" && m != "lpca" && m != "cmf") throw std::runtime_error("unknown method " + m);
-    c.width = j.at("width");
-    c.height = j.at("height");
+    // Every number checked before it is converted or multiplied (the limits of .btf).
+    auto whole = [&](const nlohmann::json& v, const std::string& what, int64_t lo, int64_t hi) {
+      if (!v.is_number_integer() || v.get<int64_t>() < lo || v.get<int64_t>() > hi)
+        throw std::runtime_error(fmt::format("{} must be a whole number in [{}, {}], got {}", what, lo, hi, v.dump()));
+      return v.get<int64_t>();
+    };
+    c.width = static_cast<int>(whole(j.at("width"), "width", 1, kMaxBtfDimension));
+    c.height = static_cast<int>(whole(j.at("height"), "height", 1, kMaxBtfDimension));
+    if (!j.at("lights").is_array() || !j.at("views").is_array() || j.at("lights").empty() || j.at("views").empty() ||
+        j.at("lights").size() > kMaxBtfDirections || j.at("views").size() > kMaxBtfDirections)
+      throw std::runtime_error(fmt::format("lights and views must be lists of 1 to {} directions", kMaxBtfDirections));
     for (const auto& d : j.at("lights")) c.lights.push_back({d.at(0), d.at(1)});
     for (const auto& d : j.at("views")) c.views.push_back({d.at(0), d.at(1)});
     c.params_json = j.at("params").dump();
     for (const auto& s : j.at("sections")) {
-      Compressed::Section sec{s.at("name"), s.at("type"), s.at("shape").get<std::vector<int>>(), {}};
-      const uint64_t off = s.at("offset"), bytes = s.at("bytes");
+      const std::string name = s.at("name");
+      const auto& shape = s.at("shape");
+      // A shape is 1 to 4 dimensions of at least 1 (the decoders read shape[0] unchecked).
+      if (!shape.is_array() || shape.empty() || shape.size() > 4)
+        throw std::runtime_error("section " + name + ": the shape must list 1 to 4 dimensions");
+      Compressed::Section sec{name, s.at("type"), {}, {}};
+      if (sec.type != "u8" && sec.type != "u16" && sec.type != "f16" && sec.type != "f32")
+        throw std::runtime_error("section " + name + ": unknown type " + sec.type);
       uint64_t count = 1;
-      for (int d : sec.shape) count *= static_cast<uint64_t>(std::max(d, 0));
+      for (const auto& d : shape) {
+        sec.shape.push_back(static_cast<int>(whole(d, "section " + name + " dimension", 1, int64_t(1) << 30)));
+        count *= static_cast<uint64_t>(sec.shape.back());
+        if (count > (uint64_t(1) << 40)) throw std::runtime_error("section " + name + ": too large");
+      }
+      const uint64_t off = static_cast<uint64_t>(whole(s.at("offset"), "section " + name + " offset", 0, int64_t(1) << 50));
+      const uint64_t bytes = static_cast<uint64_t>(whole(s.at("bytes"), "section " + name + " bytes", 0, int64_t(1) << 50));
       if (count * type_size(sec.type) != bytes) throw std::runtime_error("section " + sec.name + ": shape and size disagree");
+      // All three below 2^51: the sum cannot wrap.
       if (base + off + bytes > size) throw std::runtime_error("section " + sec.name + " runs past the end: the file is truncated");
       sec.bytes.resize(bytes);
       f.seekg(static_cast<std::streamoff>(base + off));

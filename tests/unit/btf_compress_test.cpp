@@ -11,6 +11,7 @@
 #include <limits>
 
 #include <Eigen/Dense>
+#include <nlohmann/json.hpp>
 
 #include "../../btf/src/kmeans.hpp"
 #include "roadlux/btf/compress.hpp"
@@ -203,4 +204,66 @@ TEST(KMeansTest, FindsSeparatedClustersAndSurvivesFewerDistinctPointsThanK) {
   const KMeans k2 = kmeans(same, 16, 5, 1);
   EXPECT_EQ(k2.used, 1);
   EXPECT_EQ(k2.sse, 0.0);
+}
+
+namespace {
+
+// Rewrites a .btfc's header JSON through `edit` (the sections after it keep their offsets,
+// which count from the end of the header).
+void edit_btfc_header(const std::string& path, const std::function<void(nlohmann::json&)>& edit) {
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  uint32_t n = 0;
+  std::memcpy(&n, bytes.data() + 12, 4);
+  nlohmann::json j = nlohmann::json::parse(bytes.substr(16, n));
+  edit(j);
+  const std::string h = j.dump();
+  const uint32_t m = static_cast<uint32_t>(h.size());
+  std::string out = bytes.substr(0, 12);
+  out.append(reinterpret_cast<const char*>(&m), 4);
+  out += h;
+  out += bytes.substr(16 + n);
+  std::ofstream(path, std::ios::binary) << out;
+}
+
+}  // namespace
+
+TEST(BtfCompressTest, CraftedBtfcHeadersAreRefusedNotCrashed) {
+  const auto p = make_btf("crafted-src.btf", 8, ubo2003_directions(), [](size_t t, const Direction& l, const Direction&, int c) {
+    return 0.1f + 0.01f * static_cast<float>(t % 5) + 0.02f * static_cast<float>(c) * static_cast<float>(std::cos(l.theta_deg * 0.017));
+  });
+  CompressOptions o;
+  o.method = Method::kCmf;
+  o.clusters = 4;
+  auto cb = compress(p, o);
+  ASSERT_TRUE(cb) << cb.message();
+  const std::string good = tmp("crafted.btfc").string();
+  auto error_after = [&](const std::function<void(nlohmann::json&)>& edit) {
+    EXPECT_TRUE(write_btfc(good, *cb));
+    edit_btfc_header(good, edit);
+    auto r = read_btfc(good);
+    if (r) {  // read: then the decoder must refuse it, not crash
+      auto d = Decoder::create(*r);
+      EXPECT_FALSE(d);
+      return d ? std::string() : d.message();
+    }
+    return r.message();
+  };
+  ASSERT_TRUE(write_btfc(good, *cb));
+  EXPECT_TRUE(read_btfc(good));  // the file itself is fine
+  // An empty shape (a SIGSEGV in CmfDecoder::init before).
+  std::string e = error_after([](nlohmann::json& j) {
+    for (auto& s : j["sections"])
+      if (s["name"] == "u_tables") s["shape"] = nlohmann::json::array();
+  });
+  EXPECT_NE(e.find("shape must list 1 to 4 dimensions"), std::string::npos) << e;
+  // A width of 1e10 (a float-to-int cast before).
+  e = error_after([](nlohmann::json& j) { j["width"] = 1e10; });
+  EXPECT_NE(e.find("width must be a whole number"), std::string::npos) << e;
+  // An offset near 2^64: base + offset + bytes wrapped past the truncation check.
+  e = error_after([](nlohmann::json& j) { j["sections"][0]["offset"] = 18446744073709551000ull; });
+  EXPECT_FALSE(e.empty());
+  // A dimension that overflows the size product.
+  e = error_after([](nlohmann::json& j) { j["sections"][0]["shape"] = {1 << 30, 1 << 30, 1 << 30}; });
+  EXPECT_FALSE(e.empty());
 }
