@@ -92,6 +92,9 @@ Result<LampSet> load_lamp_set(const std::string& path) {
     }
     if (!j.contains("lamps") || !j["lamps"].is_array() || j["lamps"].empty())
       throw fail("lamps", "is required: a non-empty list of lamps");
+    // Every frame looks the state's units up among the lamps: their number is bounded.
+    if (j["lamps"].size() > kMaxLampsPerSet)
+      throw fail("lamps", fmt::format("{} lamps; a set holds at most {}", j["lamps"].size(), kMaxLampsPerSet));
     const std::filesystem::path dir = std::filesystem::path(path).parent_path();
     std::map<std::string, std::shared_ptr<const Photometry>> cache;
     for (size_t i = 0; i < j["lamps"].size(); ++i) {

@@ -13,6 +13,7 @@
 #include <glm/geometric.hpp>
 
 #include "../support/gl_test_context.hpp"
+#include "../support/lamp_fixture.hpp"
 #include "roadlux/headlamps/lamp_set.hpp"
 #include "roadlux/protocol/pose.hpp"
 #include "roadlux/visual_server/renderer.hpp"
@@ -34,13 +35,18 @@ SceneDescription white_scene() {
   return s;
 }
 
-const VehicleLamps& lamps() {
-  static const VehicleLamps kLamps = [] {
-    auto l = VehicleLamps::load(ROADLUX_LAMPS_DIR "/lampset-a.json", ROADLUX_LAMPS_DIR "/lampset-a.json");
-    EXPECT_TRUE(l) << l.message();
-    return l ? *l : VehicleLamps{};
-  }();
-  return kLamps;
+const VehicleLamps& lamps() { return roadlux::testing::shipped_lamps(); }
+
+// A renderer of `scene` with the shipped lamps' tables uploaded; null (with the failure
+// reported) when it cannot be made.
+std::unique_ptr<Renderer> lit_renderer(int w, int h, const SceneDescription& scene) {
+  auto made = Renderer::create(w, h, scene);
+  if (!made) {
+    ADD_FAILURE() << made.message();
+    return nullptr;
+  }
+  (*made)->set_lamps(lamps());
+  return std::move(*made);
 }
 
 // The top-down map: x (forward) from kX0 to kX1 over the image height, y over the width.
@@ -146,10 +152,9 @@ double cpu_cutoff_elevation(const hl::MountedLamp& l, double y, double extra_lev
 
 TEST(HeadlampsGLTest, RenderedIlluminanceEqualsTheCpuModelAwayFromTheCutOff) {
   ROADLUX_REQUIRE_GL(ctx, kW, kH);
-  auto made = Renderer::create(kW, kH, white_scene());
-  ASSERT_TRUE(made) << made.message();
-  Renderer& r = **made;
-  r.set_lamps(lamps());
+  auto made = lit_renderer(kW, kH, white_scene());
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
   const std::vector<Lit> lit = {{&lamp(0)}};  // left low beam
   const auto e = render_illuminance(r, lit);
   // 200 lit road points (E >= 0.05 lx; the road's horizontal illuminance is a few lx at most
@@ -186,10 +191,9 @@ TEST(HeadlampsGLTest, RenderedIlluminanceEqualsTheCpuModelAwayFromTheCutOff) {
 
 TEST(HeadlampsGLTest, CutOffLiesWhereTheCpuModelPutsItAndLevellingMovesIt) {
   ROADLUX_REQUIRE_GL(ctx, kW, kH);
-  auto made = Renderer::create(kW, kH, white_scene());
-  ASSERT_TRUE(made) << made.message();
-  Renderer& r = **made;
-  r.set_lamps(lamps());
+  auto made = lit_renderer(kW, kH, white_scene());
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
   const hl::MountedLamp& l = lamp(0);
   const double y = 1.2;  // just left of the lamp (y 0.65 m): the horizontal part of the cut-off
   const double gpu = cutoff_elevation(render_illuminance(r, {{&l}}), y, l);
@@ -208,10 +212,9 @@ TEST(HeadlampsGLTest, CutOffLiesWhereTheCpuModelPutsItAndLevellingMovesIt) {
 
 TEST(HeadlampsGLTest, TwoLampsAddAndDimmingScales) {
   ROADLUX_REQUIRE_GL(ctx, kW, kH);
-  auto made = Renderer::create(kW, kH, white_scene());
-  ASSERT_TRUE(made) << made.message();
-  Renderer& r = **made;
-  r.set_lamps(lamps());
+  auto made = lit_renderer(kW, kH, white_scene());
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
   const auto a = render_illuminance(r, {{&lamp(0)}});
   const auto b = render_illuminance(r, {{&lamp(1)}});
   const auto both = render_illuminance(r, {{&lamp(0)}, {&lamp(1)}});
@@ -234,10 +237,9 @@ TEST(HeadlampsGLTest, StiffLampsStayFinite) {
   // camera from 0.5 m: every pixel finite.
   constexpr int w = 160, h = 120;
   ROADLUX_REQUIRE_GL(ctx, w, h);
-  auto made = Renderer::create(w, h, white_scene());
-  ASSERT_TRUE(made) << made.message();
-  Renderer& r = **made;
-  r.set_lamps(lamps());
+  auto made = lit_renderer(w, h, white_scene());
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
   View driver;
   driver.eye_point_vehicle = {1.5, 0.37, 1.2};
   Lighting night;
@@ -380,10 +382,9 @@ TEST(AirlightGLTest, TrafficLampAirlightFollowsTheAnalyticModel) {
   constexpr int w = 160, h = 120;
   ROADLUX_REQUIRE_GL(ctx, w, h);
   SceneDescription scene = black_scene();
-  auto made = Renderer::create(w, h, scene);
-  ASSERT_TRUE(made) << made.message();
-  Renderer& r = **made;
-  r.set_lamps(lamps());
+  auto made = lit_renderer(w, h, scene);
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
   r.set_airlight_downsample(1);  // every pixel evaluated: compared pixel by pixel
   View driver;
   for (double visibility : {30.0, 100.0, 1000.0}) {
@@ -428,10 +429,9 @@ TEST(AirlightGLTest, EgoBeamAirlightFollowsTheIntensityTable) {
   constexpr int w = 160, h = 120;
   ROADLUX_REQUIRE_GL(ctx, w, h);
   SceneDescription scene = black_scene();
-  auto made = Renderer::create(w, h, scene);
-  ASSERT_TRUE(made) << made.message();
-  Renderer& r = **made;
-  r.set_lamps(lamps());
+  auto made = lit_renderer(w, h, scene);
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
   r.set_airlight_downsample(1);  // every pixel marched: compared pixel by pixel
   r.set_airlight_samples(64);
   View driver;
@@ -472,10 +472,9 @@ TEST(HeadlampsGLTest, StiffNightsStayFinite) {
   // eye: every pixel finite and non-negative, and the dynamic range of one frame above 1e5.
   constexpr int w = 160, h = 120;
   ROADLUX_REQUIRE_GL(ctx, w, h);
-  auto made = Renderer::create(w, h, white_scene());
-  ASSERT_TRUE(made) << made.message();
-  Renderer& r = **made;
-  r.set_lamps(lamps());
+  auto made = lit_renderer(w, h, white_scene());
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
   auto state = [](std::optional<double> fog, int vehicles, double first_x) {
     roadlux::v1::FrameState s;
     roadlux::protocol::set_pose({0, -1.75, 0}, {0, 0, 0}, s.mutable_ego_pose());

@@ -10,6 +10,7 @@
 
 #include "roadlux/protocol/pose.hpp"
 #include "roadlux/visual_server/frame_inputs.hpp"
+#include "../support/lamp_fixture.hpp"
 
 using namespace roadlux::visual_server;
 namespace pr = roadlux::protocol;
@@ -18,14 +19,7 @@ namespace v1 = roadlux::v1;
 namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-const VehicleLamps& lamps() {
-  static const VehicleLamps kLamps = [] {
-    auto l = VehicleLamps::load(ROADLUX_LAMPS_DIR "/lampset-a.json", ROADLUX_LAMPS_DIR "/lampset-a.json");
-    EXPECT_TRUE(l) << l.message();
-    return l ? *l : VehicleLamps{};
-  }();
-  return kLamps;
-}
+const VehicleLamps& lamps() { return roadlux::testing::shipped_lamps(); }
 
 v1::FrameState state_at(glm::dvec3 p, double yaw_deg) {
   v1::FrameState s;

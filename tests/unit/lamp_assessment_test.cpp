@@ -131,5 +131,8 @@ TEST(AssessmentTest, LampSetErrorsNameTheKey) {
             std::string::npos);
   EXPECT_NE(err(R"({"lamps": [{"file": "nope.ies", "position_m": [1,2,3]}]})").find("lamps[0].file: "), std::string::npos);
   EXPECT_NE(err(R"({"lamp": []})").find("lamp: unknown key"), std::string::npos);
+  std::string many = R"({"lamps": [)";
+  for (int i = 0; i < 65; ++i) many += std::string(i ? "," : "") + R"({"file": "x.ies", "position_m": [1,2,3]})";
+  EXPECT_NE(err(many + "]}").find("lamps: 65 lamps; a set holds at most 64"), std::string::npos);
   std::filesystem::remove_all(dir);
 }

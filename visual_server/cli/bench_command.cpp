@@ -6,7 +6,9 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 #include <numbers>
+#include <optional>
 #include <string_view>
 
 #include <CLI/CLI.hpp>
@@ -114,18 +116,44 @@ v1::FrameState night_state(bool lamps_on, int vehicles = 4) {
   return s;
 }
 
-int bench_frame(int w, int h, int frames, bool night, bool json) {
+// A headless context, a renderer of the built-in road and its lamps, for the frame benchmarks.
+// Members in this order: the renderer goes before the context it lives in.
+struct BenchRenderer {
+  std::unique_ptr<GlContext> gl;
+  std::unique_ptr<Renderer> renderer;
+  VehicleLamps lamps;
+};
+
+std::optional<BenchRenderer> make_bench_renderer(int w, int h) {
+  BenchRenderer b;
   auto gl = create_headless_context(w, h);
   if (!gl) {
     fmt::print(stderr, "roadlux bench: {}\n", gl.message());
-    return 3;
+    return std::nullopt;
   }
+  b.gl = std::move(*gl);
   auto created = Renderer::create(w, h, scenarios::builtin_scene());
   if (!created) {
     fmt::print(stderr, "roadlux bench: {}\n", created.message());
-    return 3;
+    return std::nullopt;
   }
-  Renderer& renderer = **created;
+  b.renderer = std::move(*created);
+  auto lamps = VehicleLamps::for_scene(b.renderer->scene());
+  if (!lamps) {
+    fmt::print(stderr, "roadlux bench: {}\n", lamps.message());
+    return std::nullopt;
+  }
+  b.lamps = std::move(*lamps);
+  b.renderer->set_lamps(b.lamps);
+  return b;
+}
+
+int bench_frame(int w, int h, int frames, bool night, bool json) {
+  auto bench = make_bench_renderer(w, h);
+  if (!bench) return 3;
+  Renderer& renderer = *bench->renderer;
+  const VehicleLamps* lamps = &bench->lamps;
+  const auto& gl = bench->gl;
   View view;
   view.world_from_vehicle = glm::dmat4(1.0);
   view.world_from_vehicle[3] = glm::dvec4(50.0, -1.75, 0.0, 1.0);
@@ -137,12 +165,6 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
   fog_far.fog_visibility_m = 1e6;
   const FrameInputs day = frame_inputs(view, clear, renderer.scene(), w, h);
   const FrameInputs fog = frame_inputs(view, fog_far, renderer.scene(), w, h);
-  auto lamps = VehicleLamps::for_scene(renderer.scene());
-  if (!lamps) {
-    fmt::print(stderr, "roadlux bench: {}\n", lamps.message());
-    return 3;
-  }
-  renderer.set_lamps(*lamps);
   // The server's own path from a FrameState.
   const FrameInputs night_lit = frame_inputs_from_state(night_state(true), renderer.scene(), *lamps, w, h);
   const FrameInputs night_dark = frame_inputs_from_state(night_state(false), renderer.scene(), *lamps, w, h);
@@ -248,7 +270,7 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
                   {"vehicles_200_median_ms", percentile(crowd.ms, 0.5)}, {"vehicles_200_passes", pass_json(crowd.passes)}};
   }
   if (json) {
-    fmt::print("{}\n", nlohmann::json{{"night", night_json}, {"width", w}, {"height", h}, {"frames", base.ms.size()}, {"renderer", (*gl)->description()},
+    fmt::print("{}\n", nlohmann::json{{"night", night_json}, {"width", w}, {"height", h}, {"frames", base.ms.size()}, {"renderer", gl->description()},
                                       {"baseline_median_ms", mb}, {"baseline_p99_ms", percentile(base.ms, 0.99)},
                                       {"baseline_passes", pass_json(base.passes)},
                                       {"baseline_variant", variant_names(day.variant)},
@@ -263,7 +285,7 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
                            .dump());
     return flat_ok ? 0 : 5;
   }
-  fmt::print("frame time, {}x{}, {} frames each, {}; pass times by {}:\n", w, h, base.ms.size(), (*gl)->description(),
+  fmt::print("frame time, {}x{}, {} frames each, {}; pass times by {}:\n", w, h, base.ms.size(), gl->description(),
              renderer.timer_method());
   fmt::print("  flat full-screen pass (one colour, RGBA32F; the fill limit): median {:.2f} ms (GPU {:.2f} ms), read back {}\n", mflat,
              ref_gpu("flat"), flat_ok ? "correct" : "WRONG");
@@ -334,23 +356,11 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
                       {"checksum", sink}, {"in_use", ns == kAirlightTableS && nv == kAirlightTableV}});
   }
 
-  auto gl = create_headless_context(w, h);
-  if (!gl) {
-    fmt::print(stderr, "roadlux bench: {}\n", gl.message());
-    return 3;
-  }
-  auto created = Renderer::create(w, h, scenarios::builtin_scene());
-  if (!created) {
-    fmt::print(stderr, "roadlux bench: {}\n", created.message());
-    return 3;
-  }
-  Renderer& r = **created;
-  auto lamps = VehicleLamps::for_scene(r.scene());
-  if (!lamps) {
-    fmt::print(stderr, "roadlux bench: {}\n", lamps.message());
-    return 3;
-  }
-  r.set_lamps(*lamps);
+  auto bench = make_bench_renderer(w, h);
+  if (!bench) return 3;
+  Renderer& r = *bench->renderer;
+  const VehicleLamps* lamps = &bench->lamps;
+  const auto& gl = bench->gl;
   v1::FrameState st = night_state(true);
   st.clear_traffic();  // the ego beams alone
   const FrameInputs in = frame_inputs_from_state(st, r.scene(), *lamps, w, h);
@@ -383,7 +393,7 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
                          {"p95_rel", percentile(rel, 0.95)},
                          {"in_use", down == Renderer::kDefaultAirlightDownsample && samples == Renderer::kDefaultAirlightSamples}});
     }
-  const nlohmann::json out = {{"width", w}, {"height", h}, {"renderer", (*gl)->description()},
+  const nlohmann::json out = {{"width", w}, {"height", h}, {"renderer", gl->description()},
                               {"table_geometries", geos.size()}, {"tables", tables},
                               {"march_reference", {{"downsample", 1}, {"samples", 128}, {"pass_ms", ref_ms}}},
                               {"march", marches}, {"pass_timer", r.timer_method()}};
@@ -403,7 +413,7 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
     fmt::print("{}\n", out.dump());
     return 0;
   }
-  fmt::print("fog airlight: error against run time ({}x{}, {}):\n", w, h, (*gl)->description());
+  fmt::print("fog airlight: error against run time ({}x{}, {}):\n", w, h, gl->description());
   fmt::print("  analytic (traffic lamps), F table against quadrature over {} lamp-eye-ray geometries, V 30-1000 m:\n", geos.size());
   for (const auto& t : tables)
     fmt::print("    {:>3} x {:<3} {:8.0f} B  median {:.1e}  p95 {:.1e}  max {:.1e}  lookup {:5.1f} ns (CPU){}\n",

@@ -81,7 +81,6 @@ struct Renderer::Impl {
   Variant variant;
   double exposure = 1.0;
   size_t glare_sources = 0;
-  Camera last_camera;
 
   PassContext context(Variant v) { return {programs, empty_vao.id(), v}; }
 
@@ -140,8 +139,10 @@ struct Renderer::Impl {
     if (auto p = programs.get(GlarePass::kVisibilityShaders, Variant{}); !p) return p.error();
     if (auto p = programs.get(AirlightPass::kComposite, Variant{}); !p) return p.error();
     for (Variant v : reachable(s))
-      if (v.has(kHeadlampAirlight))
+      if (v.has(kHeadlampAirlight)) {
         if (auto p = programs.get(AirlightPass::kMarch, v); !p) return p.error();
+        lights.prepare_airlight_table();
+      }
     return {};
   }
 };
@@ -204,7 +205,6 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   const Variant v = filter_variant(Variant{in.variant.bits & implemented_bits().bits});
   m.variant = v;
   m.exposure = in.exposure;
-  m.last_camera = in.camera;
   m.upload_frame(in);
   if (v.has(kHeadlamps)) {
     m.lights.upload_frame(in);
@@ -295,15 +295,12 @@ std::string Renderer::glare_report_json() const {
   if (m.glare_sources > 0) {
     const auto& src = m.glare.sources();
     const auto& win = m.glare.window_positions();
-    // The view centre's direction (the eye's x axis).
-    const glm::dvec3 axis = glm::dvec3(m.last_camera.world_from_eye[0]);
     for (size_t i = 0; i < src.size(); ++i) {
       float depth = 0;
       glGetTextureSubImage(m.hdr.depth.id(), 0, static_cast<GLint>(win[i].x), static_cast<GLint>(win[i].y), 0, 1, 1, 1,
                            GL_DEPTH_COMPONENT, GL_FLOAT, sizeof depth, &depth);
       const bool visible = !(depth > static_cast<float>(win[i].z) * (1.0f + 1e-4f));
-      const glm::dvec3 dir = glm::normalize(src[i].position_world - m.last_camera.eye_world);
-      const double theta = 2.0 * std::asin(std::min(0.5 * glm::length(dir - axis), 1.0)) * 180.0 / std::numbers::pi;
+      const double theta = src[i].angle_from_view_axis_deg;  // from the frame's FrameInputs
       const double veil = visible ? src[i].e_eye_lx * cie146_veil_per_lux(theta, m.scene.observer_age_years, m.scene.eye_pigmentation) : 0.0;
       veil_centre += veil;
       sources.push_back({{"vehicle_id", src[i].vehicle_id}, {"lamp_id", src[i].lamp_id}, {"e_eye_lx", src[i].e_eye_lx},

@@ -68,9 +68,11 @@ void LampLights::upload_frame(const FrameInputs& in) {
   glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
 }
 
-void LampLights::bind_airlight_table() {
+void LampLights::prepare_airlight_table() {
   if (!airlight_) {
-    const AirlightTable t = make_airlight_table(kAirlightTableS, kAirlightTableV);
+    // 0.6 s of quadrature on this machine: once per process, at scene load, never on the
+    // render loop's first foggy night frame.
+    static const AirlightTable t = make_airlight_table(kAirlightTableS, kAirlightTableV);
     GLuint id = 0;
     glCreateTextures(GL_TEXTURE_2D, 1, &id);
     glTextureStorage2D(id, 1, GL_R32F, t.ns, t.nv);
@@ -81,8 +83,9 @@ void LampLights::bind_airlight_table() {
     glTextureParameteri(id, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
     airlight_ = gl::Texture(id);
   }
-  glBindTextureUnit(7, airlight_.id());
 }
+
+void LampLights::bind_airlight_table() const { glBindTextureUnit(7, airlight_.id()); }
 
 void LampLights::bind() const {
   glBindBufferBase(GL_UNIFORM_BUFFER, std140::LampBlock::kBinding, ubo_.id());

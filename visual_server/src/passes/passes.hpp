@@ -72,8 +72,10 @@ class LampLights {
   // The frame's lamps, eye-relative positions formed in double.
   void upload_frame(const FrameInputs& in);
   void bind() const;
-  // The tabulated F of the analytic airlight (fog.glsl) at unit 7, built on first use.
-  void bind_airlight_table();
+  // The tabulated F of the analytic airlight (fog.glsl): built and uploaded at scene load when
+  // a reachable variant needs it, then bound at unit 7.
+  void prepare_airlight_table();
+  void bind_airlight_table() const;
 
  private:
   gl::Texture tables_, airlight_;

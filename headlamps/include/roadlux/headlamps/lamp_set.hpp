@@ -70,6 +70,9 @@ double LampSet::illuminance_lx_if(Pred use, const glm::dvec3& point, const glm::
   return e;
 }
 
+// Lamps a set may hold (a vehicle has a dozen at most).
+inline constexpr size_t kMaxLampsPerSet = 64;
+
 // Errors name the file and the key: "lampset.json: lamps[1].position_m: expected 3 numbers".
 Result<LampSet> load_lamp_set(const std::string& path);
 
