@@ -11,6 +11,7 @@ add_library(roadlux_protocol
   src/pose.cpp
   src/transport.cpp
   src/state_json.cpp
+  src/curve.cpp
   ${ROADLUX_PROTOS})
 add_library(roadlux::protocol ALIAS roadlux_protocol)
 set(ROADLUX_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
@@ -28,7 +29,7 @@ set_source_files_properties(${ROADLUX_PROTO_OUT}/roadlux/v1/types.pb.cc
   ${ROADLUX_PROTO_OUT}/roadlux/v1/envelope.pb.cc PROPERTIES COMPILE_OPTIONS "-w")
 
 # Subcommands `send` and `ctl`; the library itself never depends on the CLI.
-add_library(roadlux_protocol_cli cli/send_command.cpp cli/ctl_command.cpp cli/protocol_bench.cpp)
+add_library(roadlux_protocol_cli cli/send_command.cpp cli/ctl_command.cpp cli/keygen_command.cpp cli/protocol_bench.cpp)
 add_library(roadlux::protocol_cli ALIAS roadlux_protocol_cli)
 target_include_directories(roadlux_protocol_cli PUBLIC cli/include)
 target_link_libraries(roadlux_protocol_cli PUBLIC roadlux::protocol CLI11::CLI11

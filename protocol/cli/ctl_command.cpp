@@ -22,6 +22,7 @@ namespace {
 
 struct CtlOptions {
   std::string endpoint = "tcp://127.0.0.1:5556";
+  CurveClientConfig curve;
   double timeout_s = 5.0;
   // capture
   std::string capture_file;
@@ -48,7 +49,7 @@ std::string reply_json(const v1::ControlReply& reply) {
 int call(const CtlOptions& o, const v1::ControlRequest& req, double extra_wait_s,
          const std::function<int(const v1::ControlReply&)>& on_ok) {
   zmq::context_t ctx;
-  ControlClient client(ctx, o.endpoint);
+  ControlClient client(ctx, o.endpoint, curve_client_keys_or_throw(o.curve, "ctl"));
   const auto timeout = std::chrono::milliseconds(static_cast<int64_t>((o.timeout_s + extra_wait_s) * 1000));
   auto reply = client.call(req, timeout);
   if (!reply) {
@@ -76,6 +77,11 @@ int print_reply(const v1::ControlReply& r) {
                               {"width", s.width()},
                               {"height", s.height()},
                               {"last_error", s.last_error()},
+                              {"last_state_error", s.last_state_error()},
+                              {"last_control_error", s.last_control_error()},
+                              {"captures_waiting", s.captures_waiting()},
+                              {"captures_dropped", s.captures_dropped()},
+                              {"protocol_minor", s.protocol_minor()},
                               {"renderer", s.renderer()},
                               {"scene", s.scene()}};
     nlohmann::json passes = nlohmann::json::object();
@@ -88,6 +94,11 @@ int print_reply(const v1::ControlReply& r) {
       programs.push_back({{"name", p.name()}, {"variant", std::vector<std::string>(p.variant().begin(), p.variant().end())},
                           {"compile_ms", p.compile_ms()}});
     j["programs"] = programs;
+    nlohmann::json rejected = nlohmann::json::array();
+    for (const auto& x : s.rejected())
+      rejected.push_back({{"seq", x.seq()}, {"channel", x.channel()}, {"reason", x.reason()}, {"uptime_s", x.uptime_s()}});
+    j["rejected"] = rejected;
+    j["sun"] = {{"azimuth_rad", s.sun_azimuth_rad()}, {"elevation_rad", s.sun_elevation_rad()}, {"source", s.sun_source()}};
     fmt::print("{}\n", j.dump(2));
   } else if (r.result_case() == v1::ControlReply::kMessage) {
     fmt::print("{}\n", r.message());
@@ -112,6 +123,7 @@ void add_ctl_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("ctl", "Talk to a running server's control socket");
   cmd->require_subcommand(1);
   cmd->add_option("--control", o->endpoint, "Control endpoint of the server")->capture_default_str();
+  add_curve_client_options(*cmd, o->curve);
   cmd->add_option("--timeout", o->timeout_s, "Seconds to wait for the reply (and, for capture, for the frame)")
       ->capture_default_str();
 
@@ -130,6 +142,13 @@ void add_ctl_command(CLI::App& app) {
     req.mutable_shutdown();
     if (int rc = call(*o, req, 0, print_reply)) throw CLI::RuntimeError(rc);
   });
+
+  cmd->add_subcommand("reset-seq", "Forget the newest state seq, so that a restarted simulator may start again at 1")
+      ->callback([o] {
+        v1::ControlRequest req;
+        req.mutable_reset_sequence();
+        if (int rc = call(*o, req, 0, print_reply)) throw CLI::RuntimeError(rc);
+      });
 
   auto* cap = cmd->add_subcommand("capture", "Save a rendered frame: .png tone-mapped, .exr in cd/m2");
   cap->add_option("file", o->capture_file, "Output file (.png or .exr)")->required();

@@ -22,6 +22,7 @@ namespace {
 struct SendOptions {
   std::string endpoint = "tcp://127.0.0.1:5555";
   bool bind = false;
+  CurveClientConfig curve;
   uint64_t seq = 1;
   double sim_time_s = 0.0;
   std::vector<double> pose;  // x,y,z m
@@ -109,7 +110,7 @@ v1::FrameState build_state(const SendOptions& o) {
 
 int run_send(const SendOptions& o) {
   zmq::context_t ctx;
-  StatePublisher pub(ctx, o.endpoint, o.bind);
+  StatePublisher pub(ctx, o.endpoint, o.bind, curve_client_keys_or_throw(o.curve, "send"));
   const auto wait = std::chrono::milliseconds(static_cast<int64_t>(o.wait_s * 1000));
   if (!pub.wait_for_subscriber(wait)) {
     fmt::print(stderr, "roadlux send: no subscriber at {} within {} s; is `roadlux serve --state-bind {}` running?\n",
@@ -158,7 +159,9 @@ void add_send_command(CLI::App& app) {
       "Night:   roadlux send --seq 8 --pose 0,-1.75,0 --ypr 0,0,0 --sun 270,-10 --headlamps low --traffic 80,1.75,180");
   cmd->add_option("--connect", o->endpoint, "State endpoint of the server")->capture_default_str();
   cmd->add_flag("--bind", o->bind, "Bind the endpoint instead of connecting to it");
-  cmd->add_option("--seq", o->seq, "Sequence number (of the first state with --count)")->capture_default_str();
+  add_curve_client_options(*cmd, o->curve);
+  cmd->add_option("--seq", o->seq, "Sequence number (of the first state with --count): at least 1, and greater than any the server took before")
+      ->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--sim-time", o->sim_time_s, "Simulation time, s")->capture_default_str();
   cmd->add_option("--pose", o->pose, "Ego position X,Y,Z in the world frame, m")->delimiter(',')->expected(3);
   cmd->add_option("--ypr", o->ypr, "Ego yaw,pitch,roll, degrees")->delimiter(',')->expected(3);

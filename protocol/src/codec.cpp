@@ -34,6 +34,7 @@ std::string encode(const v1::Envelope& envelope) { return envelope.SerializeAsSt
 v1::Envelope make_envelope(uint64_t seq, double sim_time_s) {
   v1::Envelope env;
   env.set_protocol_version(kProtocolVersion);
+  env.set_protocol_minor(kProtocolMinor);
   env.set_seq(seq);
   env.set_sim_time_s(sim_time_s);
   return env;

@@ -11,8 +11,10 @@ std::string bind_and_resolve(zmq::socket_t& socket, const std::string& endpoint)
   return socket.get(zmq::sockopt::last_endpoint);
 }
 
-StatePublisher::StatePublisher(zmq::context_t& ctx, const std::string& endpoint, bool bind)
+StatePublisher::StatePublisher(zmq::context_t& ctx, const std::string& endpoint, bool bind,
+                               const std::optional<CurveClientKeys>& curve)
     : socket_(ctx, zmq::socket_type::xpub) {
+  if (curve) make_curve_client(socket_, curve->client, curve->server_public_key);
   socket_.set(zmq::sockopt::linger, 2000);  // ms: let queued states leave before close
   socket_.set(zmq::sockopt::sndhwm, 10000);
   if (bind) {
@@ -51,14 +53,15 @@ void StatePublisher::publish_bytes(std::string_view bytes) {
   socket_.send(zmq::buffer(bytes.data(), bytes.size()), zmq::send_flags::none);
 }
 
-ControlClient::ControlClient(zmq::context_t& ctx, std::string endpoint)
-    : ctx_(ctx), endpoint_(std::move(endpoint)), socket_(ctx, zmq::socket_type::req) {
+ControlClient::ControlClient(zmq::context_t& ctx, std::string endpoint, std::optional<CurveClientKeys> curve)
+    : ctx_(ctx), endpoint_(std::move(endpoint)), curve_(std::move(curve)), socket_(ctx, zmq::socket_type::req) {
   reconnect();
 }
 
 void ControlClient::reconnect() {
   socket_ = zmq::socket_t(ctx_, zmq::socket_type::req);
   socket_.set(zmq::sockopt::linger, 0);
+  if (curve_) make_curve_client(socket_, curve_->client, curve_->server_public_key);
   socket_.connect(endpoint_);
 }
 
@@ -69,7 +72,9 @@ Result<std::string> ControlClient::call_bytes(std::string_view bytes, std::chron
   zmq::message_t reply;
   if (!(item.revents & ZMQ_POLLIN) || !socket_.recv(reply, zmq::recv_flags::dontwait)) {
     reconnect();
-    return make_error(fmt::format("no reply from {} within {} ms (is `roadlux serve` running there?)", endpoint_, timeout.count()));
+    return make_error(fmt::format("no reply from {} within {} ms (is `roadlux serve` running there{}?)", endpoint_, timeout.count(),
+                                  curve_ ? ", with --curve-key and this client's public key in its --curve-clients folder"
+                                         : ", without --curve-key"));
   }
   return std::string(static_cast<const char*>(reply.data()), reply.size());
 }

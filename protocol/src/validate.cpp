@@ -96,8 +96,6 @@ class Checker {
   std::string prefix_;
 };
 
-constexpr double kTwoPi = 2.0 * std::numbers::pi;
-
 }  // namespace
 
 std::vector<Problem> validate_state(const v1::FrameState& s, const ValidationContext& ctx,
@@ -112,14 +110,14 @@ std::vector<Problem> validate_state(const v1::FrameState& s, const ValidationCon
   if (s.has_sun()) {
     const auto& sun = s.sun();
     if (sun.has_direction()) {
-      c.range("sun.direction.azimuth_rad", sun.direction().azimuth_rad(), 0.0, kTwoPi, "rad");
+      c.finite("sun.direction.azimuth_rad", sun.direction().azimuth_rad());  // wrapped into [0, 2 pi) on use
       c.range("sun.direction.elevation_rad", sun.direction().elevation_rad(), -std::numbers::pi / 2,
               std::numbers::pi / 2, "rad");
     } else if (sun.source_case() == v1::Sun::kUtcUnixS) {
       // 1900 to 2200: the range the solar position formulas are good for.
       c.range("sun.utc_unix_s", sun.utc_unix_s(), -2208988800.0, 7258118400.0, "s");
     }
-    c.range("sun.clearness", sun.clearness(), 0.0, 1.0, "");
+    if (sun.has_clearness()) c.range("sun.clearness", sun.clearness(), 0.0, 1.0, "");
     if (sun.has_pressure_hpa()) c.range("sun.pressure_hpa", sun.pressure_hpa(), 300.0, 1100.0, "hPa");
     if (sun.has_temperature_c()) c.range("sun.temperature_c", sun.temperature_c(), -60.0, 60.0, "deg C");
   }
@@ -136,6 +134,15 @@ std::vector<Problem> validate_state(const v1::FrameState& s, const ValidationCon
     c.range("weather.precipitation_rate_mm_per_h", w.precipitation_rate_mm_per_h(), 0.0, 500.0, "mm/h");
   }
 
+  // Too many elements: one problem, and none of them is looked at.
+  if (s.headlamps_size() > kMaxHeadlampUnits || s.traffic_size() > kMaxTrafficVehicles) {
+    if (s.headlamps_size() > kMaxHeadlampUnits)
+      c.fail("headlamps", fmt::format("{} units, at most {}", s.headlamps_size(), kMaxHeadlampUnits));
+    if (s.traffic_size() > kMaxTrafficVehicles)
+      c.fail("traffic", fmt::format("{} vehicles, at most {} (the renderer draws the nearest 1024)", s.traffic_size(),
+                                    kMaxTrafficVehicles));
+    return out;
+  }
   const size_t base = c.mark();
   uint64_t seen_lamps = 0;  // ids below 64 as bits; larger ids through the set
   std::set<uint32_t> big_lamp_ids;
@@ -149,7 +156,7 @@ std::vector<Problem> validate_state(const v1::FrameState& s, const ValidationCon
     if (lamp.id() < 64) seen_lamps |= 1ull << lamp.id();
     if (repeated) c.fail("id", fmt::format("lamp id {} appears twice", lamp.id()));
     if (!v1::Beam_IsValid(lamp.beam())) c.fail("beam", fmt::format("unknown value {}", static_cast<int>(lamp.beam())));
-    c.range("dimming", lamp.dimming(), 0.0, 1.0, "");
+    if (lamp.has_dimming()) c.range("dimming", lamp.dimming(), 0.0, 1.0, "");
     if (lamp.has_levelling_deg()) c.range("levelling_deg", lamp.levelling_deg(), -10.0, 10.0, "deg");
   }
 
@@ -178,7 +185,7 @@ std::vector<Problem> validate_request(const v1::ControlRequest& r, const Validat
   Checker c(out, prefix + ".");
   switch (r.request_case()) {
     case v1::ControlRequest::REQUEST_NOT_SET:
-      c.fail("", "no request set (expected ping, stats, set_state, capture, load_scene, upload_photometry or shutdown)");
+      c.fail("", "no request set (expected ping, stats, set_state, capture, load_scene, upload_photometry, shutdown or reset_sequence)");
       break;
     case v1::ControlRequest::kSetState: {
       if (!r.set_state().has_state()) c.fail("set_state.state", "is required");

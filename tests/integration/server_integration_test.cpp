@@ -25,6 +25,7 @@
 
 namespace fs = std::filesystem;
 namespace pr = roadlux::protocol;
+namespace v1 = roadlux::v1;
 using roadlux::testing::CommandResult;
 using roadlux::testing::Process;
 using roadlux::testing::run_command;
@@ -179,11 +180,20 @@ TEST(ServerIntegrationTest, GarbageIsRejectedAndTheLastGoodStateStays) {
   nan.set_seq(12);
   nan.mutable_state()->mutable_ego_pose()->mutable_position()->set_x(std::numeric_limits<double>::quiet_NaN());
   pub.publish(nan), ++bad;                                      // NaN in a pose
-  pub.publish_bytes(std::string(100u << 20, 'x')), ++bad;       // 100 MB
   roadlux::v1::Envelope not_unit = env;
   not_unit.set_seq(13);
   not_unit.mutable_state()->mutable_ego_pose()->mutable_orientation()->set_w(0.5);
   pub.publish(not_unit), ++bad;                                 // non-unit quaternion
+  roadlux::v1::Envelope stale = env;
+  stale.set_seq(9);
+  pub.publish(stale), ++bad;                                    // seq below the newest (10)
+  roadlux::v1::Envelope zero = env;
+  zero.set_seq(0);
+  pub.publish(zero), ++bad;                                     // seq 0
+  // 100 MB: ZMQ_MAXMSGSIZE (the 1 MiB limit) makes ZeroMQ drop it and close the connection
+  // before buffering it, so it is not counted; the server must simply go on. Sent last, since
+  // what follows on the same connection could be lost with it.
+  pub.publish_bytes(std::string(100u << 20, 'x'));
 
   // Control: random bytes, an envelope without a request, a request no verb of which is set.
   pr::ControlClient raw(ctx, server.control());
@@ -221,6 +231,14 @@ TEST(ServerIntegrationTest, GarbageIsRejectedAndTheLastGoodStateStays) {
   }
   EXPECT_EQ(as_u64(st, "messages_rejected"), static_cast<uint64_t>(bad)) << st.dump();
   EXPECT_EQ(as_u64(st, "last_seq"), 10u);  // the last good state is still the one rendered
+  // Every rejection is in the ring with its seq and channel; the newest reason per channel.
+  ASSERT_EQ(st["rejected"].size(), static_cast<size_t>(bad)) << st.dump();
+  bool saw_stale = false;
+  for (const auto& r : st["rejected"]) saw_stale |= r["seq"] == 9 && r["channel"] == "state" &&
+                                                    r["reason"].get<std::string>().find("stale") != std::string::npos;
+  EXPECT_TRUE(saw_stale) << st["rejected"].dump();
+  EXPECT_NE(st["last_state_error"].get<std::string>(), "");
+  EXPECT_NE(st["last_control_error"].get<std::string>().find("no request set"), std::string::npos);
   EXPECT_GT(as_u64(st, "frames_rendered"), frames_before);  // and the server kept rendering
   auto ping = server.ctl({"ping"});
   EXPECT_EQ(ping.exit_code, 0) << ping.output;
@@ -424,4 +442,116 @@ TEST(ServerIntegrationTest, NightContractHeadlampsTrafficGlareAndUploadedPhotome
   EXPECT_NE(tilted.exit_code, 0);
   EXPECT_NE(tilted.output.find("TILT"), std::string::npos) << tilted.output;
   EXPECT_EQ(server.ctl({"ping"}).exit_code, 0);
+}
+
+// A capture that waits for a frame that will never come holds up nobody: ping, stats and
+// shutdown are answered meanwhile (REQ/REP held every request behind it for up to 600 s), and
+// the wait is dropped as soon as its client goes.
+TEST(ServerIntegrationTest, AWaitingCaptureBlocksNoOtherRequest) {
+  START_SERVER(server, "nonblocking");
+  zmq::context_t ctx;
+  v1::ControlRequest cap;
+  cap.mutable_capture()->set_min_seq(uint64_t{1} << 63);
+  cap.mutable_capture()->set_timeout_s(600);
+  cap.mutable_capture()->set_format(v1::IMAGE_FORMAT_NONE);
+  {
+    pr::ControlClient waiting(ctx, server.control());
+    // The client gives up after 300 ms and closes its socket; the server's wait must go too.
+    auto r = waiting.call(cap, 300ms);
+    EXPECT_FALSE(r);
+  }
+  pr::ControlClient holder(ctx, server.control());
+  std::thread held([&] { (void)holder.call(cap, 3s); });  // waits on the server all the while
+  std::this_thread::sleep_for(200ms);
+  for (int i = 0; i < 5; ++i) {
+    pr::ControlClient c(ctx, server.control());
+    v1::ControlRequest ping;
+    ping.mutable_ping();
+    auto r = c.call(ping, 2s);
+    ASSERT_TRUE(r) << r.message();
+    EXPECT_TRUE(r->ok());
+  }
+  const auto st = server.stats();
+  EXPECT_EQ(as_u64(st, "captures_waiting"), 1u) << st.dump();
+  EXPECT_EQ(as_u64(st, "captures_dropped"), 1u) << st.dump();  // the client that left
+  held.join();
+  auto down = server.ctl({"shutdown"});
+  EXPECT_EQ(down.exit_code, 0) << down.output;
+  EXPECT_EQ(server.process().wait(10s), 0) << server.log();
+}
+
+// Seq policy of protocol v1.1: seq 0 and stale seqs are rejected with their reason; set_state
+// takes the next seq; reset_sequence lets a restarted sender begin again at 1.
+TEST(ServerIntegrationTest, SeqMustIncreaseUntilReset) {
+  START_SERVER(server, "seq");
+  ASSERT_EQ(server.send({"--seq", "100", "--pose", "30,-1.75,0"}).exit_code, 0);
+  ASSERT_EQ(server.ctl({"capture", server.file("a.png").string(), "--min-seq", "100"}).exit_code, 0);
+  const fs::path json = server.file("state.json");
+  std::ofstream(json) << R"({"ego_pose": {"position": {"x": 50, "y": -1.75}, "orientation": {"w": 1}}})";
+  auto set = server.ctl({"set-state", json.string()});
+  ASSERT_EQ(set.exit_code, 0) << set.output;
+  EXPECT_NE(set.output.find("seq 101"), std::string::npos) << set.output;
+  ASSERT_EQ(server.send({"--seq", "7", "--pose", "60,-1.75,0"}).exit_code, 0);  // stale: 7 <= 101
+  nlohmann::json st;
+  for (int i = 0; i < 50 && as_u64(st = server.stats(), "messages_rejected") < 1; ++i) std::this_thread::sleep_for(50ms);
+  EXPECT_NE(st["last_state_error"].get<std::string>().find("seq 7: stale"), std::string::npos) << st.dump();
+  EXPECT_EQ(as_u64(st, "last_seq"), 101u);
+  auto reset = server.ctl({"reset-seq"});
+  ASSERT_EQ(reset.exit_code, 0) << reset.output;
+  ASSERT_EQ(server.send({"--seq", "7", "--pose", "60,-1.75,0"}).exit_code, 0);
+  auto cap = server.ctl({"capture", server.file("b.png").string(), "--min-seq", "7"});
+  ASSERT_EQ(cap.exit_code, 0) << cap.output;
+  EXPECT_EQ(as_u64(server.stats(), "last_seq"), 7u);
+  // The CLI refuses seq 0 itself; the server refuses it from anyone else.
+  EXPECT_NE(server.send({"--seq", "0"}).exit_code, 0);
+}
+
+// CURVE (contract of the reliability issue): keygen, a server that admits only the keys in a
+// folder, clients that present theirs; without CURVE only loopback endpoints.
+TEST(ServerIntegrationTest, CurveAdmitsOnlyTheListedClients) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("roadlux-curve-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "clients");
+  for (const std::string name : {"server", "clients/sim", "stranger"}) {
+    auto k = run_command({kRoadlux, "keygen", "-o", (dir / name).string()}, 30s);
+    ASSERT_EQ(k.exit_code, 0) << k.output;
+  }
+  EXPECT_EQ(fs::status(dir / "server.key").permissions() & (fs::perms::group_all | fs::perms::others_all), fs::perms::none);
+  auto again = run_command({kRoadlux, "keygen", "-o", (dir / "server").string()}, 30s);
+  EXPECT_NE(again.exit_code, 0);  // never overwrites a key
+  EXPECT_NE(again.output.find("exists"), std::string::npos) << again.output;
+
+  ServerProcess server("curve", {"--curve-key", (dir / "server.key").string(), "--curve-clients", (dir / "clients").string()});
+  ASSERT_TRUE(server.ok()) << server.log();
+  const std::vector<std::string> sim = {"--curve-key", (dir / "clients/sim.key").string(), "--curve-server",
+                                        (dir / "server.pub").string()};
+  auto with = [&](std::vector<std::string> keys, std::vector<std::string> verb) {
+    keys.insert(keys.end(), verb.begin(), verb.end());
+    return server.ctl(keys);
+  };
+  auto ping = with(sim, {"--timeout", "5", "ping"});
+  EXPECT_EQ(ping.exit_code, 0) << ping.output << server.log();
+  EXPECT_NE(ping.output.find("CURVE"), std::string::npos) << ping.output;
+  auto plain = server.ctl({"--timeout", "1", "ping"});
+  EXPECT_EQ(plain.exit_code, 3) << plain.output;  // no reply: the handshake never completes
+  auto stranger = with({"--curve-key", (dir / "stranger.key").string(), "--curve-server", (dir / "server.pub").string()},
+                       {"--timeout", "1", "ping"});
+  EXPECT_EQ(stranger.exit_code, 3) << stranger.output;
+  auto half = with({"--curve-key", (dir / "clients/sim.key").string()}, {"ping"});
+  EXPECT_NE(half.exit_code, 0);  // both or neither
+  // The state stream is under CURVE too.
+  std::vector<std::string> send_args = sim;
+  send_args.insert(send_args.end(), {"--seq", "3", "--pose", "30,-1.75,0"});
+  auto sent = server.send(send_args);
+  ASSERT_EQ(sent.exit_code, 0) << sent.output;
+  auto cap = with(sim, {"capture", server.file("c.png").string(), "--min-seq", "3"});
+  EXPECT_EQ(cap.exit_code, 0) << cap.output;
+  auto unauth = server.send({"--seq", "4", "--wait", "1"});
+  EXPECT_NE(unauth.exit_code, 0);  // never subscribed to: its handshake is refused
+
+  // Without CURVE a non-loopback endpoint is refused unless --allow-remote says otherwise.
+  auto open = run_command({kRoadlux, "serve", "--headless", "--size", "64x48", "--state-bind", "tcp://0.0.0.0:*", "--control",
+                           "tcp://127.0.0.1:*"}, 30s);
+  EXPECT_EQ(open.exit_code, 2);
+  EXPECT_NE(open.output.find("not a loopback address"), std::string::npos) << open.output;
 }

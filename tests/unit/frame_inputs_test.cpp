@@ -4,11 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include <glm/geometric.hpp>
 
 #include "roadlux/protocol/pose.hpp"
+#include "roadlux/protocol/validate.hpp"
 #include "roadlux/visual_server/frame_inputs.hpp"
 #include "../support/lamp_fixture.hpp"
 
@@ -103,9 +105,12 @@ TEST(FrameInputsTest, LampsTrafficAndWetnessComeFromTheState) {
   EXPECT_TRUE(in.variant.has(kHeadlamps));
   EXPECT_TRUE(in.variant.has(kGlare));
   EXPECT_FALSE(in.variant.has(kHeadlampAirlight));  // no fog
-  // Dimming absent (0) is read as full intensity.
-  l0->set_dimming(0.0);
+  // Dimming absent is full intensity; an explicit 0 (protocol v1.1) is no light at all.
+  l0->clear_dimming();
   EXPECT_DOUBLE_EQ(frame_inputs_from_state(s, scene, lamps(), 64, 48).lamps[0].intensity_scale, 1.0);
+  l0->set_dimming(0.0);
+  EXPECT_DOUBLE_EQ(frame_inputs_from_state(s, scene, lamps(), 64, 48).lamps[0].intensity_scale, 0.0);
+  l0->clear_dimming();
   // Levelling turns the lamp's axis down by the angle given.
   l0->set_levelling_deg(2.0);
   const glm::dvec3 axis = frame_inputs_from_state(s, scene, lamps(), 64, 48).lamps[0].world_from_lamp[0];
@@ -219,4 +224,31 @@ TEST(FrameInputsTest, LampSetVersionsDifferAcrossSetsAndUploads) {
   EXPECT_FALSE(a->replace_photometry(7, roadlux::headlamps::BeamRole::kLow, ph, std::nullopt));
   EXPECT_EQ(a->version(), now);
   EXPECT_EQ(a->ego_units(), (std::set<uint32_t>{0, 1}));
+}
+
+// Protocol v1.1: any finite azimuth is wrapped (-90 deg is west, 2 pi is north), and an
+// explicit clearness 0 is honoured (no direct sun) while an absent one is a clear sky.
+TEST(FrameInputsTest, SunAzimuthWrapsAndClearnessZeroIsHonoured) {
+  const SceneDescription scene = roadlux::scenarios::builtin_scene();
+  v1::FrameState s = state_at({0, 0, 0}, 0.0);
+  auto* dir = s.mutable_sun()->mutable_direction();
+  dir->set_elevation_rad(30 * kDeg);
+  for (const auto& [given, wrapped] : {std::pair{-90.0, 270.0}, {360.0, 0.0}, {-720.0 + 45.0, 45.0}, {450.0, 90.0}}) {
+    dir->set_azimuth_rad(given * kDeg);
+    EXPECT_TRUE(pr::validate_state(s, {}).empty()) << given;
+    const FrameInputs in = frame_inputs_from_state(s, scene, lamps(), 64, 48);
+    EXPECT_NEAR(in.sun.azimuth_rad, wrapped * kDeg, 1e-12) << given;
+    EXPECT_GE(in.sun.azimuth_rad, 0.0);
+    EXPECT_LT(in.sun.azimuth_rad, 2 * std::numbers::pi);
+  }
+  dir->set_azimuth_rad(std::numeric_limits<double>::infinity());
+  EXPECT_FALSE(pr::validate_state(s, {}).empty());
+  dir->set_azimuth_rad(1.0);
+  const double clear = frame_inputs_from_state(s, scene, lamps(), 64, 48).daylight.sun_illuminance_lx;
+  EXPECT_GT(clear, 1e4);
+  s.mutable_sun()->set_clearness(0.0);
+  EXPECT_TRUE(pr::validate_state(s, {}).empty());
+  EXPECT_EQ(frame_inputs_from_state(s, scene, lamps(), 64, 48).daylight.sun_illuminance_lx, 0.0);
+  s.mutable_sun()->clear_clearness();
+  EXPECT_DOUBLE_EQ(frame_inputs_from_state(s, scene, lamps(), 64, 48).daylight.sun_illuminance_lx, clear);
 }

@@ -113,17 +113,28 @@ TEST(ValidateTest, ControlRequestsAreChecked) {
 }
 
 TEST(ValidateTest, HugeTrafficFindsEveryRepeatedIdWithABoundedMessage) {
-  // The crafted case of the reliability issue: 177 485 pose-less vehicles in one 1 MiB state
-  // took 8.8 s (a linear search per vehicle; now sorted) and made an 18 MB error text.
+  // Within the bound: every repeated id and missing pose is found, the text stays short.
   FrameState s;
   pr::set_pose({0, 0, 0}, {0, 0, 0}, s.mutable_ego_pose());
-  for (int i = 0; i < 177485; ++i) s.add_traffic()->set_id(static_cast<uint32_t>(i % 1000));
-  const auto problems = pr::validate_state(s, pr::ValidationContext{});
-  // Every vehicle lacks a pose; all but the first 1000 repeat an id.
+  for (int i = 0; i < pr::kMaxTrafficVehicles; ++i) s.add_traffic()->set_id(static_cast<uint32_t>(i % 1000));
+  auto problems = pr::validate_state(s, pr::ValidationContext{});
   size_t dup = 0;
   for (const auto& p : problems) dup += p.message.find("appears twice") != std::string::npos;
-  EXPECT_EQ(dup, 177485u - 1000u);
+  EXPECT_EQ(dup, static_cast<size_t>(pr::kMaxTrafficVehicles) - 1000u);
   const std::string text = pr::format_problems(problems);
   EXPECT_LT(text.size(), 4000u);
   EXPECT_NE(text.find(std::to_string(problems.size() - pr::kMaxProblemsShown) + " more problems"), std::string::npos);
+  // The crafted case of the reliability issue: 177 485 pose-less vehicles in one 1 MiB state
+  // took 8.8 s (a linear search per vehicle), then 0.3 s and 500 000 problems once sorted; now
+  // the count alone refuses it, with one problem.
+  for (int i = pr::kMaxTrafficVehicles; i < 177485; ++i) s.add_traffic()->set_id(static_cast<uint32_t>(i % 1000));
+  problems = pr::validate_state(s, pr::ValidationContext{});
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_EQ(problems[0].field, "state.traffic");
+  EXPECT_NE(problems[0].message.find("177485 vehicles, at most 4096"), std::string::npos) << problems[0].message;
+  s.clear_traffic();
+  for (int i = 0; i <= pr::kMaxHeadlampUnits; ++i) s.add_headlamps()->set_id(static_cast<uint32_t>(i));
+  problems = pr::validate_state(s, pr::ValidationContext{});
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_EQ(problems[0].field, "state.headlamps");
 }

@@ -10,6 +10,8 @@
 #include <numbers>
 #include <optional>
 #include <string_view>
+#include <thread>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -20,6 +22,7 @@
 #include "roadlux/protocol/codec.hpp"
 #include "roadlux/protocol/pose.hpp"
 #include "roadlux/protocol/transport.hpp"
+#include "roadlux/protocol/validate.hpp"
 #include "roadlux/support/atomic_file.hpp"
 #include "roadlux/support/plot.hpp"
 #include "roadlux/visual_server/airlight.hpp"
@@ -428,6 +431,134 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
   return 0;
 }
 
+// The crafted state of the reliability issue: as many pose-less, same-id vehicles as fit in
+// 1 MiB (about 180 000), each an error for the validator.
+std::string adversarial_state(uint64_t seq) {
+  v1::Envelope env = protocol::typical_state(seq);
+  auto* t = env.mutable_state()->mutable_traffic();
+  while (env.ByteSizeLong() + 64 < protocol::kMaxStateMessageBytes) {
+    for (int i = 0; i < 1000; ++i) t->Add()->set_id(7);
+    if (env.ByteSizeLong() > protocol::kMaxStateMessageBytes) t->DeleteSubrange(t->size() - 1000, 1000);
+    if (env.ByteSizeLong() + 8000 >= protocol::kMaxStateMessageBytes) break;
+  }
+  return protocol::encode(env);
+}
+
+// Frames rendered per second over `seconds`, read from stats; with `flood` a 1 MiB adversarial
+// state arrives every second meanwhile.
+double frames_per_second(protocol::ControlClient& control, protocol::StatePublisher& pub, double seconds, bool flood,
+                         uint64_t* seq, uint64_t* sent, uint64_t* rejected) {
+  v1::ControlRequest st;
+  st.mutable_stats();
+  auto a = control.call(st, std::chrono::seconds(10));
+  const auto t0 = Clock::now();
+  auto next_flood = t0;
+  while (Clock::now() - t0 < std::chrono::duration<double>(seconds)) {
+    if (flood && Clock::now() >= next_flood) {
+      // Protobuf merges concatenated messages: the crafted body, then a fresh seq, so that each
+      // one passes the seq check and reaches the validator. Built once: the bench must not
+      // take the CPU the renderer is measured on.
+      static const std::string body = adversarial_state(0);
+      v1::Envelope tail;
+      tail.set_seq(++*seq);
+      pub.publish_bytes(body + protocol::encode(tail));
+      ++*sent;
+      next_flood += std::chrono::seconds(1);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  auto b = control.call(st, std::chrono::seconds(10));
+  const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (!a || !b) return 0;
+  *rejected += b->stats().messages_rejected() - a->stats().messages_rejected();
+  return static_cast<double>(b->stats().frames_rendered() - a->stats().frames_rendered()) / dt;
+}
+
+// Round trips of `ping`, ms.
+std::vector<double> ping_times(protocol::ControlClient& control, int n) {
+  std::vector<double> ms;
+  v1::ControlRequest ping;
+  ping.mutable_ping();
+  for (int i = 0; i < n; ++i) {
+    const auto t0 = Clock::now();
+    auto r = control.call(ping, std::chrono::seconds(10));
+    ms.push_back(r ? std::chrono::duration<double, std::milli>(Clock::now() - t0).count() : 1e4);
+  }
+  return ms;
+}
+
+int bench_robustness(int w, int h, double seconds, bool json) {
+  ServerConfig cfg;
+  cfg.width = w;
+  cfg.height = h;
+  cfg.fps = 1000;  // as fast as it renders: the frame rate is what is measured
+  cfg.quiet = true;
+  InProcessServer server(cfg);
+  if (!server.ok()) {
+    fmt::print(stderr, "roadlux bench: {}\n", server.error());
+    return 3;
+  }
+  zmq::context_t ctx;
+  protocol::StatePublisher pub(ctx, server.endpoints().state);
+  protocol::ControlClient control(ctx, server.endpoints().control);
+  if (!pub.wait_for_subscriber(std::chrono::seconds(10))) return 3;
+  uint64_t seq = 1;
+  pub.publish(protocol::typical_state(seq));
+  const std::string crafted = adversarial_state(2);
+  // Validation cost of one crafted message, on this thread.
+  const auto tv = Clock::now();
+  auto d = protocol::decode(crafted.data(), crafted.size(), protocol::kMaxStateMessageBytes);
+  const size_t problems = d ? protocol::validate_envelope(*d, {}).size() : 0;
+  const double validate_ms = std::chrono::duration<double, std::milli>(Clock::now() - tv).count();
+  // Frame rate A/B/A/B, so that drift in the machine's speed hits both alike.
+  double base = 0, flooded = 0;
+  uint64_t sent = 0, rejected = 0;
+  for (int round = 0; round < 2; ++round) {
+    base += frames_per_second(control, pub, seconds, false, &seq, &sent, &rejected) / 2;
+    flooded += frames_per_second(control, pub, seconds, true, &seq, &sent, &rejected) / 2;
+  }
+  // The last one may still be on its way; give it a moment to be counted.
+  for (int i = 0; i < 20 && rejected < sent; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    uint64_t dummy = 0;
+    (void)frames_per_second(control, pub, 0.0, false, &seq, &dummy, &rejected);
+  }
+  // Control latency idle, then with 16 captures waiting for a frame that never comes.
+  const std::vector<double> idle = ping_times(control, 50);
+  std::vector<std::unique_ptr<protocol::ControlClient>> waiting;
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 16; ++i) {
+    waiting.push_back(std::make_unique<protocol::ControlClient>(ctx, server.endpoints().control));
+    threads.emplace_back([c = waiting.back().get()] {
+      v1::ControlRequest cap;
+      cap.mutable_capture()->set_min_seq(uint64_t{1} << 62);
+      cap.mutable_capture()->set_timeout_s(600);
+      (void)c->call(cap, std::chrono::seconds(8));
+    });
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::vector<double> busy = ping_times(control, 50);
+  for (auto& t : threads) t.join();
+  const double ratio = base > 0 ? flooded / base : 0;
+  if (json) {
+    fmt::print("{}\n", nlohmann::json{{"width", w}, {"height", h}, {"crafted_bytes", crafted.size()}, {"crafted_problems", problems},
+                                      {"validate_ms", validate_ms}, {"fps_baseline", base}, {"fps_flooded", flooded},
+                                      {"fps_ratio", ratio}, {"crafted_sent", sent}, {"crafted_rejected", rejected}, {"ping_idle_p50_ms", percentile(idle, 0.5)},
+                                      {"ping_idle_max_ms", percentile(idle, 1.0)}, {"ping_waiting_p50_ms", percentile(busy, 0.5)},
+                                      {"ping_waiting_max_ms", percentile(busy, 1.0)}}
+                           .dump());
+  } else {
+    fmt::print("robustness, {}x{} (target: flooded >= 95 % of baseline; every request answered within 100 ms):\n", w, h);
+    fmt::print("  crafted state: {} bytes, {} problems found in {:.1f} ms (reported: the first {} and a count)\n", crafted.size(),
+               problems, validate_ms, protocol::kMaxProblemsShown);
+    fmt::print("  frame rate: {:.1f} fps baseline, {:.1f} fps with one crafted 1 MiB state a second: {:.1f} % ({} of {} crafted "
+               "states rejected)\n", base, flooded, 100 * ratio, rejected, sent);
+    fmt::print("  ping: idle p50 {:.2f} ms, max {:.2f} ms; with 16 captures waiting p50 {:.2f} ms, max {:.2f} ms\n",
+               percentile(idle, 0.5), percentile(idle, 1.0), percentile(busy, 0.5), percentile(busy, 1.0));
+  }
+  return 0;
+}
+
 }  // namespace
 
 void add_bench_commands(CLI::App& bench) {
@@ -465,6 +596,18 @@ void add_bench_commands(CLI::App& bench) {
     int w = 0, h = 0;
     parse_size(*fog_size, &w, &h);
     if (int rc = bench_fog(w, h, *fog_report, fg->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
+  });
+
+  auto rsize = std::make_shared<std::string>("640x480");
+  auto rseconds = std::make_shared<double>(4.0);
+  auto* rb = bench.add_subcommand("robustness", "Frame rate under crafted 1 MiB states, and control latency while captures wait");
+  rb->add_option("--size", *rsize, "Frame size")->capture_default_str();
+  rb->add_option("--seconds", *rseconds, "Seconds per frame-rate measurement (4 of them)")->capture_default_str()->check(CLI::Range(0.5, 600.0));
+  rb->fallthrough();
+  rb->callback([rsize, rseconds, rb] {
+    int w = 0, h = 0;
+    parse_size(*rsize, &w, &h);
+    if (int rc = bench_robustness(w, h, *rseconds, rb->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
   });
 
   fr->callback([fsize, frames, night, fr] {

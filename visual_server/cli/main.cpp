@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   roadlux::visual_server::add_serve_command(app);
   roadlux::protocol::add_send_command(app);
   roadlux::protocol::add_ctl_command(app);
+  roadlux::protocol::add_keygen_command(app);
   roadlux::btf::add_btf_command(app);
   roadlux::headlamps::add_lamp_command(app);
   roadlux::headlamps::set_isolux_renderer(roadlux::visual_server::render_isolux);

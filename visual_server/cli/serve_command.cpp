@@ -28,22 +28,31 @@ void add_serve_command(CLI::App& app) {
   auto size = std::make_shared<std::string>("640x480");
   auto* cmd = app.add_subcommand("serve", "Run the visual server: render the road from streamed states");
   cmd->footer(
-      "The state stream is a SUB socket (latest state wins); control is a REP socket. Both bind\n"
-      "on 127.0.0.1 by default; tcp://127.0.0.1:* picks a free port (printed, and written with\n"
-      "--endpoints-file). Example:\n"
-      "  roadlux serve --headless --size 320x240 --state-bind tcp://127.0.0.1:5555 --control tcp://127.0.0.1:5556");
+      "The state stream is a SUB socket (latest state wins); control is a ROUTER socket (REQ clients).\n"
+      "Both bind on 127.0.0.1 by default; tcp://127.0.0.1:* picks a free port (printed, and written with\n"
+      "--endpoints-file). Without CURVE only loopback and ipc endpoints are accepted. Example:\n"
+      "  roadlux serve --headless --size 320x240 --state-bind tcp://127.0.0.1:5555 --control tcp://127.0.0.1:5556\n"
+      "With CURVE (see roadlux keygen --help):\n"
+      "  roadlux serve --state-bind tcp://*:5555 --control tcp://*:5556 --curve-key server.key --curve-clients clients/");
   auto headless_flag = std::make_shared<bool>(true);
   auto* headless = cmd->add_flag("--headless", *headless_flag, "Render off-screen through EGL (the default)");
   auto* window = cmd->add_flag("--window", cfg->window, "Render into a GLFW window");
   headless->excludes(window);
   cmd->add_option("--size", *size, "Framebuffer size WIDTHxHEIGHT, pixels")->capture_default_str();
   cmd->add_option("--state-bind", cfg->state_endpoint, "Endpoint to bind the state SUB socket")->capture_default_str();
-  cmd->add_option("--control", cfg->control_endpoint, "Endpoint to bind the control REP socket")->capture_default_str();
+  cmd->add_option("--control", cfg->control_endpoint, "Endpoint to bind the control ROUTER socket")->capture_default_str();
   cmd->add_option("--scene", cfg->scene_path, "Scene file (JSON); default: the built-in country road")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--assets", cfg->asset_root, "Asset root for load-scene requests")->capture_default_str()
+  cmd->add_option("--assets", cfg->asset_root, "Asset root for load-scene requests (default: the folder of --scene; none without it)")
       ->check(CLI::ExistingDirectory);
-  cmd->add_option("--fps", cfg->fps, "Frames per second; 0 renders as soon as a new state arrives")
+  auto* ckey = cmd->add_option("--curve-key", cfg->curve_key_file, "CURVE: the server's key pair (SERVER.key from roadlux keygen)")
+                   ->check(CLI::ExistingFile);
+  auto* cdir = cmd->add_option("--curve-clients", cfg->curve_clients_dir, "CURVE: folder of the admitted clients' .pub files")
+                   ->check(CLI::ExistingDirectory);
+  ckey->needs(cdir);
+  cdir->needs(ckey);
+  cmd->add_flag("--allow-remote", cfg->allow_remote, "Without CURVE, bind non-loopback addresses anyway (anyone who reaches them is trusted)");
+  cmd->add_option("--fps", cfg->fps, "Frames per second; 0 renders only when a new state (scene, lamps) arrives")
       ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
   cmd->add_option("--max-message-bytes", cfg->max_state_bytes, "Largest state message accepted, bytes (default 1 MiB)");
   cmd->add_option("--endpoints-file", cfg->endpoints_file, "Write the bound endpoints to this JSON file");

@@ -123,7 +123,10 @@ FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescript
   double clearness = 1.0;
   if (s.has_sun()) {
     if (s.sun().has_direction()) {
-      sun = {s.sun().direction().azimuth_rad(), s.sun().direction().elevation_rad()};
+      // Any finite azimuth is taken and wrapped into [0, 2 pi): -90 deg is west.
+      double az = std::fmod(s.sun().direction().azimuth_rad(), 2.0 * std::numbers::pi);
+      if (az < 0) az += 2.0 * std::numbers::pi;
+      sun = {az, s.sun().direction().elevation_rad()};
       sun_source = "direction";
     } else if (s.sun().source_case() == v1::Sun::kUtcUnixS) {
       SpaAtmosphere atm;
@@ -133,7 +136,7 @@ FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescript
       sun = sun_position_spa(s.sun().utc_unix_s(), scene.geo_reference.lat_deg, scene.geo_reference.lon_deg, atm);
       sun_source = "utc (SPA)";
     }
-    if (s.sun().clearness() > 0) clearness = s.sun().clearness();
+    if (s.sun().has_clearness()) clearness = s.sun().clearness();
   }
   Lighting lighting;
   lighting.daylight = clear_sky_daylight(sun, clearness);
@@ -148,7 +151,7 @@ FrameInputs frame_inputs_from_state(const v1::FrameState& s, const SceneDescript
     if (!h.on()) continue;
     const headlamps::BeamRole role = h.beam() == v1::BEAM_HIGH ? headlamps::BeamRole::kHigh : headlamps::BeamRole::kLow;
     // Dimming 0 is the field's absence (proto3), read as full intensity.
-    const double dimming = h.dimming() > 0 ? h.dimming() : 1.0;
+    const double dimming = h.has_dimming() ? h.dimming() : 1.0;
     const double levelling = h.has_levelling_deg() ? h.levelling_deg() : 0.0;
     for (const headlamps::MountedLamp& l : lamps.ego().lamps)
       if (static_cast<uint32_t>(l.unit) == h.id() && l.role == role)

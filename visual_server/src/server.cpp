@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <filesystem>
 #include <numeric>
@@ -13,6 +14,7 @@
 
 #include "roadlux/headlamps/photometry_io.hpp"
 #include "roadlux/protocol/codec.hpp"
+#include "roadlux/protocol/curve.hpp"
 #include "roadlux/protocol/pose.hpp"
 #include "roadlux/protocol/transport.hpp"
 #include "roadlux/protocol/validate.hpp"
@@ -65,10 +67,39 @@ auto retry_eintr(F&& f) {
   }
 }
 
+// Bounds of the control channel (docs/protocol.md).
+constexpr size_t kMaxRejectionsKept = 32;   // stats.rejected
+constexpr size_t kMaxReasonBytes = 1024;     // one rejection reason, in stats and logs
+constexpr size_t kMaxCapturesWaiting = 16;   // captures waiting for their frame at once
+constexpr double kMaxCaptureWaitS = 60.0;    // however long a capture asks to wait
+constexpr int kMaxRequestsPerTurn = 32;      // requests handled between two frames
+
+// At most kMaxReasonBytes, cut on a UTF-8 character boundary (proto3 strings must be UTF-8).
+std::string capped(std::string s) {
+  if (s.size() <= kMaxReasonBytes) return s;
+  size_t n = kMaxReasonBytes - 16;
+  while (n > 0 && (static_cast<unsigned char>(s[n]) & 0xC0) == 0x80) --n;
+  s.resize(n);
+  s += " ... (truncated)";
+  return s;
+}
+
+// Who sent a control request: its ROUTER routing id, whether it framed the request with an
+// empty delimiter (REQ does, DEALER may not), and the file descriptor of its connection, so
+// that a wait can be dropped when that connection closes (-1 for inproc).
+struct Peer {
+  std::string id;
+  bool delimiter = false;
+  int fd = -1;
+};
+
 struct PendingCapture {
+  Peer peer;
+  uint64_t request_seq = 0;
   uint64_t min_seq = 0;
   v1::ImageFormat format = v1::IMAGE_FORMAT_PNG;
   Clock::time_point deadline;
+  double wait_s = 0;  // what the deadline stands for, s (the request's timeout, capped)
 };
 
 }  // namespace
@@ -76,13 +107,15 @@ struct PendingCapture {
 struct Server::Impl {
   ServerConfig cfg;
   zmq::context_t zmq_ctx;
-  std::unique_ptr<zmq::socket_t> sub, rep;
+  std::unique_ptr<pr::ZapHandler> zap;  // before the sockets: it must outlive their handshakes
+  std::unique_ptr<zmq::socket_t> sub, control, monitor;
   std::unique_ptr<GlContext> gl;
   std::unique_ptr<Renderer> renderer;
   std::unique_ptr<StateInbox> inbox;
   VehicleLamps lamps;
   pr::ValidationContext vctx;
   RateLimitedLog stream_log, control_log;
+  std::string asset_root;  // cfg.asset_root, or the scene file's folder; empty: none
 
   // The frame rendered from the newest good state.
   bool state_dirty = true;
@@ -92,18 +125,29 @@ struct Server::Impl {
   std::deque<double> frame_ms;
 
   uint64_t rejected = 0;
-  std::string last_error;
+  std::deque<v1::Rejection> rejections;  // the newest kMaxRejectionsKept
+  std::string last_state_error, last_control_error, last_error;
   std::string scene_name;
   Clock::time_point started = Clock::now();
-  std::optional<PendingCapture> pending;
+  std::vector<PendingCapture> pending;  // at most kMaxCapturesWaiting
+  uint64_t captures_dropped = 0, replies_lost = 0;
   SunPosition last_sun{};
   std::string last_sun_source = "none (no frame yet)";
   bool shutdown = false;
 
-  void reject(const std::string& why, bool on_stream) {
+  void reject(const std::string& why_in, bool on_stream, uint64_t seq) {
     ++rejected;
-    last_error = why;
+    std::string why = capped(why_in);
     (on_stream ? stream_log : control_log).log(fmt::format("rejected {}: {}", on_stream ? "state" : "request", why), cfg.quiet);
+    v1::Rejection r;
+    r.set_seq(seq);
+    r.set_channel(on_stream ? "state" : "control");
+    r.set_reason(why);
+    r.set_uptime_s(std::chrono::duration<double>(Clock::now() - started).count());
+    rejections.push_back(std::move(r));
+    if (rejections.size() > kMaxRejectionsKept) rejections.pop_front();
+    (on_stream ? last_state_error : last_control_error) = why;
+    last_error = std::move(why);
   }
 
   v1::ControlReply stats_reply() const {
@@ -120,6 +164,12 @@ struct Server::Impl {
     s->set_width(static_cast<uint32_t>(cfg.width));
     s->set_height(static_cast<uint32_t>(cfg.height));
     s->set_last_error(last_error);
+    s->set_last_state_error(last_state_error);
+    s->set_last_control_error(last_control_error);
+    for (const v1::Rejection& j : rejections) *s->add_rejected() = j;
+    s->set_captures_waiting(static_cast<uint32_t>(pending.size()));
+    s->set_captures_dropped(captures_dropped);
+    s->set_protocol_minor(pr::kProtocolMinor);
     s->set_renderer(gl ? gl->description() : "");
     s->set_scene(scene_name);
     for (const PassTiming& p : renderer->pass_timings()) {
@@ -142,19 +192,28 @@ struct Server::Impl {
     return r;
   }
 
-  void send_reply(const v1::ControlReply& reply) {
+  // Never blocks: a reply to a client that has gone (EHOSTUNREACH under ROUTER_MANDATORY) or
+  // that reads nothing (its queue full, EAGAIN) is dropped and counted.
+  void send_reply(const Peer& peer, const v1::ControlReply& reply) {
     v1::Envelope env = pr::make_envelope(rendered_seq);
     *env.mutable_reply() = reply;
     const std::string bytes = pr::encode(env);
-    retry_eintr([&] { return rep->send(zmq::buffer(bytes), zmq::send_flags::none); });
+    try {
+      retry_eintr([&] { return control->send(zmq::buffer(peer.id), zmq::send_flags::sndmore | zmq::send_flags::dontwait); });
+      if (peer.delimiter) retry_eintr([&] { return control->send(zmq::const_buffer{}, zmq::send_flags::sndmore); });
+      retry_eintr([&] { return control->send(zmq::buffer(bytes), zmq::send_flags::none); });
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EHOSTUNREACH && e.num() != EAGAIN) throw;
+      ++replies_lost;
+    }
   }
 
-  void send_error(const std::string& why) {
-    reject(why, false);
+  void send_error(const Peer& peer, const std::string& why, uint64_t seq) {
+    reject(why, false, seq);
     v1::ControlReply r;
     r.set_ok(false);
-    r.set_error(why);
-    send_reply(r);
+    r.set_error(capped(why));
+    send_reply(peer, r);
   }
 
   void reply_capture(const PendingCapture& pc) {
@@ -169,95 +228,175 @@ struct Server::Impl {
     c->set_render_ms(last_render_ms);
     auto bytes = encode_frame(*renderer, pc.format);
     if (!bytes) {
-      send_error("capture failed: " + bytes.message());
+      send_error(pc.peer, "capture failed: " + bytes.message(), pc.request_seq);
       return;
     }
     c->set_image(std::move(*bytes));
     c->set_frame_json(renderer->glare_report_json());
-    send_reply(r);
+    send_reply(pc.peer, r);
+  }
+
+  // Answers the waiting captures whose frame exists, and those whose time is up.
+  void serve_captures() {
+    const auto now = Clock::now();
+    std::erase_if(pending, [&](const PendingCapture& pc) {
+      if (frames > 0 && rendered_seq >= pc.min_seq) {
+        reply_capture(pc);
+        return true;
+      }
+      if (now >= pc.deadline) {
+        send_error(pc.peer,
+                   fmt::format("capture: no frame from seq >= {} within {:.3g} s{} (newest state seq {}, rendered {})", pc.min_seq,
+                               pc.wait_s, pc.wait_s >= kMaxCaptureWaitS ? " (the server's longest wait)" : "", inbox->seq(),
+                               rendered_seq),
+                   pc.request_seq);
+        return true;
+      }
+      return false;
+    });
+  }
+
+  // A connection closed (the monitor's ZMQ_EVENT_DISCONNECTED): its waits go.
+  void drain_monitor() {
+    for (;;) {
+      zmq::message_t event, address;
+      if (!retry_eintr([&] { return monitor->recv(event, zmq::recv_flags::dontwait); })) return;
+      if (event.more()) (void)retry_eintr([&] { return monitor->recv(address, zmq::recv_flags::none); });
+      if (event.size() < 6) continue;
+      uint16_t id = 0;
+      int32_t fd = -1;
+      std::memcpy(&id, event.data(), 2);
+      std::memcpy(&fd, static_cast<const char*>(event.data()) + 2, 4);
+      if (id != ZMQ_EVENT_DISCONNECTED || fd < 0) continue;
+      captures_dropped += std::erase_if(pending, [fd](const PendingCapture& pc) { return pc.peer.fd == fd; });
+    }
+  }
+
+  // One request off the ROUTER socket: [routing id][empty delimiter][envelope] from REQ, or
+  // without the delimiter from DEALER. False when none is waiting.
+  bool receive_request(Peer* peer, zmq::message_t* payload) {
+    zmq::message_t id;
+    if (!retry_eintr([&] { return control->recv(id, zmq::recv_flags::dontwait); })) return false;
+    peer->id = id.to_string();
+    peer->fd = -1;
+    std::vector<zmq::message_t> parts;
+    for (bool more = id.more(); more;) {
+      zmq::message_t m;
+      (void)retry_eintr([&] { return control->recv(m, zmq::recv_flags::none); });
+      more = m.more();
+      // The frames read off the wire carry their connection's descriptor (the routing id,
+      // made by ROUTER, does not); -1 for inproc.
+      if (peer->fd < 0) peer->fd = zmq_msg_get(m.handle(), ZMQ_SRCFD);
+      if (parts.size() < 3) parts.push_back(std::move(m));  // anything beyond is malformed anyway
+    }
+    peer->delimiter = !parts.empty() && parts[0].size() == 0;
+    const size_t body = peer->delimiter ? 1 : 0;
+    *payload = parts.size() == body + 1 ? std::move(parts[body]) : zmq::message_t();
+    return true;
   }
 
   std::optional<std::string> resolve_asset(const std::string& path, std::string* why) const {
     namespace fs = std::filesystem;
+    if (asset_root.empty()) {
+      *why = fmt::format("{}: this server has no asset root; start it with --assets DIR (or --scene FILE, whose folder "
+                         "becomes the root)", path);
+      return std::nullopt;
+    }
     const fs::path p(path);
     if (p.is_absolute()) {
-      *why = fmt::format("{}: absolute paths are not accepted; give a path inside the asset root {}", path, cfg.asset_root);
+      *why = fmt::format("{}: absolute paths are not accepted; give a path inside the asset root {}", path, asset_root);
       return std::nullopt;
     }
     std::error_code ec;
-    const fs::path root = fs::weakly_canonical(fs::absolute(cfg.asset_root), ec);
+    const fs::path root = fs::weakly_canonical(fs::absolute(asset_root), ec);
     const fs::path full = fs::weakly_canonical(root / p, ec);
     const auto rel = full.lexically_relative(root);
     if (rel.empty() || *rel.begin() == "..") {
       *why = fmt::format("{}: resolves outside the asset root {}", path, root.string());
       return std::nullopt;
     }
+    // A FIFO or a device would block the render loop in open() or read().
+    if (fs::exists(full, ec) && !fs::is_regular_file(full, ec)) {
+      *why = fmt::format("{}: not a regular file (a FIFO, device or folder is refused)", path);
+      return std::nullopt;
+    }
     return full.string();
   }
 
-  void handle_request(const zmq::message_t& msg) {
+  void handle_request(const Peer& peer, const zmq::message_t& msg) {
     const size_t limit = cfg.max_control_bytes ? cfg.max_control_bytes : pr::kMaxControlMessageBytes;
     auto d = pr::decode(msg.data(), msg.size(), limit);
-    if (!d) return send_error(d.message());
+    if (!d) return send_error(peer, d.message(), 0);
+    const uint64_t seq = d->seq();
     if (d->body_case() != v1::Envelope::kRequest)
-      return send_error("the control socket takes ControlRequest envelopes only");
+      return send_error(peer, "the control socket takes ControlRequest envelopes only", seq);
     auto problems = pr::validate_envelope(*d, vctx);
-    if (!problems.empty()) return send_error(pr::format_problems(problems));
+    if (!problems.empty()) return send_error(peer, pr::format_problems(problems), seq);
     const v1::ControlRequest& req = d->request();
     v1::ControlReply ok;
     ok.set_ok(true);
     switch (req.request_case()) {
       case v1::ControlRequest::kPing:
-        ok.set_message(fmt::format("pong: roadlux {} protocol v{}, {}x{}, {}", ROADLUX_VERSION, pr::kProtocolVersion,
-                                   cfg.width, cfg.height, gl->description()));
-        return send_reply(ok);
+        ok.set_message(fmt::format("pong: roadlux {} protocol v{}.{}, {}x{}, {}{}", ROADLUX_VERSION, pr::kProtocolVersion,
+                                   pr::kProtocolMinor, cfg.width, cfg.height, gl->description(), zap ? ", CURVE" : ""));
+        return send_reply(peer, ok);
       case v1::ControlRequest::kStats:
-        return send_reply(stats_reply());
-      case v1::ControlRequest::kSetState:
-        inbox->set(req.set_state().state(), d->seq());
+        return send_reply(peer, stats_reply());
+      case v1::ControlRequest::kSetState: {
+        const uint64_t taken = inbox->set(req.set_state().state());
         state_dirty = true;
-        ok.set_message(fmt::format("state set (seq {})", inbox->seq()));
-        return send_reply(ok);
+        ok.set_message(fmt::format("state set (seq {})", taken));
+        return send_reply(peer, ok);
+      }
+      case v1::ControlRequest::kResetSequence:
+        inbox->reset_sequence();
+        ok.set_message("sequence reset: the next state may have any seq >= 1");
+        return send_reply(peer, ok);
       case v1::ControlRequest::kCapture: {
         PendingCapture pc;
+        pc.peer = peer;
+        pc.request_seq = seq;
         pc.min_seq = req.capture().min_seq();
         pc.format = req.capture().format() == v1::IMAGE_FORMAT_UNSPECIFIED ? v1::IMAGE_FORMAT_PNG : req.capture().format();
-        const double timeout_s = req.capture().timeout_s() > 0 ? req.capture().timeout_s() : 5.0;
-        pc.deadline = Clock::now() + std::chrono::microseconds(static_cast<int64_t>(timeout_s * 1e6));
-        if (frames > 0 && rendered_seq >= pc.min_seq)
-          return reply_capture(pc);
-        pending = pc;  // answered once a frame from seq >= min_seq exists, or at the deadline
+        pc.wait_s = std::min(req.capture().timeout_s() > 0 ? req.capture().timeout_s() : 5.0, kMaxCaptureWaitS);
+        pc.deadline = Clock::now() + std::chrono::microseconds(static_cast<int64_t>(pc.wait_s * 1e6));
+        if (frames > 0 && rendered_seq >= pc.min_seq) return reply_capture(pc);
+        if (pending.size() >= kMaxCapturesWaiting)
+          return send_error(peer, fmt::format("capture: {} captures are waiting already (the most the server holds); "
+                                              "try again once one is answered", pending.size()), seq);
+        pending.push_back(std::move(pc));  // answered once a frame from seq >= min_seq exists, or at the deadline
         return;
       }
       case v1::ControlRequest::kLoadScene: {
         std::string why;
         auto full = resolve_asset(req.load_scene().path(), &why);
-        if (!full) return send_error(why);
+        if (!full) return send_error(peer, why, seq);
         auto scene = scenarios::load_scene_file(*full);
-        if (!scene) return send_error(scene.message());  // the current scene stays
+        if (!scene) return send_error(peer, scene.message(), seq);  // the current scene stays
         auto scene_lamps = VehicleLamps::for_scene(*scene);
-        if (!scene_lamps) return send_error(fmt::format("{}: lamps: {}", req.load_scene().path(), scene_lamps.message()));
-        if (auto set = renderer->set_scene(*scene); !set) return send_error(set.message());
+        if (!scene_lamps)
+          return send_error(peer, fmt::format("{}: lamps: {}", req.load_scene().path(), scene_lamps.message()), seq);
+        if (auto set = renderer->set_scene(*scene); !set) return send_error(peer, set.message(), seq);
         use_lamps(std::move(*scene_lamps));
         scene_name = scene->name;
         state_dirty = true;
         ok.set_message(fmt::format("scene {} loaded from {}", scene->name, req.load_scene().path()));
-        return send_reply(ok);
+        return send_reply(peer, ok);
       }
       case v1::ControlRequest::kUploadPhotometry: {
         auto done = upload_photometry(req.upload_photometry());
-        if (!done) return send_error("upload_photometry: " + done.message());
+        if (!done) return send_error(peer, "upload_photometry: " + done.message(), seq);
         ok.set_message(*done);
-        return send_reply(ok);
+        return send_reply(peer, ok);
       }
       case v1::ControlRequest::kShutdown:
         shutdown = true;
         ok.set_message("shutting down");
-        return send_reply(ok);
+        return send_reply(peer, ok);
       case v1::ControlRequest::REQUEST_NOT_SET:
         break;
     }
-    send_error("empty request");
+    send_error(peer, "empty request", seq);
   }
 
   void use_lamps(VehicleLamps next) {
@@ -309,7 +448,7 @@ struct Server::Impl {
     last_sun_source = in.sun_source;
     auto rendered = renderer->render(in, true);
     if (!rendered) {
-      reject("render: " + rendered.message(), false);  // the previous frame stays
+      reject("render: " + rendered.message(), false, inbox->seq());  // the previous frame stays
       state_dirty = false;
       return;
     }
@@ -322,6 +461,7 @@ struct Server::Impl {
     }
     ++frames;
     rendered_seq = inbox->seq();
+    inbox->mark_rendered();
     state_dirty = false;
     last_render_ms = t.cpu_ms;
     frame_ms.push_back(t.cpu_ms);
@@ -355,20 +495,67 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
   auto scene_lamps = VehicleLamps::for_scene(scene);
   if (!scene_lamps) return make_error(fmt::format("{}: lamps: {}", scene.source, scene_lamps.message()));
   m.use_lamps(std::move(*scene_lamps));
+  m.asset_root = !cfg.asset_root.empty() ? cfg.asset_root
+                 : !cfg.scene_path.empty() ? std::filesystem::path(cfg.scene_path).parent_path().string()
+                                           : std::string();
+  if (m.asset_root.empty() && !cfg.scene_path.empty()) m.asset_root = ".";  // --scene file.json in the working directory
+  std::optional<pr::CurveKeyPair> curve;
+  if (cfg.curve_key_file.empty() != cfg.curve_clients_dir.empty())
+    return make_error("CURVE needs both --curve-key SERVER.key and --curve-clients DIR");
+  if (!cfg.curve_key_file.empty()) {
+    auto keys = pr::read_curve_key_file(cfg.curve_key_file, true);
+    if (!keys) return keys.error();
+    auto clients = pr::read_curve_client_keys(cfg.curve_clients_dir);
+    if (!clients) return clients.error();
+    if (!cfg.quiet)
+      fmt::print(stderr, "roadlux serve: CURVE on both sockets; {} client key(s) admitted from {}\n", clients->size(),
+                 cfg.curve_clients_dir);
+    curve = *keys;
+    try {
+      m.zap = std::make_unique<pr::ZapHandler>(m.zmq_ctx, std::move(*clients));
+    } catch (const zmq::error_t& e) {
+      return make_error(fmt::format("cannot start the CURVE authenticator: {}", e.what()));
+    }
+  } else {
+    for (const std::string& ep : {cfg.state_endpoint, cfg.control_endpoint}) {
+      if (!pr::is_local_endpoint(ep) && !cfg.allow_remote)
+        return make_error(fmt::format("{}: not a loopback address; without CURVE anyone who reaches it could drive or stop "
+                                      "the server. Give --curve-key SERVER.key --curve-clients DIR (see roadlux keygen), "
+                                      "or --allow-remote to accept that", ep));
+    }
+    if (!cfg.quiet)
+      fmt::print(stderr, "roadlux serve: no CURVE: {}\n", cfg.allow_remote ? "plain text, --allow-remote (anyone who reaches the endpoints is trusted)"
+                                                                             : "accepting connections from this host only");
+  }
   Endpoints ep;
   try {
+    // ZMQ_MAXMSGSIZE at the application limit: ZeroMQ drops a larger message, and closes the
+    // connection it came on, before buffering it.
+    const size_t state_limit = cfg.max_state_bytes ? cfg.max_state_bytes : pr::kMaxStateMessageBytes;
+    const size_t control_limit = cfg.max_control_bytes ? cfg.max_control_bytes : pr::kMaxControlMessageBytes;
     m.sub = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::sub);
     m.sub->set(zmq::sockopt::subscribe, "");
-    m.sub->set(zmq::sockopt::maxmsgsize, pr::kTransportMaxMessageBytes);
+    m.sub->set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(state_limit));
     m.sub->set(zmq::sockopt::rcvhwm, 1000);
     m.sub->set(zmq::sockopt::linger, 0);
+    if (curve) pr::make_curve_server(*m.sub, *curve);
     ep.state = pr::bind_and_resolve(*m.sub, cfg.state_endpoint);
-    m.rep = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::rep);
-    m.rep->set(zmq::sockopt::maxmsgsize, pr::kTransportMaxMessageBytes);
-    m.rep->set(zmq::sockopt::linger, 0);
-    ep.control = pr::bind_and_resolve(*m.rep, cfg.control_endpoint);
-    const size_t limit = cfg.max_state_bytes ? cfg.max_state_bytes : pr::kMaxStateMessageBytes;
-    m.inbox = std::make_unique<StateInbox>(*m.sub, limit, [&m](const std::string& why) { m.reject(why, true); });
+    // ROUTER: each request carries its client's routing id, so a capture can wait for its
+    // frame while other requests (ping, shutdown) are answered.
+    m.control = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::router);
+    m.control->set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(control_limit));
+    m.control->set(zmq::sockopt::router_mandatory, true);
+    m.control->set(zmq::sockopt::sndhwm, 64);
+    m.control->set(zmq::sockopt::linger, 0);
+    if (curve) pr::make_curve_server(*m.control, *curve);
+    const std::string monitor_ep = fmt::format("inproc://roadlux-control-monitor-{}", static_cast<const void*>(&m));
+    if (zmq_socket_monitor(m.control->handle(), monitor_ep.c_str(), ZMQ_EVENT_DISCONNECTED) != 0) throw zmq::error_t();
+    m.monitor = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::pair);
+    m.monitor->set(zmq::sockopt::linger, 0);
+    m.monitor->connect(monitor_ep);
+    ep.control = pr::bind_and_resolve(*m.control, cfg.control_endpoint);
+    m.inbox = std::make_unique<StateInbox>(*m.sub, state_limit, m.vctx,
+                                           [&m](const std::string& why, uint64_t seq) { m.reject(why, true, seq); });
   } catch (const zmq::error_t& e) {
     return make_error(fmt::format("cannot bind {} / {}: {}", cfg.state_endpoint, cfg.control_endpoint, e.what()));
   }
@@ -389,9 +576,15 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
     } catch (const zmq::error_t& e) {
       // Anything but EINTR (retried where it happens): logged and counted; the loop goes on
       // with its last good state, as after a bad message.
-      m.reject(fmt::format("ZeroMQ: {}", e.what()), false);
+      m.reject(fmt::format("ZeroMQ: {}", e.what()), false, 0);
     }
   }
+  // The monitor first (it watches the control socket), then the sockets, then the ZAP thread.
+  if (m.control) zmq_socket_monitor(m.control->handle(), nullptr, 0);
+  m.monitor.reset();
+  m.control.reset();
+  m.sub.reset();
+  m.zap.reset();
   // GL objects go with the thread whose context they live in.
   m.renderer.reset();
   m.gl.reset();
@@ -400,43 +593,39 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
 
 void Server::Impl::step(Clock::duration period, Clock::time_point& next_frame, const std::atomic<bool>& stop) {
   Impl& m = *this;
-  {
-    const auto now = Clock::now();
-    auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(next_frame - now);
-    if (cfg.fps <= 0 && m.state_dirty) wait = std::chrono::milliseconds(0);
-    wait = std::clamp(wait, std::chrono::milliseconds(0), std::chrono::milliseconds(100));
-    zmq::pollitem_t items[] = {{m.sub->handle(), 0, ZMQ_POLLIN, 0}, {m.rep->handle(), 0, ZMQ_POLLIN, 0}};
-    // While a capture waits for its frame the REP socket must not take another request.
-    try {
-      zmq::poll(items, m.pending ? 1 : 2, wait);
-    } catch (const zmq::error_t& e) {
-      if (e.num() != EINTR) throw;
-      if (stop) return;  // SIGTERM/SIGINT: stop() was called; leave without waiting
-    }
-    if (m.inbox->drain()) m.state_dirty = true;
-    if (!m.pending) {
-      zmq::message_t req;
-      if (retry_eintr([&] { return m.rep->recv(req, zmq::recv_flags::dontwait); })) m.handle_request(req);
-    }
-    const auto t = Clock::now();
-    const bool due = cfg.fps > 0 ? t >= next_frame : (m.state_dirty || t >= next_frame);
-    if (due) {
-      m.render_frame();
-      next_frame += period;
-      if (next_frame < t) next_frame = t + (cfg.fps > 0 ? Clock::duration(0) : period);  // fell behind: no burst
-      if (m.gl->should_close()) m.shutdown = true;
-    }
-    if (m.pending) {
-      if (m.frames > 0 && m.rendered_seq >= m.pending->min_seq) {
-        m.reply_capture(*m.pending);
-        m.pending.reset();
-      } else if (Clock::now() >= m.pending->deadline) {
-        m.send_error(fmt::format("capture: no frame from seq >= {} before the timeout (newest state seq {}, rendered {})",
-                                 m.pending->min_seq, m.inbox->seq(), m.rendered_seq));
-        m.pending.reset();
-      }
-    }
+  const auto now = Clock::now();
+  auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(next_frame - now);
+  if (cfg.fps <= 0 && m.state_dirty) wait = std::chrono::milliseconds(0);
+  if (!m.pending.empty()) {  // wake for the earliest capture deadline
+    for (const PendingCapture& pc : m.pending)
+      wait = std::min(wait, std::chrono::duration_cast<std::chrono::milliseconds>(pc.deadline - now) + std::chrono::milliseconds(1));
   }
+  wait = std::clamp(wait, std::chrono::milliseconds(0), std::chrono::milliseconds(100));
+  zmq::pollitem_t items[] = {{m.sub->handle(), 0, ZMQ_POLLIN, 0},
+                             {m.control->handle(), 0, ZMQ_POLLIN, 0},
+                             {m.monitor->handle(), 0, ZMQ_POLLIN, 0}};
+  try {
+    zmq::poll(items, 3, wait);
+  } catch (const zmq::error_t& e) {
+    if (e.num() != EINTR) throw;
+    if (stop) return;  // SIGTERM/SIGINT: stop() was called; leave without waiting
+  }
+  if (m.inbox->drain()) m.state_dirty = true;
+  m.drain_monitor();
+  Peer peer;
+  zmq::message_t req;
+  for (int n = 0; n < kMaxRequestsPerTurn && !m.shutdown && m.receive_request(&peer, &req); ++n) m.handle_request(peer, req);
+  const auto t = Clock::now();
+  // --fps 0 renders only for a new state (or scene, or lamps); a window also every 100 ms, so
+  // that it repaints after being uncovered or resized.
+  const bool due = cfg.fps > 0 ? t >= next_frame : (m.state_dirty || (m.gl->is_window() && t >= next_frame));
+  if (due) {
+    m.render_frame();
+    next_frame += period;
+    if (next_frame < t) next_frame = t + (cfg.fps > 0 ? Clock::duration(0) : period);  // fell behind: no burst
+    if (m.gl->should_close()) m.shutdown = true;
+  }
+  m.serve_captures();
 }
 
 }  // namespace roadlux::visual_server

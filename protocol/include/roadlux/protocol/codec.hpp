@@ -13,11 +13,16 @@
 namespace roadlux::protocol {
 
 inline constexpr uint32_t kProtocolVersion = 1;
+// v1.1: optional clearness and dimming (an explicit 0 is honoured), azimuths wrapped, seq
+// policy (>= 1, increasing), reset_sequence, the rejection ring in stats.
+inline constexpr uint32_t kProtocolMinor = 1;
 
-// Default application limits on one message (the transport limit, ZMQ_MAXMSGSIZE, sits above
-// these so that an oversized message is still seen, counted and answered).
+// Default application limits on one message. The server sets ZMQ_MAXMSGSIZE of each socket to
+// its limit, so ZeroMQ drops a larger message (and the connection it came on) before
+// buffering it: 250 MiB requests no longer cost 250 MiB each.
 inline constexpr size_t kMaxStateMessageBytes = 1u << 20;     // 1 MiB: a state is a few KB
 inline constexpr size_t kMaxControlMessageBytes = 64u << 20;  // 64 MiB: photometry uploads
+// What a client accepts in a reply (an EXR capture at 4K is ~100 MB).
 inline constexpr int64_t kTransportMaxMessageBytes = 256ll << 20;
 
 

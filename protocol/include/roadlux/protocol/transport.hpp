@@ -1,5 +1,6 @@
 #pragma once
-// ZeroMQ transport: the state stream (XPUB -> SUB) and the control channel (REQ -> REP).
+// ZeroMQ transport: the state stream (XPUB -> SUB) and the control channel (REQ -> ROUTER),
+// either in the clear (loopback) or under CURVE (curve.hpp).
 
 #include <chrono>
 #include <optional>
@@ -8,6 +9,7 @@
 
 #include <zmq.hpp>
 
+#include "roadlux/protocol/curve.hpp"
 #include "roadlux/support/error.hpp"
 #include "roadlux/v1/envelope.pb.h"
 
@@ -22,7 +24,8 @@ std::string bind_and_resolve(zmq::socket_t& socket, const std::string& endpoint)
 // reached the publisher is silently dropped by PUB.
 class StatePublisher {
  public:
-  StatePublisher(zmq::context_t& ctx, const std::string& endpoint, bool bind = false);
+  StatePublisher(zmq::context_t& ctx, const std::string& endpoint, bool bind = false,
+                 const std::optional<CurveClientKeys>& curve = std::nullopt);
   // Blocks until at least one subscriber has subscribed, or the timeout passes (false).
   bool wait_for_subscriber(std::chrono::milliseconds timeout);
   void publish(const v1::Envelope& envelope);
@@ -40,7 +43,7 @@ class StatePublisher {
 // REQ socket that sent without receiving cannot send again.
 class ControlClient {
  public:
-  ControlClient(zmq::context_t& ctx, std::string endpoint);
+  ControlClient(zmq::context_t& ctx, std::string endpoint, std::optional<CurveClientKeys> curve = std::nullopt);
   // Sends the request in an envelope; returns the reply, or why there is none.
   Result<v1::ControlReply> call(const v1::ControlRequest& request, std::chrono::milliseconds timeout);
   // Sends raw bytes and returns the raw reply (for tests of bad input).
@@ -50,6 +53,7 @@ class ControlClient {
   void reconnect();
   zmq::context_t& ctx_;
   std::string endpoint_;
+  std::optional<CurveClientKeys> curve_;
   zmq::socket_t socket_;
   uint64_t seq_ = 0;
 };

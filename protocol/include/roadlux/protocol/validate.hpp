@@ -15,6 +15,11 @@ struct Problem {
   std::string message;  // what is wrong and what was expected
 };
 
+// Bounds on one state, checked before any element is looked at, so that validation costs at
+// most a few milliseconds (a 1 MiB state can hold 260 000 empty vehicles).
+inline constexpr int kMaxTrafficVehicles = 4096;  // the renderer draws the nearest 1024
+inline constexpr int kMaxHeadlampUnits = 64;      // a lamp set holds at most 64 lamps
+
 struct ValidationContext {
   std::set<uint32_t> known_lamp_ids{0, 1};  // ids of the loaded lamp set
   double max_abs_position_m = 1.0e7;        // beyond this float rendering breaks down anyway

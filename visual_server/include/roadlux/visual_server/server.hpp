@@ -19,10 +19,12 @@ struct ServerConfig {
   int width = 640, height = 480;
   bool window = false;
   std::string state_endpoint = "tcp://127.0.0.1:5555";    // bound (SUB)
-  std::string control_endpoint = "tcp://127.0.0.1:5556";  // bound (REP)
+  std::string control_endpoint = "tcp://127.0.0.1:5556";  // bound (ROUTER)
   std::string scene_path;        // empty: `scene`, else the built-in scene
   std::optional<scenarios::SceneDescription> scene;  // already loaded (the demo's), used when scene_path is empty
-  std::string asset_root = ".";  // load-scene paths resolve inside it
+  // load-scene paths resolve inside it; empty: the folder of scene_path, and without a scene
+  // file load-scene is refused (it used to default to the working directory).
+  std::string asset_root;
   double fps = 60.0;             // frame pacing; 0 renders as soon as a new state arrives
   size_t max_state_bytes = 0;    // 0: protocol default
   size_t max_control_bytes = 0;  // 0: protocol default
@@ -31,6 +33,11 @@ struct ServerConfig {
   // A fixed adaptation luminance for the tone map, cd/m2 (shown as mid-grey); empty: the
   // automatic exposure with its mesopic floor (frame_inputs.hpp). EXR captures are unaffected.
   std::optional<double> adaptation_cd_m2;
+  // CURVE: the server's key pair (a .key file) and a folder of the clients' .pub files; both
+  // or neither. Without them the endpoints must be local (loopback, ipc) unless allow_remote.
+  std::string curve_key_file;
+  std::string curve_clients_dir;
+  bool allow_remote = false;  // plain-text sockets on a non-loopback address: anyone there may shut it down
 };
 
 struct Endpoints {
