@@ -1,3 +1,4 @@
+#include "roadlux/support/read_file.hpp"
 #include "roadlux/btf/btf_file.hpp"
 
 #include <array>
@@ -220,10 +221,9 @@ Result<void> BtfWriter::finish() {
 Result<std::unique_ptr<BtfReader>> BtfReader::open(const std::string& path) {
   std::unique_ptr<BtfReader> r(new BtfReader());
   r->path_ = path;
-  r->file_ = std::fopen(path.c_str(), "rb");
-  if (!r->file_) {
-    return make_error(path + ": cannot open");
-  }
+  auto opened = support::open_regular_file(path, ".btf file");
+  if (!opened) return opened.error();
+  r->file_ = *opened;
   std::error_code ec;
   r->file_bytes_ = std::filesystem::file_size(path, ec);
   char magic[8];

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
+#include "roadlux/support/read_file.hpp"
 #include "roadlux/btf/btf_file.hpp"
 #include "roadlux/btf/compress.hpp"
 #include "roadlux/btf/half.hpp"
@@ -284,6 +285,10 @@ static bool write_btfc_to(const std::string& path, const Compressed& c, std::str
 }
 
 static std::optional<Compressed> read_btfc_from(const std::string& path, std::string* error) {
+  if (auto regular = support::regular_file_size(path, ".btfc file"); !regular) {
+    *error = regular.message();
+    return std::nullopt;
+  }
   std::ifstream f(path, std::ios::binary);
   if (!f) {
     *error = path + ": cannot open";

@@ -1,3 +1,4 @@
+#include "roadlux/support/read_file.hpp"
 #include "roadlux/btf/import.hpp"
 
 #include <algorithm>
@@ -75,6 +76,12 @@ static bool import_into(const ImportOptions& o, ImportResult* res, std::string* 
                          res->missing.size() > 10 ? fmt::format("\n  ... and {} more", res->missing.size() - 10) : "");
     return false;
   }
+  // Regular files only: a FIFO among the images would block OpenImageIO's open.
+  for (const auto& p : paths)
+    if (auto regular = support::regular_file_size(p.string(), "image"); !regular) {
+      *error = regular.message();
+      return false;
+    }
   // Size from the first image; every image must match.
   auto first = OIIO::ImageInput::open(paths[0].string());
   if (!first) {

@@ -1,3 +1,4 @@
+#include "roadlux/support/read_file.hpp"
 #include "roadlux/btf/mesostructure.hpp"
 
 #include <algorithm>
@@ -351,13 +352,11 @@ Result<Mesostructure> make_material(const std::string& name, const json& params,
 }
 
 Result<Mesostructure> load_material_file(const std::string& path, int n, uint64_t seed) {
-  std::ifstream f(path);
-  if (!f) {
-    return make_error(path + ": cannot open the material file");
-  }
+  auto text = support::read_regular_file(path, 1u << 20, "material file");
+  if (!text) return text.error();
   json j;
   try {
-    j = json::parse(f);
+    j = json::parse(*text);
   } catch (const json::exception& e) {  // parse_error, and out_of_range for numbers like 1e999
     return make_error(fmt::format("{}: not valid JSON: {}", path, e.what()));
   }

@@ -1,3 +1,4 @@
+#include "roadlux/support/read_file.hpp"
 #include "roadlux/headlamps/assessment.hpp"
 
 #include <algorithm>
@@ -192,9 +193,9 @@ json screen_json(const LampSet& set, const Assessed& a, const TestTable& table) 
 
 Result<TestTable> load_test_table(const std::string& path) {
   try {
-    std::ifstream f(path);
-    if (!f) return make_error(path + ": cannot open the test-point table");
-    const json j = json::parse(f);
+    auto text = support::read_regular_file(path, 1u << 20, "test-point table");
+    if (!text) return text.error();
+    const json j = json::parse(*text);
     TestTable t;
     t.name = j.at("name");
     t.source = j.at("source");

@@ -1,3 +1,4 @@
+#include "roadlux/support/read_file.hpp"
 #include "roadlux/headlamps/lamp_set.hpp"
 
 #include <cmath>
@@ -56,13 +57,11 @@ double LampSet::illuminance_lx(BeamRole role, const glm::dvec3& point, const glm
 
 Result<LampSet> load_lamp_set(const std::string& path) {
   try {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) throw Failure{path + ": cannot open the lamp set file"};
-    std::ostringstream ss;
-    ss << f.rdbuf();
+    auto text = support::read_regular_file(path, 1u << 20, "lamp set file");  // a set is a few KB
+    if (!text) throw Failure{text.message()};
     nlohmann::json j;
     try {
-      j = nlohmann::json::parse(ss.str());
+      j = nlohmann::json::parse(*text);
     } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for numbers like 1e999
       throw Failure{fmt::format("{}: not valid JSON: {}", path, e.what())};
     }

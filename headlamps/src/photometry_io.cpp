@@ -1,3 +1,4 @@
+#include "roadlux/support/read_file.hpp"
 #include "roadlux/headlamps/photometry_io.hpp"
 
 #include <algorithm>
@@ -448,11 +449,9 @@ Result<Photometry> parse_eulumdat(std::string_view text, const std::string& sour
 }
 
 Result<Photometry> load_photometry(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return make_error(path + ": cannot open the photometry file");
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  const std::string text = ss.str();
+  auto read = support::read_regular_file(path, kMaxPhotometryFileBytes, "photometry file");
+  if (!read) return read.error();
+  const std::string& text = *read;
   std::string ext = std::filesystem::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char ch) { return std::tolower(ch); });
   const std::string dir = std::filesystem::path(path).parent_path().string();

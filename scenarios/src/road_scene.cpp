@@ -1,3 +1,4 @@
+#include "roadlux/support/read_file.hpp"
 #include "roadlux/scenarios/road_scene.hpp"
 
 #include <algorithm>
@@ -274,11 +275,9 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
 }
 
 Result<SceneDescription> load_scene_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return make_error(fmt::format("{}: cannot open the scene file", path));
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return parse_scene(ss.str(), path);
+  auto text = support::read_regular_file(path, kMaxSceneFileBytes, "scene file");
+  if (!text) return text.error();
+  return parse_scene(*text, path);
 }
 
 SceneDescription builtin_scene() {

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <fmt/format.h>
@@ -21,6 +22,27 @@ std::filesystem::path temporary_name(const fs::path& path, AtomicFile::Extension
     return t;
   }
   return fs::path(path.string() + ".tmp" + pid);
+}
+
+// Temporaries of `path` that a killed writer left ("NAME.tmpPID", or "STEM.tmpPID.EXT" with
+// Extension::kKeep) are removed when the next writer of NAME starts, if no process PID is alive.
+void remove_stale_temporaries(const fs::path& path) {
+  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  const std::string whole = path.filename().string() + ".tmp";
+  const std::string stem = path.stem().string() + ".tmp", ext = path.extension().string();
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    std::string digits;
+    if (name.starts_with(whole)) digits = name.substr(whole.size());
+    else if (!ext.empty() && name.starts_with(stem) && name.ends_with(ext) && name.size() > stem.size() + ext.size())
+      digits = name.substr(stem.size(), name.size() - stem.size() - ext.size());
+    if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(digits));
+    if (pid == ::getpid() || pid <= 0 || ::kill(pid, 0) == 0 || errno != ESRCH) continue;  // alive, or not ours to judge
+    std::error_code rm;
+    fs::remove(it->path(), rm);
+  }
 }
 
 // fsync of the file's data, so that the rename cannot reach the disk before the contents.
@@ -54,7 +76,9 @@ Result<void> write_all(const fs::path& p, std::string_view bytes) {
 
 }  // namespace
 
-AtomicFile::AtomicFile(fs::path path, Extension ext) : path_(std::move(path)), temp_(temporary_name(path_, ext)) {}
+AtomicFile::AtomicFile(fs::path path, Extension ext) : path_(std::move(path)), temp_(temporary_name(path_, ext)) {
+  remove_stale_temporaries(path_);
+}
 
 AtomicFile::~AtomicFile() { discard(); }
 

@@ -512,7 +512,7 @@ TEST(ServerIntegrationTest, CurveAdmitsOnlyTheListedClients) {
   const fs::path dir = fs::path(::testing::TempDir()) / ("roadlux-curve-" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir / "clients");
-  for (const std::string name : {"server", "clients/sim", "stranger"}) {
+  for (const char* name : {"server", "clients/sim", "stranger"}) {
     auto k = run_command({kRoadlux, "keygen", "-o", (dir / name).string()}, 30s);
     ASSERT_EQ(k.exit_code, 0) << k.output;
   }

@@ -123,7 +123,7 @@ TEST(SceneTest, ShippedCountryRoadMatchesTheBuiltinScene) {
 TEST(SceneTest, MissingFileIsNamed) {
   auto s = load_scene_file("no/such/scene.json");
   ASSERT_FALSE(s);
-  EXPECT_EQ(s.message(), "no/such/scene.json: cannot open the scene file");
+  EXPECT_EQ(s.message(), "no/such/scene.json: cannot open the scene file: No such file or directory");
 }
 
 // Tiles keep the GPU's numbers small: with the road 1e6 m east and north of the origin, every

@@ -3,6 +3,7 @@
 // A reader either returns a whole lamp or an error naming the file, the line and what was
 // expected; never a partial lamp.
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -17,6 +18,8 @@ namespace roadlux::headlamps {
 Result<Photometry> parse_ies(std::string_view text, const std::string& source, const std::string& base_dir = ".");
 Result<Photometry> parse_eulumdat(std::string_view text, const std::string& source);
 // By extension (.ies, .ldt; any case), else by content.
+// Only a regular file of at most kMaxPhotometryFileBytes (the upload limit too) is read.
+inline constexpr uint64_t kMaxPhotometryFileBytes = 16u << 20;
 Result<Photometry> load_photometry(const std::string& path);
 
 // IES LM-63-2002, the photometry's own type and grid, absolute candela (lumens -1 unless the

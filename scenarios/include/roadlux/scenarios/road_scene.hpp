@@ -5,6 +5,7 @@
 // scenarios/ because recorded drives need road geometry too; the renderer draws it.
 
 #include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,8 @@ struct SceneDescription {
 // Parses a scene from JSON text; `source` names the file in messages ("file: key: what was
 // expected").
 Result<SceneDescription> parse_scene(const std::string& json_text, const std::string& source);
+// A scene file is read only if it is a regular file of at most kMaxSceneFileBytes.
+inline constexpr uint64_t kMaxSceneFileBytes = 16u << 20;
 Result<SceneDescription> load_scene_file(const std::string& path);
 // The scene used when none is given: a 1.2 km two-lane road, straight then a left bend.
 SceneDescription builtin_scene();

@@ -2,7 +2,8 @@
 // Files appear whole or not at all: written under a temporary name in the same folder (so the
 // rename stays on one file system), flushed to disk, then renamed over the target. A failure
 // or an early return removes the temporary; a crash leaves at most "NAME.tmpPID", never half of
-// NAME.
+// NAME, and the next writer of NAME removes such leftovers of processes no longer alive. This is
+// the one temporary-name policy of the project: every file written goes through here.
 
 #include <filesystem>
 #include <string>
