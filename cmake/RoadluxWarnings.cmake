@@ -13,3 +13,10 @@ if(ROADLUX_SANITIZE)
   target_compile_options(roadlux_sanitizers INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
   target_link_options(roadlux_sanitizers INTERFACE -fsanitize=address,undefined)
 endif()
+if(ROADLUX_FUZZ)
+  # Coverage instrumentation for libFuzzer in every roadlux target; undefined behaviour stops the
+  # run like a crash does.
+  target_compile_options(roadlux_sanitizers INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(roadlux_sanitizers INTERFACE -fsanitize=address,undefined)
+endif()

@@ -10,6 +10,7 @@ packages=(
   libopenimageio-dev openimageio-tools libgeographiclib-dev libeigen3-dev
   libembree-dev libtbb-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev libzstd-dev
   libgtest-dev libgmock-dev libbenchmark-dev python3-matplotlib fonts-dejavu-core xvfb xauth
+  clang-16 libclang-rt-16-dev  # libFuzzer: the fuzz preset and CI's fuzz stage (scripts/fuzz.sh)
 )
 
 missing=()

@@ -63,3 +63,25 @@ gtest_discover_tests(roadlux_fuzz_tests TEST_PREFIX "fuzz." PROPERTIES LABELS fu
 add_test(NAME integration.InstallWorksWithTheTreesOutOfReach
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/install_test.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(integration.InstallWorksWithTheTreesOutOfReach PROPERTIES LABELS integration TIMEOUT 180)
+
+# The seeds of tests/fuzz/corpus/ that the CLI cannot make (tests/fuzz/make_corpus.sh).
+add_executable(roadlux_fuzz_seeds EXCLUDE_FROM_ALL fuzz/make_seeds.cpp)
+target_link_libraries(roadlux_fuzz_seeds PRIVATE roadlux::protocol roadlux::protocol_cli roadlux::headlamps fmt::fmt roadlux::warnings)
+
+# libFuzzer targets (preset `fuzz`, clang): fuzz_<name> reads tests/fuzz/corpus/<name>/ as its
+# seeds. scripts/fuzz.sh runs them (CI: a short fixed time each; --runs N for the long count).
+if(ROADLUX_FUZZ)
+  set(ROADLUX_FUZZ_TARGETS envelope ies ldt btf btfc scene lamp_set)
+  foreach(name ${ROADLUX_FUZZ_TARGETS})
+    add_executable(fuzz_${name} fuzz/targets/${name}_fuzz.cpp)
+    target_link_libraries(fuzz_${name} PRIVATE roadlux::protocol roadlux::headlamps roadlux::btf roadlux::scenarios
+      roadlux::visual_server roadlux::support roadlux::sanitizers)
+    target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+    target_compile_definitions(fuzz_${name} PRIVATE ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps")
+  endforeach()
+  add_custom_target(roadlux_fuzz_targets)
+  add_dependencies(roadlux_fuzz_targets roadlux_resources)  # the shipped lamp sets the envelope target loads
+  foreach(name ${ROADLUX_FUZZ_TARGETS})
+    add_dependencies(roadlux_fuzz_targets fuzz_${name})
+  endforeach()
+endif()

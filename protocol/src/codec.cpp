@@ -1,5 +1,7 @@
 #include "roadlux/protocol/codec.hpp"
 
+#include <google/protobuf/stubs/logging.h>
+
 #include <fmt/format.h>
 
 namespace roadlux::protocol {
@@ -30,6 +32,10 @@ Result<v1::Envelope> decode(std::span<const std::byte> bytes, size_t max_bytes) 
 }
 
 std::string encode(const v1::Envelope& envelope) { return envelope.SerializeAsString(); }
+
+void silence_protobuf_log() {
+  google::protobuf::SetLogHandler([](google::protobuf::LogLevel, const char*, int, const std::string&) {});
+}
 
 v1::Envelope make_envelope(uint64_t seq, double sim_time_s) {
   v1::Envelope env;

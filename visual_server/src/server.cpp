@@ -484,6 +484,7 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
     scene = *loaded;
   }
   m.scene_name = scene.name;
+  pr::silence_protobuf_log();
   auto gl = cfg.window ? create_window_context(cfg.width, cfg.height, "roadlux") : create_headless_context(cfg.width, cfg.height);
   if (!gl) return gl.error();
   m.gl = std::move(*gl);

@@ -33,6 +33,11 @@ Result<v1::Envelope> decode(const void* data, size_t size, size_t max_bytes);
 
 std::string encode(const v1::Envelope& envelope);
 
+// libprotobuf writes a line to stderr for some malformed messages (a string field that is not
+// UTF-8), past the server's rate-limited log: a flood of such messages would flood stderr.
+// decode() already says why a message was refused, so the server discards those lines.
+void silence_protobuf_log();
+
 // An envelope with the current version, seq and sim time filled in.
 v1::Envelope make_envelope(uint64_t seq, double sim_time_s = 0.0);
 

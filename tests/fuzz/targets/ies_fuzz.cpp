@@ -1,0 +1,15 @@
+// libFuzzer: the IES LM-63 reader (TILT files resolve in a folder that does not exist).
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "roadlux/headlamps/photometry_io.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  auto p = roadlux::headlamps::parse_ies(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz.ies",
+                                         "/nonexistent-roadlux-fuzz");
+  if (p) (void)p->intensity_at_angles(0.0, 0.0);
+  return 0;
+}
