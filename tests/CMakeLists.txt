@@ -77,7 +77,8 @@ if(ROADLUX_FUZZ)
     target_link_libraries(fuzz_${name} PRIVATE roadlux::protocol roadlux::headlamps roadlux::btf roadlux::scenarios
       roadlux::visual_server roadlux::support roadlux::sanitizers)
     target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
-    target_compile_definitions(fuzz_${name} PRIVATE ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps")
+    target_compile_definitions(fuzz_${name} PRIVATE ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps"
+      ROADLUX_FUZZ_CORPUS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
   endforeach()
   add_custom_target(roadlux_fuzz_targets)
   add_dependencies(roadlux_fuzz_targets roadlux_resources)  # the shipped lamp sets the envelope target loads

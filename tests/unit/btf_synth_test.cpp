@@ -4,11 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <numbers>
 
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
+#include "roadlux/btf/mesostructure.hpp"
 #include "roadlux/btf/synth.hpp"
 
 using namespace roadlux::btf;
@@ -217,4 +219,17 @@ TEST(BtfSynthTest, MaterialErrorsNameTheKey) {
   e = error_of("gravel", nlohmann::json::object());
   EXPECT_NE(e.find("unknown material \"gravel\""), std::string::npos) << e;
   EXPECT_NE(error_of("lambert", {{"albedo", "white"}}).find("albedo"), std::string::npos);
+}
+
+// A crafted material file (reliability issue): 1e999 (nlohmann's out_of_range) and wrong
+// types are errors that name the file, never an abort.
+TEST(BtfSynthTest, CraftedMaterialFilesAreErrorsNotAborts) {
+  const std::string p = ::testing::TempDir() + "/roadlux-crafted-material.json";
+  for (const char* text : {R"({"material": "asphalt-dry", "grain_radius_m": 1e999})", R"({"material": 1e999})",
+                           R"({"material": "asphalt-dry", "grain_radius_m": "big"})", "{"}) {
+    std::ofstream(p) << text;
+    auto m = load_material_file(p, 8, 1);
+    ASSERT_FALSE(m) << text;
+    EXPECT_NE(m.message().find(p), std::string::npos) << m.message();
+  }
 }

@@ -136,3 +136,26 @@ TEST(AssessmentTest, LampSetErrorsNameTheKey) {
   EXPECT_NE(err(many + "]}").find("lamps: 65 lamps; a set holds at most 64"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
+
+// Crafted lamp sets (reliability issue): a number JSON cannot hold (1e999, nlohmann's
+// out_of_range, which aborted `lamp assess`), wrong types and a FIFO give errors that name the
+// file, never an abort.
+TEST(LampSetTest, CraftedSetsAreErrorsNotAborts) {
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "roadlux-crafted-sets";
+  std::filesystem::create_directories(dir);
+  const auto error_of = [&](const std::string& text) {
+    const auto p = dir / "set.json";
+    std::ofstream(p) << text;
+    auto s = load_lamp_set(p.string());
+    EXPECT_FALSE(s) << text;
+    return s ? std::string() : s.message();
+  };
+  std::string e = error_of(R"({"name": 1e999, "lamps": []})");
+  EXPECT_NE(e.find("set.json"), std::string::npos) << e;
+  e = error_of(R"({"name": "x", "lamps": [{"photometry": "low-beam.ies", "position_m": [1e999, 0, 0]}]})");
+  EXPECT_NE(e.find("set.json"), std::string::npos) << e;
+  e = error_of(R"({"name": "x", "lamps": "many"})");
+  EXPECT_NE(e.find("set.json"), std::string::npos) << e;
+  e = error_of("[");
+  EXPECT_NE(e.find("not valid JSON"), std::string::npos) << e;
+}

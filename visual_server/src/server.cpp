@@ -615,13 +615,28 @@ void Server::Impl::step(Clock::duration period, Clock::time_point& next_frame, c
   m.drain_monitor();
   Peer peer;
   zmq::message_t req;
-  for (int n = 0; n < kMaxRequestsPerTurn && !m.shutdown && m.receive_request(&peer, &req); ++n) m.handle_request(peer, req);
+  for (int n = 0; n < kMaxRequestsPerTurn && !m.shutdown && m.receive_request(&peer, &req); ++n) {
+    // Nothing a request does may end the server: an exception (bad_alloc from a scene, a GL
+    // error turned into one) becomes the request's error, and the state stays as it was.
+    try {
+      m.handle_request(peer, req);
+    } catch (const zmq::error_t&) {
+      throw;  // the socket itself: handled by the loop
+    } catch (const std::exception& e) {
+      m.send_error(peer, fmt::format("request failed: {} (nothing changed)", e.what()), 0);
+    }
+  }
   const auto t = Clock::now();
   // --fps 0 renders only for a new state (or scene, or lamps); a window also every 100 ms, so
   // that it repaints after being uncovered or resized.
   const bool due = cfg.fps > 0 ? t >= next_frame : (m.state_dirty || (m.gl->is_window() && t >= next_frame));
   if (due) {
-    m.render_frame();
+    try {
+      m.render_frame();
+    } catch (const std::exception& e) {
+      m.reject(fmt::format("render: {} (the previous frame stays)", e.what()), false, m.inbox->seq());
+      m.state_dirty = false;
+    }
     next_frame += period;
     if (next_frame < t) next_frame = t + (cfg.fps > 0 ? Clock::duration(0) : period);  // fell behind: no burst
     if (m.gl->should_close()) m.shutdown = true;

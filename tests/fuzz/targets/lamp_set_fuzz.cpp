@@ -20,8 +20,11 @@ namespace {
 fs::path folder() {
   const fs::path dir = fs::temp_directory_path() / ("roadlux-lamp-set-fuzz-" + std::to_string(::getpid()));
   fs::create_directories(dir);
+  // The shipped lamps' names, with the small Type A seed behind each (the shipped files are
+  // 300 KB each and would take the fuzzer's time parsing them).
   for (const auto& e : fs::directory_iterator(ROADLUX_LAMPS_DIR))
-    if (e.path().extension() == ".ies") fs::copy_file(e.path(), dir / e.path().filename(), fs::copy_options::overwrite_existing);
+    if (e.path().extension() == ".ies")
+      fs::copy_file(ROADLUX_FUZZ_CORPUS "/ies/type-a.ies", dir / e.path().filename(), fs::copy_options::overwrite_existing);
   return dir;
 }
 }  // namespace
