@@ -8,6 +8,7 @@ add_library(roadlux_visual_server
   src/variant.cpp
   src/frame_inputs.cpp
   src/vehicle_lamps.cpp
+  src/control_relay.cpp
   src/airlight.cpp
   src/rendered_assessment.cpp
   src/uniform_blocks.cpp

@@ -23,6 +23,7 @@
 #include "roadlux/visual_server/frame_inputs.hpp"
 #include "roadlux/visual_server/gl_context.hpp"
 #include "roadlux/visual_server/renderer.hpp"
+#include "control_relay.hpp"
 #include "state_inbox.hpp"
 
 namespace roadlux::visual_server {
@@ -72,7 +73,7 @@ constexpr size_t kMaxRejectionsKept = 32;   // stats.rejected
 constexpr size_t kMaxReasonBytes = 1024;     // one rejection reason, in stats and logs
 constexpr size_t kMaxCapturesWaiting = 16;   // captures waiting for their frame at once
 constexpr double kMaxCaptureWaitS = 60.0;    // however long a capture asks to wait
-constexpr int kMaxRequestsPerTurn = 32;      // requests handled between two frames
+constexpr int kMaxRequestsPerTurn = 32;      // requests for the renderer handled between two frames
 
 // At most kMaxReasonBytes, cut on a UTF-8 character boundary (proto3 strings must be UTF-8).
 std::string capped(std::string s) {
@@ -83,15 +84,6 @@ std::string capped(std::string s) {
   s += " ... (truncated)";
   return s;
 }
-
-// Who sent a control request: its ROUTER routing id, whether it framed the request with an
-// empty delimiter (REQ does, DEALER may not), and the file descriptor of its connection, so
-// that a wait can be dropped when that connection closes (-1 for inproc).
-struct Peer {
-  std::string id;
-  bool delimiter = false;
-  int fd = -1;
-};
 
 struct PendingCapture {
   Peer peer;
@@ -108,7 +100,8 @@ struct Server::Impl {
   ServerConfig cfg;
   zmq::context_t zmq_ctx;
   std::unique_ptr<pr::ZapHandler> zap;  // before the sockets: it must outlive their handshakes
-  std::unique_ptr<zmq::socket_t> sub, control, monitor;
+  std::unique_ptr<zmq::socket_t> sub;
+  std::unique_ptr<ControlRelay> control;  // the control socket's thread
   std::unique_ptr<GlContext> gl;
   std::unique_ptr<Renderer> renderer;
   std::unique_ptr<StateInbox> inbox;
@@ -192,20 +185,10 @@ struct Server::Impl {
     return r;
   }
 
-  // Never blocks: a reply to a client that has gone (EHOSTUNREACH under ROUTER_MANDATORY) or
-  // that reads nothing (its queue full, EAGAIN) is dropped and counted.
   void send_reply(const Peer& peer, const v1::ControlReply& reply) {
     v1::Envelope env = pr::make_envelope(rendered_seq);
     *env.mutable_reply() = reply;
-    const std::string bytes = pr::encode(env);
-    try {
-      retry_eintr([&] { return control->send(zmq::buffer(peer.id), zmq::send_flags::sndmore | zmq::send_flags::dontwait); });
-      if (peer.delimiter) retry_eintr([&] { return control->send(zmq::const_buffer{}, zmq::send_flags::sndmore); });
-      retry_eintr([&] { return control->send(zmq::buffer(bytes), zmq::send_flags::none); });
-    } catch (const zmq::error_t& e) {
-      if (e.num() != EHOSTUNREACH && e.num() != EAGAIN) throw;
-      ++replies_lost;
-    }
+    control->reply(peer, pr::encode(env));
   }
 
   void send_error(const Peer& peer, const std::string& why, uint64_t seq) {
@@ -256,43 +239,9 @@ struct Server::Impl {
     });
   }
 
-  // A connection closed (the monitor's ZMQ_EVENT_DISCONNECTED): its waits go.
-  void drain_monitor() {
-    for (;;) {
-      zmq::message_t event, address;
-      if (!retry_eintr([&] { return monitor->recv(event, zmq::recv_flags::dontwait); })) return;
-      if (event.more()) (void)retry_eintr([&] { return monitor->recv(address, zmq::recv_flags::none); });
-      if (event.size() < 6) continue;
-      uint16_t id = 0;
-      int32_t fd = -1;
-      std::memcpy(&id, event.data(), 2);
-      std::memcpy(&fd, static_cast<const char*>(event.data()) + 2, 4);
-      if (id != ZMQ_EVENT_DISCONNECTED || fd < 0) continue;
-      captures_dropped += std::erase_if(pending, [fd](const PendingCapture& pc) { return pc.peer.fd == fd; });
-    }
-  }
-
-  // One request off the ROUTER socket: [routing id][empty delimiter][envelope] from REQ, or
-  // without the delimiter from DEALER. False when none is waiting.
-  bool receive_request(Peer* peer, zmq::message_t* payload) {
-    zmq::message_t id;
-    if (!retry_eintr([&] { return control->recv(id, zmq::recv_flags::dontwait); })) return false;
-    peer->id = id.to_string();
-    peer->fd = -1;
-    std::vector<zmq::message_t> parts;
-    for (bool more = id.more(); more;) {
-      zmq::message_t m;
-      (void)retry_eintr([&] { return control->recv(m, zmq::recv_flags::none); });
-      more = m.more();
-      // The frames read off the wire carry their connection's descriptor (the routing id,
-      // made by ROUTER, does not); -1 for inproc.
-      if (peer->fd < 0) peer->fd = zmq_msg_get(m.handle(), ZMQ_SRCFD);
-      if (parts.size() < 3) parts.push_back(std::move(m));  // anything beyond is malformed anyway
-    }
-    peer->delimiter = !parts.empty() && parts[0].size() == 0;
-    const size_t body = peer->delimiter ? 1 : 0;
-    *payload = parts.size() == body + 1 ? std::move(parts[body]) : zmq::message_t();
-    return true;
+  std::string ping_text() const {
+    return fmt::format("pong: roadlux {} protocol v{}.{}, {}x{}, {}{}", ROADLUX_VERSION, pr::kProtocolVersion, pr::kProtocolMinor,
+                       cfg.width, cfg.height, gl->description(), zap ? ", CURVE" : "");
   }
 
   std::optional<std::string> resolve_asset(const std::string& path, std::string* why) const {
@@ -337,8 +286,7 @@ struct Server::Impl {
     ok.set_ok(true);
     switch (req.request_case()) {
       case v1::ControlRequest::kPing:
-        ok.set_message(fmt::format("pong: roadlux {} protocol v{}.{}, {}x{}, {}{}", ROADLUX_VERSION, pr::kProtocolVersion,
-                                   pr::kProtocolMinor, cfg.width, cfg.height, gl->description(), zap ? ", CURVE" : ""));
+        ok.set_message(ping_text());  // the control thread answers pings; this one came through anyway
         return send_reply(peer, ok);
       case v1::ControlRequest::kStats:
         return send_reply(peer, stats_reply());
@@ -541,20 +489,11 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
     m.sub->set(zmq::sockopt::linger, 0);
     if (curve) pr::make_curve_server(*m.sub, *curve);
     ep.state = pr::bind_and_resolve(*m.sub, cfg.state_endpoint);
-    // ROUTER: each request carries its client's routing id, so a capture can wait for its
-    // frame while other requests (ping, shutdown) are answered.
-    m.control = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::router);
-    m.control->set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(control_limit));
-    m.control->set(zmq::sockopt::router_mandatory, true);
-    m.control->set(zmq::sockopt::sndhwm, 64);
-    m.control->set(zmq::sockopt::linger, 0);
-    if (curve) pr::make_curve_server(*m.control, *curve);
-    const std::string monitor_ep = fmt::format("inproc://roadlux-control-monitor-{}", static_cast<const void*>(&m));
-    if (zmq_socket_monitor(m.control->handle(), monitor_ep.c_str(), ZMQ_EVENT_DISCONNECTED) != 0) throw zmq::error_t();
-    m.monitor = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::pair);
-    m.monitor->set(zmq::sockopt::linger, 0);
-    m.monitor->connect(monitor_ep);
-    ep.control = pr::bind_and_resolve(*m.control, cfg.control_endpoint);
+    // ROUTER on its own thread: ping, stats and shutdown are answered there at once; each
+    // other request carries its client's routing id, so a capture can wait for its frame
+    // while the rest go on.
+    m.control = std::make_unique<ControlRelay>(m.zmq_ctx, cfg.control_endpoint, control_limit, curve);
+    ep.control = m.control->endpoint();
     m.inbox = std::make_unique<StateInbox>(*m.sub, state_limit, m.vctx,
                                            [&m](const std::string& why, uint64_t seq) { m.reject(why, true, seq); });
   } catch (const zmq::error_t& e) {
@@ -566,12 +505,14 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
       return make_error(w.message());
     }
   }
+  m.control->start(m.ping_text());
+  m.control->publish_stats(m.stats_reply());
   if (on_ready) on_ready(ep);
 
   const auto period = cfg.fps > 0 ? std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / cfg.fps))
                                   : Clock::duration(std::chrono::milliseconds(100));
   auto next_frame = Clock::now();
-  while (!stop_requested_ && !m.shutdown) {
+  while (!stop_requested_ && !m.shutdown && !m.control->shutdown_requested()) {
     try {
       m.step(period, next_frame, stop_requested_);
     } catch (const zmq::error_t& e) {
@@ -580,9 +521,7 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
       m.reject(fmt::format("ZeroMQ: {}", e.what()), false, 0);
     }
   }
-  // The monitor first (it watches the control socket), then the sockets, then the ZAP thread.
-  if (m.control) zmq_socket_monitor(m.control->handle(), nullptr, 0);
-  m.monitor.reset();
+  // The control thread and its sockets, then the state socket, then the ZAP thread.
   m.control.reset();
   m.sub.reset();
   m.zap.reset();
@@ -602,20 +541,25 @@ void Server::Impl::step(Clock::duration period, Clock::time_point& next_frame, c
       wait = std::min(wait, std::chrono::duration_cast<std::chrono::milliseconds>(pc.deadline - now) + std::chrono::milliseconds(1));
   }
   wait = std::clamp(wait, std::chrono::milliseconds(0), std::chrono::milliseconds(100));
-  zmq::pollitem_t items[] = {{m.sub->handle(), 0, ZMQ_POLLIN, 0},
-                             {m.control->handle(), 0, ZMQ_POLLIN, 0},
-                             {m.monitor->handle(), 0, ZMQ_POLLIN, 0}};
+  zmq::pollitem_t items[] = {{m.sub->handle(), 0, ZMQ_POLLIN, 0}, {m.control->render_socket().handle(), 0, ZMQ_POLLIN, 0}};
   try {
-    zmq::poll(items, 3, wait);
+    zmq::poll(items, 2, wait);
   } catch (const zmq::error_t& e) {
     if (e.num() != EINTR) throw;
     if (stop) return;  // SIGTERM/SIGINT: stop() was called; leave without waiting
   }
   if (m.inbox->drain()) m.state_dirty = true;
-  m.drain_monitor();
   Peer peer;
   zmq::message_t req;
-  for (int n = 0; n < kMaxRequestsPerTurn && !m.shutdown && m.receive_request(&peer, &req); ++n) {
+  int closed_fd = -1;
+  for (int n = 0; n < kMaxRequestsPerTurn && !m.shutdown; ++n) {
+    const ControlRelay::Event ev = m.control->next(&peer, &req, &closed_fd);
+    if (ev == ControlRelay::Event::kNone) break;
+    if (ev == ControlRelay::Event::kDisconnect) {  // its client went: so do its waits
+      m.captures_dropped +=
+          std::erase_if(m.pending, [closed_fd](const PendingCapture& pc) { return pc.peer.fd == closed_fd; });
+      continue;
+    }
     // Nothing a request does may end the server: an exception (bad_alloc from a scene, a GL
     // error turned into one) becomes the request's error, and the state stays as it was.
     try {
@@ -642,6 +586,7 @@ void Server::Impl::step(Clock::duration period, Clock::time_point& next_frame, c
     if (m.gl->should_close()) m.shutdown = true;
   }
   m.serve_captures();
+  m.control->publish_stats(m.stats_reply());  // what the control thread's stats answer shows
 }
 
 }  // namespace roadlux::visual_server
