@@ -25,7 +25,8 @@ add_executable(roadlux_unit_tests
   unit/btf_file_test.cpp
   unit/btf_synth_test.cpp
   unit/btf_import_test.cpp
-  unit/btf_compress_test.cpp)
+  unit/btf_compress_test.cpp
+  unit/recording_test.cpp)
 target_compile_definitions(roadlux_unit_tests PRIVATE ROADLUX_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenarios/scenes"
   ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps"
   ROADLUX_HEADLAMPS_DATA="${PROJECT_SOURCE_DIR}/headlamps/data")
@@ -66,12 +67,12 @@ set_tests_properties(integration.InstallWorksWithTheTreesOutOfReach PROPERTIES L
 
 # The seeds of tests/fuzz/corpus/ that the CLI cannot make (tests/fuzz/make_corpus.sh).
 add_executable(roadlux_fuzz_seeds EXCLUDE_FROM_ALL fuzz/make_seeds.cpp)
-target_link_libraries(roadlux_fuzz_seeds PRIVATE roadlux::protocol roadlux::protocol_cli roadlux::headlamps fmt::fmt roadlux::warnings)
+target_link_libraries(roadlux_fuzz_seeds PRIVATE roadlux::protocol roadlux::protocol_cli roadlux::headlamps roadlux::scenarios fmt::fmt roadlux::warnings)
 
 # libFuzzer targets (preset `fuzz`, clang): fuzz_<name> reads tests/fuzz/corpus/<name>/ as its
 # seeds. scripts/fuzz.sh runs them (CI: a short fixed time each; --runs N for the long count).
 if(ROADLUX_FUZZ)
-  set(ROADLUX_FUZZ_TARGETS envelope ies ldt btf btfc scene lamp_set)
+  set(ROADLUX_FUZZ_TARGETS envelope ies ldt btf btfc scene lamp_set rlxr)
   foreach(name ${ROADLUX_FUZZ_TARGETS})
     add_executable(fuzz_${name} fuzz/targets/${name}_fuzz.cpp)
     target_link_libraries(fuzz_${name} PRIVATE roadlux::protocol roadlux::headlamps roadlux::btf roadlux::scenarios

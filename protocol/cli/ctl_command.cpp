@@ -81,6 +81,7 @@ int print_reply(const v1::ControlReply& r) {
                               {"last_control_error", s.last_control_error()},
                               {"captures_waiting", s.captures_waiting()},
                               {"captures_dropped", s.captures_dropped()},
+                              {"tap_dropped", s.tap_dropped()},
                               {"protocol_minor", s.protocol_minor()},
                               {"renderer", s.renderer()},
                               {"scene", s.scene()}};

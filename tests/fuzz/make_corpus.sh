@@ -9,7 +9,7 @@ cmake --build "$build" --target roadlux roadlux_fuzz_seeds >/dev/null
 out=tests/fuzz/corpus
 rm -rf "$out"
 "$build/bin/roadlux_fuzz_seeds" "$out"
-mkdir -p "$out/btf" "$out/btfc" "$out/scene" "$out/lamp_set"
+mkdir -p "$out/btf" "$out/btfc" "$out/scene" "$out/lamp_set"  # rlxr: from make_seeds
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 rlx="$build/bin/roadlux"

@@ -12,6 +12,7 @@
 #include "roadlux/protocol/bench.hpp"
 #include "roadlux/protocol/codec.hpp"
 #include "roadlux/protocol/pose.hpp"
+#include "roadlux/scenarios/recording.hpp"
 
 namespace fs = std::filesystem;
 namespace pr = roadlux::protocol;
@@ -74,6 +75,30 @@ int main(int argc, char** argv) {
   request("load-scene", [](v1::ControlRequest& r) { r.mutable_load_scene()->set_path("scenes/a.json"); });
   request("reset-sequence", [](v1::ControlRequest& r) { r.mutable_reset_sequence(); });
   request("set-state", [&](v1::ControlRequest& r) { *r.mutable_set_state()->mutable_state() = night.state(); });
+
+  // A recording of three states and a request, and the same with a torn tail.
+  {
+    fs::create_directories(root / "rlxr");
+    const fs::path rec = root / "rlxr" / "drive.rlxr";
+    fs::remove(rec);
+    roadlux::scenarios::RecordingHeader h;
+    h.scene_name = "country-road";
+    h.tool = "make_seeds";
+    h.created_utc = "2026-01-01T00:00:00Z";
+    auto w = roadlux::scenarios::RecordingWriter::create(rec.string(), h);
+    if (!w) {
+      std::fprintf(stderr, "%s\n", w.message().c_str());
+      return 1;
+    }
+    for (uint64_t i = 1; i <= 3; ++i) (void)(*w)->append(0.1 * static_cast<double>(i), pr::encode(pr::typical_state(i)));
+    v1::Envelope load = pr::make_envelope(1);
+    load.mutable_request()->mutable_load_scene()->set_path("a.json");
+    (void)(*w)->append(0.3, pr::encode(load));
+    w->reset();
+    std::ifstream in(rec, std::ios::binary);
+    std::string whole((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    put(root / "rlxr", "torn.rlxr", whole.substr(0, whole.size() - 5));
+  }
 
   // Photometry: Type A and Type C, with and without a TILT table, and their EULUMDAT twins.
   IesSpec a;

@@ -14,6 +14,7 @@
 
 #include <signal.h>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "../support/image_metrics.hpp"
@@ -554,4 +555,77 @@ TEST(ServerIntegrationTest, CurveAdmitsOnlyTheListedClients) {
                            "tcp://127.0.0.1:*"}, 30s);
   EXPECT_EQ(open.exit_code, 2);
   EXPECT_NE(open.output.find("not a loopback address"), std::string::npos) << open.output;
+}
+
+// Recording and replay (issue 12): a server's tap recorded to .rlxr while states and a
+// rendering change arrive; `scenario info` reads it; replaying it twice into a fresh server,
+// with a capture at every state, gives byte-identical EXR files; a torn copy is reported and
+// repaired without losing the records before the tear.
+TEST(ServerIntegrationTest, RecordReplayIsDeterministicAndTornTailsAreMended) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("roadlux-rec-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path rec = dir / "drive.rlxr";
+  {
+    ServerProcess live("rec-live", {"--tap", "tcp://127.0.0.1:*", "--fps", "0"});
+    ASSERT_TRUE(live.ok()) << live.log();
+    const auto eps = nlohmann::json::parse(roadlux::testing::read_text_file(live.file("endpoints.json").string()));
+    const std::string tap = eps.at("tap");
+    ASSERT_FALSE(tap.empty());
+    Process recorder({kRoadlux, "record", "--connect", tap, "-o", rec.string(), "--duration", "6", "--quiet"},
+                     (dir / "record.log").string());
+    std::this_thread::sleep_for(1s);  // the recorder's subscription reaches the tap
+    auto sent = live.send({"--seq", "1", "--count", "12", "--rate", "20", "--pose", "10,-1.75,0", "--sun", "200,20"});
+    ASSERT_EQ(sent.exit_code, 0) << sent.output;
+    auto night = live.send({"--seq", "50", "--sim-time", "2", "--pose", "40,-1.75,0", "--sun", "270,-10", "--headlamps", "low", "--traffic", "90,1.75,180"});
+    ASSERT_EQ(night.exit_code, 0) << night.output;
+    ASSERT_EQ(recorder.wait(20s), 0) << roadlux::testing::read_text_file((dir / "record.log").string());
+  }
+  auto info = run_command({kRoadlux, "scenario", "info", rec.string(), "--json"}, 30s);
+  ASSERT_EQ(info.exit_code, 0) << info.output;
+  const auto j = nlohmann::json::parse(info.output);
+  EXPECT_EQ(j["states"], 13) << info.output;
+  EXPECT_EQ(j["first_seq"], 1);
+  EXPECT_EQ(j["last_seq"], 50);
+  EXPECT_EQ(j["crc_ok"], true);
+  EXPECT_EQ(j["torn_tail"], false);
+  EXPECT_GT(j["duration_s"].get<double>(), 0.0);
+
+  std::vector<std::string> runs;
+  for (int run = 0; run < 2; ++run) {
+    ServerProcess fresh("rec-replay" + std::to_string(run), {"--fps", "0"});
+    ASSERT_TRUE(fresh.ok()) << fresh.log();
+    const fs::path frames = dir / ("frames" + std::to_string(run));
+    auto r = run_command({kRoadlux, "replay", rec.string(), "--connect", fresh.state(), "--control", fresh.control(), "--speed", "0",
+                          "--capture", frames.string(), "--quiet"}, 120s);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("13 states"), std::string::npos) << r.output;
+    std::string all;
+    for (int i = 1; i <= 13; ++i) {
+      const fs::path f = frames / fmt::format("frame_{:06d}.exr", i);
+      ASSERT_TRUE(fs::exists(f)) << f;
+      all += roadlux::testing::read_text_file(f.string());
+    }
+    runs.push_back(all);
+  }
+  EXPECT_EQ(runs[0].size(), runs[1].size());
+  EXPECT_TRUE(runs[0] == runs[1]) << "the two replays rendered different frames";
+  // The first and last frames differ (day, then night): the capture followed the replay.
+  EXPECT_NE(roadlux::testing::read_text_file((dir / "frames0/frame_000001.exr").string()),
+            roadlux::testing::read_text_file((dir / "frames0/frame_000013.exr").string()));
+
+  // A torn copy: reported with offset and record number, readable, then repaired.
+  const std::string whole = roadlux::testing::read_text_file(rec.string());
+  const fs::path torn = dir / "torn.rlxr";
+  std::ofstream(torn, std::ios::binary) << whole.substr(0, whole.size() - 9);
+  auto tinfo = run_command({kRoadlux, "scenario", "info", torn.string(), "--json"}, 30s);
+  EXPECT_EQ(tinfo.exit_code, 1) << tinfo.output;  // readable, not whole
+  const auto tj = nlohmann::json::parse(tinfo.output.substr(0, tinfo.output.rfind('}') + 1));
+  EXPECT_EQ(tj["torn_tail"], true);
+  EXPECT_EQ(tj["records"].get<int>(), j["records"].get<int>() - 1);
+  EXPECT_EQ(tj["tail"]["record"].get<int>(), j["records"].get<int>() - 1);
+  auto fix = run_command({kRoadlux, "scenario", "repair", torn.string()}, 30s);
+  EXPECT_EQ(fix.exit_code, 0) << fix.output;
+  auto again = run_command({kRoadlux, "scenario", "info", torn.string(), "--json"}, 30s);
+  EXPECT_EQ(again.exit_code, 0) << again.output;
 }

@@ -10,6 +10,7 @@
 #include "roadlux/headlamps/cli.hpp"
 #include "roadlux/protocol/bench.hpp"
 #include "roadlux/protocol/cli.hpp"
+#include "roadlux/scenarios/cli.hpp"
 #include "roadlux/visual_server/cli.hpp"
 #include "roadlux/visual_server/rendered_assessment.hpp"
 
@@ -22,6 +23,8 @@ int main(int argc, char** argv) {
   roadlux::protocol::add_send_command(app);
   roadlux::protocol::add_ctl_command(app);
   roadlux::protocol::add_keygen_command(app);
+  roadlux::scenarios::add_record_replay_commands(app);
+  roadlux::scenarios::add_scenario_command(app);
   roadlux::btf::add_btf_command(app);
   roadlux::headlamps::add_lamp_command(app);
   roadlux::headlamps::set_isolux_renderer(roadlux::visual_server::render_isolux);

@@ -56,6 +56,7 @@ void add_serve_command(CLI::App& app) {
       ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
   cmd->add_option("--max-message-bytes", cfg->max_state_bytes, "Largest state message accepted, bytes (default 1 MiB)");
   cmd->add_option("--endpoints-file", cfg->endpoints_file, "Write the bound endpoints to this JSON file");
+  cmd->add_option("--tap", cfg->tap_endpoint, "Bind a PUB socket that republishes every accepted state and rendering change (for roadlux record)");
   cmd->add_flag("--quiet", cfg->quiet, "No log lines on stderr");
   cmd->add_option("--exposure", cfg->adaptation_cd_m2,
                   "Fixed adaptation luminance of the tone map, cd/m2, shown as mid-grey (default: automatic, never below the "
@@ -69,7 +70,8 @@ void add_serve_command(CLI::App& app) {
     g_server = &server;
     if (g_stop_early) server.stop();
     const auto ran = server.run([&](const Endpoints& ep) {
-      fmt::print("roadlux serve: state {} control {} ({}x{})\n", ep.state, ep.control, cfg->width, cfg->height);
+      fmt::print("roadlux serve: state {} control {}{} ({}x{})\n", ep.state, ep.control, ep.tap.empty() ? "" : " tap " + ep.tap,
+                 cfg->width, cfg->height);
       std::fflush(stdout);
     });
     g_server = nullptr;

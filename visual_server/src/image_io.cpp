@@ -38,6 +38,9 @@ Result<std::string> encode_exr_rgb(const std::vector<float>& rgb, int width, int
   spec.attribute("oiio:ColorSpace", "Linear");
   spec.attribute("compression", "zip");
   spec.attribute("roadlux:units", "cd/m2 per linear Rec.709 channel");
+  // No wall-clock time in the file (OpenImageIO would add one): the same frame gives the same
+  // bytes, so that replays can be compared file by file.
+  spec.attribute("DateTime", "");
   return encode("frame.exr", spec, rgb.data());
 }
 

@@ -100,7 +100,8 @@ struct Server::Impl {
   ServerConfig cfg;
   zmq::context_t zmq_ctx;
   std::unique_ptr<pr::ZapHandler> zap;  // before the sockets: it must outlive their handshakes
-  std::unique_ptr<zmq::socket_t> sub;
+  std::unique_ptr<zmq::socket_t> sub, tap;
+  uint64_t tap_dropped = 0;
   std::unique_ptr<ControlRelay> control;  // the control socket's thread
   std::unique_ptr<GlContext> gl;
   std::unique_ptr<Renderer> renderer;
@@ -162,6 +163,7 @@ struct Server::Impl {
     for (const v1::Rejection& j : rejections) *s->add_rejected() = j;
     s->set_captures_waiting(static_cast<uint32_t>(pending.size()));
     s->set_captures_dropped(captures_dropped);
+    s->set_tap_dropped(tap_dropped);
     s->set_protocol_minor(pr::kProtocolMinor);
     s->set_renderer(gl ? gl->description() : "");
     s->set_scene(scene_name);
@@ -183,6 +185,16 @@ struct Server::Impl {
       ps->set_compile_ms(p.compile_ms);
     }
     return r;
+  }
+
+  // Never blocks: a recorder that cannot keep up loses messages (counted), the loop does not wait.
+  void tap_publish(const void* data, size_t size) {
+    if (!tap) return;
+    try {
+      if (!tap->send(zmq::const_buffer(data, size), zmq::send_flags::dontwait)) ++tap_dropped;
+    } catch (const zmq::error_t&) {
+      ++tap_dropped;
+    }
   }
 
   void send_reply(const Peer& peer, const v1::ControlReply& reply) {
@@ -293,11 +305,13 @@ struct Server::Impl {
       case v1::ControlRequest::kSetState: {
         const uint64_t taken = inbox->set(req.set_state().state());
         state_dirty = true;
+        tap_publish(msg.data(), msg.size());
         ok.set_message(fmt::format("state set (seq {})", taken));
         return send_reply(peer, ok);
       }
       case v1::ControlRequest::kResetSequence:
         inbox->reset_sequence();
+        tap_publish(msg.data(), msg.size());
         ok.set_message("sequence reset: the next state may have any seq >= 1");
         return send_reply(peer, ok);
       case v1::ControlRequest::kCapture: {
@@ -328,12 +342,14 @@ struct Server::Impl {
         use_lamps(std::move(*scene_lamps));
         scene_name = scene->name;
         state_dirty = true;
+        tap_publish(msg.data(), msg.size());
         ok.set_message(fmt::format("scene {} loaded from {}", scene->name, req.load_scene().path()));
         return send_reply(peer, ok);
       }
       case v1::ControlRequest::kUploadPhotometry: {
         auto done = upload_photometry(req.upload_photometry());
         if (!done) return send_error(peer, "upload_photometry: " + done.message(), seq);
+        tap_publish(msg.data(), msg.size());
         ok.set_message(*done);
         return send_reply(peer, ok);
       }
@@ -466,7 +482,8 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
       return make_error(fmt::format("cannot start the CURVE authenticator: {}", e.what()));
     }
   } else {
-    for (const std::string& ep : {cfg.state_endpoint, cfg.control_endpoint}) {
+    for (const std::string& ep : {cfg.state_endpoint, cfg.control_endpoint, cfg.tap_endpoint}) {
+      if (ep.empty()) continue;
       if (!pr::is_local_endpoint(ep) && !cfg.allow_remote)
         return make_error(fmt::format("{}: not a loopback address; without CURVE anyone who reaches it could drive or stop "
                                       "the server. Give --curve-key SERVER.key --curve-clients DIR (see roadlux keygen), "
@@ -494,13 +511,22 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
     // while the rest go on.
     m.control = std::make_unique<ControlRelay>(m.zmq_ctx, cfg.control_endpoint, control_limit, curve);
     ep.control = m.control->endpoint();
+    if (!cfg.tap_endpoint.empty()) {
+      m.tap = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::pub);
+      m.tap->set(zmq::sockopt::sndhwm, 100000);
+      m.tap->set(zmq::sockopt::linger, 1000);
+      if (curve) pr::make_curve_server(*m.tap, *curve);
+      ep.tap = pr::bind_and_resolve(*m.tap, cfg.tap_endpoint);
+    }
     m.inbox = std::make_unique<StateInbox>(*m.sub, state_limit, m.vctx,
                                            [&m](const std::string& why, uint64_t seq) { m.reject(why, true, seq); });
+    m.inbox->set_on_accept([&m](const void* data, size_t size) { m.tap_publish(data, size); });
   } catch (const zmq::error_t& e) {
     return make_error(fmt::format("cannot bind {} / {}: {}", cfg.state_endpoint, cfg.control_endpoint, e.what()));
   }
   if (!cfg.endpoints_file.empty()) {
-    const std::string json = fmt::format("{{\"state\": \"{}\", \"control\": \"{}\"}}\n", ep.state, ep.control);
+    const std::string json = fmt::format("{{\"state\": \"{}\", \"control\": \"{}\", \"tap\": \"{}\"}}\n", ep.state,
+                                         ep.control, ep.tap);
     if (auto w = support::write_file_atomically(cfg.endpoints_file, json); !w) {
       return make_error(w.message());
     }
@@ -523,6 +549,7 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
   }
   // The control thread and its sockets, then the state socket, then the ZAP thread.
   m.control.reset();
+  m.tap.reset();
   m.sub.reset();
   m.zap.reset();
   // GL objects go with the thread whose context they live in.

@@ -68,6 +68,7 @@ bool StateInbox::drain() {
     }
     took = true;
     take(std::move(*d->mutable_state()), d->seq());
+    if (on_accept_) on_accept_(msg.data(), msg.size());
   }
   return took;
 }

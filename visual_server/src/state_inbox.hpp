@@ -38,6 +38,8 @@ class StateInbox {
   void reset_sequence() { newest_accepted_ = 0; }
   // The renderer took the current state: a later state no longer supersedes an unseen one.
   void mark_rendered() { unrendered_ = false; }
+  // Called with the bytes of every state taken from the stream, as received (the server's tap).
+  void set_on_accept(std::function<void(const void* data, size_t size)> f) { on_accept_ = std::move(f); }
 
   uint64_t received() const { return received_; }
   // Valid states replaced by a newer one before any frame was rendered from them.
@@ -49,6 +51,7 @@ class StateInbox {
   size_t max_bytes_;
   const protocol::ValidationContext& vctx_;
   OnReject on_reject_;
+  std::function<void(const void*, size_t)> on_accept_;
   v1::FrameState state_;
   uint64_t seq_ = 0, newest_accepted_ = 0, received_ = 0, superseded_ = 0;
   bool unrendered_ = false;

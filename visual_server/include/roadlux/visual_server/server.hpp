@@ -29,6 +29,10 @@ struct ServerConfig {
   size_t max_state_bytes = 0;    // 0: protocol default
   size_t max_control_bytes = 0;  // 0: protocol default
   std::string endpoints_file;    // written (JSON) once the sockets are bound
+  // A PUB socket that republishes every state the server accepted, as received, and every
+  // control request that changed what it renders (set_state, load_scene, upload_photometry,
+  // reset_sequence): what `roadlux record` records. Empty: none.
+  std::string tap_endpoint;
   bool quiet = false;
   // A fixed adaptation luminance for the tone map, cd/m2 (shown as mid-grey); empty: the
   // automatic exposure with its mesopic floor (frame_inputs.hpp). EXR captures are unaffected.
@@ -41,7 +45,7 @@ struct ServerConfig {
 };
 
 struct Endpoints {
-  std::string state, control;
+  std::string state, control, tap;  // tap empty without --tap
 };
 
 class Server {
