@@ -7,6 +7,8 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <iostream>
+#include <string>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -111,6 +113,7 @@ struct ReplayOptions {
   double speed = 1.0;
   double from_s = -INFINITY, to_s = INFINITY;
   bool loop = false;
+  bool step = false;        // one state per line on stdin
   std::string capture_dir;  // EXR of every state's frame
   std::string pacing_json;  // pacing errors, for the benchmark
   pr::CurveClientConfig curve;
@@ -167,7 +170,16 @@ int run_replay(const ReplayOptions& o) {
         ++skipped;
         continue;
       }
-      if (o.speed > 0) {
+      if (o.step && d->body_case() == v1::Envelope::kState) {
+        // Advance by hand: one state per line on stdin (Enter in a terminal, or a line from
+        // the program driving the replay); end of input ends the replay.
+        if (!o.quiet) fmt::print(stderr, "roadlux replay: state {} at {:.3f} s: Enter for the next\n", seq + 1, r->sim_time_s);
+        std::string line;
+        if (!std::getline(std::cin, line)) {
+          g_stop = 1;
+          break;
+        }
+      } else if (o.speed > 0) {
         const auto due = wall0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>((r->sim_time_s - t0) / o.speed));
         std::this_thread::sleep_until(due);
         if (d->body_case() == v1::Envelope::kState)
@@ -252,6 +264,7 @@ void add_record_replay_commands(CLI::App& app) {
   rep->add_option("--from", p->from_s, "First simulation time to replay, s");
   rep->add_option("--to", p->to_s, "Last simulation time to replay, s");
   rep->add_flag("--loop", p->loop, "Start again at the end, until Ctrl-C");
+  rep->add_flag("--step", p->step, "Advance one state per line read on stdin (Enter), instead of by the clock");
   rep->add_option("--capture", p->capture_dir, "Write the frame of every state to DIR/frame_NNNNNN.exr (cd/m2)");
   rep->add_option("--pacing-json", p->pacing_json, "Write the pacing errors (p50, p99, max ms) to this JSON file");
   rep->add_option("--wait", p->wait_s, "Wait this long for the server to subscribe, s")->capture_default_str();

@@ -22,6 +22,7 @@
 #include "roadlux/protocol/codec.hpp"
 #include "roadlux/protocol/pose.hpp"
 #include "roadlux/protocol/transport.hpp"
+#include "roadlux/scenarios/recording.hpp"
 #include "roadlux/visual_server/image_io.hpp"
 
 namespace fs = std::filesystem;
@@ -628,4 +629,30 @@ TEST(ServerIntegrationTest, RecordReplayIsDeterministicAndTornTailsAreMended) {
   EXPECT_EQ(fix.exit_code, 0) << fix.output;
   auto again = run_command({kRoadlux, "scenario", "info", torn.string(), "--json"}, 30s);
   EXPECT_EQ(again.exit_code, 0) << again.output;
+}
+
+// replay --step: one state per line on stdin; the end of input ends the replay.
+TEST(ServerIntegrationTest, ReplayStepAdvancesOneStatePerLine) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("roadlux-step-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path rec = dir / "five.rlxr";
+  {
+    auto w = roadlux::scenarios::RecordingWriter::create(rec.string(), {});
+    ASSERT_TRUE(w) << w.message();
+    for (uint64_t i = 1; i <= 5; ++i) {
+      v1::Envelope e = pr::make_envelope(i, 0.1 * static_cast<double>(i));
+      pr::set_pose({10.0 * static_cast<double>(i), -1.75, 0}, {}, e.mutable_state()->mutable_ego_pose());
+      ASSERT_TRUE((*w)->append(e.sim_time_s(), pr::encode(e)));
+    }
+  }
+  START_SERVER(server, "step");
+  const std::string cmd = fmt::format("printf 'a\\nb\\n' | {} replay {} --connect {} --control {} --step", kRoadlux, rec.string(),
+                                      server.state(), server.control());
+  auto r = run_command({"/bin/sh", "-c", cmd}, 60s);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("2 states"), std::string::npos) << r.output;
+  auto cap = server.ctl({"capture", server.file("s.png").string(), "--min-seq", "2"});
+  EXPECT_EQ(cap.exit_code, 0) << cap.output;
+  EXPECT_EQ(as_u64(server.stats(), "last_seq"), 2u);
 }
