@@ -155,12 +155,14 @@ int run_replay(const ReplayOptions& o) {
   std::vector<double> pacing_ms;
   uint64_t seq = 0, states = 0, requests = 0, skipped = 0;
   for (int pass = 0; !g_stop && (pass == 0 || o.loop); ++pass) {
+    // With the control socket the server forgets the last pass's seqs and each pass starts at
+    // 1; without it the numbering goes on, or the server would refuse a loop's second pass.
     if (control) {
       v1::ControlRequest reset;
       reset.mutable_reset_sequence();
       (void)call(reset, 5);
+      seq = 0;
     }
-    seq = 0;
     const double t0 = window.front()->sim_time_s;
     const auto wall0 = Clock::now();
     for (const Record* r : window) {
@@ -217,7 +219,7 @@ int run_replay(const ReplayOptions& o) {
         }
       }
     }
-    if (!o.quiet) fmt::print(stderr, "roadlux replay: pass {}: {} states{}\n", pass + 1, seq, o.loop ? " (looping; Ctrl-C stops)" : "");
+    if (!o.quiet) fmt::print(stderr, "roadlux replay: pass {}: up to seq {}{}\n", pass + 1, seq, o.loop ? " (looping; Ctrl-C stops)" : "");
   }
   std::sort(pacing_ms.begin(), pacing_ms.end());
   auto pct = [&](double q) { return pacing_ms.empty() ? 0.0 : pacing_ms[static_cast<size_t>(q * (pacing_ms.size() - 1))]; };

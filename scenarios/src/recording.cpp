@@ -88,6 +88,7 @@ Result<RecordingScan> scan(const ReadAt& read_at, uint64_t file_bytes, const std
   uint64_t at = 16 + uint64_t(n) + 4;
   s.good_bytes = at;
   std::string payload;
+  uint64_t kept = 0;
   while (at < file_bytes) {
     auto tail = [&](std::string why) {
       s.torn_tail = true;
@@ -130,6 +131,9 @@ Result<RecordingScan> scan(const ReadAt& read_at, uint64_t file_bytes, const std
       tail(fmt::format("sim_time {} is not finite", t));
       break;
     }
+    if (keep_payloads && (kept += len) > kMaxPayloadsInMemory)
+      return make_error(fmt::format("{}: more than {} GiB of records to hold in memory (record {} at offset {})", source,
+                                    kMaxPayloadsInMemory >> 30, s.records.size(), at));
     Record r;
     r.sim_time_s = t;
     r.offset = at;

@@ -44,21 +44,35 @@ double percentile(std::vector<double> v, double q) {
   return v[lo] + (v[hi] - v[lo]) * (idx - lo);
 }
 
+// An in-process server on loopback with a publisher that has been seen subscribing and a
+// control client: what the server benches start from.
+struct LoopbackServer {
+  explicit LoopbackServer(const ServerConfig& cfg) : server(cfg) {
+    if (!server.ok()) {
+      fmt::print(stderr, "roadlux bench: {}\n", server.error());
+      return;
+    }
+    pub.emplace(ctx, server.endpoints().state);
+    control.emplace(ctx, server.endpoints().control);
+    ready = pub->wait_for_subscriber(std::chrono::seconds(10));
+  }
+  InProcessServer server;
+  zmq::context_t ctx;
+  std::optional<protocol::StatePublisher> pub;
+  std::optional<protocol::ControlClient> control;
+  bool ready = false;
+};
+
 int bench_latency(int w, int h, int poses, double fps, bool png, bool json) {
   ServerConfig cfg;
   cfg.width = w;
   cfg.height = h;
   cfg.fps = fps;
   cfg.quiet = true;
-  InProcessServer server(cfg);
-  if (!server.ok()) {
-    fmt::print(stderr, "roadlux bench: {}\n", server.error());
-    return 3;
-  }
-  zmq::context_t ctx;
-  protocol::StatePublisher pub(ctx, server.endpoints().state);
-  protocol::ControlClient control(ctx, server.endpoints().control);
-  if (!pub.wait_for_subscriber(std::chrono::seconds(10))) return 3;
+  LoopbackServer ls(cfg);
+  if (!ls.ready) return 3;
+  protocol::StatePublisher& pub = *ls.pub;
+  protocol::ControlClient& control = *ls.control;
   std::vector<double> ms;
   for (int i = 1; i <= poses + 5; ++i) {
     const auto t0 = Clock::now();
@@ -493,15 +507,10 @@ int bench_robustness(int w, int h, double seconds, bool json) {
   cfg.height = h;
   cfg.fps = 1000;  // as fast as it renders: the frame rate is what is measured
   cfg.quiet = true;
-  InProcessServer server(cfg);
-  if (!server.ok()) {
-    fmt::print(stderr, "roadlux bench: {}\n", server.error());
-    return 3;
-  }
-  zmq::context_t ctx;
-  protocol::StatePublisher pub(ctx, server.endpoints().state);
-  protocol::ControlClient control(ctx, server.endpoints().control);
-  if (!pub.wait_for_subscriber(std::chrono::seconds(10))) return 3;
+  LoopbackServer ls(cfg);
+  if (!ls.ready) return 3;
+  protocol::StatePublisher& pub = *ls.pub;
+  protocol::ControlClient& control = *ls.control;
   uint64_t seq = 1;
   pub.publish(protocol::typical_state(seq));
   const std::string crafted = adversarial_state(2);
@@ -528,7 +537,7 @@ int bench_robustness(int w, int h, double seconds, bool json) {
   std::vector<std::unique_ptr<protocol::ControlClient>> waiting;
   std::vector<std::thread> threads;
   for (int i = 0; i < 16; ++i) {
-    waiting.push_back(std::make_unique<protocol::ControlClient>(ctx, server.endpoints().control));
+    waiting.push_back(std::make_unique<protocol::ControlClient>(ls.ctx, ls.server.endpoints().control));
     threads.emplace_back([c = waiting.back().get()] {
       v1::ControlRequest cap;
       cap.mutable_capture()->set_min_seq(uint64_t{1} << 62);

@@ -17,6 +17,7 @@ namespace pr = roadlux::protocol;
 namespace {
 
 constexpr int kMaxRequestsPerTurn = 64;
+constexpr size_t kMaxFastRequestBytes = 256;
 
 // Frames between the two threads: a kind byte, then its parts.
 constexpr char kRequest = 'R', kDisconnect = 'D';
@@ -115,6 +116,9 @@ void ControlRelay::run() {
 // ping, stats and shutdown: answered here, now. False for anything else (including what does
 // not decode: the render thread answers that, and counts it).
 bool ControlRelay::answer_fast(const Peer& peer, const zmq::message_t& payload) {
+  // ping, stats and shutdown envelopes are a few bytes: anything larger (an upload of 16 MiB)
+  // goes on undecoded, so that it is parsed once, by the render thread.
+  if (payload.size() > kMaxFastRequestBytes) return false;
   auto d = pr::decode(payload.data(), payload.size(), max_bytes_);
   if (!d || d->body_case() != v1::Envelope::kRequest) return false;
   const auto kind = d->request().request_case();

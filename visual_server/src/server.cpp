@@ -55,19 +55,6 @@ class RateLimitedLog {
   uint64_t suppressed_ = 0;
 };
 
-// ZeroMQ calls are retried when a signal interrupts them (EINTR): SIGTERM during a poll must
-// end the loop through stop(), never abort it.
-template <class F>
-auto retry_eintr(F&& f) {
-  for (;;) {
-    try {
-      return f();
-    } catch (const zmq::error_t& e) {
-      if (e.num() != EINTR) throw;
-    }
-  }
-}
-
 // Bounds of the control channel (docs/protocol.md).
 constexpr size_t kMaxRejectionsKept = 32;   // stats.rejected
 constexpr size_t kMaxReasonBytes = 1024;     // one rejection reason, in stats and logs
@@ -124,10 +111,11 @@ struct Server::Impl {
   std::string scene_name;
   Clock::time_point started = Clock::now();
   std::vector<PendingCapture> pending;  // at most kMaxCapturesWaiting
-  uint64_t captures_dropped = 0, replies_lost = 0;
+  uint64_t captures_dropped = 0;
   SunPosition last_sun{};
   std::string last_sun_source = "none (no frame yet)";
   bool shutdown = false;
+  Clock::time_point stats_published{};
 
   void reject(const std::string& why_in, bool on_stream, uint64_t seq) {
     ++rejected;
@@ -514,6 +502,8 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
     if (!cfg.tap_endpoint.empty()) {
       m.tap = std::make_unique<zmq::socket_t>(m.zmq_ctx, zmq::socket_type::pub);
       m.tap->set(zmq::sockopt::sndhwm, 100000);
+      // A full queue refuses (EAGAIN) instead of dropping in silence, so tap_dropped counts.
+      m.tap->set(zmq::sockopt::xpub_nodrop, true);
       m.tap->set(zmq::sockopt::linger, 1000);
       if (curve) pr::make_curve_server(*m.tap, *curve);
       ep.tap = pr::bind_and_resolve(*m.tap, cfg.tap_endpoint);
@@ -578,10 +568,11 @@ void Server::Impl::step(Clock::duration period, Clock::time_point& next_frame, c
   if (m.inbox->drain()) m.state_dirty = true;
   Peer peer;
   zmq::message_t req;
-  int closed_fd = -1;
+  int closed_fd = -1, handled = 0;
   for (int n = 0; n < kMaxRequestsPerTurn && !m.shutdown; ++n) {
     const ControlRelay::Event ev = m.control->next(&peer, &req, &closed_fd);
     if (ev == ControlRelay::Event::kNone) break;
+    ++handled;
     if (ev == ControlRelay::Event::kDisconnect) {  // its client went: so do its waits
       m.captures_dropped +=
           std::erase_if(m.pending, [closed_fd](const PendingCapture& pc) { return pc.peer.fd == closed_fd; });
@@ -613,7 +604,12 @@ void Server::Impl::step(Clock::duration period, Clock::time_point& next_frame, c
     if (m.gl->should_close()) m.shutdown = true;
   }
   m.serve_captures();
-  m.control->publish_stats(m.stats_reply());  // what the control thread's stats answer shows
+  // What the control thread's stats answer shows: at once after a request (a client's stats
+  // then sees what its request did), else at most 20 times a second, not on every turn.
+  if (handled > 0 || t - m.stats_published >= std::chrono::milliseconds(50)) {
+    m.control->publish_stats(m.stats_reply());
+    m.stats_published = t;
+  }
 }
 
 }  // namespace roadlux::visual_server

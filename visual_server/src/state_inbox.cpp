@@ -1,6 +1,7 @@
 #include "state_inbox.hpp"
 
 #include <cerrno>
+#include <chrono>
 
 #include <fmt/format.h>
 
@@ -32,7 +33,10 @@ uint64_t StateInbox::set(v1::FrameState state) {
 bool StateInbox::drain() {
   bool took = false;
   zmq::message_t msg;
+  const auto start = std::chrono::steady_clock::now();
   for (int n = 0; n < kMaxPerDrain; ++n) {
+    // A time budget too: 1000 queued 1 MiB messages at 20 ms each would hold the frame 20 s.
+    if (n > 0 && std::chrono::steady_clock::now() - start > kMaxDrainTime) return took;
     zmq::recv_result_t got;
     try {
       got = socket_.recv(msg, zmq::recv_flags::dontwait);

@@ -7,6 +7,7 @@
 // state accepted before; anything else is rejected as stale, so two publishers or a replay
 // that jumps back cannot put an older pose on screen. reset_sequence() forgets the history.
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -29,6 +30,7 @@ class StateInbox {
   // the frame); true when a new state was taken. Retries an interrupted receive (EINTR).
   bool drain();
   static constexpr int kMaxPerDrain = 10000;
+  static constexpr std::chrono::milliseconds kMaxDrainTime{25};  // the rest waits for the next turn
 
   const v1::FrameState& state() const { return state_; }
   uint64_t seq() const { return seq_; }

@@ -20,6 +20,7 @@ inline constexpr uint32_t kRecordingVersion = 1;
 inline constexpr uint32_t kMaxRecordingHeaderBytes = 1u << 16;  // 64 KiB of JSON
 inline constexpr uint32_t kMaxRecordBytes = 64u << 20;          // the control channel's limit
 inline constexpr uint64_t kMaxRecordingBytes = uint64_t(64) << 30;
+inline constexpr uint64_t kMaxPayloadsInMemory = uint64_t(4) << 30;  // read with payloads kept
 
 // CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), as iSCSI and ext4 use it.
 uint32_t crc32c(const void* data, size_t size, uint32_t crc = 0);
