@@ -26,13 +26,14 @@ add_executable(roadlux_unit_tests
   unit/btf_synth_test.cpp
   unit/btf_import_test.cpp
   unit/btf_compress_test.cpp
-  unit/recording_test.cpp)
+  unit/recording_test.cpp
+  unit/import_test.cpp)
 target_compile_definitions(roadlux_unit_tests PRIVATE ROADLUX_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenarios/scenes"
   ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps"
-  ROADLUX_HEADLAMPS_DATA="${PROJECT_SOURCE_DIR}/headlamps/data")
+  ROADLUX_HEADLAMPS_DATA="${PROJECT_SOURCE_DIR}/headlamps/data" ROADLUX_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(roadlux_unit_tests roadlux_resources)
 target_link_libraries(roadlux_unit_tests PRIVATE roadlux::support roadlux::protocol roadlux::visual_server roadlux::btf
-  roadlux::headlamps roadlux::scenarios fmt::fmt PkgConfig::OIIO Eigen3::Eigen TBB::tbb GTest::gtest_main roadlux::warnings roadlux::sanitizers)
+  roadlux::headlamps roadlux::scenarios roadlux_osi3 fmt::fmt PkgConfig::OIIO Eigen3::Eigen TBB::tbb GTest::gtest_main roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS unit TIMEOUT 60)
 
 add_executable(roadlux_gl_tests gl/renderer_gltest.cpp gl/headlamps_gltest.cpp)
@@ -45,7 +46,7 @@ gtest_discover_tests(roadlux_gl_tests TEST_PREFIX "gl." PROPERTIES LABELS gl TIM
 add_executable(roadlux_integration_tests integration/server_integration_test.cpp integration/lamp_cli_integration_test.cpp
   integration/btf_cli_integration_test.cpp)
 target_compile_definitions(roadlux_integration_tests PRIVATE ROADLUX_EXE="$<TARGET_FILE:roadlux>"
-  ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps")
+  ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps" ROADLUX_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_link_libraries(roadlux_integration_tests PRIVATE roadlux_test_support roadlux::protocol
   roadlux::visual_server roadlux::headlamps roadlux::btf PkgConfig::OIIO nlohmann_json::nlohmann_json fmt::fmt GTest::gtest_main
   roadlux::warnings
@@ -72,7 +73,7 @@ target_link_libraries(roadlux_fuzz_seeds PRIVATE roadlux::protocol roadlux::prot
 # libFuzzer targets (preset `fuzz`, clang): fuzz_<name> reads tests/fuzz/corpus/<name>/ as its
 # seeds. scripts/fuzz.sh runs them (CI: a short fixed time each; --runs N for the long count).
 if(ROADLUX_FUZZ)
-  set(ROADLUX_FUZZ_TARGETS envelope ies ldt btf btfc scene lamp_set rlxr)
+  set(ROADLUX_FUZZ_TARGETS envelope ies ldt btf btfc scene lamp_set rlxr osi esmini)
   foreach(name ${ROADLUX_FUZZ_TARGETS})
     add_executable(fuzz_${name} fuzz/targets/${name}_fuzz.cpp)
     target_link_libraries(fuzz_${name} PRIVATE roadlux::protocol roadlux::headlamps roadlux::btf roadlux::scenarios

@@ -45,14 +45,7 @@ struct RecordOptions {
 int run_record(const RecordOptions& o) {
   RecordingHeader h;
   h.tool = "roadlux record";
-  if (!o.scene.empty()) {
-    auto text = support::read_regular_file(o.scene, kMaxSceneFileBytes, "scene file");
-    if (!text) throw CLI::RuntimeError("roadlux record: " + text.message(), 2);
-    auto s = parse_scene(*text, o.scene);
-    if (!s) throw CLI::RuntimeError("roadlux record: " + s.message(), 2);
-    h.scene_name = s->name;
-    h.scene_hash = fmt::format("crc32c:{:08x}", crc32c(text->data(), text->size()));
-  }
+  if (auto scene = name_scene(h, o.scene); !scene) throw CLI::RuntimeError("roadlux record: " + scene.message(), 2);
   const auto keys = pr::curve_client_keys_or_throw(o.curve, "record");
   zmq::context_t ctx;
   zmq::socket_t sub(ctx, zmq::socket_type::sub);
@@ -233,6 +226,17 @@ int run_replay(const ReplayOptions& o) {
 }
 
 }  // namespace
+
+Result<void> name_scene(RecordingHeader& header, const std::string& scene_path) {
+  if (scene_path.empty()) return {};
+  auto text = support::read_regular_file(scene_path, kMaxSceneFileBytes, "scene file");
+  if (!text) return text.error();
+  auto s = parse_scene(*text, scene_path);
+  if (!s) return s.error();
+  header.scene_name = s->name;
+  header.scene_hash = fmt::format("crc32c:{:08x}", crc32c(text->data(), text->size()));
+  return {};
+}
 
 void add_record_replay_commands(CLI::App& app) {
   auto r = std::make_shared<RecordOptions>();

@@ -68,8 +68,9 @@ nlohmann::json describe(const std::string& path, const RecordingScan& s) {
 }  // namespace
 
 void add_scenario_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("scenario", "Recordings of drives (.rlxr): look at them, mend a torn tail");
+  auto* cmd = app.add_subcommand("scenario", "Recordings of drives (.rlxr): look at them, mend a torn tail, import OSI and esmini drives");
   cmd->require_subcommand(1);
+  add_import_subcommand(*cmd);
 
   auto path = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);

@@ -656,3 +656,56 @@ TEST(ServerIntegrationTest, ReplayStepAdvancesOneStatePerLine) {
   EXPECT_EQ(cap.exit_code, 0) << cap.output;
   EXPECT_EQ(as_u64(server.stats(), "last_seq"), 2u);
 }
+
+// scenario import: the shipped OSI trace into a recording, replayed frame by frame into a
+// fresh server (every state accepted, one capture each); a torn trace keeps what precedes the
+// fault and exits 1; a foreign file exits 2 and writes nothing.
+TEST(ServerIntegrationTest, ImportedOsiTraceReplaysIntoAServer) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("roadlux-import-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string trace = std::string(ROADLUX_TEST_DATA) + "/osi/20261213T000000Z_sv_380_6302_60_night-oncoming.osi";
+  const fs::path rec = dir / "night.rlxr";
+  auto imp = run_command({kRoadlux, "scenario", "import", "--osi", trace, "-o", rec.string(), "--quiet"}, 60s);
+  ASSERT_EQ(imp.exit_code, 0) << imp.output;
+  auto info = run_command({kRoadlux, "scenario", "info", rec.string(), "--json"}, 30s);
+  ASSERT_EQ(info.exit_code, 0) << info.output;
+  const auto j = nlohmann::json::parse(info.output);
+  EXPECT_EQ(j["states"], 60);
+  EXPECT_EQ(j["first_seq"], 1);
+  EXPECT_EQ(j["last_seq"], 60);
+  EXPECT_NEAR(j["duration_s"].get<double>(), 2.95, 1e-9);
+
+  ServerProcess server("import-replay", {"--fps", "0"});
+  ASSERT_TRUE(server.ok()) << server.log();
+  const fs::path frames = dir / "frames";
+  auto r = run_command({kRoadlux, "replay", rec.string(), "--connect", server.state(), "--control", server.control(), "--speed", "0",
+                        "--to", "10.2", "--capture", frames.string(), "--quiet"}, 120s);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (int i = 1; i <= 5; ++i) EXPECT_TRUE(fs::exists(frames / fmt::format("frame_{:06d}.exr", i))) << i;
+  auto stats = server.ctl({"stats"});
+  ASSERT_EQ(stats.exit_code, 0) << stats.output;
+  const auto s = nlohmann::json::parse(stats.output);
+  EXPECT_EQ(s["messages_rejected"], 0) << stats.output;
+  EXPECT_TRUE(s["rejected"].empty()) << stats.output;
+  EXPECT_EQ(s["last_seq"], 5) << stats.output;
+
+  const std::string whole = roadlux::testing::read_text_file(trace);
+  const fs::path torn = dir / "20261213T000000Z_sv_380_6302_60_torn.osi";
+  std::ofstream(torn, std::ios::binary) << whole.substr(0, whole.size() - 100);
+  const fs::path torn_rec = dir / "torn.rlxr";
+  auto t = run_command({kRoadlux, "scenario", "import", "--osi", torn.string(), "-o", torn_rec.string(), "--json", "--quiet"}, 60s);
+  EXPECT_EQ(t.exit_code, 1) << t.output;
+  EXPECT_NE(t.output.find("torn tail"), std::string::npos) << t.output;
+  auto tinfo = run_command({kRoadlux, "scenario", "info", torn_rec.string(), "--json"}, 30s);
+  ASSERT_EQ(tinfo.exit_code, 0) << tinfo.output;
+  EXPECT_EQ(nlohmann::json::parse(tinfo.output)["states"], 59);
+
+  const fs::path foreign = dir / "notes_sv_.osi";
+  std::ofstream(foreign, std::ios::binary) << "\xff\xff\xff\x7f not a trace";
+  const fs::path none = dir / "none.rlxr";
+  auto f = run_command({kRoadlux, "scenario", "import", "--osi", foreign.string(), "-o", none.string()}, 60s);
+  EXPECT_EQ(f.exit_code, 2) << f.output;
+  EXPECT_NE(f.output.find("not an OSI trace"), std::string::npos) << f.output;
+  EXPECT_FALSE(fs::exists(none));
+}
