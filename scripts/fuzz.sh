@@ -17,7 +17,7 @@ while [ $# -gt 0 ]; do
     *) targets+=("$1"); shift ;;
   esac
 done
-[ ${#targets[@]} -eq 0 ] && targets=(envelope ies ldt btf btfc scene lamp_set rlxr)
+[ ${#targets[@]} -eq 0 ] && targets=(envelope ies ldt btf btfc scene lamp_set rlxr osi esmini)
 cmake --preset fuzz >/dev/null
 cmake --build build-fuzz --parallel "$(nproc)" --target roadlux_fuzz_targets
 mkdir -p build-fuzz/artifacts

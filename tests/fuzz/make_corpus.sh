@@ -24,6 +24,11 @@ done
 "$rlx" btf compress "$tmp/wet.btf" --method pca --components 2 -o "$out/btfc/wet-pca.btfc" >/dev/null
 "$rlx" btf compress "$tmp/wet.btf" --method lpca --clusters 2 --components 1 -o "$out/btfc/wet-lpca.btfc" >/dev/null
 cp scenarios/scenes/*.json "$out/scene/"
+# OSI: the first byte is the message type for the target (0 SensorView, 1 GroundTruth).
+mkdir -p "$out/osi" "$out/esmini"
+for f in tests/data/osi/*_sv_*.osi; do { printf '\000'; cat "$f"; } > "$out/osi/$(basename "$f" .osi)"; done
+for f in tests/data/osi/*_gt_*.osi; do { printf '\001'; cat "$f"; } > "$out/osi/$(basename "$f" .osi)"; done
+cp tests/data/esmini/*.csv "$out/esmini/"
 cp headlamps/lamps/lampset-*.json "$out/lamp_set/"
 echo "corpus in $out:"
 for d in "$out"/*/; do echo "  $(basename "$d"): $(ls "$d" | wc -l) files, $(du -sh "$d" | cut -f1)"; done
