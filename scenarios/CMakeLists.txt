@@ -42,3 +42,11 @@ add_library(roadlux::scenarios_cli ALIAS roadlux_scenarios_cli)
 target_include_directories(roadlux_scenarios_cli PUBLIC cli/include)
 target_link_libraries(roadlux_scenarios_cli PUBLIC roadlux::scenarios CLI11::CLI11
   PRIVATE roadlux::protocol_cli roadlux::support roadlux::warnings roadlux::sanitizers fmt::fmt nlohmann_json::nlohmann_json)
+
+# Headlight-assessment sessions (`roadlux session run`): they render, so they depend on the
+# visual server and the headlamps; the scenarios library itself does not.
+add_library(roadlux_sessions src/session.cpp cli/session_command.cpp)
+add_library(roadlux::sessions ALIAS roadlux_sessions)
+target_include_directories(roadlux_sessions PUBLIC include cli/include)
+target_link_libraries(roadlux_sessions PUBLIC roadlux::scenarios roadlux::headlamps CLI11::CLI11
+  PRIVATE roadlux::visual_server roadlux::protocol roadlux::support roadlux::warnings roadlux::sanitizers fmt::fmt nlohmann_json::nlohmann_json)

@@ -27,13 +27,14 @@ add_executable(roadlux_unit_tests
   unit/btf_import_test.cpp
   unit/btf_compress_test.cpp
   unit/recording_test.cpp
-  unit/import_test.cpp)
+  unit/import_test.cpp
+  unit/session_test.cpp)
 target_compile_definitions(roadlux_unit_tests PRIVATE ROADLUX_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenarios/scenes"
   ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps"
   ROADLUX_HEADLAMPS_DATA="${PROJECT_SOURCE_DIR}/headlamps/data" ROADLUX_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(roadlux_unit_tests roadlux_resources)
 target_link_libraries(roadlux_unit_tests PRIVATE roadlux::support roadlux::protocol roadlux::visual_server roadlux::btf
-  roadlux::headlamps roadlux::scenarios roadlux_osi3 fmt::fmt PkgConfig::OIIO Eigen3::Eigen TBB::tbb GTest::gtest_main roadlux::warnings roadlux::sanitizers)
+  roadlux::headlamps roadlux::scenarios roadlux::sessions roadlux_osi3 fmt::fmt PkgConfig::OIIO Eigen3::Eigen TBB::tbb GTest::gtest_main roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS unit TIMEOUT 60)
 
 add_executable(roadlux_gl_tests gl/renderer_gltest.cpp gl/headlamps_gltest.cpp)
@@ -46,7 +47,8 @@ gtest_discover_tests(roadlux_gl_tests TEST_PREFIX "gl." PROPERTIES LABELS gl TIM
 add_executable(roadlux_integration_tests integration/server_integration_test.cpp integration/lamp_cli_integration_test.cpp
   integration/btf_cli_integration_test.cpp)
 target_compile_definitions(roadlux_integration_tests PRIVATE ROADLUX_EXE="$<TARGET_FILE:roadlux>"
-  ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps" ROADLUX_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps" ROADLUX_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  ROADLUX_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenarios/scenes")
 target_link_libraries(roadlux_integration_tests PRIVATE roadlux_test_support roadlux::protocol
   roadlux::visual_server roadlux::headlamps roadlux::btf PkgConfig::OIIO nlohmann_json::nlohmann_json fmt::fmt GTest::gtest_main
   roadlux::warnings

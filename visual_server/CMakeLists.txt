@@ -64,7 +64,7 @@ target_link_libraries(roadlux_visual_server_cli PUBLIC roadlux::visual_server CL
 
 add_executable(roadlux cli/main.cpp)
 target_compile_definitions(roadlux PRIVATE ROADLUX_VERSION="${PROJECT_VERSION}")
-target_link_libraries(roadlux PRIVATE roadlux::visual_server_cli roadlux::protocol_cli roadlux::scenarios_cli roadlux::headlamps_cli roadlux::btf_cli roadlux::warnings
+target_link_libraries(roadlux PRIVATE roadlux::visual_server_cli roadlux::protocol_cli roadlux::scenarios_cli roadlux::sessions roadlux::headlamps_cli roadlux::btf_cli roadlux::warnings
   roadlux::sanitizers)
 add_dependencies(roadlux roadlux_resources)
 install(TARGETS roadlux RUNTIME DESTINATION bin)

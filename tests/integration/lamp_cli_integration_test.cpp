@@ -18,6 +18,7 @@ using namespace std::chrono_literals;
 
 namespace {
 const std::string kRoadlux = ROADLUX_EXE;
+const std::string kLamps = ROADLUX_LAMPS_DIR;
 
 fs::path temp_dir(const std::string& name) {
   const fs::path d = fs::path(::testing::TempDir()) / ("roadlux-lamp-" + name + "-" + std::to_string(::getpid()));
@@ -128,4 +129,52 @@ TEST(LampCliTest, BadFilesGiveTheFileAndLine) {
   auto r = lamp({"info", (dir / "bad.ies").string()});
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("bad.ies:8: candela values must not be negative"), std::string::npos) << r.output;
+}
+
+// session run: two lamp sets, two weather variants, one stop with an oncoming car. The report's
+// three files exist, the HTML carries every picture, B - A is B minus A, and a second run gives
+// the same report.json byte for byte.
+TEST(LampCliIntegrationTest, SessionRunReportsAndRepeats) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("roadlux-session-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path ses = dir / "s.json";
+  std::ofstream(ses) << R"({"name": "t", "scene": ")" << ROADLUX_SCENES_DIR << R"(/country-road.json",
+    "lamp_sets": {"A": ")" << kLamps << R"(/lampset-a.json", "B": ")" << kLamps << R"(/lampset-b.json"},
+    "variants": [{"name": "dry"}, {"name": "fog", "fog_visibility_m": 120}],
+    "stops": [{"s_m": 100, "oncoming_m": 60}], "frame": {"width": 160, "height": 96}})";
+  std::string first;
+  for (int run = 0; run < 2; ++run) {
+    const fs::path out = dir / ("r" + std::to_string(run));
+    auto r = run_command({kRoadlux, "session", "run", ses.string(), "--report", out.string()}, 300s);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    for (const char* f : {"report.json", "report.md", "report.html", "frames/A_fog_s100.exr", "frames/B_dry_s100.png", "road/B_lx.exr"})
+      EXPECT_TRUE(fs::exists(out / f)) << f;
+    const std::string json_text = roadlux::testing::read_text_file((out / "report.json").string());
+    if (run == 0) first = json_text;
+    else EXPECT_TRUE(json_text == first) << "a second run gave another report.json";
+    const std::string html = roadlux::testing::read_text_file((out / "report.html").string());
+    size_t images = 0;
+    for (size_t at = html.find("data:image/png;base64,"); at != std::string::npos; at = html.find("data:image/png;base64,", at + 1)) ++images;
+    EXPECT_EQ(images, 4u + 2u);  // 2 sets x 2 variants frames, 2 road illuminance pictures
+    EXPECT_EQ(html.find("src='frames/"), std::string::npos);  // nothing outside the file
+  }
+  const auto j = nlohmann::json::parse(first);
+  ASSERT_EQ(j["results"].size(), 2u);
+  const auto& dry = j["results"][0];
+  const double a = dry["sets"]["A"]["reach_m"]["5_lx"]["right_edge"], b = dry["sets"]["B"]["reach_m"]["5_lx"]["right_edge"];
+  EXPECT_GT(a, 20.0);
+  EXPECT_DOUBLE_EQ(dry["difference"]["B-A"]["reach_5_lx_right_edge_m"].get<double>(), b - a);
+  // Fog shortens the reach and dims the oncoming driver's eye.
+  const auto& fog = j["results"][1];
+  EXPECT_LT(fog["sets"]["A"]["reach_m"]["1_lx"]["right_edge"].get<double>(), dry["sets"]["A"]["reach_m"]["1_lx"]["right_edge"].get<double>());
+  EXPECT_LT(fog["sets"]["A"]["oncoming_eye_lx"].get<double>(), dry["sets"]["A"]["oncoming_eye_lx"].get<double>());
+  // The rendered road illuminance agrees with the photometric model (lamp assess --rendered's bound).
+  EXPECT_LT(j["road_lx"]["A"]["rendered_vs_model"]["rel_diff_p95"].get<double>(), 0.02);
+
+  std::ofstream(dir / "bad.json") << R"({"name": "t", "scene": ")" << ROADLUX_SCENES_DIR
+                                  << R"(/country-road.json", "lamp_sets": {"A": "x.json"}, "variants": [{"name": "d", "fog_visibility_m": 0}], "stops": [{"s_m": 1}]})";
+  auto bad = run_command({kRoadlux, "session", "run", (dir / "bad.json").string(), "--report", (dir / "bad").string()}, 60s);
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("variants[0].fog_visibility_m"), std::string::npos) << bad.output;
 }

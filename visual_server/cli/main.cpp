@@ -11,6 +11,7 @@
 #include "roadlux/protocol/bench.hpp"
 #include "roadlux/protocol/cli.hpp"
 #include "roadlux/scenarios/cli.hpp"
+#include "roadlux/scenarios/session_cli.hpp"
 #include "roadlux/visual_server/cli.hpp"
 #include "roadlux/visual_server/rendered_assessment.hpp"
 
@@ -25,6 +26,7 @@ int main(int argc, char** argv) {
   roadlux::protocol::add_keygen_command(app);
   roadlux::scenarios::add_record_replay_commands(app);
   roadlux::scenarios::add_scenario_command(app);
+  roadlux::scenarios::add_session_command(app);
   roadlux::btf::add_btf_command(app);
   roadlux::headlamps::add_lamp_command(app);
   roadlux::headlamps::set_isolux_renderer(roadlux::visual_server::render_isolux);
