@@ -100,6 +100,8 @@ int print_reply(const v1::ControlReply& r) {
       rejected.push_back({{"seq", x.seq()}, {"channel", x.channel()}, {"reason", x.reason()}, {"uptime_s", x.uptime_s()}});
     j["rejected"] = rejected;
     j["sun"] = {{"azimuth_rad", s.sun_azimuth_rad()}, {"elevation_rad", s.sun_elevation_rad()}, {"source", s.sun_source()}};
+    j["ego_lamp_set"] = s.ego_lamp_set();
+    j["ego_lamp_sets"] = std::vector<std::string>(s.ego_lamp_sets().begin(), s.ego_lamp_sets().end());
     fmt::print("{}\n", j.dump(2));
   } else if (r.result_case() == v1::ControlReply::kMessage) {
     fmt::print("{}\n", r.message());

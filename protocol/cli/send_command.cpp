@@ -32,6 +32,7 @@ struct SendOptions {
   std::optional<double> utc_s;
   std::optional<double> fog_m;
   std::string headlamps;                 // low, high, off; empty: as in --json
+  std::optional<std::string> lamp_set;   // FrameState.ego_lamp_set (v1.2)
   std::vector<std::string> traffic;      // "X,Y,YAW" each
   bool wet = false;
   double water_film_m = 0.001;
@@ -82,6 +83,7 @@ v1::FrameState build_state(const SendOptions& o) {
       h->set_beam(o.headlamps == "high" ? v1::BEAM_HIGH : v1::BEAM_LOW);
     }
   }
+  if (o.lamp_set) s.set_ego_lamp_set(*o.lamp_set);
   for (size_t i = 0; i < o.traffic.size(); ++i) {
     std::vector<double> v;
     std::stringstream ss(o.traffic[i]);
@@ -126,6 +128,7 @@ int run_send(const SendOptions& o) {
     ValidationContext vctx;
     vctx.known_lamp_ids.clear();
     for (const auto& l : base.headlamps()) vctx.known_lamp_ids.insert(l.id());  // the server checks ids
+    if (!base.ego_lamp_set().empty()) vctx.ego_lamp_sets[base.ego_lamp_set()] = vctx.known_lamp_ids;  // and the tag
     auto problems = validate_state(base, vctx);
     if (!problems.empty()) {
       fmt::print(stderr, "roadlux send: the state is invalid: {}\n(--no-validate sends it anyway)\n",
@@ -169,6 +172,7 @@ void add_send_command(CLI::App& app) {
   cmd->add_option("--sun", o->sun, "Sun azimuth (clockwise from north),elevation, degrees")->delimiter(',')->expected(2);
   cmd->add_option("--utc", o->utc_s, "Sun from this UTC time (Unix seconds) and the scene's geo-reference");
   cmd->add_option("--fog", o->fog_m, "Fog: meteorological optical range, m")->check(CLI::Range(1.0, 1e6));
+  cmd->add_option("--lamp-set", o->lamp_set, "The ego lamp set for this state: a tag of the scene's lamps.ego_sets (\"\": lamps.ego)");
   cmd->add_option("--headlamps", o->headlamps, "Both headlamp units (0 left, 1 right) on low or high beam, or off")
       ->check(CLI::IsMember({"low", "high", "off"}));
   cmd->add_option("--traffic", o->traffic, "A traffic vehicle X,Y,YAW (m, m, deg; yaw counter-clockwise from east) with its lamps on; repeat for more")

@@ -143,15 +143,26 @@ std::vector<Problem> validate_state(const v1::FrameState& s, const ValidationCon
                                     kMaxTrafficVehicles));
     return out;
   }
+  const std::set<uint32_t>* units = &ctx.known_lamp_ids;
+  if (!s.ego_lamp_set().empty()) {
+    auto it = ctx.ego_lamp_sets.find(s.ego_lamp_set());
+    if (it == ctx.ego_lamp_sets.end()) {
+      std::string known;
+      for (const auto& [tag, u] : ctx.ego_lamp_sets) known += fmt::format("{}\"{}\"", known.empty() ? "" : ", ", tag);
+      c.fail("ego_lamp_set", fmt::format("\"{}\" is not one of the scene's lamps.ego_sets ({})", s.ego_lamp_set().substr(0, 64),
+                                         known.empty() ? "it names none" : known));
+    } else {
+      units = &it->second;
+    }
+  }
   const size_t base = c.mark();
   uint64_t seen_lamps = 0;  // ids below 64 as bits; larger ids through the set
   std::set<uint32_t> big_lamp_ids;
   for (int i = 0; i < s.headlamps_size(); ++i) {
     const auto& lamp = s.headlamps(i);
     c.enter(base, "headlamps", i);
-    if (!ctx.known_lamp_ids.contains(lamp.id()))
-      c.fail("id", fmt::format("unknown lamp id {} (the loaded lamp set has {})", lamp.id(),
-                               fmt::join(ctx.known_lamp_ids, ", ")));
+    if (!units->contains(lamp.id()))
+      c.fail("id", fmt::format("unknown lamp id {} (the lamp set in use has {})", lamp.id(), fmt::join(*units, ", ")));
     const bool repeated = lamp.id() < 64 ? (seen_lamps & (1ull << lamp.id())) != 0 : !big_lamp_ids.insert(lamp.id()).second;
     if (lamp.id() < 64) seen_lamps |= 1ull << lamp.id();
     if (repeated) c.fail("id", fmt::format("lamp id {} appears twice", lamp.id()));

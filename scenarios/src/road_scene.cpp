@@ -85,6 +85,13 @@ class Reader {
   }
 
   const json& raw(const std::string& key) const { return j_.at(key); }
+  // The keys of this object, in file order (nlohmann keeps them sorted: that order).
+  std::vector<std::string> keys() const {
+    std::vector<std::string> out;
+    if (j_.is_object())
+      for (const auto& [k, v] : j_.items()) out.push_back(k);
+    return out;
+  }
   const std::string& source() const { return source_; }
 
   // Every key present must be one of `allowed`: a misspelt key is an error, not a silent default.
@@ -251,13 +258,18 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     s.eye_pigmentation = observer.number("eye_pigmentation", s.eye_pigmentation, 0.0, 1.0);
 
     Reader lamps = top.object("lamps");
-    lamps.only({"ego", "traffic"});
+    lamps.only({"ego", "traffic", "ego_sets"});
     // Beside or below the scene file only: a scene loaded inside the server's asset root
     // cannot name a file outside it.
     const std::filesystem::path dir = std::filesystem::path(source).parent_path();
     auto lamp_set = [&](const char* key) -> std::string {
       const std::string rel = lamps.string(key, "");
       if (rel.empty()) return "";
+      if (rel.rfind("roadlux:", 0) == 0) {  // a shipped lamp set, found by the renderer
+        for (const auto& part : std::filesystem::path(rel.substr(8)))
+          if (part == "..") lamps.fail(key, fmt::format("\"{}\": must not leave the shipped files", rel));
+        return rel;
+      }
       const std::filesystem::path p(rel);
       if (p.is_absolute()) lamps.fail(key, fmt::format("\"{}\": give a path relative to the scene file", rel));
       for (const auto& part : p)
@@ -266,6 +278,30 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     };
     s.ego_lamp_set = lamp_set("ego");
     s.traffic_lamp_set = lamp_set("traffic");
+    // Alternative ego sets a frame state may switch to (FrameState.ego_lamp_set = tag).
+    const Reader sets = lamps.object("ego_sets");
+    const auto tags = sets.keys();
+    if (tags.size() > kMaxEgoLampSets)
+      lamps.fail("ego_sets", fmt::format("{} sets, at most {}", tags.size(), kMaxEgoLampSets));
+    for (const std::string& tag : tags) {
+      const bool ok_tag = !tag.empty() && tag.size() <= 32 && std::all_of(tag.begin(), tag.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_';
+      });
+      if (!ok_tag) sets.fail(tag, "a tag is 1 to 32 letters, digits, - or _");
+      const std::string rel = sets.string(tag, "");
+      if (rel.empty()) sets.fail(tag, "expected the path of a lamp set");
+      if (rel.rfind("roadlux:", 0) == 0) {
+        for (const auto& part : std::filesystem::path(rel.substr(8)))
+          if (part == "..") sets.fail(tag, fmt::format("\"{}\": must not leave the shipped files", rel));
+        s.ego_lamp_sets.emplace_back(tag, rel);
+        continue;
+      }
+      const std::filesystem::path p(rel);
+      if (p.is_absolute()) sets.fail(tag, fmt::format("\"{}\": give a path relative to the scene file", rel));
+      for (const auto& part : p)
+        if (part == "..") sets.fail(tag, fmt::format("\"{}\": must not leave the scene file's folder", rel));
+      s.ego_lamp_sets.emplace_back(tag, (dir / p).string());
+    }
     return s;
   } catch (const ParseFailure& e) {
     return make_error(e.message);

@@ -62,7 +62,7 @@ TEST(RecordingTest, RecordsComeBackWithTheirTimesAndTheHeader) {
   }
   EXPECT_EQ(s->header.scene_name, "country-road");
   EXPECT_EQ(s->header.scene_hash, "crc32c:01234567");
-  EXPECT_EQ(s->header.protocol, "1.1");
+  EXPECT_EQ(s->header.protocol, "1.2");
   EXPECT_FALSE(s->header.created_utc.empty());
   EXPECT_EQ(s->good_bytes, s->file_bytes);
   // Never over an existing recording.

@@ -114,6 +114,8 @@ struct Server::Impl {
   uint64_t captures_dropped = 0;
   SunPosition last_sun{};
   std::string last_sun_source = "none (no frame yet)";
+  std::map<std::string, VehicleLamps> alt_lamps;  // the scene's lamps.ego_sets, by tag
+  std::string last_lamp_set;                      // of the newest frame
   bool shutdown = false;
   Clock::time_point stats_published{};
 
@@ -166,6 +168,8 @@ struct Server::Impl {
     s->set_sun_azimuth_rad(last_sun.azimuth_rad);
     s->set_sun_elevation_rad(last_sun.elevation_rad);
     s->set_sun_source(last_sun_source);
+    s->set_ego_lamp_set(last_lamp_set);
+    for (const auto& [tag, l] : alt_lamps) s->add_ego_lamp_sets(tag);
     for (const ProgramTiming& p : renderer->program_timings()) {
       auto* ps = s->add_programs();
       ps->set_name(p.name);
@@ -326,8 +330,11 @@ struct Server::Impl {
         auto scene_lamps = VehicleLamps::for_scene(*scene);
         if (!scene_lamps)
           return send_error(peer, fmt::format("{}: lamps: {}", req.load_scene().path(), scene_lamps.message()), seq);
+        auto alternatives = VehicleLamps::alternatives_for_scene(*scene);
+        if (!alternatives)
+          return send_error(peer, fmt::format("{}: lamps: {}", req.load_scene().path(), alternatives.message()), seq);
         if (auto set = renderer->set_scene(*scene); !set) return send_error(peer, set.message(), seq);
-        use_lamps(std::move(*scene_lamps));
+        use_lamps(std::move(*scene_lamps), std::move(*alternatives));
         scene_name = scene->name;
         state_dirty = true;
         tap_publish(msg.data(), msg.size());
@@ -351,10 +358,23 @@ struct Server::Impl {
     send_error(peer, "empty request", seq);
   }
 
-  void use_lamps(VehicleLamps next) {
+  void use_lamps(VehicleLamps next, std::optional<std::map<std::string, VehicleLamps>> alternatives = std::nullopt) {
     lamps = std::move(next);
     renderer->set_lamps(lamps);
     vctx.known_lamp_ids = lamps.ego_units();
+    if (alternatives) {
+      alt_lamps = std::move(*alternatives);
+      vctx.ego_lamp_sets.clear();
+      for (const auto& [tag, l] : alt_lamps) vctx.ego_lamp_sets[tag] = l.ego_units();
+    }
+  }
+
+  // The lamps a state asks for: one of the scene's alternative ego sets, or the scene's own
+  // (validated: an unknown tag never gets here).
+  const VehicleLamps& lamps_for(const v1::FrameState& st) const {
+    if (st.ego_lamp_set().empty()) return lamps;
+    auto it = alt_lamps.find(st.ego_lamp_set());
+    return it == alt_lamps.end() ? lamps : it->second;
   }
 
   // Parsed in memory (never written anywhere); a TILT file is refused, since an upload has no
@@ -394,7 +414,10 @@ struct Server::Impl {
   void step(Clock::duration period, Clock::time_point& next_frame, const std::atomic<bool>& stop);
 
   void render_frame() {
-    FrameInputs in = frame_inputs_from_state(inbox->state(), renderer->scene(), lamps, cfg.width, cfg.height);
+    const VehicleLamps& active = lamps_for(inbox->state());
+    renderer->set_lamps(active);  // uploads only when the set (its version) changed
+    last_lamp_set = inbox->state().ego_lamp_set();
+    FrameInputs in = frame_inputs_from_state(inbox->state(), renderer->scene(), active, cfg.width, cfg.height);
     if (cfg.adaptation_cd_m2) in.exposure = exposure_for_adaptation(*cfg.adaptation_cd_m2);
     last_sun = in.sun;
     last_sun_source = in.sun_source;
@@ -447,7 +470,9 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
   m.renderer = std::move(*renderer);
   auto scene_lamps = VehicleLamps::for_scene(scene);
   if (!scene_lamps) return make_error(fmt::format("{}: lamps: {}", scene.source, scene_lamps.message()));
-  m.use_lamps(std::move(*scene_lamps));
+  auto alternatives = VehicleLamps::alternatives_for_scene(scene);
+  if (!alternatives) return make_error(fmt::format("{}: lamps: {}", scene.source, alternatives.message()));
+  m.use_lamps(std::move(*scene_lamps), std::move(*alternatives));
   m.asset_root = !cfg.asset_root.empty() ? cfg.asset_root
                  : !cfg.scene_path.empty() ? std::filesystem::path(cfg.scene_path).parent_path().string()
                                            : std::string();

@@ -19,10 +19,28 @@ uint64_t next_version() {
 }
 }  // namespace
 
+namespace {
+
+// "roadlux:lamps/lampset-b.json" names a shipped file (a scene may use the shipped lamps
+// without copying them beside itself); anything else is a path.
+Result<std::string> lamp_set_path(const std::string& p) {
+  constexpr std::string_view kShipped = "roadlux:";
+  if (p.rfind(kShipped, 0) != 0) return p;
+  auto found = support::find_resource(p.substr(kShipped.size()));
+  if (!found) return found.error();
+  return found->string();
+}
+
+}  // namespace
+
 Result<VehicleLamps> VehicleLamps::load(const std::string& ego_path, const std::string& traffic_path) {
-  auto ego = hl::load_lamp_set(ego_path);
+  auto ego_file = lamp_set_path(ego_path);
+  if (!ego_file) return ego_file.error();
+  auto traffic_file = lamp_set_path(traffic_path);
+  if (!traffic_file) return traffic_file.error();
+  auto ego = hl::load_lamp_set(*ego_file);
   if (!ego) return ego.error();
-  auto traffic = hl::load_lamp_set(traffic_path);
+  auto traffic = hl::load_lamp_set(*traffic_file);
   if (!traffic) return traffic.error();
   return from_sets(std::move(*ego), std::move(*traffic));
 }
@@ -50,6 +68,22 @@ Result<VehicleLamps> VehicleLamps::for_scene(const scenarios::SceneDescription& 
     if (traffic.empty()) traffic = shipped->string();
   }
   return load(ego, traffic);
+}
+
+Result<std::map<std::string, VehicleLamps>> VehicleLamps::alternatives_for_scene(const scenarios::SceneDescription& scene) {
+  std::map<std::string, VehicleLamps> out;
+  std::string traffic = scene.traffic_lamp_set;
+  if (traffic.empty()) {
+    auto shipped = support::find_resource("lamps/lampset-a.json");
+    if (!shipped) return shipped.error();
+    traffic = shipped->string();
+  }
+  for (const auto& [tag, path] : scene.ego_lamp_sets) {
+    auto l = load(path, traffic);
+    if (!l) return make_error(fmt::format("ego_sets.{}: {}", tag, l.message()));
+    out.emplace(tag, std::move(*l));
+  }
+  return out;
 }
 
 std::set<uint32_t> VehicleLamps::ego_units() const {

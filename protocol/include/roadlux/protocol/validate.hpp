@@ -2,6 +2,7 @@
 // Validation of received messages before use. Lists every problem, not just the first.
 
 #include <cstdint>
+#include <map>
 #include <set>
 #include <string>
 #include <vector>
@@ -22,6 +23,8 @@ inline constexpr int kMaxHeadlampUnits = 64;      // a lamp set holds at most 64
 
 struct ValidationContext {
   std::set<uint32_t> known_lamp_ids{0, 1};  // ids of the loaded lamp set
+  // The scene's alternative ego sets (FrameState.ego_lamp_set) and the unit ids of each.
+  std::map<std::string, std::set<uint32_t>> ego_lamp_sets;
   double max_abs_position_m = 1.0e7;        // beyond this float rendering breaks down anyway
   double quaternion_tolerance = 1.0e-3;     // | |q| - 1 | allowed
 };

@@ -28,7 +28,7 @@ uint32_t crc32c(const void* data, size_t size, uint32_t crc = 0);
 struct RecordingHeader {
   std::string scene_name;        // the scene the drive ran on ("" when not known)
   std::string scene_hash;        // "crc32c:XXXXXXXX" of the scene file's bytes, or ""
-  std::string protocol = "1.1";  // protocol version of the envelopes
+  std::string protocol = "1.2";  // protocol version of the envelopes (major.minor)
   std::string created_utc;       // ISO 8601, filled in by the writer when empty
   std::string tool;              // what wrote it ("roadlux record", "roadlux scenario import ...")
 };

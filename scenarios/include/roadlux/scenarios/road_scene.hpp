@@ -68,9 +68,13 @@ struct SceneDescription {
   // Lamp sets (docs/formats.md#lamp-set-json), paths resolved against the scene file's
   // folder; empty: the shipped lampset-a.json.
   std::string ego_lamp_set, traffic_lamp_set;
+  // Further ego sets, by tag, that a frame state may switch to (FrameState.ego_lamp_set).
+  std::vector<std::pair<std::string, std::string>> ego_lamp_sets;
 
   double road_length_m() const;
 };
+
+inline constexpr size_t kMaxEgoLampSets = 4;
 
 // Parses a scene from JSON text; `source` names the file in messages ("file: key: what was
 // expected").

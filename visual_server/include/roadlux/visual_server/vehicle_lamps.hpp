@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
@@ -40,6 +41,8 @@ class VehicleLamps {
   // The sets a scene names (SceneDescription::ego_lamp_set, traffic_lamp_set), the shipped
   // one for each it leaves empty.
   static Result<VehicleLamps> for_scene(const scenarios::SceneDescription& scene);
+  // The scene's alternative ego sets (lamps.ego_sets), by tag, each with the scene's traffic set.
+  static Result<std::map<std::string, VehicleLamps>> alternatives_for_scene(const scenarios::SceneDescription& scene);
 
   const headlamps::LampSet& ego() const { return ego_; }
   const headlamps::LampSet& traffic() const { return traffic_; }
