@@ -28,13 +28,13 @@ target_link_libraries(roadlux_osi3 PUBLIC protobuf::libprotobuf PRIVATE roadlux:
 target_compile_options(roadlux_osi3 PRIVATE -w)  # generated code, not ours to warn about
 
 add_library(roadlux_scenarios src/road_scene.cpp src/route_drive.cpp src/recording.cpp src/osi_import.cpp
-  src/esmini_import.cpp)
+  src/esmini_import.cpp src/drive_spec.cpp)
 add_library(roadlux::scenarios ALIAS roadlux_scenarios)
 target_include_directories(roadlux_scenarios PUBLIC include)
 target_link_libraries(roadlux_scenarios PUBLIC roadlux::protocol roadlux::support glm::glm
   PRIVATE roadlux_osi3 roadlux::warnings roadlux::sanitizers fmt::fmt nlohmann_json::nlohmann_json PkgConfig::GEOGRAPHICLIB)
 
-roadlux_add_resources(DESTINATION scenes FILES scenes/country-road.json)
+roadlux_add_resources(DESTINATION scenes FILES scenes/country-road.json scenes/night-country-road.json)
 
 # `roadlux scenario`, `record`, `replay`.
 add_library(roadlux_scenarios_cli cli/scenario_command.cpp cli/record_replay_command.cpp cli/import_command.cpp)

@@ -28,7 +28,8 @@ add_executable(roadlux_unit_tests
   unit/btf_compress_test.cpp
   unit/recording_test.cpp
   unit/import_test.cpp
-  unit/session_test.cpp)
+  unit/session_test.cpp
+  unit/drive_spec_test.cpp)
 target_compile_definitions(roadlux_unit_tests PRIVATE ROADLUX_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenarios/scenes"
   ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps"
   ROADLUX_HEADLAMPS_DATA="${PROJECT_SOURCE_DIR}/headlamps/data" ROADLUX_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")

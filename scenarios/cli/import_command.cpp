@@ -15,7 +15,9 @@
 
 #include "roadlux/protocol/codec.hpp"
 #include "roadlux/protocol/state_json.hpp"
+#include "roadlux/protocol/validate.hpp"
 #include "roadlux/scenarios/cli.hpp"
+#include "roadlux/scenarios/drive_spec.hpp"
 #include "roadlux/scenarios/import.hpp"
 #include "roadlux/scenarios/recording.hpp"
 #include "roadlux/support/read_file.hpp"
@@ -122,9 +124,59 @@ int run_import(const ImportArgs& a) {
   return 0;
 }
 
+// roadlux scenario drive SPEC.json -o D.rlxr
+int run_drive(const std::string& spec_path, const std::string& out) {
+  const auto fail = [](const std::string& m) { return CLI::RuntimeError("roadlux scenario drive: " + m, 2); };
+  auto spec = load_drive_spec(spec_path);
+  if (!spec) throw fail(spec.message());
+  RecordingHeader header;
+  header.tool = "roadlux scenario drive " + std::filesystem::path(spec_path).filename().string();
+  if (auto s = name_scene(header, spec->scene_path); !s) throw fail(s.message());
+  const std::vector<TimedState> states = make_drive(*spec);
+  // Every state must be one the server takes (the scene's lamp sets, the protocol's bounds).
+  pr::ValidationContext ctx;
+  ctx.known_lamp_ids = {0, 1};
+  for (const auto& [tag, path] : spec->scene.ego_lamp_sets) ctx.ego_lamp_sets[tag] = {0, 1};
+  const std::string tmp = fmt::format("{}.tmp{}", out, ::getpid());
+  std::error_code ec;
+  std::filesystem::remove(tmp, ec);
+  auto writer = RecordingWriter::create(tmp, header);
+  if (!writer) throw fail(writer.message());
+  uint64_t seq = 0;
+  for (const TimedState& ts : states) {
+    auto problems = pr::validate_state(ts.state, ctx);
+    if (!problems.empty()) {
+      writer->reset();
+      std::filesystem::remove(tmp, ec);
+      throw fail(fmt::format("{}: the state at {:.3f} s is one roadlux refuses: {}", spec_path, ts.sim_time_s, pr::format_problems(problems)));
+    }
+    v1::Envelope env = pr::make_envelope(++seq, ts.sim_time_s);
+    *env.mutable_state() = ts.state;
+    if (auto w = (*writer)->append(ts.sim_time_s, pr::encode(env)); !w) {
+      writer->reset();
+      std::filesystem::remove(tmp, ec);
+      throw fail(w.message());
+    }
+  }
+  const uint64_t bytes = (*writer)->bytes();
+  writer->reset();
+  std::filesystem::rename(tmp, out, ec);
+  if (ec) throw fail(fmt::format("cannot rename {} to {}: {}", tmp, out, ec.message()));
+  fmt::print("{}: {} states, {:.2f} s at {:g} Hz on {} -> {} ({} bytes)\n", spec_path, states.size(),
+             states.empty() ? 0.0 : states.back().sim_time_s, spec->rate_hz, spec->scene.name, out, bytes);
+  return 0;
+}
+
 }  // namespace
 
 void add_import_subcommand(CLI::App& scenario) {
+  auto spec = std::make_shared<std::string>();
+  auto dout = std::make_shared<std::string>();
+  auto* drv = scenario.add_subcommand("drive", "Make a recording of a scripted drive (drive JSON: docs/formats.md#drive-json)");
+  drv->add_option("spec", *spec, "Drive file (JSON)")->required()->check(CLI::ExistingFile);
+  drv->add_option("-o,--output", *dout, "Recording to write (replaced when it exists)")->required();
+  drv->callback([spec, dout] { run_drive(*spec, *dout); });
+
   auto a = std::make_shared<ImportArgs>();
   auto* imp = scenario.add_subcommand("import", "Turn an ASAM OSI trace or an esmini CSV log into a recording (.rlxr)");
   auto* osi = imp->add_option("--osi", a->osi, "ASAM OSI trace (.osi: SensorView or GroundTruth, OSI 3.x)")->check(CLI::ExistingFile);

@@ -709,3 +709,79 @@ TEST(ServerIntegrationTest, ImportedOsiTraceReplaysIntoAServer) {
   EXPECT_NE(f.output.find("not an OSI trace"), std::string::npos) << f.output;
   EXPECT_FALSE(fs::exists(none));
 }
+
+// Protocol v1.2: a state picks one of the scene's ego lamp sets; the same pose lit by set A and
+// by set B renders differently; an unknown tag is refused with the tags there are; the tap's
+// recording keeps which set each state asked for.
+TEST(ServerIntegrationTest, LampSetSwitchesPerStateAndTheRecordingKeepsIt) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("roadlux-sets-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string scene = std::string(ROADLUX_SCENES_DIR) + "/night-country-road.json";
+  ServerProcess server("lamp-sets", {"--scene", scene, "--tap", "tcp://127.0.0.1:*", "--fps", "0"});
+  ASSERT_TRUE(server.ok()) << server.log();
+  const auto eps = nlohmann::json::parse(roadlux::testing::read_text_file(server.file("endpoints.json").string()));
+  const fs::path rec = dir / "sets.rlxr";
+  Process recorder({kRoadlux, "record", "--connect", eps.at("tap"), "-o", rec.string(), "--duration", "5", "--quiet"},
+                   (dir / "record.log").string());
+  std::this_thread::sleep_for(1s);
+  std::vector<std::string> frames;
+  int seq = 1;
+  for (const char* set : {"A", "B"}) {
+    auto sent = server.send({"--seq", std::to_string(seq), "--pose", "50,-1.75,0", "--sun", "0,-20", "--headlamps", "low", "--lamp-set", set});
+    ASSERT_EQ(sent.exit_code, 0) << sent.output;
+    const fs::path exr = dir / fmt::format("{}.exr", set);
+    auto cap = server.ctl({"capture", exr.string(), "--min-seq", std::to_string(seq), "--timeout", "20"});
+    ASSERT_EQ(cap.exit_code, 0) << cap.output;
+    frames.push_back(roadlux::testing::read_text_file(exr.string()));
+    EXPECT_EQ(server.stats()["ego_lamp_set"], set);
+    ++seq;
+  }
+  EXPECT_NE(frames[0], frames[1]) << "set B lit the road exactly as set A";
+  auto bad = server.send({"--seq", "9", "--pose", "50,-1.75,0", "--headlamps", "low", "--lamp-set", "C"});
+  ASSERT_EQ(bad.exit_code, 0) << bad.output;  // send does not know the scene's sets; the server does
+  std::this_thread::sleep_for(500ms);
+  const auto st = server.stats();
+  EXPECT_NE(st["last_state_error"].get<std::string>().find("\"C\" is not one of the scene's lamps.ego_sets (\"A\", \"B\")"),
+            std::string::npos) << st.dump();
+  EXPECT_EQ(st["ego_lamp_set"], "B");  // the last good state stays
+  ASSERT_EQ(recorder.wait(20s), 0) << roadlux::testing::read_text_file((dir / "record.log").string());
+  auto scan = roadlux::scenarios::read_recording(rec.string(), true);
+  ASSERT_TRUE(scan) << scan.message();
+  std::vector<std::string> recorded;
+  for (const auto& r : scan->records) {
+    auto env = roadlux::protocol::decode(r.bytes.data(), r.bytes.size(), roadlux::scenarios::kMaxRecordBytes);
+    ASSERT_TRUE(env) << env.message();
+    if (env->has_state()) recorded.push_back(env->state().ego_lamp_set());
+  }
+  EXPECT_EQ(recorded, (std::vector<std::string>{"A", "B"}));
+}
+
+// The shipped drives: each is what `scenario drive` makes of its spec today (so a spec change
+// without a regenerated recording fails here), and replays into the night scene with every
+// state accepted.
+TEST(ServerIntegrationTest, ShippedDrivesAreCurrentAndReplayCleanly) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("roadlux-drives-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path drives = fs::path(ROADLUX_SCENES_DIR).parent_path() / "drives";
+  ServerProcess server("drives", {"--scene", std::string(ROADLUX_SCENES_DIR) + "/night-country-road.json", "--fps", "0"});
+  ASSERT_TRUE(server.ok()) << server.log();
+  for (const char* name : {"night-country-road", "wet-dusk", "fog-bank"}) {
+    const fs::path shipped = drives / (std::string(name) + ".rlxr");
+    const fs::path fresh = dir / (std::string(name) + ".rlxr");
+    auto made = run_command({kRoadlux, "scenario", "drive", (drives / (std::string(name) + ".json")).string(), "-o", fresh.string()}, 60s);
+    ASSERT_EQ(made.exit_code, 0) << made.output;
+    auto a = roadlux::scenarios::read_recording(shipped.string(), true);
+    auto b = roadlux::scenarios::read_recording(fresh.string(), true);
+    ASSERT_TRUE(a && b) << a.message() << b.message();
+    ASSERT_EQ(a->records.size(), b->records.size()) << name << ": regenerate with scripts/make_drives.sh";
+    for (size_t i = 0; i < a->records.size(); ++i)
+      ASSERT_EQ(a->records[i].bytes, b->records[i].bytes) << name << " record " << i << ": regenerate with scripts/make_drives.sh";
+    auto r = run_command({kRoadlux, "replay", shipped.string(), "--connect", server.state(), "--control", server.control(), "--speed", "0",
+                          "--to", "1.5", "--quiet"}, 120s);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const auto st = server.stats();
+    EXPECT_EQ(st["messages_rejected"], 0) << name << ": " << st.dump();
+  }
+}
