@@ -42,6 +42,7 @@ nlohmann::json result_json(const std::string& file, const Compressed& c, const E
           {"psnr_db", e.psnr_db},
           {"max_abs_error", e.max_abs},
           {"peak_value", e.peak},
+          {"max_decoded", e.max_decoded},
           {"rmse_grazing", e.rmse_grazing},
           {"thetas_deg", e.thetas},
           {"rmse_by_theta_i", e.rmse_by_theta_i},
@@ -77,6 +78,7 @@ void add_compress_commands(CLI::App& btf) {
     struct O {
       std::string in, out, method = "cmf";
       int clusters = -1, components = 8, h_res = 14;
+      double max_overshoot = 4.0;
       bool divide_hd = false, quiet = false, plain_svd = false;
       uint64_t seed = 1;
     };
@@ -88,6 +90,10 @@ void add_compress_commands(CLI::App& btf) {
     c->add_option("--components", o->components, "pca, lpca: components")->capture_default_str();
     c->add_option("--h-resolution", o->h_res, "cmf: H parabolic map side")->capture_default_str();
     c->add_flag("--divide-by-hd", o->divide_hd, "cmf: divide by the rank-1 H D and keep D (4 factors) instead of H alone");
+    c->add_option("--max-overshoot", o->max_overshoot,
+                  "cmf: no decoded value of a texel exceeds this multiple of its peak (1.1: within 10 %)")
+        ->check(CLI::Range(1.0, 1e6))
+        ->capture_default_str();
     c->add_flag("--plain-svd", o->plain_svd, "cmf: keep the SVD of A / H without the least-squares refinement");
     c->add_option("--seed", o->seed, "Seed for k-means++ and random projections")->capture_default_str();
     c->add_flag("--quiet", o->quiet, "No progress bar");
@@ -97,6 +103,7 @@ void add_compress_commands(CLI::App& btf) {
       co.h_resolution = o->h_res;
       co.divide_by_hd = o->divide_hd;
       co.refine_als = !o->plain_svd;
+      co.max_overshoot = o->max_overshoot;
       co.seed = o->seed;
       std::string stage;
       std::unique_ptr<support::ProgressBar> bar;

@@ -386,7 +386,7 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, Erro
   std::sort(thetas.begin(), thetas.end());
   auto ring = [&](double t) { return static_cast<size_t>(std::find(thetas.begin(), thetas.end(), t) - thetas.begin()); };
   std::vector<double> se_i(thetas.size(), 0), n_i(thetas.size(), 0), se_o(thetas.size(), 0), n_o(thetas.size(), 0);
-  double se = 0, se_g = 0, n = 0, n_g = 0, peak = 0, max_abs = 0;
+  double se = 0, se_g = 0, n = 0, n_g = 0, peak = 0, max_abs = 0, max_decoded = 0;
   std::vector<float> chunk;
   const size_t L = h.lights.size(), V = h.views.size();
   for (size_t ci = 0; ci < r->chunk_count(); ++ci) {
@@ -407,6 +407,7 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, Erro
             s2 += d * d;
             max_abs = std::max(max_abs, std::abs(d));
             peak = std::max(peak, static_cast<double>(a[ch]));
+            max_decoded = std::max(max_decoded, static_cast<double>(rgb[ch]));
           }
           se += s2, n += 3;
           const size_t ri = ring(h.lights[l].theta_deg), ro = ring(h.views[v].theta_deg);
@@ -418,6 +419,7 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, Erro
   rep->rmse_grazing = std::sqrt(se_g / std::max(n_g, 1.0));
   rep->peak = peak;
   rep->max_abs = max_abs;
+  rep->max_decoded = max_decoded;
   rep->psnr_db = rep->rmse > 0 ? 20 * std::log10(peak / rep->rmse) : std::numeric_limits<double>::infinity();
   rep->thetas = thetas;
   rep->rmse_by_theta_i.clear(), rep->rmse_by_theta_o.clear();

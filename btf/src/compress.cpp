@@ -463,6 +463,10 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
     *error = "cmf stores sample indices in 8 bits: at most 256 light and 256 view directions";
     return false;
   }
+  if (!(o.max_overshoot >= 1.0) || !std::isfinite(o.max_overshoot)) {
+    *error = fmt::format("cmf: max_overshoot {} must be a finite number of at least 1", o.max_overshoot);
+    return false;
+  }
   const CmfLayout lay = cmf_layout(h, std::clamp(o.h_resolution, 2, 64));
   const int R2 = lay.R * lay.R;
   MatrixXfR Hs(static_cast<Index>(N), R2 * 3), Ds, Us(static_cast<Index>(N), static_cast<Index>(lay.L * 3));
@@ -492,9 +496,24 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
   if (o.progress) o.progress("cmf k-means U", 0, 1);
   const KMeans ku = kmeans(Us, o.clusters, o.kmeans_iterations, o.seed + 2);
   Us.resize(0, 0);
-  // Pass 2: V refitted per texel against its clustered H (D) and U, in least squares:
-  // V_j = sum_i A_ij w_ij / sum_i w_ij^2 with w_ij = H(h_ij) [D(d_ij)] U_i. Its maximum is the
-  // texel's scale.
+  // Pass 2: V refitted per texel against its clustered H (D) and U, in regularised least
+  // squares, per channel c:
+  //   V_j = sum_i A_ij w_ij / (sum_i w_ij^2 + lambda),  w_ij = H(h_ij) [D(d_ij)] U_i,
+  //   lambda = 1e-4 max_j sum_i w_ij^2   (a view whose weights are all below 1 % of the
+  //                                       best-lit view's is pulled to 0, not to num/0),
+  //   then V_j <= kappa peak / W,  W = max_ijc w_ijc, peak = the texel's largest value (any
+  //   channel), kappa = CompressOptions::max_overshoot.
+  // The bound is what the data allow: the decoder multiplies a V cluster centre (at most 1)
+  // by the texel's scale (max V) and by weights of at most W, so no decoded value can exceed
+  // kappa times the texel's peak, whichever V cluster the texel gets. Without it a view the
+  // clustered H and U leave dark (a wet mirror peak they cannot hold) got V = num/den of 1e10
+  // and every other sample of the texel decoded 10^7 too bright through a mismatched cluster
+  // (32x32 asphalt-wet, k = 256: RMSE 7925, largest value 1.0e7 for a peak of 222). Measured
+  // on 32x32 UBO2003 asphalt at spp 1 against the same at spp 16 (docs/benchmarks.md), RMSE
+  // for k 16 / 256: kappa 4 (the default) dry 0.0078 / 0.0079, the same as with no bound, wet
+  // 7.13 / 7.01 (largest value 3.6 x the peak); the ridge alone wet 8.49 / 8.85 (largest 1321 /
+  // 4013); kappa 2 wet 7.26 / 7.22; kappa 1.1 holds every value within 10 % but costs dry 8 to
+  // 15 %. The maximum of V is the texel's scale.
   MatrixXfR Vs(static_cast<Index>(N), static_cast<Index>(lay.V * 3));
   std::vector<float> scale(N);
   if (!for_each_chunk(r, [&](size_t first, size_t n, const std::vector<float>& v) {
@@ -504,6 +523,7 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
           const auto Uc = ku.centers.row(ku.labels[texel]);
           std::vector<double> num(lay.V * 3, 0.0), den(lay.V * 3, 0.0);
           const float* a = &v[t * P * 3];
+          double peak = 0, wmax[3] = {0, 0, 0};
           for (size_t i = 0; i < lay.L; ++i)
             for (size_t j = 0; j < lay.V; ++j) {
               const size_t s = i * lay.V + j;
@@ -512,11 +532,20 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
                 if (o.divide_by_hd) w *= kd.centers(kd.labels[texel], lay.dcell[s] * 3 + c);
                 num[j * 3 + c] += a[s * 3 + c] * w;
                 den[j * 3 + c] += w * w;
+                wmax[c] = std::max(wmax[c], w);
+                peak = std::max(peak, static_cast<double>(a[s * 3 + c]));
               }
             }
+          double dmax[3] = {0, 0, 0};
+          for (size_t k = 0; k < den.size(); ++k) dmax[k % 3] = std::max(dmax[k % 3], den[k]);
+          // One scale serves the three channels, so the bound takes the largest weight of any.
+          const double W = std::max({wmax[0], wmax[1], wmax[2]});
           double vmax = 0;
           for (size_t k = 0; k < num.size(); ++k) {
-            num[k] = den[k] > 1e-30 ? std::max(num[k] / den[k], 0.0) : 0.0;
+            const int c = static_cast<int>(k % 3);
+            const double lambda = 1e-4 * dmax[c];
+            const double fit = den[k] + lambda > 0 ? num[k] / (den[k] + lambda) : 0.0;
+            num[k] = W > 0 ? std::clamp(fit, 0.0, o.max_overshoot * peak / W) : 0.0;
             vmax = std::max(vmax, num[k]);
           }
           scale[texel] = static_cast<float>(vmax);
@@ -573,7 +602,7 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
   out->sections.push_back(make_section("light_lookup", "u8", {cmf::kLookupRes, cmf::kLookupRes}, cmf::direction_lookup(h.lights, cmf::kLookupRes)));
   out->sections.push_back(make_section("view_lookup", "u8", {cmf::kLookupRes, cmf::kLookupRes}, cmf::direction_lookup(h.views, cmf::kLookupRes)));
   out->params_json = nlohmann::json{{"clusters", o.clusters}, {"clusters_used", {kh.used, ku.used, kv.used}},
-                                    {"h_resolution", lay.R}, {"divide", o.divide_by_hd ? "h*d" : "h"},
+                                    {"h_resolution", lay.R}, {"max_overshoot", o.max_overshoot}, {"divide", o.divide_by_hd ? "h*d" : "h"},
                                     {"residual_fit", o.refine_als ? "svd+als" : "svd"},
                                     {"scale_log_range", {llo, lhi}}, {"kmeans_iterations", o.kmeans_iterations}}
                          .dump();

@@ -15,8 +15,11 @@
 
 #include "../../btf/src/kmeans.hpp"
 #include "roadlux/btf/compress.hpp"
+#include "roadlux/btf/mesostructure.hpp"
+#include "roadlux/btf/synth.hpp"
 
 using namespace roadlux::btf;
+using roadlux::Result;
 namespace fs = std::filesystem;
 
 namespace {
@@ -266,4 +269,52 @@ TEST(BtfCompressTest, CraftedBtfcHeadersAreRefusedNotCrashed) {
   // A dimension that overflows the size product.
   e = error_after([](nlohmann::json& j) { j["sections"][0]["shape"] = {1 << 30, 1 << 30, 1 << 30}; });
   EXPECT_FALSE(e.empty());
+}
+
+TEST(BtfCompressTest, CmfOnWetAsphaltStaysBoundedAndDoesNotWorsenWithClusters) {
+  // The case of the wet-BTF issue at 16x16: synthesised wet asphalt (as `btf synth --material
+  // asphalt-wet --size 16 --sampling ubo2003 --spp 1`), whose mirror peaks the clustered H and U
+  // cannot hold. Before the V refit was regularised and bounded, this BTF gave k = 16 RMSE 14,
+  // k = 64 RMSE 604 with a decoded value of 4.6e5 (peak 222).
+  auto m = make_material("asphalt-wet", nlohmann::json::object(), 64, 1, "test");
+  ASSERT_TRUE(m) << m.message();
+  SynthOptions so;
+  so.size = 16;
+  so.lights = so.views = ubo2003_directions();
+  so.spp = 1;
+  so.seed = 1;
+  Btf b;
+  b.header.width = b.header.height = 16;
+  b.header.lights = b.header.views = so.lights;
+  b.header.value_type = ValueType::kFloat;
+  auto ran = synthesize(*m, so, [&](const float* v, size_t n) -> Result<void> {
+    b.values.insert(b.values.end(), v, v + n * b.header.values_per_texel());
+    return {};
+  });
+  ASSERT_TRUE(ran) << ran.message();
+  const std::string p = tmp("wet16.btf").string();
+  ASSERT_TRUE(write_btf(p, b));
+  double first_rmse = 0;
+  for (int k : {16, 64, 256}) {  // 256 = the texel count
+    const ErrorReport r = run(p, Method::kCmf, k, 0);
+    if (k == 16) first_rmse = r.rmse;
+    // No decoded value above max_overshoot times the peak (the 8-bit tables and the 16-bit
+    // scale add under 1 %); more clusters never worse (5 %: k-means starts differ); the error
+    // a small part of the peak (PCA with one component: 5.7 of 222 at 32x32).
+    EXPECT_LE(r.max_decoded, CompressOptions{}.max_overshoot * r.peak * 1.01) << "k " << k;
+    EXPECT_LE(r.rmse, 1.05 * first_rmse) << "k " << k;
+    EXPECT_LT(r.rmse, 0.05 * r.peak) << "k " << k;
+  }
+  // The strict bound holds every value within 10 % of the peak; a bound below 1 is refused.
+  CompressOptions o;
+  o.method = Method::kCmf;
+  o.clusters = 64;
+  o.max_overshoot = 1.1;
+  auto cb = compress(p, o);
+  ASSERT_TRUE(cb) << cb.message();
+  auto r = evaluate(p, *cb);
+  ASSERT_TRUE(r);
+  EXPECT_LE(r->max_decoded, 1.1 * r->peak * 1.01);
+  o.max_overshoot = 0.5;
+  EXPECT_FALSE(compress(p, o));
 }

@@ -40,6 +40,10 @@ struct CompressOptions {
   int h_resolution = 14;  // cmf: H parabolic map side
   bool divide_by_hd = false;  // cmf: divide by the rank-1 H D, store D too (4 factors)
   bool refine_als = true;     // cmf: refine H, U, V by least squares on the product (false: the plain SVD of A / H)
+  // cmf: no decoded value of a texel may exceed this multiple of the texel's peak, whichever
+  // V cluster it gets (compress.cpp, pass 2). 4 is the measured best against converged
+  // references on dry and wet asphalt; 1.1 holds every value within 10 % of the peak.
+  double max_overshoot = 4.0;
   int kmeans_iterations = 10;
   int lpca_iterations = 4;
   int lpca_sample_texels = 4096;  // texels kept in memory to fit local PCA
@@ -81,6 +85,7 @@ class Decoder {
 // Error of a compressed BTF against its source, by streaming the source.
 struct ErrorReport {
   double rmse = 0, psnr_db = 0, max_abs = 0, peak = 0;
+  double max_decoded = 0;   // the largest decoded value (against `peak`, the source's)
   double rmse_grazing = 0;  // samples with theta_i or theta_o >= 60 deg
   std::vector<double> rmse_by_theta_i, rmse_by_theta_o, thetas;  // per elevation ring
   double decode_ns_per_sample = 0;
