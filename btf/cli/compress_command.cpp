@@ -43,6 +43,16 @@ nlohmann::json result_json(const std::string& file, const Compressed& c, const E
           {"max_abs_error", e.max_abs},
           {"peak_value", e.peak},
           {"max_decoded", e.max_decoded},
+          {"rel_rmse", e.rel_rmse},
+          {"rmse_mirror", e.rmse_mirror},
+          {"mirror_pairs", e.mirror_pairs},
+          {"rmse_vs_target", e.rmse_vs_target},
+          {"rel_err_above_floor", e.rel_err_above_floor},
+          {"rel_floor", e.rel_floor},
+          {"noise_floor", e.noise_floor >= 0 ? nlohmann::json(e.noise_floor) : nlohmann::json(nullptr)},
+          {"reference", e.reference.empty() ? nlohmann::json(nullptr) : nlohmann::json(e.reference)},
+          {"primary", e.reference.empty() ? "rel_rmse (against the source: give --reference for the primary figure)"
+                                          : "rel_rmse against the reference"},
           {"rmse_grazing", e.rmse_grazing},
           {"thetas_deg", e.thetas},
           {"rmse_by_theta_i", e.rmse_by_theta_i},
@@ -164,7 +174,7 @@ void add_compress_commands(CLI::App& btf) {
   }
   {
     struct O {
-      std::string in, report;
+      std::string in, report, reference;
       std::vector<std::string> compressed;
       bool no_plots = false;
     };
@@ -172,6 +182,9 @@ void add_compress_commands(CLI::App& btf) {
     auto* c = btf.add_subcommand("eval", "Error, size, ratio and times of .btfc files against their .btf: report.json and plots");
     c->add_option("in", o->in, "The source .btf")->required()->check(CLI::ExistingFile);
     c->add_option("compressed", o->compressed, ".btfc files")->required()->check(CLI::ExistingFile);
+    c->add_option("--reference", o->reference,
+                  "The same material converged (e.g. --spp 16 or 64): errors against it, and the source's noise floor")
+        ->check(CLI::ExistingFile);
     c->add_option("--report", o->report, "Output directory")->required();
     c->add_flag("--no-plots", o->no_plots, "Skip the plots");
     c->callback([o] {
@@ -179,12 +192,14 @@ void add_compress_commands(CLI::App& btf) {
       for (const auto& f : o->compressed) {
         auto cb = read_btfc(f);
         if (!cb) fail(cb.message());
-        auto evaluated = evaluate(o->in, *cb);
+        auto evaluated = evaluate(o->in, *cb, o->reference);
         if (!evaluated) fail(f + ": " + evaluated.message());
         const ErrorReport& er = *evaluated;
         results.push_back(result_json(f, *cb, er, fs::file_size(f)));
-        fmt::print("{}: {} rmse {:.4g}, psnr {:.1f} dB, {:.0f}:1\n", f, method_name(cb->method), er.rmse, er.psnr_db,
-                   results.back()["ratio_8bit"].get<double>());
+        fmt::print("{}: {} rel_rmse {:.4g}{}, rmse {:.4g}, mirror pairs {:.4g}, psnr {:.1f} dB, largest {:.4g} (peak {:.4g}), {:.0f}:1{}\n", f,
+                   method_name(cb->method), er.rel_rmse, o->reference.empty() ? " (vs source)" : " (vs reference)", er.rmse_vs_target,
+                   er.rmse_mirror, er.psnr_db, er.max_decoded, er.peak, results.back()["ratio_8bit"].get<double>(),
+                   er.noise_floor >= 0 ? fmt::format(", input noise floor {:.4g}", er.noise_floor) : std::string());
       }
       write_report(o->report, results, !o->no_plots);
       fmt::print("{}/report.json\n", o->report);

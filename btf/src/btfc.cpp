@@ -364,7 +364,14 @@ static std::optional<Compressed> read_btfc_from(const std::string& path, std::st
   }
 }
 
-static bool evaluate_into(const std::string& btf_path, const Compressed& c, ErrorReport* rep, std::string* error) {
+// A light and a view direction that are each other's mirror about the surface normal.
+static bool is_mirror_pair(const Direction& l, const Direction& v) {
+  if (std::abs(l.theta_deg - v.theta_deg) > 1e-6) return false;
+  return l.theta_deg < 1e-6 || std::abs(std::remainder(l.phi_deg + 180.0 - v.phi_deg, 360.0)) < 1e-6;
+}
+
+static bool evaluate_into(const std::string& btf_path, const Compressed& c, const std::string& reference_path, ErrorReport* rep,
+                          std::string* error) {
   auto opened = BtfReader::open(btf_path);
   if (!opened) {
     *error = opened.message();
@@ -372,6 +379,30 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, Erro
   }
   auto& r = *opened;
   const BtfHeader& h = r->header();
+  // The reference: the same material converged (higher spp), same texels, directions, chunks.
+  std::unique_ptr<BtfReader> ref;
+  if (!reference_path.empty()) {
+    auto ro = BtfReader::open(reference_path);
+    if (!ro) {
+      *error = ro.message();
+      return false;
+    }
+    ref = std::move(*ro);
+    const BtfHeader& g = ref->header();
+    bool same = g.width == h.width && g.height == h.height && g.lights.size() == h.lights.size() && g.views.size() == h.views.size() &&
+                ref->chunk_count() == r->chunk_count();
+    for (size_t i = 0; same && i < h.lights.size(); ++i)
+      same = g.lights[i].theta_deg == h.lights[i].theta_deg && g.lights[i].phi_deg == h.lights[i].phi_deg;
+    for (size_t i = 0; same && i < h.views.size(); ++i)
+      same = g.views[i].theta_deg == h.views[i].theta_deg && g.views[i].phi_deg == h.views[i].phi_deg;
+    if (!same) {
+      *error = fmt::format("reference {} ({}x{}, {}x{} directions, {} chunks) does not match {} ({}x{}, {}x{}, {} chunks): it must be "
+                           "the same material synthesised with the same size and sampling",
+                           reference_path, g.width, g.height, g.lights.size(), g.views.size(), ref->chunk_count(), btf_path, h.width,
+                           h.height, h.lights.size(), h.views.size(), r->chunk_count());
+      return false;
+    }
+  }
   if (h.width != c.width || h.height != c.height || h.lights.size() != c.lights.size() || h.views.size() != c.views.size()) {
     *error = fmt::format("{} ({}x{}, {}x{} directions) is not the BTF this .btfc was made from ({}x{}, {}x{})", btf_path, h.width,
                          h.height, h.lights.size(), h.views.size(), c.width, c.height, c.lights.size(), c.views.size());
@@ -387,13 +418,41 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, Erro
   auto ring = [&](double t) { return static_cast<size_t>(std::find(thetas.begin(), thetas.end(), t) - thetas.begin()); };
   std::vector<double> se_i(thetas.size(), 0), n_i(thetas.size(), 0), se_o(thetas.size(), 0), n_o(thetas.size(), 0);
   double se = 0, se_g = 0, n = 0, n_g = 0, peak = 0, max_abs = 0, max_decoded = 0;
-  std::vector<float> chunk;
+  std::vector<float> chunk, ref_chunk;
   const size_t L = h.lights.size(), V = h.views.size();
+  // Per light-view pair, against the reference (the source itself without one): squared error,
+  // squared signal; and the source's own squared difference from the reference (its noise).
+  std::vector<double> pair_se(L * V, 0.0), pair_ss(L * V, 0.0);
+  double noise_se = 0, ref_sum = 0, ref_n = 0;
+  std::vector<char> mirror(L * V, 0);
+  for (size_t l = 0; l < L; ++l)
+    for (size_t v = 0; v < V; ++v) mirror[l * V + v] = is_mirror_pair(h.lights[l], h.views[v]) ? 1 : 0;
+  // Relative error above a floor: |d - t| / t where the target t is at least 1 % of the
+  // target's mean (a dark sample's relative error says nothing). Two passes would be exact;
+  // the mean comes from the first chunk's target, which for tiled materials is representative.
+  double rel_floor = -1, rel_sum = 0, rel_n = 0;
   for (size_t ci = 0; ci < r->chunk_count(); ++ci) {
     size_t first = 0, count = 0;
     if (auto rc = r->read_chunk(ci, &chunk, &first, &count); !rc) {
       *error = rc.message();
       return false;
+    }
+    if (ref) {
+      size_t rfirst = 0, rcount = 0;
+      if (auto rc = ref->read_chunk(ci, &ref_chunk, &rfirst, &rcount); !rc) {
+        *error = rc.message();
+        return false;
+      }
+      if (rfirst != first || rcount != count) {
+        *error = fmt::format("reference {}: chunk {} holds texels {}+{}, the source {}+{}", reference_path, ci, rfirst, rcount, first, count);
+        return false;
+      }
+    }
+    const std::vector<float>& target = ref ? ref_chunk : chunk;
+    if (rel_floor < 0) {
+      double m = 0;
+      for (float x : target) m += x;
+      rel_floor = 0.01 * m / std::max<double>(1.0, static_cast<double>(target.size()));
     }
     for (size_t t = 0; t < count; ++t)
       for (size_t l = 0; l < L; ++l)
@@ -401,6 +460,16 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, Erro
           float rgb[3];
           dec->sample(first + t, l, v, rgb);
           const float* a = &chunk[t * h.values_per_texel() + h.index(l, v, 0)];
+          const float* g = &target[t * h.values_per_texel() + h.index(l, v, 0)];
+          const size_t pi = l * V + v;
+          for (int ch = 0; ch < 3; ++ch) {
+            const double dg = rgb[ch] - g[ch];
+            pair_se[pi] += dg * dg;
+            pair_ss[pi] += static_cast<double>(g[ch]) * g[ch];
+            if (ref) noise_se += (static_cast<double>(a[ch]) - g[ch]) * (static_cast<double>(a[ch]) - g[ch]);
+            ref_sum += g[ch], ref_n += 1;
+            if (g[ch] >= rel_floor && g[ch] > 0) rel_sum += std::abs(dg) / g[ch], rel_n += 1;
+          }
           double s2 = 0;
           for (int ch = 0; ch < 3; ++ch) {
             const double d = rgb[ch] - a[ch];
@@ -420,6 +489,23 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, Erro
   rep->peak = peak;
   rep->max_abs = max_abs;
   rep->max_decoded = max_decoded;
+  {
+    double rel2 = 0, pairs = 0, se_m = 0, n_m = 0, se_all = 0, n_all = 0;
+    const double per_pair = 3.0 * static_cast<double>(h.texel_count());
+    for (size_t pi = 0; pi < L * V; ++pi) {
+      se_all += pair_se[pi], n_all += per_pair;
+      if (mirror[pi]) se_m += pair_se[pi], n_m += per_pair;
+      if (pair_ss[pi] > 0) rel2 += pair_se[pi] / pair_ss[pi], pairs += 1;
+    }
+    rep->rel_rmse = std::sqrt(rel2 / std::max(pairs, 1.0));
+    rep->rmse_mirror = n_m > 0 ? std::sqrt(se_m / n_m) : 0.0;
+    rep->mirror_pairs = static_cast<size_t>(std::count(mirror.begin(), mirror.end(), 1));
+    rep->rmse_vs_target = std::sqrt(se_all / std::max(n_all, 1.0));
+    rep->rel_err_above_floor = rel_sum / std::max(rel_n, 1.0);
+    rep->rel_floor = std::max(rel_floor, 0.0);
+    rep->noise_floor = ref ? std::sqrt(noise_se / std::max(ref_n, 1.0)) : -1.0;
+    rep->reference = reference_path;
+  }
   rep->psnr_db = rep->rmse > 0 ? 20 * std::log10(peak / rep->rmse) : std::numeric_limits<double>::infinity();
   rep->thetas = thetas;
   rep->rmse_by_theta_i.clear(), rep->rmse_by_theta_o.clear();
@@ -465,10 +551,10 @@ Result<Compressed> read_btfc(const std::string& path) {
   return std::move(*c);
 }
 
-Result<ErrorReport> evaluate(const std::string& btf_path, const Compressed& c) {
+Result<ErrorReport> evaluate(const std::string& btf_path, const Compressed& c, const std::string& reference_path) {
   std::string e;
   ErrorReport r;
-  if (!evaluate_into(btf_path, c, &r, &e)) return make_error(e);
+  if (!evaluate_into(btf_path, c, reference_path, &r, &e)) return make_error(e);
   return r;
 }
 

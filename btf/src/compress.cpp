@@ -509,11 +509,14 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
   // clustered H and U leave dark (a wet mirror peak they cannot hold) got V = num/den of 1e10
   // and every other sample of the texel decoded 10^7 too bright through a mismatched cluster
   // (32x32 asphalt-wet, k = 256: RMSE 7925, largest value 1.0e7 for a peak of 222). Measured
-  // on 32x32 UBO2003 asphalt at spp 1 against the same at spp 16 (docs/benchmarks.md), RMSE
-  // for k 16 / 256: kappa 4 (the default) dry 0.0078 / 0.0079, the same as with no bound, wet
-  // 7.13 / 7.01 (largest value 3.6 x the peak); the ridge alone wet 8.49 / 8.85 (largest 1321 /
-  // 4013); kappa 2 wet 7.26 / 7.22; kappa 1.1 holds every value within 10 % but costs dry 8 to
-  // 15 %. The maximum of V is the texel's scale.
+  // on 32x32 UBO2003 asphalt at spp 1 against the same at spp 16 (docs/benchmarks.md), k = 256:
+  // kappa 4 (the default) leaves dry as it was (RMSE 0.0079, rel_rmse 0.384) and gives the
+  // lowest wet RMSE (7.01); kappa 2 is 1 % better on dry's rel_rmse (0.379) and halves wet's
+  // (118 -> 71), but costs 10 % RMSE on a BTF whose every texel shares one 10^5 peak (a unit
+  // test); kappa 1 holds every value at the peak. On wet every kappa leaves rel_rmse far above
+  // PCA's 0.90: the diffuse part of a wet texel sits below the 8-bit steps of tables scaled to
+  // its mirror peak, which the water layer outside the BTF is to remove; the default is to be
+  // revisited then. The maximum of V is the texel's scale.
   MatrixXfR Vs(static_cast<Index>(N), static_cast<Index>(lay.V * 3));
   std::vector<float> scale(N);
   if (!for_each_chunk(r, [&](size_t first, size_t n, const std::vector<float>& v) {

@@ -318,3 +318,37 @@ TEST(BtfCompressTest, CmfOnWetAsphaltStaysBoundedAndDoesNotWorsenWithClusters) {
   o.max_overshoot = 0.5;
   EXPECT_FALSE(compress(p, o));
 }
+
+TEST(BtfCompressTest, EvalAgainstAReferenceSeesTheNoiseFloorAndRelativeErrorPerPair) {
+  // Reference: 0.25 everywhere. Source: the reference with +-10 % per texel (its "noise"),
+  // which PCA keeps (rank 1). So against the reference every pair is 10 % off, RMS 0.025: the
+  // noise floor; against the source itself, only the half-float storage is.
+  const auto dirs = ubo2003_directions();
+  const auto ref = make_btf("ref.btf", 8, dirs, [](size_t, const Direction&, const Direction&, int) { return 0.25f; });
+  const auto src = make_btf("noisy.btf", 8, dirs, [](size_t t, const Direction&, const Direction&, int) {
+    return t % 2 ? 0.275f : 0.225f;
+  });
+  CompressOptions o;
+  o.method = Method::kPca;
+  o.components = 2;
+  auto cb = compress(src, o);
+  ASSERT_TRUE(cb) << cb.message();
+  auto vs_ref = evaluate(src, *cb, ref);
+  ASSERT_TRUE(vs_ref) << vs_ref.message();
+  EXPECT_NEAR(vs_ref->noise_floor, 0.025, 1e-6);
+  EXPECT_NEAR(vs_ref->rmse_vs_target, 0.025, 2e-4);
+  EXPECT_NEAR(vs_ref->rel_rmse, 0.1, 1e-3);
+  EXPECT_NEAR(vs_ref->rel_err_above_floor, 0.1, 1e-3);
+  EXPECT_NEAR(vs_ref->rmse_mirror, 0.025, 2e-4);
+  EXPECT_EQ(vs_ref->mirror_pairs, 81u);  // UBO2003: one mirror view per light
+  EXPECT_EQ(vs_ref->reference, ref);
+  auto vs_src = evaluate(src, *cb);
+  ASSERT_TRUE(vs_src);
+  EXPECT_LT(vs_src->rel_rmse, 2e-3);
+  EXPECT_EQ(vs_src->noise_floor, -1.0);
+  // A reference of another size is refused with the reason.
+  const auto small = make_btf("small.btf", 4, dirs, [](size_t, const Direction&, const Direction&, int) { return 0.25f; });
+  auto bad = evaluate(src, *cb, small);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.message().find("does not match"), std::string::npos) << bad.message();
+}

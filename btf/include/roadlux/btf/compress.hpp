@@ -41,8 +41,8 @@ struct CompressOptions {
   bool divide_by_hd = false;  // cmf: divide by the rank-1 H D, store D too (4 factors)
   bool refine_als = true;     // cmf: refine H, U, V by least squares on the product (false: the plain SVD of A / H)
   // cmf: no decoded value of a texel may exceed this multiple of the texel's peak, whichever
-  // V cluster it gets (compress.cpp, pass 2). 4 is the measured best against converged
-  // references on dry and wet asphalt; 1.1 holds every value within 10 % of the peak.
+  // V cluster it gets (compress.cpp, pass 2). 4 leaves dry asphalt as it was and ends the wet
+  // blow-up (docs/benchmarks.md); 1.1 holds every value within 10 % of the peak.
   double max_overshoot = 4.0;
   int kmeans_iterations = 10;
   int lpca_iterations = 4;
@@ -89,7 +89,20 @@ struct ErrorReport {
   double rmse_grazing = 0;  // samples with theta_i or theta_o >= 60 deg
   std::vector<double> rmse_by_theta_i, rmse_by_theta_o, thetas;  // per elevation ring
   double decode_ns_per_sample = 0;
+  // Against the target: the reference when one is given (the same material converged), else
+  // the source. The primary figure is rel_rmse against a reference: relative per light-view
+  // pair, so the 1 % of mirror pairs that hold almost all of a wet BTF's energy do not hide the
+  // other 99 %, and against a converged BTF, so fitting the input's Monte Carlo noise earns
+  // nothing (docs/benchmarks.md).
+  double rel_rmse = 0;             // RMS over pairs of ||err|| / ||target|| (texels x channels)
+  double rmse_mirror = 0;          // RMSE over the mirror pairs (light and view mirrored)
+  size_t mirror_pairs = 0;
+  double rmse_vs_target = 0;       // RMSE against the target
+  double rel_err_above_floor = 0;  // mean |err| / target where the target >= rel_floor
+  double rel_floor = 0;            // 1 % of the target's mean
+  double noise_floor = -1;         // RMS(source - reference): the input's own noise; -1 without a reference
+  std::string reference;
 };
-Result<ErrorReport> evaluate(const std::string& btf_path, const Compressed& c);
+Result<ErrorReport> evaluate(const std::string& btf_path, const Compressed& c, const std::string& reference_path = "");
 
 }  // namespace roadlux::btf
