@@ -107,6 +107,7 @@ void add_btf_command(CLI::App& app) {
     struct O {
       std::string material, material_file, heightfield, sampling = "ubo2003", out;
       double height_scale = 0.002, albedo = 0.3, tile_size = 0.05;
+      std::string smooth_normals;  // "on", "off"; empty: the source's own choice
       int size = 64, spp = 4, bounces = 0, resolution = 0;
       uint64_t seed = 1;
       bool as_float = false, no_zstd = false, quiet = false;
@@ -125,6 +126,10 @@ void add_btf_command(CLI::App& app) {
         ->capture_default_str();
     c->add_option("--albedo", o->albedo, "With --heightfield: Lambertian albedo")->capture_default_str()->check(CLI::Range(0.0, 1.0));
     c->add_option("--tile-size", o->tile_size, "With --heightfield: the map's side, metres")->capture_default_str();
+    c->add_option("--smooth-normals", o->smooth_normals,
+                  "on: interpolate vertex normals (a smooth surface); off: flat facets (a faceted profile, e.g. a V-groove, "
+                  "exactly). Default: on, except lambert")
+        ->check(CLI::IsMember({"on", "off"}));
     c->add_option("--size", o->size, "Texels per side")->capture_default_str()->check(CLI::Range(1, 4096));
     c->add_option("--sampling", o->sampling, "ubo2003 | ubo2014 | regular:N_THETA,N_PHI,MAX_THETA_DEG")->capture_default_str();
     c->add_option("--spp", o->spp, "Jittered samples per texel and view")->capture_default_str()->check(CLI::Range(1, 4096));
@@ -155,8 +160,13 @@ void add_btf_command(CLI::App& app) {
         fail("say what to acquire: --material NAME, --material-file F or --heightfield H.png");
       }
       if (!*m) fail(m->message());
+      if (!o->smooth_normals.empty()) (*m)->smooth_normals = o->smooth_normals == "on";
       const Mesostructure& meso = **m;
       provenance["tile_size_m"] = meso.tile_size_m;
+      // The mesh the rays met: its true resolution (an image's own size for --heightfield) and
+      // its normal model.
+      provenance["heightfield_resolution"] = meso.n;
+      provenance["smooth_normals"] = meso.smooth_normals;
       SynthOptions so;
       so.size = o->size;
       so.lights = so.views = sampling_from_name(o->sampling);

@@ -100,6 +100,39 @@ TEST(BtfCliTest, HeightfieldFromA16BitPng) {
   EXPECT_NEAR(mean, 0.4 / std::numbers::pi, 0.01 * 0.4 / std::numbers::pi);
 }
 
+TEST(BtfCliTest, VGrooveWithFlatFacetsIsExactAndProvenanceSaysSo) {
+  // A periodic V-groove of 30 deg facets (16-bit PNG, 64 samples across a 5 cm tile, one
+  // period). Light and view overhead, no bounces: each facet sends rho/pi cos(30 deg) back, so
+  // with flat facets every texel is exactly that; smoothed normals round the ridge and the
+  // valley and miss it there.
+  const fs::path d = dir_for("vgroove");
+  const int n = 64;
+  const double tile = 0.05, slope = 30.0 * std::numbers::pi / 180.0;
+  const double depth = std::tan(slope) * tile / 2;  // metres from ridge to valley
+  std::vector<uint16_t> px(n * n);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) px[y * n + x] = static_cast<uint16_t>(std::lround(65535.0 * std::abs(2.0 * x / n - 1.0)));
+  OIIO::ImageBuf hb(OIIO::ImageSpec(n, n, 1, OIIO::TypeDesc::UINT16), px.data());
+  ASSERT_TRUE(hb.write((d / "v.png").string()));
+  const double exact = 0.4 / std::numbers::pi * std::cos(slope);
+  double worst[2] = {0, 0};
+  for (int smooth = 0; smooth < 2; ++smooth) {
+    const std::string out = (d / (smooth ? "on.btf" : "off.btf")).string();
+    auto s = btf({"synth", "--heightfield", (d / "v.png").string(), "--height-scale", std::to_string(depth), "--albedo", "0.4",
+                  "--tile-size", std::to_string(tile), "--size", "16", "--sampling", "ubo2003", "--spp", "1", "--bounces", "0",
+                  "--smooth-normals", smooth ? "on" : "off", "-o", out, "--quiet"});
+    ASSERT_EQ(s.exit_code, 0) << s.output;
+    auto b = roadlux::btf::read_btf(out);
+    ASSERT_TRUE(b) << b.message();
+    const auto prov = nlohmann::json::parse(b->header.provenance_json);
+    EXPECT_EQ(prov["smooth_normals"], smooth == 1);
+    EXPECT_EQ(prov["heightfield_resolution"], n);  // the image's own size, not the default for --size
+    for (size_t t = 0; t < 256; ++t) worst[smooth] = std::max(worst[smooth], std::abs(b->at(t, 0, 0, 1) / exact - 1.0));
+  }
+  EXPECT_LT(worst[0], 0.01) << "flat facets: every texel rho/pi cos(30 deg)";
+  EXPECT_GT(worst[1], 0.05) << "smoothed normals should miss at the ridge and valley";
+}
+
 TEST(BtfCliTest, BadInputGivesClearErrors) {
   const fs::path d = dir_for("bad");
   std::ofstream(d / "mat.json") << R"({"material": "asphalt-dry", "stone_cover": 3})";
