@@ -174,7 +174,7 @@ void add_compress_commands(CLI::App& btf) {
   }
   {
     struct O {
-      std::string in, report, reference;
+      std::string in, report, reference, held_out;
       std::vector<std::string> compressed;
       bool no_plots = false;
     };
@@ -184,6 +184,10 @@ void add_compress_commands(CLI::App& btf) {
     c->add_option("compressed", o->compressed, ".btfc files")->required()->check(CLI::ExistingFile);
     c->add_option("--reference", o->reference,
                   "The same material converged (e.g. --spp 16 or 64): errors against it, and the source's noise floor")
+        ->check(CLI::ExistingFile);
+    c->add_option("--held-out", o->held_out,
+                  "The same material and size acquired at other directions (e.g. --sampling ubo2014): decoded there by "
+                  "direction interpolation, against nearest-sample lookup")
         ->check(CLI::ExistingFile);
     c->add_option("--report", o->report, "Output directory")->required();
     c->add_flag("--no-plots", o->no_plots, "Skip the plots");
@@ -196,6 +200,17 @@ void add_compress_commands(CLI::App& btf) {
         if (!evaluated) fail(f + ": " + evaluated.message());
         const ErrorReport& er = *evaluated;
         results.push_back(result_json(f, *cb, er, fs::file_size(f)));
+        if (!o->held_out.empty()) {
+          auto ho = evaluate_held_out(o->held_out, *cb);
+          if (!ho) fail(f + ": " + ho.message());
+          results.back()["held_out"] = {{"file", ho->file},          {"lights", ho->lights},
+                                        {"views", ho->views},        {"rmse", ho->rmse},
+                                        {"rel_rmse", ho->rel_rmse},  {"rmse_nearest", ho->rmse_nearest},
+                                        {"rel_rmse_nearest", ho->rel_rmse_nearest},
+                                        {"interpolation", "modified Shepard over the 4 nearest directions (light and view)"}};
+          fmt::print("{}: held-out {}x{} directions: rmse {:.4g} interpolated, {:.4g} nearest; rel_rmse {:.4g} / {:.4g}\n", f,
+                     ho->lights, ho->views, ho->rmse, ho->rmse_nearest, ho->rel_rmse, ho->rel_rmse_nearest);
+        }
         fmt::print("{}: {} rel_rmse {:.4g}{}, rmse {:.4g}, mirror pairs {:.4g}, psnr {:.1f} dB, largest {:.4g} (peak {:.4g}), {:.0f}:1{}\n", f,
                    method_name(cb->method), er.rel_rmse, o->reference.empty() ? " (vs source)" : " (vs reference)", er.rmse_vs_target,
                    er.rmse_mirror, er.psnr_db, er.max_decoded, er.peak, results.back()["ratio_8bit"].get<double>(),

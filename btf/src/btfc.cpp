@@ -559,3 +559,137 @@ Result<ErrorReport> evaluate(const std::string& btf_path, const Compressed& c, c
 }
 
 }  // namespace roadlux::btf
+
+namespace roadlux::btf {
+
+DirectionInterpolator::DirectionInterpolator(const std::vector<Direction>& samples) {
+  dirs_.reserve(samples.size());
+  for (const Direction& d : samples) dirs_.push_back(d.vector());
+}
+
+DirectionInterpolator::Weights DirectionInterpolator::nearest(const glm::dvec3& q) const {
+  Weights w;
+  double best = -2;
+  for (size_t i = 0; i < dirs_.size(); ++i) {
+    const double c = glm::dot(dirs_[i], q);
+    if (c > best) best = c, w.index[0] = static_cast<uint32_t>(i);
+  }
+  w.count = dirs_.empty() ? 0 : 1;
+  w.weight[0] = 1.0f;
+  return w;
+}
+
+DirectionInterpolator::Weights DirectionInterpolator::weights(const glm::dvec3& q) const {
+  // The kNearest largest cosines (an insertion list: the sampling has at most 4096 directions).
+  std::array<std::pair<double, uint32_t>, kNearest> top;
+  top.fill({-3.0, 0});
+  for (size_t i = 0; i < dirs_.size(); ++i) {
+    const double c = glm::dot(dirs_[i], q);
+    if (c <= top[kNearest - 1].first) continue;
+    int at = kNearest - 1;
+    while (at > 0 && top[at - 1].first < c) {
+      top[at] = top[at - 1];
+      --at;
+    }
+    top[at] = {c, static_cast<uint32_t>(i)};
+  }
+  Weights w;
+  const int have = static_cast<int>(std::min<size_t>(dirs_.size(), kNearest));
+  if (have == 0) return w;
+  const auto angle = [](double c) { return std::acos(std::clamp(c, -1.0, 1.0)); };
+  const double a0 = angle(top[0].first);
+  if (have < kNearest || a0 < 1e-9) {  // on a sample, or too few samples to interpolate
+    w.count = 1;
+    w.index[0] = top[0].second;
+    w.weight[0] = 1.0f;
+    return w;
+  }
+  const double ak = angle(top[kNearest - 1].first);
+  double sum = 0;
+  std::array<double, kNearest - 1> raw{};
+  for (int i = 0; i < kNearest - 1; ++i) {
+    const double ai = std::max(angle(top[i].first), 1e-12);
+    raw[i] = ak > ai ? 1.0 / ai - 1.0 / ak : 0.0;
+    sum += raw[i];
+  }
+  if (!(sum > 0)) {  // equidistant: the nearest
+    w.count = 1;
+    w.index[0] = top[0].second;
+    w.weight[0] = 1.0f;
+    return w;
+  }
+  w.count = kNearest - 1;
+  for (int i = 0; i < kNearest - 1; ++i) {
+    w.index[i] = top[i].second;
+    w.weight[i] = static_cast<float>(raw[i] / sum);
+  }
+  return w;
+}
+
+void sample_between(const Decoder& d, const DirectionInterpolator& lights, const DirectionInterpolator& views, size_t texel,
+                    const glm::dvec3& wi, const glm::dvec3& wo, float rgb[3], bool nearest_only) {
+  const auto wl = nearest_only ? lights.nearest(wi) : lights.weights(wi);
+  const auto wv = nearest_only ? views.nearest(wo) : views.weights(wo);
+  double acc[3] = {0, 0, 0};
+  for (int a = 0; a < wl.count; ++a)
+    for (int b = 0; b < wv.count; ++b) {
+      float s[3];
+      d.sample(texel, wl.index[a], wv.index[b], s);
+      const double w = static_cast<double>(wl.weight[a]) * wv.weight[b];
+      for (int c = 0; c < 3; ++c) acc[c] += w * s[c];
+    }
+  for (int c = 0; c < 3; ++c) rgb[c] = static_cast<float>(acc[c]);
+}
+
+Result<HeldOutReport> evaluate_held_out(const std::string& held_out_btf, const Compressed& c) {
+  auto opened = BtfReader::open(held_out_btf);
+  if (!opened) return opened.error();
+  auto& r = *opened;
+  const BtfHeader& h = r->header();
+  if (h.width != c.width || h.height != c.height)
+    return make_error(fmt::format("held-out {} is {}x{} texels, the compressed BTF {}x{}: acquire the same size", held_out_btf, h.width,
+                                  h.height, c.width, c.height));
+  std::string err;
+  auto dec = make_decoder(c, &err);
+  if (!dec) return make_error(err);
+  const DirectionInterpolator li(c.lights), vi(c.views);
+  const size_t L = h.lights.size(), V = h.views.size();
+  std::vector<glm::dvec3> lq(L), vq(V);
+  for (size_t l = 0; l < L; ++l) lq[l] = h.lights[l].vector();
+  for (size_t v = 0; v < V; ++v) vq[v] = h.views[v].vector();
+  std::vector<double> se(L * V, 0.0), se_n(L * V, 0.0), ss(L * V, 0.0);
+  std::vector<float> chunk;
+  for (size_t ci = 0; ci < r->chunk_count(); ++ci) {
+    size_t first = 0, count = 0;
+    if (auto rc = r->read_chunk(ci, &chunk, &first, &count); !rc) return rc.error();
+    for (size_t t = 0; t < count; ++t)
+      for (size_t l = 0; l < L; ++l)
+        for (size_t v = 0; v < V; ++v) {
+          float a[3], b[3];
+          sample_between(*dec, li, vi, first + t, lq[l], vq[v], a, false);
+          sample_between(*dec, li, vi, first + t, lq[l], vq[v], b, true);
+          const float* g = &chunk[t * h.values_per_texel() + h.index(l, v, 0)];
+          for (int ch = 0; ch < 3; ++ch) {
+            se[l * V + v] += (a[ch] - g[ch]) * (a[ch] - g[ch]);
+            se_n[l * V + v] += (b[ch] - g[ch]) * (b[ch] - g[ch]);
+            ss[l * V + v] += static_cast<double>(g[ch]) * g[ch];
+          }
+        }
+  }
+  HeldOutReport rep;
+  rep.file = held_out_btf;
+  rep.lights = L, rep.views = V;
+  double sa = 0, sn = 0, ra = 0, rn = 0, pairs = 0;
+  for (size_t p = 0; p < L * V; ++p) {
+    sa += se[p], sn += se_n[p];
+    if (ss[p] > 0) ra += se[p] / ss[p], rn += se_n[p] / ss[p], pairs += 1;
+  }
+  const double n = 3.0 * static_cast<double>(h.texel_count()) * static_cast<double>(L * V);
+  rep.rmse = std::sqrt(sa / std::max(n, 1.0));
+  rep.rmse_nearest = std::sqrt(sn / std::max(n, 1.0));
+  rep.rel_rmse = std::sqrt(ra / std::max(pairs, 1.0));
+  rep.rel_rmse_nearest = std::sqrt(rn / std::max(pairs, 1.0));
+  return rep;
+}
+
+}  // namespace roadlux::btf

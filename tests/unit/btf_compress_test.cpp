@@ -352,3 +352,46 @@ TEST(BtfCompressTest, EvalAgainstAReferenceSeesTheNoiseFloorAndRelativeErrorPerP
   ASSERT_FALSE(bad);
   EXPECT_NE(bad.message().find("does not match"), std::string::npos) << bad.message();
 }
+
+TEST(BtfCompressTest, DirectionsBetweenTheSamplesAreExactOnThemContinuousAndBetterThanNearest) {
+  const auto dirs = ubo2003_directions();
+  const DirectionInterpolator interp(dirs);
+  // On a sample: that sample alone.
+  for (size_t i : {size_t(0), size_t(7), size_t(80)}) {
+    const auto w = interp.weights(dirs[i].vector());
+    ASSERT_EQ(w.count, 1);
+    EXPECT_EQ(w.index[0], i);
+  }
+  // A smooth BTF (Lambert with a view term), compressed losslessly enough by PCA; decoded on a
+  // sweep of the light from theta 10 to 70 deg in 0.05 deg steps: no jump larger than the
+  // slope allows (continuity), and on a regular sampling the data never saw, interpolation beats
+  // nearest-sample lookup.
+  const auto f = [](const Direction& l, const Direction& v) {
+    return static_cast<float>(0.3 / 3.14159 * cos_t(l) * (0.8 + 0.2 * cos_t(v)));
+  };
+  const auto p = make_btf("smooth.btf", 4, dirs, [&](size_t, const Direction& l, const Direction& v, int) { return f(l, v); });
+  CompressOptions o;
+  o.method = Method::kPca;
+  o.components = 4;
+  auto cb = compress(p, o);
+  ASSERT_TRUE(cb) << cb.message();
+  auto dec = Decoder::create(*cb);
+  ASSERT_TRUE(dec) << dec.message();
+  float prev = -1, rgb[3];
+  double worst_jump = 0;
+  for (double th = 10; th <= 70; th += 0.05) {
+    const Direction l{th, 37.0};
+    sample_between(**dec, interp, interp, 0, l.vector(), Direction{0, 0}.vector(), rgb);
+    if (prev >= 0) worst_jump = std::max(worst_jump, static_cast<double>(std::abs(rgb[1] - prev)));
+    prev = rgb[1];
+  }
+  // d/dtheta of 0.3/pi cos(theta) is at most 0.095 per rad: 8e-5 per 0.05 deg; allow the
+  // interpolant's steeper parts (3x) but not a step (a nearest switch is 0.095 x 15 deg ~ 0.02).
+  EXPECT_LT(worst_jump, 3 * 0.095 * 0.05 * 3.14159 / 180) << "a jump while the light swept";
+  const auto held = make_btf("held.btf", 4, regular_directions(5, 9, 70),
+                             [&](size_t, const Direction& l, const Direction& v, int) { return f(l, v); });
+  auto ho = evaluate_held_out(held, *cb);
+  ASSERT_TRUE(ho) << ho.message();
+  EXPECT_LT(ho->rmse, 0.6 * ho->rmse_nearest) << ho->rmse << " against " << ho->rmse_nearest;
+  EXPECT_LT(ho->rel_rmse, 0.1);
+}

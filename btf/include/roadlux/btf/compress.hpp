@@ -17,6 +17,7 @@
 //     8-bit parabolic maps, U and V as 8-bit tables over the sampled directions with a shared
 //     parabolic direction->sample lookup map (what a shader fetches with GL_NEAREST).
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -82,6 +83,30 @@ class Decoder {
   virtual void sample(size_t texel, size_t light, size_t view, float rgb[3]) const = 0;
 };
 
+// Directions between the samples (a renderer asks for every direction): weights of the
+// sampled directions nearest a query, by modified Shepard interpolation over the kNearest
+// nearest in angle: w_i = (1/a_i - 1/a_k)+ normalised, a_i the angle to the i-th nearest, a_k
+// to the k-th. It gives a sample's own value at its direction (a_1 = 0), and is continuous as a
+// direction sweeps (a direction enters or leaves the set with weight 0). Measured against
+// nearest-sample lookup on held-out directions (btf eval --held-out; docs/benchmarks.md).
+class DirectionInterpolator {
+ public:
+  static constexpr int kNearest = 4;
+  explicit DirectionInterpolator(const std::vector<Direction>& samples);
+  struct Weights {
+    int count = 0;
+    std::array<uint32_t, kNearest - 1> index{};
+    std::array<float, kNearest - 1> weight{};
+  };
+  Weights weights(const glm::dvec3& direction) const;  // unit vector in the (t, b, n) frame
+  Weights nearest(const glm::dvec3& direction) const;  // the nearest sample alone
+ private:
+  std::vector<glm::dvec3> dirs_;
+};
+// The decoded value of a texel for directions between the samples.
+void sample_between(const Decoder& d, const DirectionInterpolator& lights, const DirectionInterpolator& views, size_t texel,
+                    const glm::dvec3& wi, const glm::dvec3& wo, float rgb[3], bool nearest_only = false);
+
 // Error of a compressed BTF against its source, by streaming the source.
 struct ErrorReport {
   double rmse = 0, psnr_db = 0, max_abs = 0, peak = 0;
@@ -104,5 +129,16 @@ struct ErrorReport {
   std::string reference;
 };
 Result<ErrorReport> evaluate(const std::string& btf_path, const Compressed& c, const std::string& reference_path = "");
+
+// Unseen directions: the compressed BTF decoded, through DirectionInterpolator, at the
+// directions of another acquisition of the same material and size (say a UBO2014 or regular
+// synth), against its values; and the same with nearest-sample lookup, for scale.
+struct HeldOutReport {
+  std::string file;
+  double rmse = 0, rel_rmse = 0;                  // interpolated
+  double rmse_nearest = 0, rel_rmse_nearest = 0;  // nearest sample
+  size_t lights = 0, views = 0;
+};
+Result<HeldOutReport> evaluate_held_out(const std::string& held_out_btf, const Compressed& c);
 
 }  // namespace roadlux::btf
