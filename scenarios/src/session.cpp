@@ -143,7 +143,10 @@ StopMetrics measure_stop(const Session& ses, const hl::LampSet& set, const Sessi
   StopMetrics m;
   // Along the road edges, 0.1 m steps of arc length ahead of the ego, the sensor facing back
   // along the road (towards the vehicle): the farthest distance where each threshold holds.
-  for (double u = 0.0; u <= ses.reach_max_m + 1e-9 && stop.s_m + u <= length; u += 0.1) {
+  const int steps = static_cast<int>(std::floor(ses.reach_max_m * 10.0 + 1e-6));
+  for (int step = 0; step <= steps; ++step) {
+    const double u = step / 10.0;  // counted, not summed: 39.4, not 39.400000000000290
+    if (stop.s_m + u > length) break;
     for (int side = 0; side < 2; ++side) {
       const Place edge = road_at(sc, stop.s_m + u, side == 0 ? -half : half);
       const glm::dvec3 p = frame.to_vehicle(edge.position + glm::dvec3(0, 0, ses.edge_height_m));
