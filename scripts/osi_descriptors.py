@@ -2,8 +2,8 @@
 """Writes the descriptor set of ASAM OSI's SensorView and GroundTruth (and every file they
 import) from the official Python bindings, for `protoc --descriptor_set_in` to compile.
 
-    python3 -m venv /tmp/osi && /tmp/osi/bin/pip install osi-python==3.8.0
-    /tmp/osi/bin/python scripts/osi_descriptors.py scenarios/osi/osi3-3.8.0.desc
+    python3 -m venv .venv-osi && .venv-osi/bin/pip install osi-python==3.8.0
+    .venv-osi/bin/python scripts/osi_descriptors.py scenarios/osi/osi3-3.8.0.desc
 
 The descriptors are OSI's own (the FileDescriptorProtos the bindings register); nothing of
 OSI's schema is written by hand here. Prints the .proto names, in dependency order, that

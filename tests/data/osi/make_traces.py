@@ -2,8 +2,8 @@
 """Writes the OSI test traces with the official ASAM OSI Python bindings, the way OSI's own
 trace-file example does (each message preceded by its 4-byte little-endian length):
 
-    python3 -m venv /tmp/osi && /tmp/osi/bin/pip install osi-python==3.8.0
-    /tmp/osi/bin/python tests/data/osi/make_traces.py tests/data/osi
+    python3 -m venv .venv-osi && .venv-osi/bin/pip install osi-python==3.8.0
+    .venv-osi/bin/python tests/data/osi/make_traces.py tests/data/osi
 
 The values are chosen so that tests/unit/import_test.cpp can check each conversion against a
 number worked out by hand (docs/formats.md, "ASAM OSI traces").
