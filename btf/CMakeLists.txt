@@ -8,7 +8,8 @@ add_library(roadlux_btf
   src/import.cpp
   src/kmeans.cpp
   src/compress.cpp
-  src/btfc.cpp)
+  src/btfc.cpp
+  src/water_layer.cpp)
 add_library(roadlux::btf ALIAS roadlux_btf)
 target_include_directories(roadlux_btf PUBLIC include)
 target_link_libraries(roadlux_btf PUBLIC roadlux::support glm::glm nlohmann_json::nlohmann_json

@@ -24,6 +24,7 @@ add_executable(roadlux_unit_tests
   unit/lamp_assessment_test.cpp
   unit/btf_file_test.cpp
   unit/btf_synth_test.cpp
+  unit/water_layer_test.cpp
   unit/btf_import_test.cpp
   unit/btf_compress_test.cpp
   unit/recording_test.cpp

@@ -108,6 +108,7 @@ void add_btf_command(CLI::App& app) {
       std::string material, material_file, heightfield, sampling = "ubo2003", out;
       double height_scale = 0.002, albedo = 0.3, tile_size = 0.05;
       std::string smooth_normals;  // "on", "off"; empty: the source's own choice
+      std::string water_layer = "on";
       int size = 64, spp = 4, bounces = 0, resolution = 0;
       uint64_t seed = 1;
       bool as_float = false, no_zstd = false, quiet = false;
@@ -129,6 +130,11 @@ void add_btf_command(CLI::App& app) {
     c->add_option("--smooth-normals", o->smooth_normals,
                   "on: interpolate vertex normals (a smooth surface); off: flat facets (a faceted profile, e.g. a V-groove, "
                   "exactly). Default: on, except lambert")
+        ->check(CLI::IsMember({"on", "off"}));
+    c->add_option("--water-layer", o->water_layer,
+                  "on: a material with a water surface (asphalt-wet, pavement-puddles) gets the water's mirror reflection as an "
+                  "analytic layer beside the BTF, and the BTF is written without it; off: the reflection stays in the BTF")
+        ->capture_default_str()
         ->check(CLI::IsMember({"on", "off"}));
     c->add_option("--size", o->size, "Texels per side")->capture_default_str()->check(CLI::Range(1, 4096));
     c->add_option("--sampling", o->sampling, "ubo2003 | ubo2014 | regular:N_THETA,N_PHI,MAX_THETA_DEG")->capture_default_str();
@@ -167,7 +173,11 @@ void add_btf_command(CLI::App& app) {
       // its normal model.
       provenance["heightfield_resolution"] = meso.n;
       provenance["smooth_normals"] = meso.smooth_normals;
+      const bool layer = o->water_layer == "on" && meso.water_level.has_value();
+      provenance["water_layer"] = layer;
+      WaterLayer water;
       SynthOptions so;
+      so.water = layer ? &water : nullptr;
       so.size = o->size;
       so.lights = so.views = sampling_from_name(o->sampling);
       so.spp = o->spp;
@@ -189,11 +199,13 @@ void add_btf_command(CLI::App& app) {
       auto synth = synthesize(meso, so, [&](const float* v, size_t n) { return (*w)->write_texels(v, n); });
       if (!synth) fail(synth.message());
       const SynthStats& st = *synth;
+      if (layer)
+        if (auto set = (*w)->set_water_layer(water); !set) fail(set.message());
       if (auto fin = (*w)->finish(); !fin) fail(fin.message());
-      fmt::print("{}: {}x{} texels, {} lights x {} views, {:.1f} s, {:.2f} Mrays/s ({} primary, {} shadow, {} bounce), "
+      fmt::print("{}: {}x{} texels, {} lights x {} views{}, {:.1f} s, {:.2f} Mrays/s ({} primary, {} shadow, {} bounce), "
                  "peak memory {:.0f} MB\n",
-                 o->out, o->size, o->size, h.lights.size(), h.views.size(), st.seconds, st.rays() / st.seconds / 1e6,
-                 st.primary_rays, st.shadow_rays, st.bounce_rays, support::peak_rss_mb());
+                 o->out, o->size, o->size, h.lights.size(), h.views.size(), layer ? ", and the water layer" : "", st.seconds,
+                 st.rays() / st.seconds / 1e6, st.primary_rays, st.shadow_rays, st.bounce_rays, support::peak_rss_mb());
     });
   }
 
@@ -236,6 +248,13 @@ void add_btf_command(CLI::App& app) {
                           {"file_bytes", r->file_bytes()}, {"rgb8_bytes", raw8}, {"float_bytes", raw8 * 4},
                           {"compression", h.zstd ? "zstd" : "none"}, {"chunks", r->chunk_count()},
                           {"provenance", nlohmann::json::parse(h.provenance_json)}, {"lights", lights}, {"views", views}};
+      if (const WaterLayer* wl = r->water_layer()) {
+        double mean = 0;
+        for (float v : wl->visibility) mean += v;
+        j["water_layer"] = {{"ior", wl->params.ior}, {"level_m", wl->params.level_m},
+                            {"source_half_angle_deg", wl->params.source_half_angle_deg},
+                            {"mean_visibility", mean / std::max<size_t>(1, wl->visibility.size())}};
+      }
       if (*json) {
         fmt::print("{}\n", j.dump(2));
         return;
@@ -245,6 +264,10 @@ void add_btf_command(CLI::App& app) {
       fmt::print("  B in [{:.4g}, {:.4g}] sr^-1, mean {:.4g}, non-finite {}\n", lo, hi, count ? sum / count : 0.0, nonfinite);
       fmt::print("  {:.2f} MB on disk ({} chunks, {}), {:.2f} MB as 8-bit RGB, {:.2f} MB as float\n", r->file_bytes() / 1e6,
                  r->chunk_count(), j["compression"].get<std::string>(), raw8 / 1e6, raw8 * 4 / 1e6);
+      if (j.contains("water_layer"))
+        fmt::print("  water layer: mean visibility {:.3f}, IOR {}, level {:.4g} m, acquired under a {} deg source\n",
+                   j["water_layer"]["mean_visibility"].get<double>(), j["water_layer"]["ior"].get<double>(),
+                   j["water_layer"]["level_m"].get<double>(), j["water_layer"]["source_half_angle_deg"].get<double>());
       fmt::print("  provenance: {}\n", h.provenance_json);
     });
   }

@@ -43,6 +43,7 @@ nlohmann::json result_json(const std::string& file, const Compressed& c, const E
           {"max_abs_error", e.max_abs},
           {"peak_value", e.peak},
           {"max_decoded", e.max_decoded},
+          {"target_peak", e.target_peak},
           {"rel_rmse", e.rel_rmse},
           {"rmse_mirror", e.rmse_mirror},
           {"mirror_pairs", e.mirror_pairs},
@@ -50,6 +51,7 @@ nlohmann::json result_json(const std::string& file, const Compressed& c, const E
           {"rel_err_above_floor", e.rel_err_above_floor},
           {"rel_floor", e.rel_floor},
           {"noise_floor", e.noise_floor >= 0 ? nlohmann::json(e.noise_floor) : nlohmann::json(nullptr)},
+          {"rel_noise_floor", e.rel_noise_floor >= 0 ? nlohmann::json(e.rel_noise_floor) : nlohmann::json(nullptr)},
           {"reference", e.reference.empty() ? nlohmann::json(nullptr) : nlohmann::json(e.reference)},
           {"primary", e.reference.empty() ? "rel_rmse (against the source: give --reference for the primary figure)"
                                           : "rel_rmse against the reference"},
@@ -59,7 +61,13 @@ nlohmann::json result_json(const std::string& file, const Compressed& c, const E
           {"rmse_by_theta_o", e.rmse_by_theta_o},
           {"compress_seconds", params.value("compress_seconds", 0.0)},
           {"peak_memory_mb", params.value("peak_memory_mb", 0.0)},
-          {"decode_ns_per_sample", e.decode_ns_per_sample}};
+          {"decode_ns_per_sample", e.decode_ns_per_sample},
+          {"water_layer", e.water_layer ? nlohmann::json{{"rel_rmse_btf", e.rel_rmse_btf >= 0 ? nlohmann::json(e.rel_rmse_btf) : nlohmann::json(nullptr)},
+                                                         {"visibility_rmse", e.water_rmse >= 0 ? nlohmann::json(e.water_rmse) : nlohmann::json(nullptr)},
+                                                         {"visibility_noise", e.water_noise >= 0 ? nlohmann::json(e.water_noise) : nlohmann::json(nullptr)},
+                                                         {"bytes", e.water_bytes},
+                                                         {"figures", "rmse, rel_rmse, max_decoded... are of the total B + W B_water"}}
+                                        : nlohmann::json(nullptr)}};
 }
 
 void write_report(const fs::path& dir, const nlohmann::json& results, bool plots) {
@@ -91,6 +99,7 @@ void add_compress_commands(CLI::App& btf) {
       double max_overshoot = 4.0;
       bool divide_hd = false, quiet = false, plain_svd = false;
       uint64_t seed = 1;
+      int water_rank = 2;
     };
     auto o = std::make_shared<O>();
     auto* c = btf.add_subcommand("compress", "Compress a .btf: cmf (the seed paper's pipeline), pca or lpca");
@@ -106,6 +115,10 @@ void add_compress_commands(CLI::App& btf) {
         ->capture_default_str();
     c->add_flag("--plain-svd", o->plain_svd, "cmf: keep the SVD of A / H without the least-squares refinement");
     c->add_option("--seed", o->seed, "Seed for k-means++ and random projections")->capture_default_str();
+    c->add_option("--water-rank", o->water_rank,
+                  "A source with a water layer: principal components of its visibility kept (0: the mean alone)")
+        ->check(CLI::Range(0, kMaxWaterRank))
+        ->capture_default_str();
     c->add_flag("--quiet", o->quiet, "No progress bar");
     c->add_option("-o,--out", o->out, "Output .btfc")->required();
     c->callback([o] {
@@ -115,6 +128,7 @@ void add_compress_commands(CLI::App& btf) {
       co.refine_als = !o->plain_svd;
       co.max_overshoot = o->max_overshoot;
       co.seed = o->seed;
+      co.water_rank = o->water_rank;
       std::string stage;
       std::unique_ptr<support::ProgressBar> bar;
       co.progress = [&](const std::string& s, double d, double t) {
@@ -214,7 +228,12 @@ void add_compress_commands(CLI::App& btf) {
         fmt::print("{}: {} rel_rmse {:.4g}{}, rmse {:.4g}, mirror pairs {:.4g}, psnr {:.1f} dB, largest {:.4g} (peak {:.4g}), {:.0f}:1{}\n", f,
                    method_name(cb->method), er.rel_rmse, o->reference.empty() ? " (vs source)" : " (vs reference)", er.rmse_vs_target,
                    er.rmse_mirror, er.psnr_db, er.max_decoded, er.peak, results.back()["ratio_8bit"].get<double>(),
-                   er.noise_floor >= 0 ? fmt::format(", input noise floor {:.4g}", er.noise_floor) : std::string());
+                   er.noise_floor >= 0 ? fmt::format(", input noise floor {:.4g} (rel_rmse {:.4g})", er.noise_floor, er.rel_noise_floor)
+                                       : std::string());
+        if (er.water_layer)
+          fmt::print("{}: with the water layer ({} bytes): the BTF alone rel_rmse {}, visibility rmse {:.4g}{}\n", f, er.water_bytes,
+                     er.rel_rmse_btf >= 0 ? fmt::format("{:.4g}", er.rel_rmse_btf) : std::string("-"), er.water_rmse,
+                     er.water_noise >= 0 ? fmt::format(" (the input's own {:.4g})", er.water_noise) : std::string());
       }
       write_report(o->report, results, !o->no_plots);
       fmt::print("{}/report.json\n", o->report);

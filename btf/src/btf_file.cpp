@@ -20,6 +20,8 @@ constexpr char kMagic[8] = {'R', 'L', 'X', 'B', 'T', 'F', '\r', '\n'};
 constexpr uint32_t kVersion = 1;
 constexpr uint32_t kChunkTag = 0x4B4E4843;  // "CHNK"
 constexpr uint32_t kEndTag = 0x444E4554;    // "TEND"
+constexpr uint32_t kWaterTag = 0x52594C57;  // "WLYR"
+constexpr uint32_t kMaxWaterJsonBytes = 1u << 20;
 constexpr uint32_t kMaxHeaderBytes = 64u << 20;
 
 struct ChunkHeader {
@@ -197,11 +199,64 @@ Result<void> BtfWriter::flush_chunk() {
   return {};
 }
 
+Result<void> BtfWriter::set_water_layer(const WaterLayer& water) {
+  if (water.texels != header_.texel_count() || water.views != header_.views.size() ||
+      water.visibility.size() != water.texels * water.views)
+    return make_error(fmt::format("{}: a water layer of {} texels x {} views does not fit the BTF's {} x {}", path_, water.texels,
+                                  water.views, header_.texel_count(), header_.views.size()));
+  if (water.texels * water.views * 4 > kMaxWaterLayerBytes)
+    return make_error(fmt::format("{}: the water layer would take {:.1f} GB, more than the 1 GiB a .btf holds", path_,
+                                  water.texels * water.views * 4 / 1e9));
+  for (size_t i = 0; i < water.visibility.size(); ++i) {
+    const float v = water.visibility[i];
+    if (!(v >= 0.0f && v <= 1.0f))
+      return make_error(fmt::format("{}: water visibility of texel {}, view {} is {}: expected [0, 1]", path_, i / water.views,
+                                    i % water.views, v));
+  }
+  if (!(water.params.ior >= 1.0 && water.params.ior <= 3.0) || !std::isfinite(water.params.level_m) ||
+      !(water.params.source_half_angle_deg > 0 && water.params.source_half_angle_deg <= 90))
+    return make_error(fmt::format("{}: water layer parameters out of range (ior {}, level {} m, source half-angle {} deg)", path_,
+                                  water.params.ior, water.params.level_m, water.params.source_half_angle_deg));
+  water_ = water;
+  return {};
+}
+
 Result<void> BtfWriter::finish() {
   while (!pending_.empty())
     if (auto f = flush_chunk(); !f) return f;
   if (texels_written_ != header_.texel_count()) {
     return make_error(fmt::format("{}: {} texels written, the header promises {}", path_, texels_written_, header_.texel_count()));
+  }
+  if (!water_.empty()) {
+    // The water block: tag, JSON (CRC), codec, raw and stored sizes, CRC of the raw floats, data.
+    const std::string json = nlohmann::json{{"model", "water-visibility"},
+                                            {"value", "W(x, wo) in [0, 1], float32, [y][x][view]"},
+                                            {"texels", water_.texels},
+                                            {"views", water_.views},
+                                            {"ior", water_.params.ior},
+                                            {"level_m", water_.params.level_m},
+                                            {"source_half_angle_deg", water_.params.source_half_angle_deg}}
+                                 .dump();
+    const uint64_t raw_bytes = water_.visibility.size() * 4;
+    std::vector<unsigned char> stored;
+    size_t z = raw_bytes;
+    uint32_t codec = 0;  // like the chunks: zstd unless the header says none
+    if (header_.zstd) {
+      stored.resize(ZSTD_compressBound(raw_bytes));
+      z = ZSTD_compress(stored.data(), stored.size(), water_.visibility.data(), raw_bytes, header_.zstd_level);
+      if (ZSTD_isError(z)) return make_error(fmt::format("{}: zstd: {}", path_, ZSTD_getErrorName(z)));
+      codec = 1;
+    } else {
+      stored.resize(raw_bytes);
+      std::memcpy(stored.data(), water_.visibility.data(), raw_bytes);
+    }
+    const uint64_t stored_bytes = z;
+    if (!put(file_, kWaterTag) || !put(file_, static_cast<uint32_t>(json.size())) ||
+        std::fwrite(json.data(), 1, json.size(), file_) != json.size() || !put(file_, crc32(json.data(), json.size())) ||
+        !put(file_, codec) || !put(file_, raw_bytes) || !put(file_, stored_bytes) ||
+        !put(file_, crc32(water_.visibility.data(), raw_bytes)) || std::fwrite(stored.data(), 1, z, file_) != z) {
+      return make_error(fmt::format("{}: cannot write the water layer (disk full?)", tmp_));
+    }
   }
   const Trailer t{kEndTag, chunks_, texels_written_};
   const bool written = put(file_, t) && std::fflush(file_) == 0;
@@ -298,6 +353,14 @@ Result<std::unique_ptr<BtfReader>> BtfReader::open(const std::string& path) {
       }
       break;
     }
+    if (tag == kWaterTag) {
+      if (next_texel != r->header_.texel_count() || !r->water_.empty()) {
+        return make_error(fmt::format("{}: a water layer at byte {} before the last texel or twice", path, pos));
+      }
+      std::string e;
+      if (!r->read_water_block(pos, &e)) return make_error(fmt::format("{}: water layer at byte {}: {}", path, pos, e));
+      continue;
+    }
     std::fseek(r->file_, pos, SEEK_SET);
     ChunkHeader ch{};
     if (!get(r->file_, &ch) || ch.tag != kChunkTag) {
@@ -326,6 +389,81 @@ Result<std::unique_ptr<BtfReader>> BtfReader::open(const std::string& path) {
     std::fseek(r->file_, static_cast<long>(ch.stored_bytes), SEEK_CUR);
   }
   return r;
+}
+
+// After the tag: JSON, codec, sizes, CRC, data; each size checked before anything is allocated.
+bool BtfReader::read_water_block(long pos, std::string* error) {
+  uint32_t len = 0, jcrc = 0, codec = 0, crc = 0;
+  uint64_t raw_bytes = 0, stored_bytes = 0;
+  if (!get(file_, &len) || len > kMaxWaterJsonBytes || pos + 8ull + len > file_bytes_) {
+    *error = "truncated or damaged header";
+    return false;
+  }
+  std::string json(len, '\0');
+  if (std::fread(json.data(), 1, len, file_) != len || !get(file_, &jcrc) || crc32(json.data(), len) != jcrc) {
+    *error = "its header fails its checksum";
+    return false;
+  }
+  WaterLayer w;
+  try {
+    const auto j = nlohmann::json::parse(json);
+    auto whole = [&](const char* key, uint64_t expect) {
+      const auto& v = j.at(key);
+      if (!v.is_number_unsigned() || v.get<uint64_t>() != expect)
+        throw std::runtime_error(fmt::format("{} is {}, the BTF has {}", key, v.dump(), expect));
+      return static_cast<size_t>(expect);
+    };
+    w.texels = whole("texels", header_.texel_count());
+    w.views = whole("views", header_.views.size());
+    auto number = [&](const char* key, double lo, double hi) {
+      const auto& v = j.at(key);
+      if (!v.is_number() || !(v.get<double>() >= lo && v.get<double>() <= hi))
+        throw std::runtime_error(fmt::format("{}: expected a number in [{}, {}], got {}", key, lo, hi, v.dump()));
+      return v.get<double>();
+    };
+    w.params.ior = number("ior", 1.0, 3.0);
+    w.params.level_m = number("level_m", -1e3, 1e3);
+    w.params.source_half_angle_deg = number("source_half_angle_deg", 1e-6, 90.0);
+  } catch (const std::exception& e) {
+    *error = e.what();
+    return false;
+  }
+  const uint64_t expect = static_cast<uint64_t>(w.texels) * w.views * 4;  // both bounded: no wrap
+  if (!get(file_, &codec) || !get(file_, &raw_bytes) || !get(file_, &stored_bytes) || !get(file_, &crc) || raw_bytes != expect ||
+      expect > kMaxWaterLayerBytes || stored_bytes > file_bytes_ || static_cast<uint64_t>(std::ftell(file_)) + stored_bytes > file_bytes_) {
+    *error = fmt::format("sizes inconsistent with the BTF or the file (raw {} bytes, expected {}; stored {})", raw_bytes, expect,
+                         stored_bytes);
+    return false;
+  }
+  std::vector<unsigned char> stored(stored_bytes);
+  if (std::fread(stored.data(), 1, stored.size(), file_) != stored.size()) {
+    *error = "cut short";
+    return false;
+  }
+  w.visibility.resize(w.texels * w.views);
+  if (codec == 1) {
+    const size_t z = ZSTD_decompress(w.visibility.data(), raw_bytes, stored.data(), stored.size());
+    if (ZSTD_isError(z) || z != raw_bytes) {
+      *error = "does not decompress: the file is corrupted";
+      return false;
+    }
+  } else if (codec == 0 && stored_bytes == raw_bytes) {
+    std::memcpy(w.visibility.data(), stored.data(), raw_bytes);
+  } else {
+    *error = fmt::format("unknown codec {}", codec);
+    return false;
+  }
+  if (crc32(w.visibility.data(), raw_bytes) != crc) {
+    *error = "fails its checksum: the file is corrupted";
+    return false;
+  }
+  for (size_t i = 0; i < w.visibility.size(); ++i)
+    if (!(w.visibility[i] >= 0.0f && w.visibility[i] <= 1.0f)) {
+      *error = fmt::format("texel {}, view {}: visibility {} is outside [0, 1]", i / w.views, i % w.views, w.visibility[i]);
+      return false;
+    }
+  water_ = std::move(w);
+  return true;
 }
 
 BtfReader::~BtfReader() {
@@ -401,6 +539,7 @@ Result<Btf> read_btf(const std::string& path) {
     if (auto c = r->read_chunk(i, &chunk, &first, &count); !c) return c.error();
     b.values.insert(b.values.end(), chunk.begin(), chunk.end());
   }
+  if (const WaterLayer* w = r->water_layer()) b.water = *w;
   return b;
 }
 
@@ -408,6 +547,8 @@ Result<void> write_btf(const std::string& path, const Btf& btf) {
   auto w = BtfWriter::create(path, btf.header);
   if (!w) return w.error();
   if (auto t = (*w)->write_texels(btf.values.data(), btf.header.texel_count()); !t) return t;
+  if (!btf.water.empty())
+    if (auto s = (*w)->set_water_layer(btf.water); !s) return s;
   return (*w)->finish();
 }
 

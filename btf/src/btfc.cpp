@@ -6,6 +6,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
+#include <optional>
 #include <random>
 
 #include <fmt/format.h>
@@ -364,6 +366,61 @@ static std::optional<Compressed> read_btfc_from(const std::string& path, std::st
   }
 }
 
+static std::optional<CompressedWater> water_from(const Compressed& c, std::string* error) {
+  CompressedWater w;
+  try {
+    const auto j = nlohmann::json::parse(c.params_json).at("water");
+    const auto& rank = j.at("rank");
+    if (!rank.is_number_integer() || rank.get<int64_t>() < 0 || rank.get<int64_t>() > kMaxWaterRank)
+      throw std::runtime_error(fmt::format("water.rank: expected 0..{}, got {}", kMaxWaterRank, rank.dump()));
+    w.rank = static_cast<int>(rank.get<int64_t>());
+    auto number = [&](const char* key, double lo, double hi) {
+      const auto& v = j.at(key);
+      if (!v.is_number() || !(v.get<double>() >= lo && v.get<double>() <= hi))
+        throw std::runtime_error(fmt::format("water.{}: expected a number in [{}, {}], got {}", key, lo, hi, v.dump()));
+      return v.get<double>();
+    };
+    w.params.ior = number("ior", 1.0, 3.0);
+    w.params.level_m = number("level_m", -1e3, 1e3);
+    w.params.source_half_angle_deg = number("source_half_angle_deg", 1e-6, 90.0);
+  } catch (const std::exception& e) {
+    *error = fmt::format("water layer: {}", e.what());
+    return std::nullopt;
+  }
+  w.texels = static_cast<size_t>(c.width) * c.height;
+  w.views = c.views.size();
+  const size_t R = static_cast<size_t>(w.rank), V = w.views, N = w.texels;
+  const float* mean = data_of<float>(c, "water_mean", V, error);
+  if (!mean) return std::nullopt;
+  w.mean.assign(mean, mean + V);
+  if (R > 0) {
+    const float* basis = data_of<float>(c, "water_basis", R * V, error);
+    const float* range = basis ? data_of<float>(c, "water_coef_range", R * 2, error) : nullptr;
+    const uint8_t* coef = range ? data_of<uint8_t>(c, "water_coef", N * R, error) : nullptr;
+    if (!coef) return std::nullopt;
+    w.basis.assign(basis, basis + R * V);
+    w.coef_range.assign(range, range + R * 2);
+    w.coef.assign(coef, coef + N * R);
+  }
+  for (float x : w.mean)
+    if (!std::isfinite(x)) return *error = "water_mean holds a non-finite value", std::nullopt;
+  for (float x : w.basis)
+    if (!std::isfinite(x)) return *error = "water_basis holds a non-finite value", std::nullopt;
+  for (float x : w.coef_range)
+    if (!std::isfinite(x)) return *error = "water_coef_range holds a non-finite value", std::nullopt;
+  return w;
+}
+
+// B_water at every sampled light-view pair, under the acquisition's source (alpha 0).
+static std::vector<double> lobe_table(const std::vector<Direction>& lights, const std::vector<Direction>& views,
+                                      const WaterLayerParams& p) {
+  std::vector<double> t(lights.size() * views.size());
+  const WaterLobe lobe{p.ior, p.source_half_angle_deg * std::numbers::pi / 180.0, 0.0};
+  for (size_t l = 0; l < lights.size(); ++l)
+    for (size_t v = 0; v < views.size(); ++v) t[l * views.size() + v] = water_lobe(lights[l].vector(), views[v].vector(), lobe);
+  return t;
+}
+
 // A light and a view direction that are each other's mirror about the surface normal.
 static bool is_mirror_pair(const Direction& l, const Direction& v) {
   if (std::abs(l.theta_deg - v.theta_deg) > 1e-6) return false;
@@ -410,6 +467,29 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, cons
   }
   auto dec = make_decoder(c, error);
   if (!dec) return false;
+  // The water layer: the source's, the reference's, the compressed one. Every figure is of the
+  // total B + W B_water; a reference without a layer is a full synthesis, already the total.
+  const WaterLayer* sw = r->water_layer();
+  const WaterLayer* rw = ref ? ref->water_layer() : nullptr;
+  std::optional<CompressedWater> cw;
+  if (c.section("water_mean")) {
+    cw = water_from(c, error);
+    if (!cw) return false;
+  }
+  if (sw && !cw) {
+    *error = fmt::format("{} has a water layer and the .btfc none: compress it again with this roadlux", btf_path);
+    return false;
+  }
+  if (cw && !sw) {
+    *error = fmt::format("the .btfc carries a water layer and {} none: it was made from another file", btf_path);
+    return false;
+  }
+  std::vector<double> lobe;
+  if (cw) lobe = lobe_table(h.lights, h.views, cw->params);
+  const bool split_target = cw && (!ref || rw);  // the target's BTF part alone is known
+  std::vector<double> pair_se_btf(split_target ? h.lights.size() * h.views.size() : 0, 0.0),
+      pair_ss_btf(pair_se_btf.size(), 0.0);
+  double water_se = 0, water_noise_se = 0, water_n = 0;
   // Elevation rings of the sampling.
   std::vector<double> thetas;
   for (const auto& d : h.lights)
@@ -417,12 +497,12 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, cons
   std::sort(thetas.begin(), thetas.end());
   auto ring = [&](double t) { return static_cast<size_t>(std::find(thetas.begin(), thetas.end(), t) - thetas.begin()); };
   std::vector<double> se_i(thetas.size(), 0), n_i(thetas.size(), 0), se_o(thetas.size(), 0), n_o(thetas.size(), 0);
-  double se = 0, se_g = 0, n = 0, n_g = 0, peak = 0, max_abs = 0, max_decoded = 0;
+  double se = 0, se_g = 0, n = 0, n_g = 0, peak = 0, max_abs = 0, max_decoded = 0, target_peak = 0;
   std::vector<float> chunk, ref_chunk;
   const size_t L = h.lights.size(), V = h.views.size();
   // Per light-view pair, against the reference (the source itself without one): squared error,
   // squared signal; and the source's own squared difference from the reference (its noise).
-  std::vector<double> pair_se(L * V, 0.0), pair_ss(L * V, 0.0);
+  std::vector<double> pair_se(L * V, 0.0), pair_ss(L * V, 0.0), pair_noise(L * V, 0.0);
   double noise_se = 0, ref_sum = 0, ref_n = 0;
   std::vector<char> mirror(L * V, 0);
   for (size_t l = 0; l < L; ++l)
@@ -454,19 +534,46 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, cons
       for (float x : target) m += x;
       rel_floor = 0.01 * m / std::max<double>(1.0, static_cast<double>(target.size()));
     }
+    if (cw)
+      for (size_t t = 0; t < count; ++t)
+        for (size_t v = 0; v < V; ++v) {
+          const double target_w = rw ? rw->at(first + t, v) : ref ? -1.0 : sw->at(first + t, v);
+          if (target_w < 0) continue;
+          const double d = cw->visibility(first + t, v) - target_w;
+          water_se += d * d, water_n += 1;
+          if (rw) water_noise_se += (sw->at(first + t, v) - target_w) * (sw->at(first + t, v) - target_w);
+        }
     for (size_t t = 0; t < count; ++t)
       for (size_t l = 0; l < L; ++l)
         for (size_t v = 0; v < V; ++v) {
           float rgb[3];
           dec->sample(first + t, l, v, rgb);
-          const float* a = &chunk[t * h.values_per_texel() + h.index(l, v, 0)];
-          const float* g = &target[t * h.values_per_texel() + h.index(l, v, 0)];
+          const float* a0 = &chunk[t * h.values_per_texel() + h.index(l, v, 0)];
+          const float* g0 = &target[t * h.values_per_texel() + h.index(l, v, 0)];
           const size_t pi = l * V + v;
+          // The totals: BTF + W B_water for the source, the decoded and (with a layer) the target.
+          float a[3] = {a0[0], a0[1], a0[2]}, g[3] = {g0[0], g0[1], g0[2]};
+          if (cw) {
+            const double b = lobe[pi];
+            const float wd = static_cast<float>(cw->visibility(first + t, v) * b);
+            const float ws = static_cast<float>(sw->at(first + t, v) * b);
+            const float wt = rw ? static_cast<float>(rw->at(first + t, v) * b) : ref ? 0.0f : ws;
+            if (split_target)
+              for (int ch = 0; ch < 3; ++ch) {
+                pair_se_btf[pi] += (static_cast<double>(rgb[ch]) - g0[ch]) * (static_cast<double>(rgb[ch]) - g0[ch]);
+                pair_ss_btf[pi] += static_cast<double>(g0[ch]) * g0[ch];
+              }
+            for (int ch = 0; ch < 3; ++ch) rgb[ch] += wd, a[ch] += ws, g[ch] += wt;
+          }
           for (int ch = 0; ch < 3; ++ch) {
             const double dg = rgb[ch] - g[ch];
             pair_se[pi] += dg * dg;
             pair_ss[pi] += static_cast<double>(g[ch]) * g[ch];
-            if (ref) noise_se += (static_cast<double>(a[ch]) - g[ch]) * (static_cast<double>(a[ch]) - g[ch]);
+            target_peak = std::max(target_peak, static_cast<double>(g[ch]));
+            if (ref) {
+              const double dn = (static_cast<double>(a[ch]) - g[ch]) * (static_cast<double>(a[ch]) - g[ch]);
+              noise_se += dn, pair_noise[pi] += dn;
+            }
             ref_sum += g[ch], ref_n += 1;
             if (g[ch] >= rel_floor && g[ch] > 0) rel_sum += std::abs(dg) / g[ch], rel_n += 1;
           }
@@ -489,13 +596,14 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, cons
   rep->peak = peak;
   rep->max_abs = max_abs;
   rep->max_decoded = max_decoded;
+  rep->target_peak = target_peak;
   {
-    double rel2 = 0, pairs = 0, se_m = 0, n_m = 0, se_all = 0, n_all = 0;
+    double rel2 = 0, rel_noise2 = 0, pairs = 0, se_m = 0, n_m = 0, se_all = 0, n_all = 0;
     const double per_pair = 3.0 * static_cast<double>(h.texel_count());
     for (size_t pi = 0; pi < L * V; ++pi) {
       se_all += pair_se[pi], n_all += per_pair;
       if (mirror[pi]) se_m += pair_se[pi], n_m += per_pair;
-      if (pair_ss[pi] > 0) rel2 += pair_se[pi] / pair_ss[pi], pairs += 1;
+      if (pair_ss[pi] > 0) rel2 += pair_se[pi] / pair_ss[pi], rel_noise2 += pair_noise[pi] / pair_ss[pi], pairs += 1;
     }
     rep->rel_rmse = std::sqrt(rel2 / std::max(pairs, 1.0));
     rep->rmse_mirror = n_m > 0 ? std::sqrt(se_m / n_m) : 0.0;
@@ -504,7 +612,20 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, cons
     rep->rel_err_above_floor = rel_sum / std::max(rel_n, 1.0);
     rep->rel_floor = std::max(rel_floor, 0.0);
     rep->noise_floor = ref ? std::sqrt(noise_se / std::max(ref_n, 1.0)) : -1.0;
+    rep->rel_noise_floor = ref ? std::sqrt(rel_noise2 / std::max(pairs, 1.0)) : -1.0;
     rep->reference = reference_path;
+    rep->water_layer = cw.has_value();
+    if (cw) {
+      rep->water_bytes = cw->bytes();
+      if (water_n > 0) rep->water_rmse = std::sqrt(water_se / water_n);
+      if (rw) rep->water_noise = std::sqrt(water_noise_se / std::max(water_n, 1.0));
+      if (split_target) {
+        double rel = 0, np = 0;
+        for (size_t pi = 0; pi < L * V; ++pi)
+          if (pair_ss_btf[pi] > 0) rel += pair_se_btf[pi] / pair_ss_btf[pi], np += 1;
+        rep->rel_rmse_btf = std::sqrt(rel / std::max(np, 1.0));
+      }
+    }
   }
   rep->psnr_db = rep->rmse > 0 ? 20 * std::log10(peak / rep->rmse) : std::numeric_limits<double>::infinity();
   rep->thetas = thetas;
@@ -549,6 +670,14 @@ Result<Compressed> read_btfc(const std::string& path) {
   auto c = read_btfc_from(path, &e);
   if (!c) return make_error(e);
   return std::move(*c);
+}
+
+Result<std::optional<CompressedWater>> water_of(const Compressed& c) {
+  if (!c.section("water_mean")) return std::optional<CompressedWater>{};
+  std::string e;
+  auto w = water_from(c, &e);
+  if (!w) return make_error(e);
+  return std::optional<CompressedWater>(std::move(*w));
 }
 
 Result<ErrorReport> evaluate(const std::string& btf_path, const Compressed& c, const std::string& reference_path) {
@@ -657,6 +786,24 @@ Result<HeldOutReport> evaluate_held_out(const std::string& held_out_btf, const C
   std::vector<glm::dvec3> lq(L), vq(V);
   for (size_t l = 0; l < L; ++l) lq[l] = h.lights[l].vector();
   for (size_t v = 0; v < V; ++v) vq[v] = h.views[v].vector();
+  // The water layer: the decoded W interpolated in view like the BTF, times the analytic lobe at
+  // the held-out directions; the held-out file's own layer (if it was split) added to its values.
+  const WaterLayer* hw = r->water_layer();
+  auto cw = water_of(c);
+  if (!cw) return cw.error();
+  if (hw && !*cw)
+    return make_error(fmt::format("held-out {} has a water layer and the .btfc none: compress the source again", held_out_btf));
+  std::vector<double> lobe;
+  std::vector<DirectionInterpolator::Weights> vw(V), vn(V);
+  if (*cw) {
+    lobe = lobe_table(h.lights, h.views, hw ? hw->params : (*cw)->params);
+    for (size_t v = 0; v < V; ++v) vw[v] = vi.weights(vq[v]), vn[v] = vi.nearest(vq[v]);
+  }
+  auto water_at = [&](size_t texel, const DirectionInterpolator::Weights& w) {
+    double x = 0;
+    for (int k = 0; k < w.count; ++k) x += w.weight[k] * (*cw)->visibility(texel, w.index[k]);
+    return x;
+  };
   std::vector<double> se(L * V, 0.0), se_n(L * V, 0.0), ss(L * V, 0.0);
   std::vector<float> chunk;
   for (size_t ci = 0; ci < r->chunk_count(); ++ci) {
@@ -668,7 +815,14 @@ Result<HeldOutReport> evaluate_held_out(const std::string& held_out_btf, const C
           float a[3], b[3];
           sample_between(*dec, li, vi, first + t, lq[l], vq[v], a, false);
           sample_between(*dec, li, vi, first + t, lq[l], vq[v], b, true);
-          const float* g = &chunk[t * h.values_per_texel() + h.index(l, v, 0)];
+          const float* g0 = &chunk[t * h.values_per_texel() + h.index(l, v, 0)];
+          float g[3] = {g0[0], g0[1], g0[2]};
+          if (*cw) {
+            const double bw = lobe[l * V + v];
+            const float wa = static_cast<float>(water_at(first + t, vw[v]) * bw), wn = static_cast<float>(water_at(first + t, vn[v]) * bw);
+            const float wg = hw ? static_cast<float>(hw->at(first + t, v) * bw) : 0.0f;
+            for (int ch = 0; ch < 3; ++ch) a[ch] += wa, b[ch] += wn, g[ch] += wg;
+          }
           for (int ch = 0; ch < 3; ++ch) {
             se[l * V + v] += (a[ch] - g[ch]) * (a[ch] - g[ch]);
             se_n[l * V + v] += (b[ch] - g[ch]) * (b[ch] - g[ch]);

@@ -657,6 +657,26 @@ static bool compress_into(const std::string& in_path, const CompressOptions& o, 
   }
   if (!ok) return false;
   auto params = nlohmann::json::parse(out->params_json);
+  if (const WaterLayer* w = r->water_layer()) {
+    auto cw = compress_water(*w, o.water_rank);
+    if (!cw) {
+      *error = fmt::format("{}: {}", in_path, cw.message());
+      return false;
+    }
+    const int R = cw->rank, V = static_cast<int>(cw->views), N = static_cast<int>(cw->texels);
+    out->sections.push_back(make_section("water_mean", "f32", {V}, cw->mean));
+    if (R > 0) {
+      out->sections.push_back(make_section("water_basis", "f32", {R, V}, cw->basis));
+      out->sections.push_back(make_section("water_coef_range", "f32", {R, 2}, cw->coef_range));
+      out->sections.push_back(make_section("water_coef", "u8", {N, R}, cw->coef));
+    }
+    params["water"] = {{"ior", w->params.ior},
+                       {"level_m", w->params.level_m},
+                       {"source_half_angle_deg", w->params.source_half_angle_deg},
+                       {"rank", R},
+                       {"bytes", cw->bytes()},
+                       {"visibility_rmse_vs_source", water_rmse(*cw, *w)}};
+  }
   params["compress_seconds"] = std::chrono::duration<double>(Clock::now() - t0).count();
   params["peak_memory_mb"] = support::peak_rss_mb();
   params["source"] = in_path;

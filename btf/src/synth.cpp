@@ -1,5 +1,7 @@
 #include "roadlux/btf/synth.hpp"
 
+#include "roadlux/btf/btf_file.hpp"
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -196,7 +198,10 @@ class Integrator {
   }
 
   // Adds into out[light * 3 + c] the radiance towards wo seen through reference point (x, y).
-  void trace(double x, double y, const glm::dvec3& wo, Rng& rng, std::vector<double>& out, Counters& k) const {
+  // With water_vis: the mirror reflection at the water surface is not added; *water_vis gains 1
+  // where the path meets open water whose mirror direction is unblocked (the water layer's W).
+  void trace(double x, double y, const glm::dvec3& wo, Rng& rng, std::vector<double>& out, Counters& k,
+             double* water_vis = nullptr) const {
     glm::dvec3 o = glm::dvec3(x, y, 0.0) + wo * (z_top_ / wo.z);
     glm::dvec3 d = -wo;
     glm::dvec3 weight(1.0);
@@ -224,9 +229,14 @@ class Integrator {
             // Mirror reflection of the acquisition light: E_perp spread over the source's solid
             // angle, so B = F / Omega_s inside the source's cone.
             const glm::dvec3 r = glm::reflect(d, up);
-            for (size_t li = 0; li < lights_.size(); ++li)
-              if (glm::dot(r, lights_[li]) >= cos_source_ && !s_.occluded(q + up * 1e-6, lights_[li]))
-                for (int c = 0; c < 3; ++c) out[li * 3 + c] += weight[c] * F / source_solid_angle_;
+            if (water_vis) {
+              ++k.shadow;
+              if (!s_.occluded(q + up * 1e-6, r)) *water_vis += 1;
+            } else {
+              for (size_t li = 0; li < lights_.size(); ++li)
+                if (glm::dot(r, lights_[li]) >= cos_source_ && !s_.occluded(q + up * 1e-6, lights_[li]))
+                  for (int c = 0; c < 3; ++c) out[li * 3 + c] += weight[c] * F / source_solid_angle_;
+            }
             // Into the water: radiance leaving water for air is scaled by (1 - F) / eta^2.
             weight *= (1 - F) / (eta_ * eta_);
           } else if (rng.uniform() < F) {
@@ -362,6 +372,21 @@ Result<SynthStats> synthesize(const Mesostructure& m, const SynthOptions& o, con
   const Integrator integ(m, scene, lights, o.bounces);
   const size_t nl = o.lights.size(), nv = o.views.size();
   const size_t per_texel = nl * nv * 3;
+  const bool split = o.water && m.water_level.has_value();
+  if (o.water) *o.water = WaterLayer{};
+  if (split) {
+    const uint64_t bytes = static_cast<uint64_t>(o.size) * o.size * nv * 4;
+    if (bytes > kMaxWaterLayerBytes)
+      return make_error(fmt::format("the water layer of {}x{} texels x {} views would take {:.1f} GB (at most 1 GiB): "
+                                    "acquire a smaller size or write the full BTF (--water-layer off)",
+                                    o.size, o.size, nv, bytes / 1e9));
+    o.water->params.ior = m.water_ior;
+    o.water->params.level_m = *m.water_level * m.tile_size_m;
+    o.water->params.source_half_angle_deg = m.source_half_angle_deg;
+    o.water->texels = static_cast<size_t>(o.size) * o.size;
+    o.water->views = nv;
+    o.water->visibility.assign(o.water->texels * nv, 0.0f);
+  }
   const int rows_per_batch = std::max(2, static_cast<int>(std::thread::hardware_concurrency()) * 2);
   std::vector<float> batch;
   std::atomic<uint64_t> primary{0}, shadow{0}, bounce{0};
@@ -377,12 +402,14 @@ Result<SynthStats> synthesize(const Mesostructure& m, const SynthOptions& o, con
       for (size_t vi = 0; vi < nv; ++vi) {
         std::fill(acc.begin(), acc.end(), 0.0);
         const glm::dvec3 wo = o.views[vi].vector();
+        double vis = 0;
         for (int s = 0; s < o.spp; ++s) {
           Rng rng(mix(o.seed, texel), mix(vi, static_cast<uint64_t>(s)));
           // Jittered position inside the texel; the texture's y runs with the tile's y.
           const double px = (x + rng.uniform()) / o.size, py = (y + rng.uniform()) / o.size;
-          integ.trace(px, py, wo, rng, acc, c);
+          integ.trace(px, py, wo, rng, acc, c, split ? &vis : nullptr);
         }
+        if (split) o.water->visibility[texel * nv + vi] = static_cast<float>(vis / o.spp);
         for (size_t li = 0; li < nl; ++li)
           for (int ch = 0; ch < 3; ++ch) dst[(li * nv + vi) * 3 + ch] = static_cast<float>(acc[li * 3 + ch] / o.spp);
       }

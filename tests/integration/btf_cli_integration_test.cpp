@@ -48,7 +48,13 @@ TEST(BtfCliTest, SynthInfoSliceContract) {
   EXPECT_EQ(j.at("num_views"), 81);
   EXPECT_EQ(j.at("nonfinite"), 0);
   EXPECT_GE(j.at("min").get<double>(), 0.0);
-  EXPECT_GT(j.at("max").get<double>(), 1.0);  // the wet mirror peak
+  // The water's mirror is in the layer (F / Omega = 21..222 sr^-1 would be the peak with
+  // --water-layer off); the GGX coat of the wet stone tops stays in the BTF, up to about 10.
+  EXPECT_GT(j.at("max").get<double>(), 1.0);
+  EXPECT_LT(j.at("max").get<double>(), 20.0);
+  ASSERT_TRUE(j.contains("water_layer")) << info.output;
+  EXPECT_GT(j["water_layer"]["mean_visibility"].get<double>(), 0.2);
+  EXPECT_EQ(j["provenance"]["water_layer"], true);
   ASSERT_EQ(j.at("lights").size(), 81u);
   EXPECT_EQ(j.at("lights")[80], (nlohmann::json{75.0, 345.0}));
   EXPECT_EQ(j.at("views")[0], (nlohmann::json{0.0, 0.0}));
@@ -74,6 +80,8 @@ TEST(BtfCliTest, SynthInfoSliceContract) {
   auto b2 = roadlux::btf::read_btf(again);
   ASSERT_TRUE(b2) << b2.message();
   EXPECT_EQ(b2->values, b->values);
+  EXPECT_EQ(b2->water.visibility, b->water.visibility);
+  EXPECT_FALSE(b->water.empty());
   EXPECT_EQ(btf({"sheet", out, "-o", (d / "sheet.png").string()}).exit_code, 0);
 }
 

@@ -1,5 +1,5 @@
 // libFuzzer: the .btf streaming reader. The first byte chooses the mode: odd = fix the
-// checksums (header CRC, and the CRC of every raw chunk) before reading, so that mutations
+// checksums (header CRC, the CRC of every raw chunk, the water layer's) before reading, so that mutations
 // get past them to the structure behind; even = the bytes as they are.
 
 #include <cstddef>
@@ -33,6 +33,16 @@ void fix_crcs(std::vector<uint8_t>& b) {
     if (codec == 0) put32(b, at + 28, roadlux::btf::crc32(b.data() + at + 32, stored));
     at += 32 + stored;
   }
+  // The water layer: tag, JSON length, JSON, its CRC, codec, u64 raw, u64 stored, CRC, data.
+  if (at + 8 > b.size() || get32(b, at) != 0x52594C57u) return;
+  const uint64_t len = get32(b, at + 4);
+  if (at + 8 + len + 28 > b.size()) return;
+  put32(b, at + 8 + len, roadlux::btf::crc32(b.data() + at + 8, len));
+  const size_t block = at + 8 + len + 4;
+  uint64_t stored = 0;
+  std::memcpy(&stored, b.data() + block + 12, 8);
+  if (get32(b, block) == 0 && block + 24 + stored <= b.size())
+    put32(b, block + 20, roadlux::btf::crc32(b.data() + block + 24, stored));
 }
 
 }  // namespace

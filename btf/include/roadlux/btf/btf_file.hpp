@@ -17,6 +17,7 @@
 #include "roadlux/support/error.hpp"
 
 #include "roadlux/btf/sampling.hpp"
+#include "roadlux/btf/water_layer.hpp"
 
 namespace roadlux::btf {
 
@@ -30,6 +31,7 @@ inline constexpr size_t kMaxBtfDirections = 4096;
 inline constexpr size_t kMaxBtfValuesPerTexel = size_t(1) << 22;  // 1.4 M direction pairs x 3
 inline constexpr uint64_t kMaxBtfChunkBytes = uint64_t(1) << 30;
 inline constexpr uint64_t kMaxBtfInMemoryBytes = uint64_t(16) << 30;
+inline constexpr uint64_t kMaxWaterLayerBytes = uint64_t(1) << 30;  // texels x views x 4
 
 struct BtfHeader {
   int width = 0, height = 0;
@@ -56,6 +58,8 @@ class BtfWriter {
   ~BtfWriter();  // without finish(): the temporary file is removed, the target is untouched
   // Rejects non-finite or negative values, and values beyond half range in a half file.
   Result<void> write_texels(const float* values, size_t texel_count);
+  // The water layer (water_layer.hpp), written after the texels; its size must match the header.
+  Result<void> set_water_layer(const WaterLayer& water);
   Result<void> finish();  // writes the trailer, closes, renames into place
   const BtfHeader& header() const { return header_; }
 
@@ -69,6 +73,7 @@ class BtfWriter {
   std::vector<float> pending_;
   size_t texels_written_ = 0;
   uint32_t chunks_ = 0;
+  WaterLayer water_;
   bool finished_ = false;
 };
 
@@ -83,9 +88,13 @@ class BtfReader {
   Result<void> read_chunk(size_t i, std::vector<float>* values, size_t* first_texel, size_t* texel_count);
   uint64_t file_bytes() const { return file_bytes_; }
   uint64_t stored_payload_bytes() const { return payload_bytes_; }
+  // The water layer, when the file has one (read and checked at open: it is small).
+  const WaterLayer* water_layer() const { return water_.empty() ? nullptr : &water_; }
 
  private:
   BtfReader() = default;
+  bool read_water_block(long pos, std::string* error);
+  WaterLayer water_;
   std::string path_;
   BtfHeader header_;
   std::FILE* file_ = nullptr;
@@ -97,6 +106,7 @@ class BtfReader {
 struct Btf {
   BtfHeader header;
   std::vector<float> values;  // texel-major
+  WaterLayer water;           // empty without one
   float at(size_t texel, size_t light, size_t view, int channel) const {
     return values[texel * header.values_per_texel() + header.index(light, view, channel)];
   }

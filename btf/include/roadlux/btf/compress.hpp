@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "roadlux/btf/btf_file.hpp"
+#include "roadlux/btf/water_layer.hpp"
 
 #include "roadlux/support/error.hpp"
 
@@ -48,6 +49,10 @@ struct CompressOptions {
   int kmeans_iterations = 10;
   int lpca_iterations = 4;
   int lpca_sample_texels = 4096;  // texels kept in memory to fit local PCA
+  // A source with a water layer: the layer's visibility goes along as its mean over the texels
+  // plus this many principal components with 8-bit coefficients (water_layer.hpp; rank against
+  // error in docs/benchmarks.md).
+  int water_rank = 2;
   uint64_t seed = 1;
   std::function<void(const std::string& stage, double done, double total)> progress;
 };
@@ -68,6 +73,11 @@ struct Compressed {
 };
 
 Result<Compressed> compress(const std::string& in_path, const CompressOptions& options);
+
+// The water layer a .btfc carries (sections water_mean, water_basis, water_coef_range,
+// water_coef; its parameters under "water" in the JSON), checked against the BTF's size;
+// nullopt without one.
+Result<std::optional<CompressedWater>> water_of(const Compressed& c);
 
 Result<void> write_btfc(const std::string& path, const Compressed& c);
 Result<Compressed> read_btfc(const std::string& path);
@@ -110,7 +120,8 @@ void sample_between(const Decoder& d, const DirectionInterpolator& lights, const
 // Error of a compressed BTF against its source, by streaming the source.
 struct ErrorReport {
   double rmse = 0, psnr_db = 0, max_abs = 0, peak = 0;
-  double max_decoded = 0;   // the largest decoded value (against `peak`, the source's)
+  double max_decoded = 0;   // the largest decoded value (against `peak`, the source's, and `target_peak`)
+  double target_peak = 0;   // the reference's largest value (the source's without one)
   double rmse_grazing = 0;  // samples with theta_i or theta_o >= 60 deg
   std::vector<double> rmse_by_theta_i, rmse_by_theta_o, thetas;  // per elevation ring
   double decode_ns_per_sample = 0;
@@ -126,7 +137,15 @@ struct ErrorReport {
   double rel_err_above_floor = 0;  // mean |err| / target where the target >= rel_floor
   double rel_floor = 0;            // 1 % of the target's mean
   double noise_floor = -1;         // RMS(source - reference): the input's own noise; -1 without a reference
+  double rel_noise_floor = -1;     // the same per pair, as rel_rmse: what the source itself scores
   std::string reference;
+  // With a water layer, every figure above is of the total B + W B_water (what a renderer shows)
+  // under the acquisition's source, and these say how the two parts fare alone:
+  bool water_layer = false;
+  double rel_rmse_btf = -1;    // rel_rmse of the BTF without the layer (-1: the target has no split to compare)
+  double water_rmse = -1;      // RMS error of the decoded visibility W against the target's
+  double water_noise = -1;     // RMS of the source's W against the reference's (-1 without both)
+  uint64_t water_bytes = 0;    // what the layer adds to the .btfc
 };
 Result<ErrorReport> evaluate(const std::string& btf_path, const Compressed& c, const std::string& reference_path = "");
 

@@ -13,6 +13,7 @@
 
 #include "roadlux/btf/mesostructure.hpp"
 #include "roadlux/btf/sampling.hpp"
+#include "roadlux/btf/water_layer.hpp"
 
 namespace roadlux::btf {
 
@@ -24,6 +25,11 @@ struct SynthOptions {
   uint64_t seed = 1;
   // Called after each finished row, from the calling thread: rows done, rows in all, seconds.
   std::function<void(int, int, double)> progress;
+  // When set and the material has a water surface: the light the acquisition source sends by
+  // reflection at the water surface is left out of the BTF, and the water visibility W(x, wo)
+  // that the analytic layer needs goes here instead (water_layer.hpp). The same paths are
+  // traced with the same random numbers either way, so BTF + layer equals the full BTF.
+  WaterLayer* water = nullptr;
 };
 
 struct SynthStats {
