@@ -10,8 +10,10 @@ endif()
 add_library(roadlux_sanitizers INTERFACE)
 add_library(roadlux::sanitizers ALIAS roadlux_sanitizers)
 if(ROADLUX_SANITIZE)
-  target_compile_options(roadlux_sanitizers INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
-  target_link_options(roadlux_sanitizers INTERFACE -fsanitize=address,undefined)
+  # GCC leaves float-cast-overflow out of "undefined" (clang, the fuzz preset, has it): a double
+  # too large for an int is exactly what crafted files send.
+  target_compile_options(roadlux_sanitizers INTERFACE -fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer)
+  target_link_options(roadlux_sanitizers INTERFACE -fsanitize=address,undefined,float-cast-overflow)
 endif()
 if(ROADLUX_FUZZ)
   # Coverage instrumentation for libFuzzer in every roadlux target; undefined behaviour stops the

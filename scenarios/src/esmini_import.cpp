@@ -115,7 +115,8 @@ Result<ImportSummary> import_esmini_csv(const std::string& path, const ImportOpt
     if (line.rfind("esmini GIT TAG:", 0) == 0) build = std::string(trim(line.substr(15)));
     if (line.rfind("Number of Vehicles:", 0) == 0) {
       double v = 0;
-      if (parse_double(trim(line.substr(19)), v)) declared_vehicles = static_cast<int>(v);
+      // Only a count that can be one (the fuzzer's "1e58" was a float-to-int cast out of range).
+      if (parse_double(trim(line.substr(19)), v) && v >= 0 && v <= 1e6) declared_vehicles = static_cast<int>(v);
     }
     if (line_no > 64) break;
   }

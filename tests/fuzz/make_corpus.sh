@@ -15,8 +15,10 @@ trap 'rm -rf "$tmp"' EXIT
 rlx="$build/bin/roadlux"
 "$rlx" btf synth --material asphalt-dry --size 2 --sampling regular:2,4,60 --spp 1 --float --no-zstd -o "$tmp/dry.btf" >/dev/null
 "$rlx" btf synth --material asphalt-wet --size 3 --sampling regular:2,3,70 --spp 1 -o "$tmp/wet.btf" >/dev/null
+# With its water layer stored raw, so that the fuzz target can fix its checksum.
+"$rlx" btf synth --material asphalt-wet --size 3 --sampling regular:2,3,70 --spp 1 --no-zstd -o "$tmp/wet-raw.btf" >/dev/null
 # The fuzz target reads its first byte as the mode: 1 fixes the checksums, 0 does not.
-for f in dry wet; do
+for f in dry wet wet-raw; do
   { printf '\001'; cat "$tmp/$f.btf"; } > "$out/btf/$f-fixcrc"
   { printf '\000'; cat "$tmp/$f.btf"; } > "$out/btf/$f"
 done
@@ -30,5 +32,7 @@ for f in tests/data/osi/*_sv_*.osi; do { printf '\000'; cat "$f"; } > "$out/osi/
 for f in tests/data/osi/*_gt_*.osi; do { printf '\001'; cat "$f"; } > "$out/osi/$(basename "$f" .osi)"; done
 cp tests/data/esmini/*.csv "$out/esmini/"
 cp headlamps/lamps/lampset-*.json "$out/lamp_set/"
+# Inputs that once crashed a target stay in its corpus, so every fuzz run replays them first.
+for d in tests/fuzz/regressions/*/; do cp "$d"* "$out/$(basename "$d")/"; done
 echo "corpus in $out:"
 for d in "$out"/*/; do echo "  $(basename "$d"): $(ls "$d" | wc -l) files, $(du -sh "$d" | cut -f1)"; done

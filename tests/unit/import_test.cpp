@@ -399,6 +399,22 @@ TEST(EsminiImportTest, TheEgoCanBeNamedAndLampsSwitchedOff) {
   EXPECT_NE(none.message().find("\"Target\""), std::string::npos) << none.message();
 }
 
+TEST(EsminiImportTest, ABannerCountBeyondAnyIntIsANoteNotUndefinedBehaviour) {
+  // Found by fuzz_esmini (10M runs): "Number of Vehicles: 1e58" was cast to int.
+  for (const char* count : {"1e58", "-3", "nan", "99999999999999999999"}) {
+    std::string log = esmini_log(2);
+    const size_t at = log.find("Number of Vehicles: 2");
+    ASSERT_NE(at, std::string::npos);
+    log.replace(at, 21, std::string("Number of Vehicles: ") + count);
+    const fs::path p = fresh("count.csv");
+    spit(p, log);
+    Collected c;
+    auto r = import_esmini_csv(p.string(), ImportOptions{}, c.sink());
+    ASSERT_TRUE(r) << count << ": " << r.message();
+    EXPECT_EQ(c.states.size(), 2u) << count;
+  }
+}
+
 TEST(EsminiImportTest, ATornLastLineOrABadValueKeepsTheRowsBeforeIt) {
   const std::string log = esmini_log(10);
   const fs::path p = fresh("drive.csv");
