@@ -100,6 +100,7 @@ void add_compress_commands(CLI::App& btf) {
       bool divide_hd = false, quiet = false, plain_svd = false;
       uint64_t seed = 1;
       int water_rank = 2;
+      double cluster_power = 3.0;
     };
     auto o = std::make_shared<O>();
     auto* c = btf.add_subcommand("compress", "Compress a .btf: cmf (the seed paper's pipeline), pca or lpca");
@@ -114,6 +115,9 @@ void add_compress_commands(CLI::App& btf) {
         ->check(CLI::Range(1.0, 1e6))
         ->capture_default_str();
     c->add_flag("--plain-svd", o->plain_svd, "cmf: keep the SVD of A / H without the least-squares refinement");
+    c->add_option("--cluster-power", o->cluster_power, "cmf: k-means distances on factor^(1/P): 1 plain k-means, 2 Hellinger, 3 (default) halves the wet error")
+        ->check(CLI::Range(1.0, 8.0))
+        ->capture_default_str();
     c->add_option("--seed", o->seed, "Seed for k-means++ and random projections")->capture_default_str();
     c->add_option("--water-rank", o->water_rank,
                   "A source with a water layer: principal components of its visibility kept (0: the mean alone)")
@@ -129,6 +133,7 @@ void add_compress_commands(CLI::App& btf) {
       co.max_overshoot = o->max_overshoot;
       co.seed = o->seed;
       co.water_rank = o->water_rank;
+      co.cluster_power = o->cluster_power;
       std::string stage;
       std::unique_ptr<support::ProgressBar> bar;
       co.progress = [&](const std::string& s, double d, double t) {

@@ -1,6 +1,7 @@
 #include "roadlux/btf/compress.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -456,6 +457,18 @@ void quantize(const MatrixXfR& centers, std::vector<uint8_t>* bytes, std::vector
   }
 }
 
+// k-means of non-negative factors with distances measured on x^(1/p): p = 1 is plain k-means;
+// p = 2 (the Hellinger distance) lets a factor's small values count beside its peak, so a texel
+// with a narrow glint is not given the shape of another glint's texel. Centres come back as
+// the p-th power of the mean in that space.
+KMeans cluster_factors(MatrixXfR& X, int k, int iterations, uint64_t seed, double p) {
+  if (p == 1.0) return kmeans(X, k, iterations, seed);
+  X = X.array().max(0.0f).pow(static_cast<float>(1.0 / p));
+  KMeans km = kmeans(X, k, iterations, seed);
+  km.centers = km.centers.array().max(0.0f).pow(static_cast<float>(p));
+  return km;
+}
+
 bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::string* error) {
   const BtfHeader& h = r.header();
   const size_t N = h.texel_count(), P = h.lights.size() * h.views.size();
@@ -486,15 +499,15 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
     return false;
   // Cluster H and U (and D).
   if (o.progress) o.progress("cmf k-means H", 0, 1);
-  const KMeans kh = kmeans(Hs, o.clusters, o.kmeans_iterations, o.seed);
+  const KMeans kh = cluster_factors(Hs, o.clusters, o.kmeans_iterations, o.seed, o.cluster_power);
   Hs.resize(0, 0);
   KMeans kd;
   if (o.divide_by_hd) {
-    kd = kmeans(Ds, o.clusters, o.kmeans_iterations, o.seed + 1);
+    kd = cluster_factors(Ds, o.clusters, o.kmeans_iterations, o.seed + 1, o.cluster_power);
     Ds.resize(0, 0);
   }
   if (o.progress) o.progress("cmf k-means U", 0, 1);
-  const KMeans ku = kmeans(Us, o.clusters, o.kmeans_iterations, o.seed + 2);
+  const KMeans ku = cluster_factors(Us, o.clusters, o.kmeans_iterations, o.seed + 2, o.cluster_power);
   Us.resize(0, 0);
   // Pass 2: V refitted per texel against its clustered H (D) and U, in regularised least
   // squares, per channel c:
@@ -513,12 +526,13 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
   // kappa 4 (the default) leaves dry as it was (RMSE 0.0079, rel_rmse 0.384) and gives the
   // lowest wet RMSE (7.01); kappa 2 is 1 % better on dry's rel_rmse (0.379) and halves wet's
   // (118 -> 71), but costs 10 % RMSE on a BTF whose every texel shares one 10^5 peak (a unit
-  // test); kappa 1 holds every value at the peak. On wet every kappa leaves rel_rmse far above
-  // PCA's 0.90: the diffuse part of a wet texel sits below the 8-bit steps of tables scaled to
-  // its mirror peak, which the water layer outside the BTF is to remove; the default is to be
-  // revisited then. The maximum of V is the texel's scale.
+  // test); kappa 1 holds every value at the peak. With the water's mirror in its own layer
+  // (water_layer.hpp) the wet BTF keeps the coat's glints (about 10 sr^-1 against 0.01 diffuse);
+  // what then held cmf at twice PCA's relative error was k-means, not the 8-bit steps (tables
+  // stored as sqrt or cube root changed nothing), hence cluster_power. The maximum of V is the
+  // texel's scale.
   MatrixXfR Vs(static_cast<Index>(N), static_cast<Index>(lay.V * 3));
-  std::vector<float> scale(N);
+  std::vector<float> scale(N), texel_peak(N);
   if (!for_each_chunk(r, [&](size_t first, size_t n, const std::vector<float>& v) {
         tbb::parallel_for(size_t(0), n, [&](size_t t) {
           const size_t texel = first + t;
@@ -552,6 +566,7 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
             vmax = std::max(vmax, num[k]);
           }
           scale[texel] = static_cast<float>(vmax);
+          texel_peak[texel] = static_cast<float>(peak);
           for (size_t k = 0; k < num.size(); ++k)
             Vs(static_cast<Index>(texel), static_cast<Index>(k)) = vmax > 0 ? static_cast<float>(num[k] / vmax) : 0.0f;
         });
@@ -559,16 +574,7 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
       }, error))
     return false;
   if (o.progress) o.progress("cmf k-means V", 0, 1);
-  const KMeans kv = kmeans(Vs, o.clusters, o.kmeans_iterations, o.seed + 3);
-  // Per-texel scale: 16-bit log between the smallest and largest positive scale; 0 = black.
-  float lo = std::numeric_limits<float>::infinity(), hi = 0;
-  for (float s : scale)
-    if (s > 0) lo = std::min(lo, s), hi = std::max(hi, s);
-  if (!(hi > 0)) lo = hi = 1;
-  const double llo = std::log(static_cast<double>(lo)), lhi = std::max(std::log(static_cast<double>(hi)), llo + 1e-6);
-  std::vector<uint16_t> scale16(N);
-  for (size_t t = 0; t < N; ++t)
-    scale16[t] = scale[t] > 0 ? static_cast<uint16_t>(1 + std::lround((std::log(scale[t]) - llo) / (lhi - llo) * 65534.0)) : 0;
+  const KMeans kv = cluster_factors(Vs, o.clusters, o.kmeans_iterations, o.seed + 3, o.cluster_power);
   const int nfac = o.divide_by_hd ? 4 : 3;
   // Cluster ids: 8 bit up to 256 clusters (the paper's case), 16 bit beyond.
   std::vector<uint16_t> index(N * static_cast<size_t>(nfac));
@@ -583,6 +589,54 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
   quantize(kh.centers, &hb, &hsc);
   quantize(ku.centers, &ub, &usc);
   quantize(kv.centers, &vb, &vsc);
+  if (o.divide_by_hd) quantize(kd.centers, &db, &dsc);
+  // The bound once more, on what the decoder multiplies: the 8-bit tables. A V centre is at
+  // most 1 and the refit kept scale * W within kappa * peak, but the tables round each value to
+  // a step of its row's maximum, which for a value well below that maximum is a few per cent up
+  // (16x16 wet asphalt, k = 64, clusters measured on factor^(1/3): 1.13 times the peak for
+  // kappa 1.1). So each texel's largest decoded value is measured through its own tables, and
+  // its scale lowered where it passes kappa times its peak.
+  std::atomic<size_t> rescaled{0};
+  const int R2q = lay.R * lay.R;
+  tbb::parallel_for(size_t(0), N, [&](size_t t) {
+    if (!(scale[t] > 0)) return;
+    const size_t ih = static_cast<size_t>(kh.labels[t]), iu = static_cast<size_t>(ku.labels[t]), iv = static_cast<size_t>(kv.labels[t]);
+    const uint8_t* Hq = &hb[ih * R2q * 3];
+    const uint8_t* Uq = &ub[iu * lay.L * 3];
+    const uint8_t* Vq = &vb[iv * lay.V * 3];
+    double k3 = static_cast<double>(hsc[ih]) * usc[iu] * vsc[iv] / (255.0 * 255.0 * 255.0);
+    const uint8_t* Dq = nullptr;
+    if (o.divide_by_hd) {
+      const size_t id = static_cast<size_t>(kd.labels[t]);
+      Dq = &db[id * R2q * 3];
+      k3 *= dsc[id] / 255.0;
+    }
+    double top = 0;
+    for (size_t i = 0; i < lay.L; ++i)
+      for (size_t j = 0; j < lay.V; ++j) {
+        const size_t sp = i * lay.V + j;
+        for (int c = 0; c < 3; ++c) {
+          double w = static_cast<double>(Hq[lay.hcell[sp] * 3 + c]) * Uq[i * 3 + c] * Vq[j * 3 + c];
+          if (Dq) w *= Dq[lay.dcell[sp] * 3 + c];
+          top = std::max(top, w);
+        }
+      }
+    top *= k3;
+    const double limit = o.max_overshoot * texel_peak[t];
+    if (top * scale[t] > limit) {
+      scale[t] = static_cast<float>(limit / top);
+      ++rescaled;
+    }
+  });
+  // Per-texel scale: 16-bit log between the smallest and largest positive scale; 0 = black.
+  float lo = std::numeric_limits<float>::infinity(), hi = 0;
+  for (float s : scale)
+    if (s > 0) lo = std::min(lo, s), hi = std::max(hi, s);
+  if (!(hi > 0)) lo = hi = 1;
+  const double llo = std::log(static_cast<double>(lo)), lhi = std::max(std::log(static_cast<double>(hi)), llo + 1e-6);
+  std::vector<uint16_t> scale16(N);
+  for (size_t t = 0; t < N; ++t)
+    scale16[t] = scale[t] > 0 ? static_cast<uint16_t>(1 + std::lround((std::log(scale[t]) - llo) / (lhi - llo) * 65534.0)) : 0;
   const int k = static_cast<int>(kh.centers.rows());
   if (o.clusters <= 256) {
     std::vector<uint8_t> index8(index.begin(), index.end());
@@ -598,7 +652,6 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
   out->sections.push_back(make_section("v_tables", "u8", {static_cast<int>(kv.centers.rows()), static_cast<int>(lay.V), 3}, vb));
   out->sections.push_back(make_section("v_scales", "f32", {static_cast<int>(kv.centers.rows())}, vsc));
   if (o.divide_by_hd) {
-    quantize(kd.centers, &db, &dsc);
     out->sections.push_back(make_section("d_maps", "u8", {static_cast<int>(kd.centers.rows()), lay.R, lay.R, 3}, db));
     out->sections.push_back(make_section("d_scales", "f32", {static_cast<int>(kd.centers.rows())}, dsc));
   }
@@ -607,7 +660,8 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
   out->params_json = nlohmann::json{{"clusters", o.clusters}, {"clusters_used", {kh.used, ku.used, kv.used}},
                                     {"h_resolution", lay.R}, {"max_overshoot", o.max_overshoot}, {"divide", o.divide_by_hd ? "h*d" : "h"},
                                     {"residual_fit", o.refine_als ? "svd+als" : "svd"},
-                                    {"scale_log_range", {llo, lhi}}, {"kmeans_iterations", o.kmeans_iterations}}
+                                    {"scale_log_range", {llo, lhi}}, {"kmeans_iterations", o.kmeans_iterations}, {"cluster_power", o.cluster_power},
+                                    {"overshoot_rescaled_texels", rescaled.load()}}
                          .dump();
   return true;
 }

@@ -11,8 +11,9 @@
 //     `divide_by_hd`, factored by its leading singular pair: U(wi), V(wo);
 //   - every factor normalised to a maximum of 1 with the magnitudes in a per-texel scale s;
 //   - H, U and V each clustered over all texels with k-means (k-means++ start, empty clusters
-//     re-seeded) into k maps; V refitted per texel against its clustered H and U before its own
-//     clustering;
+//     re-seeded) into k maps, distances measured on factor^(1/3) (`cluster_power`), so that a
+//     factor's small values count beside a narrow peak; V refitted per texel against its
+//     clustered H and U before its own clustering;
 //   - stored: an index map (3 cluster ids a texel, 8 bit, plus s as 16-bit log), H maps as
 //     8-bit parabolic maps, U and V as 8-bit tables over the sampled directions with a shared
 //     parabolic direction->sample lookup map (what a shader fetches with GL_NEAREST).
@@ -46,6 +47,10 @@ struct CompressOptions {
   // V cluster it gets (compress.cpp, pass 2). 4 leaves dry asphalt as it was and ends the wet
   // blow-up (docs/benchmarks.md); 1.1 holds every value within 10 % of the peak.
   double max_overshoot = 4.0;
+  // cmf: k-means distances on factor^(1/p); 1 is plain k-means, 2 the Hellinger distance. 3
+  // halves the wet BTF's relative error against plain k-means and leaves dry as it was
+  // (docs/benchmarks.md).
+  double cluster_power = 3.0;
   int kmeans_iterations = 10;
   int lpca_iterations = 4;
   int lpca_sample_texels = 4096;  // texels kept in memory to fit local PCA
