@@ -277,9 +277,13 @@ void add_btf_command(CLI::App& app) {
     struct O {
       std::string file, out;
       int light = 0, view = 0;
+      bool with_water = false;
     };
     auto o = std::make_shared<O>();
     auto* c = btf->add_subcommand("slice", "One image of the BTF: .exr keeps the stored values, .png shows pi B / cos(theta_i)");
+    c->add_flag("--with-water", o->with_water,
+                "A file with a water layer: add W B_water (the water's mirror under the acquisition's source), as a renderer "
+                "would; --light I --view J with J the mirror of I shows the peaks");
     c->add_option("file", o->file, ".btf file")->required()->check(CLI::ExistingFile);
     c->add_option("--light", o->light, "Light direction index")->required();
     c->add_option("--view", o->view, "View direction index")->required();
@@ -293,6 +297,16 @@ void add_btf_command(CLI::App& app) {
       if (o->light < 0 || o->light >= static_cast<int>(h.lights.size()) || o->view < 0 || o->view >= static_cast<int>(h.views.size()))
         fail(fmt::format("--light must be in 0..{} and --view in 0..{}", h.lights.size() - 1, h.views.size() - 1));
       auto img = slice(*r, static_cast<size_t>(o->light), static_cast<size_t>(o->view));
+      if (o->with_water) {
+        const WaterLayer* w = r->water_layer();
+        if (!w) fail(o->file + " has no water layer (--with-water needs one: btf synth of a material with water)");
+        const double b = water_lobe(h.lights[static_cast<size_t>(o->light)].vector(), h.views[static_cast<size_t>(o->view)].vector(),
+                                    WaterLobe{w->params.ior, w->params.source_half_angle_deg * std::numbers::pi / 180.0, 0.0});
+        for (size_t t = 0; t < h.texel_count(); ++t) {
+          const size_t x = t % h.width, row = static_cast<size_t>(h.height) - 1 - t / h.width;  // as slice()
+          for (int ch = 0; ch < 3; ++ch) img[(row * h.width + x) * 3 + ch] += static_cast<float>(w->at(t, static_cast<size_t>(o->view)) * b);
+        }
+      }
       if (png) to_apparent_albedo(img, h.lights[static_cast<size_t>(o->light)]);
       write_image(o->out, h.width, h.height, img, png);
       fmt::print("{}: light {} (theta {}, phi {}), view {} (theta {}, phi {})\n", o->out, o->light,

@@ -73,6 +73,33 @@ TEST(BtfCliTest, SynthInfoSliceContract) {
       const size_t texel = static_cast<size_t>(15 - y) * 16 + x;  // image rows run down
       EXPECT_EQ(px[0], b->at(texel, 37, 47, 0));
     }
+  // --with-water adds the layer: at the normal-incidence mirror pair, B + W F(0) / Omega.
+  const std::string wexr = (d / "w.exr").string();
+  auto ws = btf({"slice", out, "--light", "0", "--view", "0", "--with-water", "-o", wexr});
+  ASSERT_EQ(ws.exit_code, 0) << ws.output;
+  OIIO::ImageBuf wimg(wexr);
+  ASSERT_TRUE(wimg.read(0, 0, true, OIIO::TypeDesc::FLOAT));
+  const double omega = 2 * std::numbers::pi * (1 - std::cos(std::numbers::pi / 180.0));
+  const double f0 = std::pow(0.333 / 2.333, 2);
+  double lit = 0;
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 16; ++x) {
+      float px[3];
+      wimg.getpixel(x, y, px, 3);
+      const size_t texel = static_cast<size_t>(15 - y) * 16 + x;
+      const double expect = b->at(texel, 0, 0, 1) + b->water.at(texel, 0) * f0 / omega;
+      EXPECT_NEAR(px[1], expect, 1e-4 * expect + 1e-6) << x << ", " << y;
+      lit += b->water.at(texel, 0);
+    }
+  EXPECT_GT(lit, 16.0);  // open water under much of the tile
+  // A file without a layer says so.
+  const std::string dry = (d / "dry.btf").string();
+  ASSERT_EQ(btf({"synth", "--material", "asphalt-dry", "--size", "2", "--sampling", "ubo2003", "--spp", "1", "-o", dry, "--quiet"})
+                .exit_code,
+            0);
+  auto none = btf({"slice", dry, "--light", "0", "--view", "0", "--with-water", "-o", wexr});
+  EXPECT_NE(none.exit_code, 0);
+  EXPECT_NE(none.output.find("has no water layer"), std::string::npos) << none.output;
   // Same seed, same bytes.
   const std::string again = (d / "wet2.btf").string();
   ASSERT_EQ(btf({"synth", "--material", "asphalt-wet", "--size", "16", "--sampling", "ubo2003", "--spp", "2", "--bounces", "1",
