@@ -246,12 +246,15 @@ void add_compress_commands(CLI::App& btf) {
   }
   {
     struct O {
-      std::string in, report;
+      std::string in, report, reference;
       bool quick = false, no_plots = false;
     };
     auto o = std::make_shared<O>();
     auto* c = btf.add_subcommand("sweep", "Each method over a range of parameters: error against ratio and run time");
     c->add_option("in", o->in, "The source .btf")->required()->check(CLI::ExistingFile);
+    c->add_option("--reference", o->reference,
+                  "The same material converged (higher spp): every point scored against it, the plots draw the input's noise")
+        ->check(CLI::ExistingFile);
     c->add_option("--report", o->report, "Output directory")->required();
     c->add_flag("--quick", o->quick, "Fewer points (for tests)");
     c->add_flag("--no-plots", o->no_plots, "Skip the plots");
@@ -278,7 +281,7 @@ void add_compress_commands(CLI::App& btf) {
         if (!made) fail(made.message());
         const Compressed& cb = *made;
         if (auto w = write_btfc(file, cb); !w) fail(w.message());
-        auto evaluated = evaluate(o->in, cb);
+        auto evaluated = evaluate(o->in, cb, o->reference);
         if (!evaluated) fail(evaluated.message());
         const ErrorReport& er = *evaluated;
         results.push_back(result_json(file, cb, er, fs::file_size(file)));

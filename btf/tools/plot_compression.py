@@ -20,30 +20,44 @@ COLOURS = {"cmf": "tab:red", "pca": "tab:blue", "lpca": "tab:green"}
 def label(r):
     p = r.get("params", {})
     if r["method"] == "cmf":
-        return f"k={p.get('clusters')}"
+        power = p.get("cluster_power", 1.0)
+        return f"k={p.get('clusters')}" + ("" if power == 3.0 else f" p={power:g}")
     if r["method"] == "pca":
         return f"c={p.get('components')}"
     return f"k={p.get('clusters')},c={p.get('components')}"
 
 
 def scatter(results, xkey, xlabel, out, logx=True):
-    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
-    for method in ("cmf", "pca", "lpca"):
-        rs = sorted([r for r in results if r["method"] == method], key=lambda r: r[xkey])
-        if not rs:
-            continue
-        xs = [r[xkey] for r in rs]
-        ys = [r["rmse"] for r in rs]
-        ax.plot(xs, ys, "o-", color=COLOURS[method], label=method)
-        for r, x, y in zip(rs, xs, ys):
-            ax.annotate(label(r), (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7)
-    if logx:
-        ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel("RMSE of B (sr^-1, linear)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    """The primary figure (rel_rmse: per light-view pair, relative; against the reference when
+    the report has one) and RMSE, against xkey; the input's own noise as a dashed line, so a
+    method that only fits the noise shows it."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), dpi=110)
+    against = "the reference" if any(r.get("reference") for r in results) else "the source"
+    panels = (("rel_rmse", f"rel_rmse against {against} (primary)", "rel_noise_floor"),
+              ("rmse_vs_target", f"RMSE of B against {against} (sr^-1)", "noise_floor"))
+    for ax, (ykey, ylabel, floor_key) in zip(axes, panels):
+        for method in ("cmf", "pca", "lpca"):
+            rs = sorted([r for r in results if r["method"] == method and r.get(ykey) is not None], key=lambda r: r[xkey])
+            if not rs:
+                continue
+            xs = [r[xkey] for r in rs]
+            ys = [r[ykey] for r in rs]
+            ax.plot(xs, ys, "o-", color=COLOURS[method], label=method)
+            for r, x, y in zip(rs, xs, ys):
+                ax.annotate(label(r), (x, y), textcoords="offset points", xytext=(4, 3), fontsize=7)
+        floors = [r[floor_key] for r in results if r.get(floor_key) is not None]
+        if floors:
+            ax.axhline(floors[0], color="grey", linestyle="--", linewidth=1, label="the input's own noise")
+        if logx:
+            ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    water = [r for r in results if r.get("water_layer")]
+    if water:
+        fig.suptitle("with the water layer: errors of the total B + W B_water", fontsize=10)
     fig.tight_layout()
     fig.savefig(out)
     plt.close(fig)

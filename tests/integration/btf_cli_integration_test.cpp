@@ -217,11 +217,20 @@ TEST(BtfCliTest, CompressEvalDecodeSweepContract) {
   OIIO::ImageBuf img((d / "dec.exr").string());
   ASSERT_TRUE(img.read(0, 0, true, OIIO::TypeDesc::FLOAT));
   EXPECT_EQ(img.spec().width, 12);
-  // A sweep over a few parameters.
-  auto sw = btf({"sweep", in, "--report", (d / "sweep").string(), "--quick"});
+  // A sweep over a few parameters, scored against a converged reference (the same material at
+  // spp 4): every point carries the reference and the input's own noise that the plots draw.
+  const std::string ref = (d / "dry4.btf").string();
+  ASSERT_EQ(btf({"synth", "--material", "asphalt-dry", "--size", "12", "--sampling", "ubo2003", "--spp", "4", "-o", ref, "--quiet"}).exit_code, 0);
+  auto sw = btf({"sweep", in, "--reference", ref, "--report", (d / "sweep").string(), "--quick"});
   ASSERT_EQ(sw.exit_code, 0) << sw.output;
   const auto js = nlohmann::json::parse(roadlux::testing::read_text_file((d / "sweep" / "report.json").string()));
   EXPECT_EQ(js.at("results").size(), 5u);
+  for (const auto& r : js.at("results")) {
+    EXPECT_EQ(r.at("reference"), ref);
+    EXPECT_GT(r.at("rel_noise_floor").get<double>(), 0.0);
+    EXPECT_GT(r.at("rel_rmse").get<double>(), 0.0);
+  }
+  EXPECT_GT(fs::file_size(d / "sweep" / "error_vs_ratio.png"), 1000u);
   // A damaged .btfc is refused with its name.
   fs::resize_file(cmf, fs::file_size(cmf) / 2);
   auto bad = btf({"decode", cmf, "--light", "0", "--view", "0", "-o", (d / "x.exr").string()});
