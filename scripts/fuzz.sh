@@ -22,7 +22,9 @@ cmake --preset fuzz >/dev/null
 cmake --build build-fuzz --parallel "$(nproc)" --target roadlux_fuzz_targets
 mkdir -p build-fuzz/artifacts
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-export ASAN_SYMBOLIZER_PATH=/usr/lib/llvm-16/bin/llvm-symbolizer
+# Debian's clang-16 installs the symbolizer as llvm-symbolizer-16 (or the unversioned name).
+ASAN_SYMBOLIZER_PATH="$(command -v llvm-symbolizer-16 || command -v llvm-symbolizer || true)"
+export ASAN_SYMBOLIZER_PATH
 printf '%-10s %12s %10s %8s %8s\n' target executions "exec/s" corpus seconds
 for t in "${targets[@]}"; do
   work="build-fuzz/corpus/$t"

@@ -41,7 +41,8 @@ void fix_crcs(std::vector<uint8_t>& b) {
   const size_t block = at + 8 + len + 4;
   uint64_t stored = 0;
   std::memcpy(&stored, b.data() + block + 12, 8);
-  if (get32(b, block) == 0 && block + 24 + stored <= b.size())
+  // stored is the fuzzer's u64: compared before it is added, so the sum cannot wrap.
+  if (get32(b, block) == 0 && stored <= b.size() - (block + 24))
     put32(b, block + 20, roadlux::btf::crc32(b.data() + block + 24, stored));
 }
 
