@@ -355,3 +355,27 @@ TEST(WaterLayerTest, CompressionCarriesTheLayerAndEvaluationScoresTheTotal) {
   ASSERT_FALSE(refused);
   EXPECT_NE(refused.message().find("compress it again"), std::string::npos) << refused.message();
 }
+
+TEST(WaterLayerTest, CmfClusteredOnACubeRootHoldsTheCoatGlintsTheLayerLeaves) {
+  // What the layer leaves in a wet BTF: the coat's glints on stone tops (up to 10 sr^-1 against
+  // a diffuse 0.01). Plain k-means lets them decide every cluster and doubles cmf's per-pair
+  // relative error; distances on factor^(1/3) (the default) hold it (docs/benchmarks.md:
+  // 32x32, 2.22 against 1.18). Here 16x16, k = 16, against the source.
+  const Mesostructure m = wet();
+  const Acquired split = synth(m, 16, 1, 1, true);
+  const std::string src = write("glints.btf", split.values, split.water, 16);
+  double rel[2] = {0, 0};
+  for (int i = 0; i < 2; ++i) {
+    CompressOptions o;
+    o.method = Method::kCmf;
+    o.clusters = 16;
+    o.cluster_power = i == 0 ? 1.0 : 3.0;
+    auto c = compress(src, o);
+    ASSERT_TRUE(c) << c.message();
+    auto e = evaluate(src, *c);
+    ASSERT_TRUE(e) << e.message();
+    rel[i] = e->rel_rmse;
+    EXPECT_LE(e->max_decoded, 1.01 * e->target_peak) << "power " << o.cluster_power;
+  }
+  EXPECT_LT(rel[1], 0.75 * rel[0]) << "plain " << rel[0] << ", cube root " << rel[1];
+}
