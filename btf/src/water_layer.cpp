@@ -73,6 +73,14 @@ double water_lobe(const glm::dvec3& wi, const glm::dvec3& wo, const WaterLobe& p
   return sum / rings;
 }
 
+double water_lobe_closed_form(const glm::dvec3& wi, const glm::dvec3& wo, const WaterLobe& p) {
+  if (wi.z <= 0 || wo.z <= 0) return 0;
+  const double delta = std::max(p.source_half_angle_rad, 0.0);
+  const double a2 = p.alpha * p.alpha + delta * delta / (4 * wo.z);
+  if (a2 < kMirrorAlpha * kMirrorAlpha) return 0;  // a mirror and a point: a Dirac
+  return rough_point(wi, wo, p.ior, std::sqrt(a2));
+}
+
 double water_alpha(double rain_mm_per_h, double film_mm) {
   constexpr double kCalm = 0.005, kRain = 1e-3, kDamp = 0.5;
   const double r = std::max(rain_mm_per_h, 0.0), d = std::max(film_mm, 0.0);

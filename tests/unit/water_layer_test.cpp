@@ -52,7 +52,8 @@ glm::dvec3 dir(double theta_deg, double phi_deg) { return Direction{theta_deg, p
 // towards wo (B is per unit E_perp, so no cosine). Bands in the angle from the mirror direction
 // r on a geometric grid from 1e-6 rad to pi (each band 0.25 % wider than the last, so a 1 deg
 // cone's rim falls within 0.5 % of its solid angle), n_psi azimuths a band.
-double reflectance(const glm::dvec3& wo, const WaterLobe& lobe, int n_gamma = 6000, int n_psi = 32) {
+using LobeFn = double (*)(const glm::dvec3&, const glm::dvec3&, const WaterLobe&);
+double reflectance(const glm::dvec3& wo, const WaterLobe& lobe, int n_gamma = 6000, int n_psi = 32, LobeFn f = water_lobe) {
   const glm::dvec3 r(-wo.x, -wo.y, wo.z);
   const glm::dvec3 t = glm::normalize(glm::cross(r, std::abs(r.z) < 0.9 ? glm::dvec3(0, 0, 1) : glm::dvec3(1, 0, 0)));
   const glm::dvec3 b = glm::cross(r, t);
@@ -64,7 +65,7 @@ double reflectance(const glm::dvec3& wo, const WaterLobe& lobe, int n_gamma = 60
     double ring = 0;
     for (int j = 0; j < n_psi; ++j) {
       const double p = 2 * kPi * (j + 0.5) / n_psi;
-      ring += water_lobe(std::cos(g) * r + std::sin(g) * (std::cos(p) * t + std::sin(p) * b), wo, lobe);
+      ring += f(std::cos(g) * r + std::sin(g) * (std::cos(p) * t + std::sin(p) * b), wo, lobe);
     }
     sum += band * ring / n_psi;
   }
@@ -378,4 +379,26 @@ TEST(WaterLayerTest, CmfClusteredOnACubeRootHoldsTheCoatGlintsTheLayerLeaves) {
     EXPECT_LE(e->max_decoded, 1.01 * e->target_peak) << "power " << o.cluster_power;
   }
   EXPECT_LT(rel[1], 0.75 * rel[0]) << "plain " << rel[0] << ", cube root " << rel[1];
+}
+
+TEST(WaterLayerTest, TheClosedFormLobeForAShaderKeepsTheEnergyAndThePeak) {
+  // The shader's lobe folds the source's disc into the roughness. Against the disc average: the
+  // directional reflectance within 2 %; the value at the mirror direction exact for a mirror
+  // (both F / Omega) and within 15 % where the roughness is comparable to the source (a disc's
+  // flat top convolved with GGX peaks lower than one GGX of the combined width: measured worst
+  // +14 % at theta_o 70 deg, delta 1 deg, alpha 0.02; docs/formats.md). Never a Dirac under a
+  // finite source.
+  for (const double delta_deg : {0.1, 1.0}) {
+    for (const double alpha : {0.0, 0.02, 0.1}) {
+      for (const double theta : {0.0, 70.0}) {
+        const glm::dvec3 wo = dir(theta, 30), r(-wo.x, -wo.y, wo.z);
+        const WaterLobe p{1.333, delta_deg * kDeg, alpha};
+        const double exact = reflectance(wo, p, 6000, 16), fast = reflectance(wo, p, 6000, 16, water_lobe_closed_form);
+        EXPECT_NEAR(fast / exact, 1.0, 0.02) << "delta " << delta_deg << " alpha " << alpha << " theta " << theta;
+        const double peak = water_lobe(r, wo, p), peak_fast = water_lobe_closed_form(r, wo, p);
+        EXPECT_NEAR(peak_fast / peak, 1.0, alpha == 0 ? 0.01 : 0.15) << "delta " << delta_deg << " alpha " << alpha << " theta " << theta;
+      }
+    }
+  }
+  EXPECT_EQ(water_lobe_closed_form(dir(30, 180), dir(30, 0), WaterLobe{1.333, 0.0, 0.0}), 0.0);
 }

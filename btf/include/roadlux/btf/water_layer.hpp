@@ -65,6 +65,14 @@ struct WaterLobe {
 inline constexpr double kMirrorAlpha = 1e-4;
 double water_lobe(const glm::dvec3& wi, const glm::dvec3& wo, const WaterLobe& lobe);
 
+// The same lobe in closed form, for a shader (one GGX evaluation, no quadrature): the source's
+// disc folded into the roughness, alpha_e^2 = alpha^2 + delta^2 / (4 cos theta_o), which
+// matches the disc average's peak F / Omega at alpha = 0 (GGX's D(0) = 1 / (pi alpha^2),
+// B = F D G2 / (4 cos theta_o), Omega ~ pi delta^2) and keeps its energy. A mirror under a
+// point source stays a Dirac (0). Its error against water_lobe is measured by a unit test
+// and in docs/formats.md.
+double water_lobe_closed_form(const glm::dvec3& wi, const glm::dvec3& wo, const WaterLobe& lobe);
+
 // The water surface's GGX roughness from the weather (docs/formats.md, "The water layer"):
 //   alpha^2 = alpha_calm^2 + k_rain * R * d / (d + d_damp)
 // R the rain rate (mm/h), d the film depth (mm), alpha_calm = 0.005 (a film at rest: surface
