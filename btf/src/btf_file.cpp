@@ -415,15 +415,7 @@ bool BtfReader::read_water_block(long pos, std::string* error) {
     };
     w.texels = whole("texels", header_.texel_count());
     w.views = whole("views", header_.views.size());
-    auto number = [&](const char* key, double lo, double hi) {
-      const auto& v = j.at(key);
-      if (!v.is_number() || !(v.get<double>() >= lo && v.get<double>() <= hi))
-        throw std::runtime_error(fmt::format("{}: expected a number in [{}, {}], got {}", key, lo, hi, v.dump()));
-      return v.get<double>();
-    };
-    w.params.ior = number("ior", 1.0, 3.0);
-    w.params.level_m = number("level_m", -1e3, 1e3);
-    w.params.source_half_angle_deg = number("source_half_angle_deg", 1e-6, 90.0);
+    w.params = water_params_from_json(j);
   } catch (const std::exception& e) {
     *error = e.what();
     return false;

@@ -374,15 +374,7 @@ static std::optional<CompressedWater> water_from(const Compressed& c, std::strin
     if (!rank.is_number_integer() || rank.get<int64_t>() < 0 || rank.get<int64_t>() > kMaxWaterRank)
       throw std::runtime_error(fmt::format("water.rank: expected 0..{}, got {}", kMaxWaterRank, rank.dump()));
     w.rank = static_cast<int>(rank.get<int64_t>());
-    auto number = [&](const char* key, double lo, double hi) {
-      const auto& v = j.at(key);
-      if (!v.is_number() || !(v.get<double>() >= lo && v.get<double>() <= hi))
-        throw std::runtime_error(fmt::format("water.{}: expected a number in [{}, {}], got {}", key, lo, hi, v.dump()));
-      return v.get<double>();
-    };
-    w.params.ior = number("ior", 1.0, 3.0);
-    w.params.level_m = number("level_m", -1e3, 1e3);
-    w.params.source_half_angle_deg = number("source_half_angle_deg", 1e-6, 90.0);
+    w.params = water_params_from_json(j, "water.");
   } catch (const std::exception& e) {
     *error = fmt::format("water layer: {}", e.what());
     return std::nullopt;

@@ -7,6 +7,8 @@
 #include <Eigen/Dense>
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "roadlux/btf/synth.hpp"
 
@@ -79,6 +81,20 @@ double water_lobe_closed_form(const glm::dvec3& wi, const glm::dvec3& wo, const 
   const double a2 = p.alpha * p.alpha + delta * delta / (4 * wo.z);
   if (a2 < kMirrorAlpha * kMirrorAlpha) return 0;  // a mirror and a point: a Dirac
   return rough_point(wi, wo, p.ior, std::sqrt(a2));
+}
+
+WaterLayerParams water_params_from_json(const nlohmann::json& j, const std::string& prefix) {
+  auto number = [&](const char* key, double lo, double hi) {
+    const auto& v = j.at(key);
+    if (!v.is_number() || !(v.get<double>() >= lo && v.get<double>() <= hi))
+      throw std::runtime_error(fmt::format("{}{}: expected a number in [{}, {}], got {}", prefix, key, lo, hi, v.dump()));
+    return v.get<double>();
+  };
+  WaterLayerParams p;
+  p.ior = number("ior", 1.0, 3.0);
+  p.level_m = number("level_m", -1e3, 1e3);
+  p.source_half_angle_deg = number("source_half_angle_deg", 1e-6, 90.0);
+  return p;
 }
 
 double water_alpha(double rain_mm_per_h, double film_mm) {

@@ -31,6 +31,7 @@
 #include <vector>
 
 #include <glm/vec3.hpp>
+#include <nlohmann/json_fwd.hpp>
 
 #include "roadlux/btf/sampling.hpp"
 #include "roadlux/support/error.hpp"
@@ -42,6 +43,10 @@ struct WaterLayerParams {
   double level_m = 0;                  // the flat water surface's height over the reference plane
   double source_half_angle_deg = 1.0;  // the acquisition light's angular radius
 };
+
+// The parameters as files store them (`ior` [1, 3], `level_m` [-1000, 1000],
+// `source_half_angle_deg` (0, 90]); throws std::runtime_error naming the key (`prefix` + key).
+WaterLayerParams water_params_from_json(const nlohmann::json& j, const std::string& prefix = "");
 
 // What `btf synth` measures: W per texel and sampled view direction, in [0, 1].
 struct WaterLayer {
