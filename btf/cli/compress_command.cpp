@@ -125,7 +125,8 @@ void add_compress_commands(CLI::App& btf) {
         ->capture_default_str();
     c->add_flag("--quiet", o->quiet, "No progress bar");
     c->add_option("-o,--out", o->out, "Output .btfc")->required();
-    c->callback([o] {
+    c->callback([o, c] {
+      if (c->count("--cluster-power") && o->method != "cmf") fail("--cluster-power applies to cmf only");
       CompressOptions co = options_for(o->method, o->clusters > 0 ? o->clusters : (o->method == "lpca" ? 16 : 256), o->components);
       co.h_resolution = o->h_res;
       co.divide_by_hd = o->divide_hd;
@@ -133,6 +134,7 @@ void add_compress_commands(CLI::App& btf) {
       co.max_overshoot = o->max_overshoot;
       co.seed = o->seed;
       co.water_rank = o->water_rank;
+      co.water_rank_given = c->count("--water-rank") > 0;
       co.cluster_power = o->cluster_power;
       std::string stage;
       std::unique_ptr<support::ProgressBar> bar;

@@ -526,12 +526,15 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, cons
       for (float x : target) m += x;
       rel_floor = 0.01 * m / std::max<double>(1.0, static_cast<double>(target.size()));
     }
+    // The decoded visibility once a texel and view, not once a pair.
+    std::vector<float> wdec(cw ? count * V : 0);
     if (cw)
       for (size_t t = 0; t < count; ++t)
         for (size_t v = 0; v < V; ++v) {
+          wdec[t * V + v] = cw->visibility(first + t, v);
           const double target_w = rw ? rw->at(first + t, v) : ref ? -1.0 : sw->at(first + t, v);
           if (target_w < 0) continue;
-          const double d = cw->visibility(first + t, v) - target_w;
+          const double d = wdec[t * V + v] - target_w;
           water_se += d * d, water_n += 1;
           if (rw) water_noise_se += (sw->at(first + t, v) - target_w) * (sw->at(first + t, v) - target_w);
         }
@@ -547,7 +550,7 @@ static bool evaluate_into(const std::string& btf_path, const Compressed& c, cons
           float a[3] = {a0[0], a0[1], a0[2]}, g[3] = {g0[0], g0[1], g0[2]};
           if (cw) {
             const double b = lobe[pi];
-            const float wd = static_cast<float>(cw->visibility(first + t, v) * b);
+            const float wd = static_cast<float>(wdec[t * V + v] * b);
             const float ws = static_cast<float>(sw->at(first + t, v) * b);
             const float wt = rw ? static_cast<float>(rw->at(first + t, v) * b) : ref ? 0.0f : ws;
             if (split_target)

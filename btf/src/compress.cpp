@@ -476,6 +476,10 @@ bool compress_cmf(BtfReader& r, const CompressOptions& o, Compressed* out, std::
     *error = "cmf stores sample indices in 8 bits: at most 256 light and 256 view directions";
     return false;
   }
+  if (!(o.cluster_power >= 1.0 && o.cluster_power <= 8.0)) {
+    *error = fmt::format("cmf: cluster_power {} must be in [1, 8]", o.cluster_power);
+    return false;
+  }
   if (!(o.max_overshoot >= 1.0) || !std::isfinite(o.max_overshoot)) {
     *error = fmt::format("cmf: max_overshoot {} must be a finite number of at least 1", o.max_overshoot);
     return false;
@@ -711,6 +715,10 @@ static bool compress_into(const std::string& in_path, const CompressOptions& o, 
   }
   if (!ok) return false;
   auto params = nlohmann::json::parse(out->params_json);
+  if (o.water_rank_given && !r->water_layer()) {
+    *error = fmt::format("{} has no water layer: --water-rank applies to BTFs that btf synth wrote with one", in_path);
+    return false;
+  }
   if (const WaterLayer* w = r->water_layer()) {
     auto cw = compress_water(*w, o.water_rank);
     if (!cw) {

@@ -42,19 +42,25 @@ double rough_point(const glm::dvec3& wi, const glm::dvec3& wo, double ior, doubl
 
 double water_lobe(const glm::dvec3& wi, const glm::dvec3& wo, const WaterLobe& p) {
   if (wi.z <= 0 || wo.z <= 0) return 0;
-  const double delta = std::max(p.source_half_angle_rad, 0.0);
+  // A source at most a hemisphere; a NaN one is a point.
+  const double delta = p.source_half_angle_rad > 0 ? std::min(p.source_half_angle_rad, std::numbers::pi / 2) : 0.0;
   const double cos_delta = std::cos(delta);
   const double omega = 2 * kPi * (1 - cos_delta);
   // Rings across the source's disc that resolve the lobe: about four a lobe width (alpha rad).
   // Where that needs more than 48 the lobe is much narrower than the source, and the mirror's
   // answer (F / Omega inside the cone) is the disc average to within the lobe's width at its rim.
-  const int rings = p.alpha < kMirrorAlpha ? 0 : static_cast<int>(std::ceil(4 * delta / p.alpha));
-  if (p.alpha < kMirrorAlpha || rings > 48) {
+  // Compared as doubles before any cast: a NaN or huge roughness or source cannot become an int.
+  // Roughness beyond 10 (facets all but random) is held at 10, where GGX is still finite.
+  const bool rough = p.alpha >= kMirrorAlpha && std::isfinite(p.alpha);
+  const double alpha = rough ? std::min(p.alpha, 10.0) : 0.0;
+  const double ring_count = rough ? std::ceil(4 * delta / alpha) : 0.0;
+  if (!rough || !(ring_count <= 48)) {
     if (delta <= 0) return 0;  // a Dirac: no direction pair sees it
     const glm::dvec3 r(-wo.x, -wo.y, wo.z);
     return glm::dot(r, wi) >= cos_delta ? fresnel_dielectric(wo.z, p.ior) / omega : 0.0;
   }
-  if (delta <= 0 || rings <= 1) return rough_point(wi, wo, p.ior, p.alpha);
+  const int rings = static_cast<int>(ring_count);
+  if (delta <= 0 || rings <= 1) return rough_point(wi, wo, p.ior, alpha);
   // The disc average: rings of equal solid angle (equal steps of 1 - cos), points on each ring
   // about as far apart as the rings, every point weighted by its share of the solid angle.
   const glm::dvec3 t = glm::normalize(std::abs(wi.z) < 0.9 ? glm::cross(wi, glm::dvec3(0, 0, 1)) : glm::cross(wi, glm::dvec3(1, 0, 0)));
@@ -68,7 +74,7 @@ double water_lobe(const glm::dvec3& wi, const glm::dvec3& wo, const WaterLobe& p
     for (int q = 0; q < m; ++q) {
       const double psi = 2 * kPi * (q + 0.5 * (k % 2)) / m;
       const glm::dvec3 w = cos_g * wi + sin_g * (std::cos(psi) * t + std::sin(psi) * b);
-      ring += rough_point(w, wo, p.ior, p.alpha);
+      ring += rough_point(w, wo, p.ior, alpha);
     }
     sum += ring / m;
   }
@@ -77,8 +83,9 @@ double water_lobe(const glm::dvec3& wi, const glm::dvec3& wo, const WaterLobe& p
 
 double water_lobe_closed_form(const glm::dvec3& wi, const glm::dvec3& wo, const WaterLobe& p) {
   if (wi.z <= 0 || wo.z <= 0) return 0;
-  const double delta = std::max(p.source_half_angle_rad, 0.0);
-  const double a2 = p.alpha * p.alpha + delta * delta / (4 * wo.z);
+  const double delta = p.source_half_angle_rad > 0 ? std::min(p.source_half_angle_rad, std::numbers::pi / 2) : 0.0;
+  const double alpha = p.alpha > 0 && std::isfinite(p.alpha) ? std::min(p.alpha, 10.0) : 0.0;  // as water_lobe
+  const double a2 = alpha * alpha + delta * delta / (4 * wo.z);
   if (a2 < kMirrorAlpha * kMirrorAlpha) return 0;  // a mirror and a point: a Dirac
   return rough_point(wi, wo, p.ior, std::sqrt(a2));
 }
@@ -99,7 +106,9 @@ WaterLayerParams water_params_from_json(const nlohmann::json& j, const std::stri
 
 double water_alpha(double rain_mm_per_h, double film_mm) {
   constexpr double kCalm = 0.005, kRain = 1e-3, kDamp = 0.5;
-  const double r = std::max(rain_mm_per_h, 0.0), d = std::max(film_mm, 0.0);
+  // A NaN or negative input is no rain, no film.
+  const double r = rain_mm_per_h > 0 && std::isfinite(rain_mm_per_h) ? rain_mm_per_h : 0.0;
+  const double d = film_mm > 0 && std::isfinite(film_mm) ? film_mm : 0.0;
   return std::sqrt(kCalm * kCalm + kRain * r * d / (d + kDamp));
 }
 

@@ -402,3 +402,30 @@ TEST(WaterLayerTest, TheClosedFormLobeForAShaderKeepsTheEnergyAndThePeak) {
   }
   EXPECT_EQ(water_lobe_closed_form(dir(30, 180), dir(30, 0), WaterLobe{1.333, 0.0, 0.0}), 0.0);
 }
+
+TEST(WaterLayerTest, OutOfRangeRoughnessAndOptionsAreAnswersNotUndefined) {
+  // A NaN or huge roughness or source is never cast to a ring count; the weather's NaN is calm.
+  const glm::dvec3 wo = dir(30, 0), r(-wo.x, -wo.y, wo.z);
+  for (const double a : {std::nan(""), 1e300, -1.0})
+    for (const double d : {0.0, 1.0 * kDeg, 3.0, std::nan("")}) EXPECT_TRUE(std::isfinite(water_lobe(r, wo, WaterLobe{1.333, d, a})));
+  EXPECT_NEAR(water_alpha(std::nan(""), std::nan("")), 0.005, 1e-12);
+  EXPECT_NEAR(water_alpha(-5, 2), 0.005, 1e-12);
+  // A water rank asked for on a BTF without a layer, and a cluster power out of range, are errors.
+  auto dm = make_material("asphalt-dry", nlohmann::json::object(), 32, 1, "test");
+  ASSERT_TRUE(dm) << dm.message();
+  const Acquired dry = synth(*dm, 2, 1, 1, true);
+  ASSERT_TRUE(dry.water.empty());
+  const std::string p = write("dry.btf", dry.values, WaterLayer{}, 2);
+  CompressOptions o;
+  o.method = Method::kPca;
+  o.components = 1;
+  o.water_rank_given = true;
+  auto c = compress(p, o);
+  ASSERT_FALSE(c);
+  EXPECT_NE(c.message().find("no water layer"), std::string::npos) << c.message();
+  o.water_rank_given = false;
+  o.method = Method::kCmf;
+  o.clusters = 2;
+  o.cluster_power = 0.0;
+  EXPECT_FALSE(compress(p, o));
+}

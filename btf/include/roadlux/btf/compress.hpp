@@ -58,6 +58,7 @@ struct CompressOptions {
   // plus this many principal components with 8-bit coefficients (water_layer.hpp; rank against
   // error in docs/benchmarks.md).
   int water_rank = 2;
+  bool water_rank_given = false;  // asked for explicitly: a source without a layer is an error
   uint64_t seed = 1;
   std::function<void(const std::string& stage, double done, double total)> progress;
 };
