@@ -130,100 +130,100 @@ class LpcaDecoder final : public Decoder {
 
 // The shader's arithmetic: index fetch, three (four) map fetches with nearest filtering, a
 // product, the texel scale.
+// A cmf file's tables, checked against each other (CmfTables, compress.hpp).
+bool cmf_tables_into(const Compressed& c, CmfTables* t, std::string* error) {
+  const size_t N = static_cast<size_t>(c.width) * c.height;
+  t->texels = N;
+  const auto* hm = c.section("h_maps");
+  if (!hm || hm->shape.size() != 4) {
+    *error = "cmf: missing h_maps";
+    return false;
+  }
+  t->kh = static_cast<size_t>(hm->shape[0]);
+  t->R = hm->shape[1];
+  t->hd = c.section("d_maps") != nullptr;
+  const size_t nfac = t->factors();
+  t->lights = c.lights.size(), t->views = c.views.size();
+  const auto* us = c.section("u_tables");
+  const auto* vs = c.section("v_tables");
+  if (!us || !vs || us->shape.empty() || vs->shape.empty()) {
+    *error = "cmf: missing u_tables or v_tables";
+    return false;
+  }
+  t->ku = static_cast<size_t>(us->shape[0]), t->kv = static_cast<size_t>(vs->shape[0]);
+  const auto* isec = c.section("index");
+  if (!isec) {
+    *error = "cmf: missing index";
+    return false;
+  }
+  if (isec->type == "u8") {
+    const uint8_t* p = data_of<uint8_t>(c, "index", N * nfac, error);
+    if (!p) return false;
+    t->index.assign(p, p + N * nfac);
+  } else {
+    const uint16_t* p = data_of<uint16_t>(c, "index", N * nfac, error);
+    if (!p) return false;
+    t->index.assign(p, p + N * nfac);
+  }
+  const size_t R = static_cast<size_t>(t->R);
+  t->scale = data_of<uint16_t>(c, "scale", N, error);
+  t->hmaps = data_of<uint8_t>(c, "h_maps", t->kh * R * R * 3, error);
+  t->hsc = data_of<float>(c, "h_scales", t->kh, error);
+  t->utab = data_of<uint8_t>(c, "u_tables", t->ku * t->lights * 3, error);
+  t->usc = data_of<float>(c, "u_scales", t->ku, error);
+  t->vtab = data_of<uint8_t>(c, "v_tables", t->kv * t->views * 3, error);
+  t->vsc = data_of<float>(c, "v_scales", t->kv, error);
+  if (!t->scale || !t->hmaps || !t->hsc || !t->utab || !t->usc || !t->vtab || !t->vsc) return false;
+  if (t->hd) {
+    t->kd = static_cast<size_t>(c.section("d_maps")->shape.empty() ? 0 : c.section("d_maps")->shape[0]);
+    t->dmaps = data_of<uint8_t>(c, "d_maps", t->kd * R * R * 3, error);
+    t->dsc = data_of<float>(c, "d_scales", t->kd, error);
+    if (!t->dmaps || !t->dsc) return false;
+  }
+  for (size_t x = 0; x < N; ++x)
+    if (t->index[x * nfac] >= t->kh || t->index[x * nfac + 1] >= t->ku || t->index[x * nfac + 2] >= t->kv ||
+        (t->hd && t->index[x * nfac + 3] >= t->kd)) {
+      *error = fmt::format("cmf: texel {} names a cluster that does not exist", x);
+      return false;
+    }
+  const auto range = nlohmann::json::parse(c.params_json).at("scale_log_range");
+  t->scale_log_lo = range.at(0), t->scale_log_hi = range.at(1);
+  // The GSHD cells of each sample pair, exactly as the compressor computed them.
+  t->hcell.clear(), t->dcell.clear();
+  for (const auto& l : c.lights)
+    for (const auto& v : c.views) {
+      const auto [hc, dc] = cmf::gshd_cells(l.vector(), v.vector(), t->R);
+      t->hcell.push_back(hc), t->dcell.push_back(dc);
+    }
+  return true;
+}
+
 class CmfDecoder final : public Decoder {
  public:
-  bool init(const Compressed& c, std::string* error) {
-    const size_t N = static_cast<size_t>(c.width) * c.height;
-    const auto* hm = c.section("h_maps");
-    if (!hm || hm->shape.size() != 4) {
-      *error = "cmf: missing h_maps";
-      return false;
-    }
-    kh_ = static_cast<size_t>(hm->shape[0]);
-    R_ = hm->shape[1];
-    hd_ = c.section("d_maps") != nullptr;
-    nfac_ = hd_ ? 4 : 3;
-    L_ = c.lights.size(), V_ = c.views.size();
-    const auto* us = c.section("u_tables");
-    const auto* vs = c.section("v_tables");
-    if (!us || !vs) {
-      *error = "cmf: missing u_tables or v_tables";
-      return false;
-    }
-    ku_ = static_cast<size_t>(us->shape[0]), kv_ = static_cast<size_t>(vs->shape[0]);
-    const auto* isec = c.section("index");
-    if (!isec) {
-      *error = "cmf: missing index";
-      return false;
-    }
-    if (isec->type == "u8") {
-      const uint8_t* p = data_of<uint8_t>(c, "index", N * nfac_, error);
-      if (!p) return false;
-      index_.assign(p, p + N * nfac_);
-    } else {
-      const uint16_t* p = data_of<uint16_t>(c, "index", N * nfac_, error);
-      if (!p) return false;
-      index_.assign(p, p + N * nfac_);
-    }
-    scale_ = data_of<uint16_t>(c, "scale", N, error);
-    hmaps_ = data_of<uint8_t>(c, "h_maps", kh_ * R_ * R_ * 3, error);
-    hsc_ = data_of<float>(c, "h_scales", kh_, error);
-    utab_ = data_of<uint8_t>(c, "u_tables", ku_ * L_ * 3, error);
-    usc_ = data_of<float>(c, "u_scales", ku_, error);
-    vtab_ = data_of<uint8_t>(c, "v_tables", kv_ * V_ * 3, error);
-    vsc_ = data_of<float>(c, "v_scales", kv_, error);
-    if (!scale_ || !hmaps_ || !hsc_ || !utab_ || !usc_ || !vtab_ || !vsc_) return false;
-    if (hd_) {
-      kd_ = static_cast<size_t>(c.section("d_maps")->shape[0]);
-      dmaps_ = data_of<uint8_t>(c, "d_maps", kd_ * R_ * R_ * 3, error);
-      dsc_ = data_of<float>(c, "d_scales", kd_, error);
-      if (!dmaps_ || !dsc_) return false;
-    }
-    for (size_t t = 0; t < N; ++t)
-      if (index_[t * nfac_] >= kh_ || index_[t * nfac_ + 1] >= ku_ || index_[t * nfac_ + 2] >= kv_ || (hd_ && index_[t * nfac_ + 3] >= kd_)) {
-        *error = fmt::format("cmf: texel {} names a cluster that does not exist", t);
-        return false;
-      }
-    const auto range = nlohmann::json::parse(c.params_json).at("scale_log_range");
-    llo_ = range.at(0), lhi_ = range.at(1);
-    // The decoder computes the GSHD cells of each sample pair exactly as the compressor did.
-    for (const auto& l : c.lights)
-      for (const auto& v : c.views) {
-        const auto [hc, dc] = cmf::gshd_cells(l.vector(), v.vector(), R_);
-        hcell_.push_back(hc), dcell_.push_back(dc);
-      }
-    return true;
-  }
-  void sample(size_t t, size_t l, size_t v, float rgb[3]) const override {
-    const uint16_t* id = &index_[t * nfac_];
-    const uint16_t s16 = scale_[t];
+  bool init(const Compressed& c, std::string* error) { return cmf_tables_into(c, &t_, error); }
+  void sample(size_t x, size_t l, size_t v, float rgb[3]) const override {
+    const size_t nfac = t_.factors();
+    const uint16_t* id = &t_.index[x * nfac];
+    const uint16_t s16 = t_.scale[x];
     if (s16 == 0) {
       rgb[0] = rgb[1] = rgb[2] = 0;
       return;
     }
-    const float s = static_cast<float>(std::exp(llo_ + (s16 - 1) / 65534.0 * (lhi_ - llo_)));
-    const size_t p = l * V_ + v;
-    const uint8_t* H = &hmaps_[(static_cast<size_t>(id[0]) * R_ * R_ + static_cast<size_t>(hcell_[p])) * 3];
-    const uint8_t* U = &utab_[(static_cast<size_t>(id[1]) * L_ + l) * 3];
-    const uint8_t* Vv = &vtab_[(static_cast<size_t>(id[2]) * V_ + v) * 3];
-    const float k = s * hsc_[id[0]] * usc_[id[1]] * vsc_[id[2]] / (255.0f * 255.0f * 255.0f);
+    const float s = t_.texel_scale(s16);
+    const size_t p = l * t_.views + v, R = static_cast<size_t>(t_.R);
+    const uint8_t* H = &t_.hmaps[(static_cast<size_t>(id[0]) * R * R + static_cast<size_t>(t_.hcell[p])) * 3];
+    const uint8_t* U = &t_.utab[(static_cast<size_t>(id[1]) * t_.lights + l) * 3];
+    const uint8_t* Vv = &t_.vtab[(static_cast<size_t>(id[2]) * t_.views + v) * 3];
+    const float k = s * t_.hsc[id[0]] * t_.usc[id[1]] * t_.vsc[id[2]] / (255.0f * 255.0f * 255.0f);
     for (int ch = 0; ch < 3; ++ch) rgb[ch] = k * H[ch] * U[ch] * Vv[ch];
-    if (hd_) {
-      const uint8_t* D = &dmaps_[(static_cast<size_t>(id[3]) * R_ * R_ + static_cast<size_t>(dcell_[p])) * 3];
-      for (int ch = 0; ch < 3; ++ch) rgb[ch] *= dsc_[id[3]] * D[ch] / 255.0f;
+    if (t_.hd) {
+      const uint8_t* D = &t_.dmaps[(static_cast<size_t>(id[3]) * R * R + static_cast<size_t>(t_.dcell[p])) * 3];
+      for (int ch = 0; ch < 3; ++ch) rgb[ch] *= t_.dsc[id[3]] * D[ch] / 255.0f;
     }
   }
 
  private:
-  size_t kh_ = 0, ku_ = 0, kv_ = 0, kd_ = 0, L_ = 0, V_ = 0, nfac_ = 3;
-  int R_ = 0;
-  bool hd_ = false;
-  double llo_ = 0, lhi_ = 1;
-  std::vector<uint16_t> index_;
-  const uint8_t *hmaps_ = nullptr, *utab_ = nullptr, *vtab_ = nullptr, *dmaps_ = nullptr;
-  const uint16_t* scale_ = nullptr;
-  const float *hsc_ = nullptr, *usc_ = nullptr, *vsc_ = nullptr, *dsc_ = nullptr;
-  std::vector<int> hcell_, dcell_;
+  CmfTables t_;
 };
 
 }  // namespace
@@ -665,6 +665,22 @@ Result<Compressed> read_btfc(const std::string& path) {
   auto c = read_btfc_from(path, &e);
   if (!c) return make_error(e);
   return std::move(*c);
+}
+
+float CmfTables::texel_scale(uint16_t s16) const {
+  return static_cast<float>(std::exp(scale_log_lo + (s16 - 1) / 65534.0 * (scale_log_hi - scale_log_lo)));
+}
+
+Result<CmfTables> cmf_tables(const Compressed& c) {
+  if (c.method != Method::kCmf) return make_error(fmt::format("a {} file has no cmf tables", method_name(c.method)));
+  std::string e;
+  CmfTables t;
+  try {
+    if (!cmf_tables_into(c, &t, &e)) return make_error(e);
+  } catch (const std::exception& ex) {  // a header without scale_log_range
+    return make_error(fmt::format("cmf: {}", ex.what()));
+  }
+  return t;
 }
 
 Result<std::optional<CompressedWater>> water_of(const Compressed& c) {

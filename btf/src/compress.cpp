@@ -742,6 +742,13 @@ static bool compress_into(const std::string& in_path, const CompressOptions& o, 
   params["compress_seconds"] = std::chrono::duration<double>(Clock::now() - t0).count();
   params["peak_memory_mb"] = support::peak_rss_mb();
   params["source"] = in_path;
+  // How the source was made (btf synth's material, tile size, spp...): a renderer takes the
+  // tile's physical size from here when its scene does not give one.
+  try {
+    params["source_provenance"] = nlohmann::json::parse(r->header().provenance_json.empty() ? "{}" : r->header().provenance_json);
+  } catch (const nlohmann::json::exception&) {
+    params["source_provenance"] = nlohmann::json::object();
+  }
   out->params_json = params.dump();
   return true;
 }

@@ -89,6 +89,25 @@ Result<void> write_btfc(const std::string& path, const Compressed& c);
 Result<Compressed> read_btfc(const std::string& path);
 uint64_t btfc_payload_bytes(const Compressed& c);  // sum of section sizes
 
+// A cmf file's tables as a decoder reads them (the CPU Decoder and the renderer's upload),
+// checked against each other: every texel's cluster ids exist, every section has its size.
+// The pointers point into the Compressed, which must outlive this.
+struct CmfTables {
+  size_t texels = 0, kh = 0, ku = 0, kv = 0, kd = 0, lights = 0, views = 0;
+  int R = 0;        // H (and D) parabolic map side
+  bool hd = false;  // a D factor (divide_by_hd)
+  double scale_log_lo = 0, scale_log_hi = 1;
+  std::vector<uint16_t> index;  // [texel][factors()]: H, U, V (, D) cluster ids
+  const uint16_t* scale = nullptr;  // [texel]: 0 = black, else log scale in (scale_log_lo, scale_log_hi)
+  const uint8_t *hmaps = nullptr, *utab = nullptr, *vtab = nullptr, *dmaps = nullptr;  // [cluster][cell or sample][3]
+  const float *hsc = nullptr, *usc = nullptr, *vsc = nullptr, *dsc = nullptr;           // [cluster]
+  std::vector<int> hcell, dcell;  // [light][view]: the GSHD cells of each sample pair
+  size_t factors() const { return hd ? 4 : 3; }
+  // s = exp(lo + (s16 - 1) / 65534 (hi - lo)), computed in double and rounded to float.
+  float texel_scale(uint16_t s16) const;
+};
+Result<CmfTables> cmf_tables(const Compressed& c);
+
 // Decoding with the shader's arithmetic. For cmf any directions work (parabolic lookups);
 // pca and lpca are defined on the sampled directions, so the nearest sample is used.
 class Decoder {
