@@ -7,6 +7,7 @@
 #include <fstream>
 #include <numbers>
 #include <sstream>
+#include <string_view>
 
 #include <GeographicLib/LocalCartesian.hpp>
 #include <glm/common.hpp>
@@ -118,8 +119,52 @@ MarkingStyle marking_style(const Reader& r, const std::string& key, MarkingStyle
   r.fail(key, fmt::format("expected \"none\", \"solid\" or \"dashed\", got \"{}\"", s));
 }
 
-SurfaceMaterial read_material(const Reader& r, SurfaceMaterial m) {
-  r.only({"albedo", "specular", "shininess"});
+// A file a scene names, beside or below the scene file only (a scene loaded inside the server's
+// asset root cannot name a file outside it), or "roadlux:..." for a shipped file.
+std::string scene_relative_path(const Reader& r, const std::string& key, const std::string& rel, const std::filesystem::path& dir) {
+  if (rel.rfind("roadlux:", 0) == 0) {  // a shipped file, found by the renderer
+    for (const auto& part : std::filesystem::path(rel.substr(8)))
+      if (part == "..") r.fail(key, fmt::format("\"{}\": must not leave the shipped files", rel));
+    return rel;
+  }
+  const std::filesystem::path p(rel);
+  if (p.is_absolute()) r.fail(key, fmt::format("\"{}\": give a path relative to the scene file", rel));
+  for (const auto& part : p)
+    if (part == "..") r.fail(key, fmt::format("\"{}\": must not leave the scene file's folder", rel));
+  return (dir / p).string();
+}
+
+BtfSurface read_btf(const Reader& r, const std::filesystem::path& dir) {
+  BtfSurface b;
+  r.only({"dry", "wet", "tile_m", "full_wet_film_mm"});
+  for (const char* key : {"dry", "wet"}) {
+    const std::string rel = r.string(key, "");
+    if (r.has(key) && rel.empty()) r.fail(key, "expected the path of a .btfc");
+    if (!rel.empty()) (std::string_view(key) == "dry" ? b.dry : b.wet) = scene_relative_path(r, key, rel, dir);
+  }
+  if (r.has("tile_m")) {
+    const json& v = r.raw("tile_m");
+    if (v.is_number()) {
+      b.tile_along_m = b.tile_across_m = r.number("tile_m", 0, 1e-4, 100.0);
+    } else if (v.is_array() && v.size() == 2 && v[0].is_number() && v[1].is_number()) {
+      b.tile_along_m = v[0].get<double>(), b.tile_across_m = v[1].get<double>();
+      for (double t : {b.tile_along_m, b.tile_across_m})
+        if (!(t >= 1e-4 && t <= 100.0)) r.fail("tile_m", fmt::format("expected sizes in [0.0001, 100] m, got {}", v.dump()));
+    } else {
+      r.fail("tile_m", fmt::format("expected a size in metres or [along, across], got {}", v.dump()));
+    }
+  }
+  b.full_wet_film_mm = r.number("full_wet_film_mm", b.full_wet_film_mm, 0.01, 100.0);
+  if (!b.any()) r.fail("", "names neither a dry nor a wet .btfc");
+  return b;
+}
+
+SurfaceMaterial read_material(const Reader& r, SurfaceMaterial m, const std::filesystem::path& dir, bool btf_allowed) {
+  r.only({"albedo", "specular", "shininess", "btf"});
+  if (r.has("btf")) {
+    if (!btf_allowed) r.fail("btf", "only the road's surfaces (verge, shoulder, asphalt, marking) take a BTF");
+    m.btf = read_btf(r.object("btf"), dir);
+  }
   const auto a = r.triple("albedo", {m.albedo[0], m.albedo[1], m.albedo[2]}, 0.0, 1.0);
   m.albedo = {static_cast<float>(a[0]), static_cast<float>(a[1]), static_cast<float>(a[2])};
   m.specular = static_cast<float>(r.number("specular", m.specular, 0.0, 1.0));
@@ -229,7 +274,9 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
     Reader mats = top.object("materials");
     mats.only({"ground", "verge", "shoulder", "asphalt", "marking", "vehicle"});
     const char* names[kMaterialCount] = {"ground", "verge", "shoulder", "asphalt", "marking", "vehicle"};
-    for (int m = 0; m < kMaterialCount; ++m) s.materials[m] = read_material(mats.object(names[m]), s.materials[m]);
+    const std::filesystem::path dir = std::filesystem::path(source).parent_path();
+    for (int m = 0; m < kMaterialCount; ++m)
+      s.materials[m] = read_material(mats.object(names[m]), s.materials[m], dir, m != kGround && m != kVehicle);
 
     const double vertices = estimated_road_vertices(s);
     if (vertices > static_cast<double>(kMaxRoadVertices))
@@ -259,22 +306,9 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
 
     Reader lamps = top.object("lamps");
     lamps.only({"ego", "traffic", "ego_sets"});
-    // Beside or below the scene file only: a scene loaded inside the server's asset root
-    // cannot name a file outside it.
-    const std::filesystem::path dir = std::filesystem::path(source).parent_path();
     auto lamp_set = [&](const char* key) -> std::string {
       const std::string rel = lamps.string(key, "");
-      if (rel.empty()) return "";
-      if (rel.rfind("roadlux:", 0) == 0) {  // a shipped lamp set, found by the renderer
-        for (const auto& part : std::filesystem::path(rel.substr(8)))
-          if (part == "..") lamps.fail(key, fmt::format("\"{}\": must not leave the shipped files", rel));
-        return rel;
-      }
-      const std::filesystem::path p(rel);
-      if (p.is_absolute()) lamps.fail(key, fmt::format("\"{}\": give a path relative to the scene file", rel));
-      for (const auto& part : p)
-        if (part == "..") lamps.fail(key, fmt::format("\"{}\": must not leave the scene file's folder", rel));
-      return (dir / p).string();
+      return rel.empty() ? std::string() : scene_relative_path(lamps, key, rel, dir);
     };
     s.ego_lamp_set = lamp_set("ego");
     s.traffic_lamp_set = lamp_set("traffic");
@@ -290,17 +324,7 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
       if (!ok_tag) sets.fail(tag, "a tag is 1 to 32 letters, digits, - or _");
       const std::string rel = sets.string(tag, "");
       if (rel.empty()) sets.fail(tag, "expected the path of a lamp set");
-      if (rel.rfind("roadlux:", 0) == 0) {
-        for (const auto& part : std::filesystem::path(rel.substr(8)))
-          if (part == "..") sets.fail(tag, fmt::format("\"{}\": must not leave the shipped files", rel));
-        s.ego_lamp_sets.emplace_back(tag, rel);
-        continue;
-      }
-      const std::filesystem::path p(rel);
-      if (p.is_absolute()) sets.fail(tag, fmt::format("\"{}\": give a path relative to the scene file", rel));
-      for (const auto& part : p)
-        if (part == "..") sets.fail(tag, fmt::format("\"{}\": must not leave the scene file's folder", rel));
-      s.ego_lamp_sets.emplace_back(tag, (dir / p).string());
+      s.ego_lamp_sets.emplace_back(tag, scene_relative_path(sets, tag, rel, dir));
     }
     return s;
   } catch (const ParseFailure& e) {
@@ -447,13 +471,16 @@ RoadMesh build_road_mesh(const SceneDescription& scene, double max_step_m, doubl
   };
   RoadTile* tile = nullptr;
   double tile_start_s = -1e300;
-  auto push = [&](const glm::dvec3& p, int material) {
-    const glm::dvec3 rel = p - tile->origin_enu;  // in double, then small enough for float
+  // A vertex at lateral offset `offset` of centreline point c (at arc length s).
+  auto push = [&](const CenterlinePoint& c, double s, double offset, int material) {
+    const glm::dvec3 rel = at(c, offset) - tile->origin_enu;  // in double, then small enough for float
     tile->bounds_min = glm::min(tile->bounds_min, rel);
     tile->bounds_max = glm::max(tile->bounds_max, rel);
     tile->vertices.push_back({{static_cast<float>(rel.x), static_cast<float>(rel.y), static_cast<float>(rel.z)},
                               {0.0f, 0.0f, 1.0f},
-                              static_cast<float>(material)});
+                              static_cast<float>(material),
+                              {static_cast<float>(s - tile->start_s_m), static_cast<float>(offset)},
+                              {static_cast<float>(std::cos(c.heading_rad)), static_cast<float>(std::sin(c.heading_rad))}});
   };
   CenterlinePoint c0 = centerline_at(scene, s_samples.front());
   for (size_t i = 0; i + 1 < s_samples.size(); ++i) {
@@ -461,6 +488,7 @@ RoadMesh build_road_mesh(const SceneDescription& scene, double max_step_m, doubl
       tile_start_s = s_samples[i];
       RoadTile t;
       t.origin_enu = c0.position_enu;
+      t.start_s_m = s_samples[i];
       t.bounds_min = glm::dvec3(1e300);
       t.bounds_max = glm::dvec3(-1e300);
       mesh.tiles.push_back(std::move(t));
@@ -472,11 +500,26 @@ RoadMesh build_road_mesh(const SceneDescription& scene, double max_step_m, doubl
     for (const Band& b : bands) {
       const int m = (b.dashed && !in_dash) ? kAsphalt : b.material;
       // Counter-clockwise seen from above (+z): left edge is at larger offset.
-      const glm::dvec3 a0 = at(c0, b.right), b0 = at(c0, b.left), a1 = at(c1, b.right), b1 = at(c1, b.left);
-      push(a0, m); push(a1, m); push(b1, m);
-      push(a0, m); push(b1, m); push(b0, m);
+      const double s0 = s_samples[i], s1 = s_samples[i + 1];
+      push(c0, s0, b.right, m); push(c1, s1, b.right, m); push(c1, s1, b.left, m);
+      push(c0, s0, b.right, m); push(c1, s1, b.left, m); push(c0, s0, b.left, m);
     }
     c0 = c1;
+  }
+  // Each tile's triangles grouped by material, so that a renderer draws one material's range
+  // with that material's program (a stable sort keeps the triangles' own order).
+  for (RoadTile& t : mesh.tiles) {
+    const size_t tris = t.vertices.size() / 3;
+    std::vector<uint32_t> order(tris);
+    for (size_t k = 0; k < tris; ++k) order[k] = static_cast<uint32_t>(k);
+    std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return t.vertices[3 * a].material < t.vertices[3 * b].material; });
+    std::vector<RoadVertex> sorted;
+    sorted.reserve(t.vertices.size());
+    for (uint32_t k : order) sorted.insert(sorted.end(), t.vertices.begin() + 3 * k, t.vertices.begin() + 3 * k + 3);
+    t.vertices = std::move(sorted);
+    t.material_first.fill(0);
+    for (const RoadVertex& v : t.vertices) ++t.material_first[static_cast<size_t>(v.material + 0.5f) + 1];
+    for (size_t m = 1; m < t.material_first.size(); ++m) t.material_first[m] += t.material_first[m - 1];
   }
   return mesh;
 }

@@ -176,3 +176,64 @@ TEST(SceneTest, NumbersOutOfRangeAreErrorsNotAborts) {
   ASSERT_FALSE(r);
   EXPECT_NE(r.message().find("huge.json"), std::string::npos) << r.message();
 }
+
+TEST(SceneTest, BtfMaterialsResolveBesideTheSceneAndRefuseWhatCannotBeDrawn) {
+  const std::string head = R"({"geo_reference": {"lat_deg": 48, "lon_deg": 2}, "road": {"segments": [{"type": "straight", "length_m": 5}]},
+     "materials": )";
+  auto parse = [&](const std::string& mats) { return parse_scene(head + mats + "}", "/data/scenes/road.json"); };
+  auto s = parse(R"({"asphalt": {"btf": {"dry": "m/dry.btfc", "wet": "roadlux:materials/asphalt-wet.btfc", "tile_m": [0.05, 0.04],
+                                       "full_wet_film_mm": 2}}})");
+  ASSERT_TRUE(s) << s.message();
+  const BtfSurface& b = s->materials[kAsphalt].btf;
+  EXPECT_EQ(b.dry, "/data/scenes/m/dry.btfc");
+  EXPECT_EQ(b.wet, "roadlux:materials/asphalt-wet.btfc");
+  EXPECT_EQ(b.tile_along_m, 0.05);
+  EXPECT_EQ(b.tile_across_m, 0.04);
+  EXPECT_EQ(b.full_wet_film_mm, 2.0);
+  EXPECT_FALSE(s->materials[kMarking].btf.any());
+  auto one = parse(R"({"marking": {"btf": {"dry": "paint.btfc", "tile_m": 0.01}}})");
+  ASSERT_TRUE(one) << one.message();
+  EXPECT_EQ(one->materials[kMarking].btf.tile_along_m, 0.01);
+  EXPECT_EQ(one->materials[kMarking].btf.tile_across_m, 0.01);
+  auto error = [&](const std::string& mats) {
+    auto r = parse(mats);
+    return r ? std::string("(parsed)") : r.message();
+  };
+  EXPECT_NE(error(R"({"asphalt": {"btf": {"dry": "../outside.btfc"}}})").find("materials.asphalt.btf.dry: \"../outside.btfc\": must not leave"),
+            std::string::npos);
+  EXPECT_NE(error(R"({"asphalt": {"btf": {"dry": "/abs.btfc"}}})").find("give a path relative to the scene file"), std::string::npos);
+  EXPECT_NE(error(R"({"asphalt": {"btf": {}}})").find("materials.asphalt.btf: names neither a dry nor a wet"), std::string::npos);
+  EXPECT_NE(error(R"({"asphalt": {"btf": {"dry": "a.btfc", "tile_m": 0}}})").find("materials.asphalt.btf.tile_m"), std::string::npos);
+  EXPECT_NE(error(R"({"asphalt": {"btf": {"dry": "a.btfc", "tile_m": [1, "x"]}}})").find("tile_m"), std::string::npos);
+  EXPECT_NE(error(R"({"asphalt": {"btf": {"dry": "a.btfc", "tyle_m": 1}}})").find("unknown key"), std::string::npos);
+  EXPECT_NE(error(R"({"ground": {"btf": {"dry": "a.btfc"}}})").find("materials.ground.btf: only the road's surfaces"), std::string::npos);
+  EXPECT_NE(error(R"({"vehicle": {"btf": {"dry": "a.btfc"}}})").find("materials.vehicle.btf"), std::string::npos);
+}
+
+TEST(SceneTest, MeshVerticesCarryTheSurfaceFrameAndTilesGroupTheirMaterials) {
+  SceneDescription s = builtin_scene();
+  s.road_start_enu = {100.0, -50.0, 3.0};
+  s.road_heading_rad = 0.4;
+  s.segments = {{RoadSegment::Kind::kStraight, 80.0, 0.0}, {RoadSegment::Kind::kArc, 60.0, 1.0 / 150.0}};
+  const RoadMesh mesh = build_road_mesh(s, 2.0, 50.0);
+  ASSERT_GE(mesh.tiles.size(), 2u);
+  for (const RoadTile& t : mesh.tiles) {
+    // Grouped by material, and the ranges say where each group is.
+    EXPECT_EQ(t.material_first[0], 0u);
+    EXPECT_EQ(t.material_first[kMaterialCount], t.vertices.size());
+    for (int m = 0; m < kMaterialCount; ++m)
+      for (uint32_t i = t.material_first[m]; i < t.material_first[m + 1]; ++i) EXPECT_EQ(t.vertices[i].material, float(m));
+    for (const RoadVertex& v : t.vertices) {
+      // The arc length and offset name the vertex's place: centreline point at s, offset left.
+      const double sm = t.start_s_m + v.surface[0], off = v.surface[1];
+      const CenterlinePoint c = centerline_at(s, sm);
+      const glm::dvec3 want = c.position_enu + off * glm::dvec3(-std::sin(c.heading_rad), std::cos(c.heading_rad), 0.0);
+      const glm::dvec3 got = t.origin_enu + glm::dvec3(v.position[0], v.position[1], v.position[2]);
+      ASSERT_NEAR(glm::length(got - want), 0.0, 1e-4) << "s " << sm << " offset " << off;
+      EXPECT_NEAR(v.tangent[0], std::cos(c.heading_rad), 1e-6);
+      EXPECT_NEAR(v.tangent[1], std::sin(c.heading_rad), 1e-6);
+      EXPECT_GE(v.surface[0], -1e-6);
+      EXPECT_LE(v.surface[0], 50.0 + 2.0);
+    }
+  }
+}

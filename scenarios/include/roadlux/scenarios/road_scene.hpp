@@ -28,11 +28,26 @@ struct RoadSegment {
 
 enum class MarkingStyle { kNone, kSolid, kDashed };
 
-// What a surface of the scene is made of. Today: the Phong baseline's parameters.
+// A surface's BTF material (docs/formats.md#scene): a dry and a wet compressed BTF (cmf .btfc),
+// tiled over the surface with the BTF's x axis along the road (tangent = direction of travel),
+// y to its left, z up.
+struct BtfSurface {
+  std::string dry, wet;        // .btfc paths, resolved like lamp sets ("roadlux:" = shipped); either may be empty
+  double tile_along_m = 0;     // the tile's physical size along the road, m; 0: the file's provenance
+  double tile_across_m = 0;    // across the road, m; 0: as along
+  // Film depth at which the wet BTF alone is drawn, mm: below it (and above 0) the renderer
+  // blends dry and wet (visual_server/src/btf_blend.hpp).
+  double full_wet_film_mm = 1.0;
+  bool any() const { return !dry.empty() || !wet.empty(); }
+};
+
+// What a surface of the scene is made of: the Phong baseline's parameters, and optionally a BTF
+// (which replaces Phong for that surface where the renderer draws BTFs).
 struct SurfaceMaterial {
   std::array<float, 3> albedo{0.1f, 0.1f, 0.1f};  // linear Rec.709 reflectance
   float specular = 0.0f;                           // Blinn-Phong specular reflectance
   float shininess = 16.0f;                         // Blinn-Phong exponent
+  BtfSurface btf;
 };
 
 // Material slots, in the order the shader's material table holds them.
@@ -92,11 +107,16 @@ struct CenterlinePoint {
 };
 CenterlinePoint centerline_at(const SceneDescription& scene, double s_m);
 
-// Interleaved vertex: position relative to its tile's origin (m), normal, material id.
+// Interleaved vertex: position relative to its tile's origin (m), normal, material id, and the
+// surface frame a BTF needs: arc length along the road from the tile's start_s_m and lateral
+// offset from the centreline (m, positive left), and the road's direction (cos, sin of the
+// heading; the tangent t, with n = +z and b = n x t).
 struct RoadVertex {
   float position[3];
   float normal[3];
   float material;
+  float surface[2];
+  float tangent[2];
 };
 
 // A piece of the road mesh. Its origin is a world position in double; its vertices are small
@@ -105,7 +125,10 @@ struct RoadVertex {
 struct RoadTile {
   glm::dvec3 origin_enu{0.0};          // m, world
   glm::dvec3 bounds_min{0.0}, bounds_max{0.0};  // m, relative to the origin
-  std::vector<RoadVertex> vertices;   // triangle list
+  double start_s_m = 0;                // arc length of the tile's start (vertex surface[0] counts from it)
+  std::vector<RoadVertex> vertices;    // triangle list, grouped by material (ascending)
+  // vertices[material_first[m], material_first[m + 1]) are material m's triangles.
+  std::array<uint32_t, kMaterialCount + 1> material_first{};
 };
 
 struct RoadMesh {
