@@ -30,7 +30,8 @@ add_executable(roadlux_unit_tests
   unit/recording_test.cpp
   unit/import_test.cpp
   unit/session_test.cpp
-  unit/drive_spec_test.cpp)
+  unit/drive_spec_test.cpp
+  unit/btf_surface_test.cpp)
 target_compile_definitions(roadlux_unit_tests PRIVATE ROADLUX_SCENES_DIR="${PROJECT_SOURCE_DIR}/scenarios/scenes"
   ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps"
   ROADLUX_HEADLAMPS_DATA="${PROJECT_SOURCE_DIR}/headlamps/data" ROADLUX_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
@@ -39,10 +40,10 @@ target_link_libraries(roadlux_unit_tests PRIVATE roadlux::support roadlux::proto
   roadlux::headlamps roadlux::scenarios roadlux::sessions roadlux_osi3 fmt::fmt PkgConfig::OIIO Eigen3::Eigen TBB::tbb GTest::gtest_main roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_unit_tests TEST_PREFIX "unit." PROPERTIES LABELS unit TIMEOUT 60)
 
-add_executable(roadlux_gl_tests gl/renderer_gltest.cpp gl/headlamps_gltest.cpp)
+add_executable(roadlux_gl_tests gl/renderer_gltest.cpp gl/headlamps_gltest.cpp gl/btf_gltest.cpp)
 target_compile_definitions(roadlux_gl_tests PRIVATE ROADLUX_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
   ROADLUX_LAMPS_DIR="${PROJECT_SOURCE_DIR}/headlamps/lamps")
-target_link_libraries(roadlux_gl_tests PRIVATE roadlux::visual_server roadlux::scenarios roadlux::support PkgConfig::OIIO GTest::gtest_main
+target_link_libraries(roadlux_gl_tests PRIVATE roadlux::visual_server roadlux::scenarios roadlux::btf roadlux::support PkgConfig::OIIO GTest::gtest_main nlohmann_json::nlohmann_json
   roadlux::warnings roadlux::sanitizers)
 gtest_discover_tests(roadlux_gl_tests TEST_PREFIX "gl." PROPERTIES LABELS gl TIMEOUT 120)
 

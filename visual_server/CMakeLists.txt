@@ -16,6 +16,8 @@ add_library(roadlux_visual_server
   src/pass_timer.cpp
   src/passes/hdr_target.cpp
   src/passes/phong_material.cpp
+  src/passes/btf_material.cpp
+  src/btf_surface.cpp
   src/passes/road_pass.cpp
   src/passes/lamp_lights.cpp
   src/passes/fullscreen_passes.cpp
@@ -30,6 +32,9 @@ roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_ser
   shaders/common.glsl
   shaders/lamps.glsl
   shaders/phong.glsl
+  shaders/btf.glsl
+  shaders/surface_btf.vert
+  shaders/surface_btf.frag
   shaders/surface.vert
   shaders/surface.frag
   shaders/fullscreen.vert
@@ -49,9 +54,10 @@ target_include_directories(roadlux_visual_server PUBLIC include)
 target_compile_definitions(roadlux_visual_server PRIVATE ROADLUX_VERSION="${PROJECT_VERSION}")
 # uniform_blocks.def is included by uniform_blocks.{hpp,cpp}; a change recompiles them.
 set_source_files_properties(src/uniform_blocks.cpp src/renderer.cpp src/passes/phong_material.cpp src/passes/road_pass.cpp
+  src/passes/btf_material.cpp src/passes/lamp_lights.cpp src/passes/fullscreen_passes.cpp
   PROPERTIES OBJECT_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/uniform_blocks.def)
 target_link_libraries(roadlux_visual_server
-  PUBLIC roadlux::protocol roadlux::scenarios roadlux::headlamps roadlux::support glm::glm
+  PUBLIC roadlux::protocol roadlux::scenarios roadlux::headlamps roadlux::btf roadlux::support glm::glm
   PRIVATE roadlux::warnings roadlux::sanitizers PkgConfig::EPOXY PkgConfig::EGL glfw
           PkgConfig::OIIO fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
 

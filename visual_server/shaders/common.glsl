@@ -11,3 +11,11 @@ vec3 sky_luminance(vec3 dir) {
   float mu = max(dir.z, 0.0);
   return sky_E.rgb * (1.0 + 2.0 * exp(-8.0 * mu)) / (kPi * N);
 }
+
+// The unit vector from a surface point (eye-relative position p) towards the viewer: towards the
+// eye's position, or under a parallel projection (eye.z = 1) along the view axis, the same for
+// every pixel.
+vec3 towards_viewer(vec3 p) {
+  if (eye.z > 0.5) return normalize((eyedir_from_clip * vec4(0.0, 0.0, 1.0, 0.0)).xyz);
+  return -p / max(length(p), 1e-6);
+}

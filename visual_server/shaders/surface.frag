@@ -7,7 +7,7 @@ layout(location = 0) out vec4 out_luminance;  // cd/m2 per linear Rec.709 channe
 
 void main() {
   float d = length(v_eye_position);
-  vec3 v = -v_eye_position / max(d, 1e-6);
+  vec3 v = towards_viewer(v_eye_position);
   vec3 n = normalize(v_normal);
   vec3 L = phong_shade(v_phong0, v_shininess, n, v);
 #ifdef ROADLUX_HEADLAMPS

@@ -1,5 +1,6 @@
 #include "roadlux/visual_server/renderer.hpp"
 
+#include <array>
 #include <chrono>
 #include <cstdlib>
 #include <string_view>
@@ -68,6 +69,8 @@ struct Renderer::Impl {
   gl::VertexArray empty_vao;
   ProgramCache programs;
   PhongMaterial phong;
+  // BTF surfaces of the scene, by material slot (null: Phong).
+  std::array<std::unique_ptr<BtfMaterial>, scenarios::kMaterialCount> btf;
   LampLights lights;
   RoadPass road;
   SkyPass sky;
@@ -129,10 +132,22 @@ struct Renderer::Impl {
     return out;
   }
 
+  // The BTF bits a surface can reach: its dry set, its wet set, both blended.
+  static std::vector<uint32_t> btf_bits(const scenarios::BtfSurface& b) {
+    std::vector<uint32_t> out;
+    if (!b.dry.empty()) out.push_back(kBtf);
+    if (!b.wet.empty()) out.push_back(kBtf | kBtfWet);
+    if (!b.dry.empty() && !b.wet.empty()) out.push_back(kBtf | kBtfWet | kBtfBlend);
+    return out;
+  }
+
   Result<void> compile_ahead(const SceneDescription& s) {
     for (Variant v : reachable(s)) {
       for (const ShaderSpec& spec : {phong.shaders(), SkyPass::kSkyShaders, SkyPass::kGroundShaders})
         if (auto p = programs.get(spec, v); !p) return p.error();
+      for (const auto& m : s.materials)
+        for (uint32_t bits : btf_bits(m.btf))
+          if (auto p = programs.get(BtfMaterial::kShaders, filter_variant(Variant{v.bits | bits})); !p) return p.error();
     }
     if (auto p = programs.get({{"fullscreen.vert"}, {"tonemap.frag"}}, Variant{}); !p) return p.error();
     if (auto p = programs.get(GlarePass::kShaders, Variant{}); !p) return p.error();
@@ -181,7 +196,19 @@ Result<std::unique_ptr<Renderer>> Renderer::create(int width, int height, const 
 
 Result<void> Renderer::set_scene(const SceneDescription& scene) {
   Impl& m = *impl_;
+  // The BTF files read and checked, and the programs compiled, before anything changes.
+  std::array<std::unique_ptr<BtfMaterial>, scenarios::kMaterialCount> btf;
+  for (int slot = 0; slot < scenarios::kMaterialCount; ++slot) {
+    const scenarios::BtfSurface& b = scene.materials[static_cast<size_t>(slot)].btf;
+    if (!b.any()) continue;
+    static const char* kNames[] = {"ground", "verge", "shoulder", "asphalt", "marking", "vehicle"};
+    auto data = load_btf_surface(b, kNames[slot]);
+    if (!data) return make_error(fmt::format("{}: {}", scene.source.empty() ? scene.name : scene.source, data.message()));
+    if (auto ok = BtfMaterial::check_limits(*data); !ok) return ok;
+    btf[static_cast<size_t>(slot)] = std::make_unique<BtfMaterial>(std::move(*data), slot);
+  }
   if (auto c = m.compile_ahead(scene); !c) return c;  // nothing changed yet
+  m.btf = std::move(btf);
   m.scene = scene;
   m.road.set_mesh(scenarios::build_road_mesh(m.scene));
   m.phong.set_scene(m.scene);
@@ -190,7 +217,9 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
 
 const SceneDescription& Renderer::scene() const { return impl_->scene; }
 
-Variant Renderer::implemented_bits() { return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare}; }
+Variant Renderer::implemented_bits() {
+  return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare | kBtf | kBtfWet | kBtfBlend};
+}
 
 void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }
 void Renderer::set_airlight_downsample(int factor) { impl_->airlight_pass.set_target(impl_->hdr, std::clamp(factor, 1, 16)); }
@@ -217,7 +246,18 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   glDisable(GL_CULL_FACE);
   m.timer.begin_frame();
 
-  if (auto r = Impl::timed(m.timer, kRoadPass, [&] { return m.road.draw(ctx, in, m.phong, m.hdr); }); !r) return r.error();
+  // Each road material: its BTF (whose sets and bits follow the frame's wetness) or Phong.
+  std::array<const Material*, scenarios::kMaterialCount> materials{};
+  std::array<double, scenarios::kMaterialCount> tile_along{};
+  for (size_t slot = 0; slot < materials.size(); ++slot) {
+    materials[slot] = &m.phong;
+    if (!m.btf[slot]) continue;
+    if (auto p = m.btf[slot]->prepare(in); !p) return p.error();
+    materials[slot] = m.btf[slot].get();
+    tile_along[slot] = m.btf[slot]->tile_along_m();
+    m.variant.bits |= m.btf[slot]->variant_bits().bits;  // what the frame drew, for stats
+  }
+  if (auto r = Impl::timed(m.timer, kRoadPass, [&] { return m.road.draw(ctx, in, materials, tile_along, m.hdr); }); !r) return r.error();
   if (!in.traffic.empty())
     if (auto r = Impl::timed(m.timer, kTrafficPass, [&] { return m.road.draw_traffic(ctx, in, m.phong, m.hdr); }); !r) return r.error();
   m.phong.bind();  // the ground is a Phong surface
@@ -286,6 +326,13 @@ int Renderer::width() const { return impl_->width; }
 int Renderer::height() const { return impl_->height; }
 double Renderer::exposure() const { return impl_->exposure; }
 size_t Renderer::road_vertex_count() const { return impl_->road.vertex_count(); }
+std::vector<std::string> Renderer::materials_uploaded() const {
+  std::vector<std::string> out;
+  for (const auto& b : impl_->btf)
+    if (b)
+      for (std::string& line : b->uploaded()) out.push_back(std::move(line));
+  return out;
+}
 size_t Renderer::tiles_drawn() const { return impl_->road.tiles_drawn(); }
 
 std::string Renderer::glare_report_json() const {

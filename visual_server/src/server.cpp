@@ -170,6 +170,7 @@ struct Server::Impl {
     s->set_sun_source(last_sun_source);
     s->set_ego_lamp_set(last_lamp_set);
     for (const auto& [tag, l] : alt_lamps) s->add_ego_lamp_sets(tag);
+    for (const std::string& m : renderer->materials_uploaded()) s->add_materials_uploaded(m);
     for (const ProgramTiming& p : renderer->program_timings()) {
       auto* ps = s->add_programs();
       ps->set_name(p.name);

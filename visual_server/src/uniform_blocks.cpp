@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "roadlux/headlamps/lamp_table.hpp"
+#include "roadlux/visual_server/btf_surface.hpp"
 
 namespace roadlux::visual_server::std140 {
 
@@ -17,7 +18,8 @@ const ShaderCount kShaderCounts[] = {{"ROADLUX_MATERIAL_COUNT", ROADLUX_MATERIAL
                                      {"ROADLUX_GROUND_MATERIAL", scenarios::kGround},
                                      {"ROADLUX_ASPHALT_MATERIAL", scenarios::kAsphalt},
                                      {"ROADLUX_MAX_LAMPS", ROADLUX_MAX_LAMPS},
-                                     {"ROADLUX_MAX_GLARE", ROADLUX_MAX_GLARE}};
+                                     {"ROADLUX_MAX_GLARE", ROADLUX_MAX_GLARE},
+                                     {"ROADLUX_BTF_LOOKUP_SIDE", kDirectionLookupSide}};
 
 // The intensity tables' grids (headlamps/lamp_table.hpp) for lamps.glsl: first node and
 // node count per axis, and the reciprocal of the step.
@@ -31,6 +33,7 @@ std::string grid_defines(const char* prefix, const headlamps::AngularGrid& g) {
 std::string build() {
   std::string s;
   for (const auto& c : kShaderCounts) s += fmt::format("#define {} {}\n", c.name, c.value);
+  s += fmt::format("#define ROADLUX_LAMP_EXIT_RADIUS_M {:.9g}\n", kLampExitRadiusM);
   s += grid_defines("ROADLUX_LAMP_CORE", headlamps::kLampTableCore);
   s += grid_defines("ROADLUX_LAMP_PERIPHERY", headlamps::kLampTablePeriphery);
 #define ROADLUX_BLOCK_BEGIN(cpp, glsl, binding_index) \

@@ -35,8 +35,8 @@ struct mat4 {
 #undef ROADLUX_BLOCK_END
 
 static_assert(sizeof(vec4) == 16 && sizeof(mat4) == 64, "std140 vec4/mat4");
-static_assert(sizeof(FrameBlock) % 16 == 0 && sizeof(DrawBlock) == 16 && sizeof(PhongBlock) % 16 == 0 &&
-              sizeof(LampBlock) % 16 == 0 && sizeof(GlareBlock) % 16 == 0);
+static_assert(sizeof(FrameBlock) % 16 == 0 && sizeof(DrawBlock) == 32 && sizeof(PhongBlock) % 16 == 0 &&
+              sizeof(LampBlock) % 16 == 0 && sizeof(GlareBlock) % 16 == 0 && sizeof(BtfBlock) % 16 == 0);
 
 // The GLSL declarations of every block plus the #defines of the counts.
 const std::string& glsl_declarations();

@@ -13,6 +13,7 @@
 #include "../program_cache.hpp"
 #include "roadlux/scenarios/road_scene.hpp"
 #include "roadlux/support/error.hpp"
+#include "roadlux/visual_server/btf_surface.hpp"
 #include "roadlux/visual_server/frame_inputs.hpp"
 #include "roadlux/visual_server/vehicle_lamps.hpp"
 
@@ -60,6 +61,40 @@ class PhongMaterial final : public Material {
   gl::Buffer ubo_;
 };
 
+// A BTF road surface (btf.glsl, surface_btf.frag): its dry and wet cmf tables as textures at
+// units 8..16 and 17..27, uploaded the first time a frame needs that set and then kept; its
+// block (binding 5) rewritten each frame. The variant bits it adds follow the frame's wetness:
+// BTF (dry), BTF|BTF_WET (wet), BTF|BTF_WET|BTF_BLEND (both, mixed by wet_weight).
+class BtfMaterial final : public Material {
+ public:
+  BtfMaterial(BtfSurfaceData data, int material_slot);
+  // Whether this GL can hold the surface (texture units and sizes).
+  static Result<void> check_limits(const BtfSurfaceData& data);
+  const char* name() const override { return "btf"; }
+  const ShaderSpec& shaders() const override { return kShaders; }
+  Variant variant_bits() const override { return bits_; }
+  void bind() const override;
+  // The frame's sets (uploading what is new), sky integrals, water roughness and wet weight.
+  Result<void> prepare(const FrameInputs& in);
+  // What is in GPU memory: "asphalt: dry roadlux:materials/asphalt-dry.btfc (12345 B)".
+  std::vector<std::string> uploaded() const;
+  int slot() const { return slot_; }
+  double tile_along_m() const { return data_.tile_along_m; }
+  static const ShaderSpec kShaders;
+
+ private:
+  struct Gpu {
+    gl::Texture index, hmaps, uv, scales, hcell, lookup, dirs, sky, skyh, water_coef, water_basis;
+    uint64_t bytes = 0;
+  };
+  void upload(int which);
+  BtfSurfaceData data_;
+  int slot_ = 0;
+  Gpu gpu_[2];
+  gl::Buffer ubo_;
+  Variant bits_{kBtf};
+};
+
 // The lamps as the shaders see them (lamps.glsl): every photometry's intensity tables (core
 // and periphery, headlamps/lamp_table.hpp) packed into one layer of an R32F texture array
 // bound at unit 4, and the frame's lit lamps in the Lamps block (binding 3).
@@ -88,8 +123,11 @@ class RoadPass {
   RoadPass();
   void set_mesh(const scenarios::RoadMesh& mesh);
   // Clears depth, draws the tiles that meet the view frustum (eye_from_tile per tile, formed
-  // in double), depth-tested and written.
-  Result<void> draw(const PassContext& ctx, const FrameInputs& in, const Material& material, HdrTarget& target);
+  // in double), depth-tested and written; each material's triangles with its own Material
+  // (`materials[m]`, never null). tile_along[m]: the BTF tile length of material m (0: none),
+  // for the tiles' phase.
+  Result<void> draw(const PassContext& ctx, const FrameInputs& in, const std::array<const Material*, scenarios::kMaterialCount>& materials,
+                    const std::array<double, scenarios::kMaterialCount>& tile_along, HdrTarget& target);
   // Then the traffic bodies (boxes, the scene's vehicle material), built eye-relative in
   // double on the CPU each frame, depth-tested against the road.
   Result<void> draw_traffic(const PassContext& ctx, const FrameInputs& in, const Material& material, HdrTarget& target);
@@ -100,8 +138,9 @@ class RoadPass {
  private:
   struct Tile {
     glm::dvec3 origin, bmin, bmax;  // m: world origin; bounds relative to it
+    double start_s_m = 0;
     GLint first = 0;
-    GLsizei count = 0;
+    std::array<uint32_t, scenarios::kMaterialCount + 1> material_first{};  // relative to first
   };
   std::vector<Tile> tiles_;
   gl::Buffer vbo_, draw_ubo_, traffic_vbo_, zero_draw_ubo_;

@@ -1,3 +1,4 @@
+#include <cmath>
 #include <cstring>
 
 #include <glm/mat4x4.hpp>
@@ -30,13 +31,15 @@ bool outside_frustum(const glm::dmat4& clip_from_eye, const glm::dvec3& lo, cons
 gl::VertexArray road_vertex_array() {
   gl::VertexArray vao = gl::make_vertex_array();
   const GLuint v = vao.id();
-  for (GLuint a = 0; a < 3; ++a) {
+  for (GLuint a = 0; a < 5; ++a) {
     glEnableVertexArrayAttrib(v, a);
     glVertexArrayAttribBinding(v, a, 0);
   }
   glVertexArrayAttribFormat(v, 0, 3, GL_FLOAT, GL_FALSE, offsetof(scenarios::RoadVertex, position));
   glVertexArrayAttribFormat(v, 1, 3, GL_FLOAT, GL_FALSE, offsetof(scenarios::RoadVertex, normal));
   glVertexArrayAttribFormat(v, 2, 1, GL_FLOAT, GL_FALSE, offsetof(scenarios::RoadVertex, material));
+  glVertexArrayAttribFormat(v, 3, 2, GL_FLOAT, GL_FALSE, offsetof(scenarios::RoadVertex, surface));
+  glVertexArrayAttribFormat(v, 4, 2, GL_FLOAT, GL_FALSE, offsetof(scenarios::RoadVertex, tangent));
   return vao;
 }
 
@@ -91,8 +94,7 @@ void RoadPass::set_mesh(const scenarios::RoadMesh& mesh) {
   tiles_.clear();
   for (const scenarios::RoadTile& t : mesh.tiles) {
     if (t.vertices.empty()) continue;
-    tiles_.push_back({t.origin_enu, t.bounds_min, t.bounds_max, static_cast<GLint>(all.size()),
-                      static_cast<GLsizei>(t.vertices.size())});
+    tiles_.push_back({t.origin_enu, t.bounds_min, t.bounds_max, t.start_s_m, static_cast<GLint>(all.size()), t.material_first});
     all.insert(all.end(), t.vertices.begin(), t.vertices.end());
   }
   vertex_count_ = all.size();
@@ -103,22 +105,28 @@ void RoadPass::set_mesh(const scenarios::RoadMesh& mesh) {
   draw_ubo_ = gl::make_buffer(static_cast<GLsizeiptr>(staging_.size()), nullptr, GL_DYNAMIC_STORAGE_BIT);
 }
 
-Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in, const Material& material, HdrTarget& target) {
-  Variant v = ctx.variant;
-  v.bits |= material.variant_bits().bits;
-  auto prog = ctx.programs.get(material.shaders(), v);
-  if (!prog) return prog.error();
+Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
+                            const std::array<const Material*, scenarios::kMaterialCount>& materials,
+                            const std::array<double, scenarios::kMaterialCount>& tile_along, HdrTarget& target) {
   glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
   const float far_depth = 0.0f;  // reversed-Z: 0 is infinitely far
   glClearNamedFramebufferfv(target.fbo.id(), GL_DEPTH, 0, &far_depth);
-  // Per-tile translations, in double, for the tiles in view: one upload, then a range each.
+  // Per-tile translations and BTF phases, in double, for the tiles in view: one upload, then a
+  // range each.
   const Camera& cam = in.camera;
   std::vector<std::pair<size_t, size_t>> draws;  // tile, slot
   for (size_t t = 0; t < tiles_.size(); ++t) {
     const glm::dvec3 eye_from_tile = tiles_[t].origin - cam.eye_world;
     if (outside_frustum(cam.clip_from_eye, eye_from_tile + tiles_[t].bmin, eye_from_tile + tiles_[t].bmax, cam.near_m)) continue;
-    std140::DrawBlock b{{{static_cast<float>(eye_from_tile.x), static_cast<float>(eye_from_tile.y),
-                          static_cast<float>(eye_from_tile.z), 0.0f}}};
+    std140::DrawBlock b{};
+    b.eye_from_tile = {{static_cast<float>(eye_from_tile.x), static_cast<float>(eye_from_tile.y), static_cast<float>(eye_from_tile.z), 0.0f}};
+    for (int m = scenarios::kVerge; m <= scenarios::kMarking; ++m) {
+      const double len = tile_along[static_cast<size_t>(m)];
+      if (len > 0) {
+        const double q = tiles_[t].start_s_m / len;
+        b.tile_phase.v[m - scenarios::kVerge] = static_cast<float>(q - std::floor(q));
+      }
+    }
     std::memcpy(&staging_[draws.size() * static_cast<size_t>(ubo_stride_)], &b, sizeof b);
     draws.emplace_back(t, draws.size());
   }
@@ -128,13 +136,27 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in, const
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_GREATER);  // reversed-Z: greater is nearer
   glDepthMask(GL_TRUE);
-  glUseProgram(*prog);
-  material.bind();
   glBindVertexArray(vao_.id());
-  for (const auto& [t, slot] : draws) {
-    glBindBufferRange(GL_UNIFORM_BUFFER, std140::DrawBlock::kBinding, draw_ubo_.id(),
-                      static_cast<GLintptr>(slot * static_cast<size_t>(ubo_stride_)), sizeof(std140::DrawBlock));
-    glDrawArrays(GL_TRIANGLES, tiles_[t].first, tiles_[t].count);
+  // One material at a time: its program and bindings, then its range of every tile in view.
+  for (int m = 0; m < scenarios::kMaterialCount; ++m) {
+    const Material& material = *materials[static_cast<size_t>(m)];
+    bool any = false;
+    for (const auto& [t, slot] : draws) any = any || tiles_[t].material_first[m + 1] > tiles_[t].material_first[m];
+    if (!any) continue;
+    Variant v = ctx.variant;
+    v.bits |= material.variant_bits().bits;
+    auto prog = ctx.programs.get(material.shaders(), filter_variant(v));
+    if (!prog) return prog.error();
+    glUseProgram(*prog);
+    material.bind();
+    for (const auto& [t, slot] : draws) {
+      const Tile& tile = tiles_[t];
+      const GLsizei count = static_cast<GLsizei>(tile.material_first[m + 1] - tile.material_first[m]);
+      if (count == 0) continue;
+      glBindBufferRange(GL_UNIFORM_BUFFER, std140::DrawBlock::kBinding, draw_ubo_.id(),
+                        static_cast<GLintptr>(slot * static_cast<size_t>(ubo_stride_)), sizeof(std140::DrawBlock));
+      glDrawArrays(GL_TRIANGLES, tile.first + static_cast<GLint>(tile.material_first[m]), count);
+    }
   }
   return {};
 }

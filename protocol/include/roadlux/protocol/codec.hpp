@@ -15,7 +15,7 @@ namespace roadlux::protocol {
 inline constexpr uint32_t kProtocolVersion = 1;
 // v1.1: optional clearness and dimming (an explicit 0 is honoured), azimuths wrapped, seq
 // policy (>= 1, increasing), reset_sequence, the rejection ring in stats.
-inline constexpr uint32_t kProtocolMinor = 2;
+inline constexpr uint32_t kProtocolMinor = 3;
 
 // Default application limits on one message. The server sets ZMQ_MAXMSGSIZE of each socket to
 // its limit, so ZeroMQ drops a larger message (and the connection it came on) before

@@ -94,6 +94,8 @@ class Renderer {
   int height() const;
   double exposure() const;
   size_t road_vertex_count() const;
+  // The BTF sets in GPU memory, one line each ("asphalt: dry PATH (BYTES B)").
+  std::vector<std::string> materials_uploaded() const;
   size_t tiles_drawn() const;  // road tiles in view in the last frame
 
  private:

@@ -1,0 +1,464 @@
+// The BTF road material in the renderer (btf.glsl): every pixel of a flat patch against the CPU
+// decoder (btf::Decoder) under known light and view; the Lambert known answers through the
+// compression (sun and sky); the water layer; dry, wet and blended frames and what each uploads.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <cstdio>
+#include <numbers>
+
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include "../support/gl_test_context.hpp"
+#include "roadlux/btf/btf_file.hpp"
+#include "roadlux/btf/compress.hpp"
+#include "roadlux/btf/mesostructure.hpp"
+#include "roadlux/btf/synth.hpp"
+#include "roadlux/visual_server/btf_surface.hpp"
+#include "roadlux/visual_server/renderer.hpp"
+
+using namespace roadlux::visual_server;
+using namespace roadlux::scenarios;
+namespace fs = std::filesystem;
+namespace btf = roadlux::btf;
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+namespace {
+
+fs::path tmp(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("roadlux-btf-gl-" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d / name;
+}
+
+// A material synthesised at size x size (UBO2003, spp 1, float values) and compressed with cmf.
+std::string make_btfc(const std::string& material, int size, int clusters, const nlohmann::json& params = nlohmann::json::object()) {
+  const std::string name = material + "-" + std::to_string(size) + "-" + std::to_string(clusters) + "-" +
+                           std::to_string(std::hash<std::string>{}(params.dump()) % 100000);
+  const std::string out = tmp(name + ".btfc").string();
+  if (fs::exists(out)) return out;
+  auto m = btf::make_material(material, params, 4 * size, 3, "test");
+  EXPECT_TRUE(m) << m.message();
+  btf::Btf b;
+  b.header.width = b.header.height = size;
+  b.header.lights = b.header.views = btf::ubo2003_directions();
+  b.header.value_type = btf::ValueType::kFloat;
+  b.header.provenance_json = nlohmann::json{{"tile_size_m", m->tile_size_m}, {"material", material}}.dump();
+  btf::SynthOptions o;
+  o.size = size;
+  o.lights = o.views = btf::ubo2003_directions();
+  o.spp = 1;
+  o.seed = 3;
+  o.water = &b.water;
+  const auto ran = btf::synthesize(*m, o, [&](const float* v, size_t n) -> roadlux::Result<void> {
+    b.values.insert(b.values.end(), v, v + n * 81 * 81 * 3);
+    return {};
+  });
+  EXPECT_TRUE(ran) << ran.message();
+  if (b.water.visibility.empty()) b.water = btf::WaterLayer{};
+  const std::string src = tmp(name + ".btf").string();
+  EXPECT_TRUE(btf::write_btf(src, b));
+  btf::CompressOptions co;
+  co.method = btf::Method::kCmf;
+  co.clusters = clusters;
+  auto c = btf::compress(src, co);
+  EXPECT_TRUE(c) << c.message();
+  EXPECT_TRUE(btf::write_btfc(out, *c));
+  return out;
+}
+
+// A straight road from the origin, heading 0.3 rad (not along an axis, so a wrong tangent frame
+// shows), with the given asphalt BTF and nothing but the sun unless sky is set.
+constexpr double kHeading = 0.3;
+SceneDescription btf_scene(const std::string& dry, const std::string& wet, bool sky) {
+  SceneDescription s = builtin_scene();
+  s.road_start_enu = {0.0, 0.0, 0.0};
+  s.road_heading_rad = kHeading;
+  s.segments = {{RoadSegment::Kind::kStraight, 200.0, 0.0}};
+  s.materials[kAsphalt].btf.dry = dry;
+  s.materials[kAsphalt].btf.wet = wet;
+  s.sky_ambient = sky;
+  return s;
+}
+
+glm::dvec3 road_t() { return {std::cos(kHeading), std::sin(kHeading), 0.0}; }
+glm::dvec3 road_b() { return {-std::sin(kHeading), std::cos(kHeading), 0.0}; }
+glm::dvec3 to_surface(const glm::dvec3& w) { return {glm::dot(w, road_t()), glm::dot(w, road_b()), w.z}; }
+glm::dvec3 from_surface(const glm::dvec3& d) { return d.x * road_t() + d.y * road_b() + glm::dvec3(0, 0, d.z); }
+
+// A parallel view of a 6 cm patch of the left lane at s = 60.02 m, looking along -wo (surface
+// frame), with `up` chosen so that the image is never degenerate.
+View patch_view(const glm::dvec3& wo_surface, double half_m = 0.03) {
+  const glm::dvec3 centre = 60.02 * road_t() + 1.75 * road_b();
+  const glm::dvec3 look = -glm::normalize(from_surface(wo_surface));
+  const glm::dvec3 up0 = std::abs(look.z) > 0.99 ? road_t() : glm::dvec3(0, 0, 1);
+  const glm::dvec3 left = glm::normalize(glm::cross(up0, look));
+  const glm::dvec3 up = glm::cross(look, left);
+  View v;
+  v.world_from_vehicle = glm::dmat4(1.0);
+  v.eye_point_vehicle = centre - 5.0 * look;
+  v.vehicle_from_eye = glm::dmat3(look, left, up);
+  v.orthographic = Orthographic{half_m, half_m, 50.0};
+  return v;
+}
+
+Lighting sun_only(const glm::dvec3& wi_surface, double E) {
+  Lighting l;
+  l.daylight.sun_direction_enu = glm::normalize(from_surface(wi_surface));
+  l.daylight.sun_illuminance_rgb = glm::dvec3(E);
+  l.daylight.sun_illuminance_lx = E;
+  l.daylight.horizontal_illuminance_lx = E;
+  return l;
+}
+
+// Where pixel (i, j from the top) of a w x h frame meets the road plane z = 0.
+glm::dvec3 road_point(const FrameInputs& in, int w, int h, int i, int j) {
+  const glm::dmat4 eye_from_clip = glm::inverse(in.camera.clip_from_eye);
+  const double x = (i + 0.5) / w * 2 - 1, y = (h - 1 - j + 0.5) / h * 2 - 1;
+  const glm::dvec4 a = eye_from_clip * glm::dvec4(x, y, 0.75, 1.0), b = eye_from_clip * glm::dvec4(x, y, 0.25, 1.0);
+  const glm::dvec3 pa = glm::dvec3(a) / a.w + in.camera.eye_world, pb = glm::dvec3(b) / b.w + in.camera.eye_world;
+  const double t = pa.z / (pa.z - pb.z);
+  return pa + t * (pb - pa);
+}
+
+// The texel of a road point (the tiling of surface_btf.vert/.frag, in double), or -1 within
+// `margin` texels of a texel's edge (where float rounding may pick the neighbour).
+long texel_of(const glm::dvec3& p, double tile_m, int n, double margin = 0.05) {
+  const double u = glm::dot(p, road_t()) / tile_m, v = glm::dot(p, road_b()) / tile_m;
+  const double fu = (u - std::floor(u)) * n, fv = (v - std::floor(v)) * n;
+  const double eu = fu - std::floor(fu), ev = fv - std::floor(fv);
+  if (eu < margin || eu > 1 - margin || ev < margin || ev > 1 - margin) return -1;
+  return static_cast<long>(std::floor(fv)) * n + static_cast<long>(std::floor(fu));
+}
+
+// What the shader computes: the candidates' weights (btf_surface.hpp) times the CPU decoder's
+// sample pairs.
+struct CpuTwin {
+  btf::Compressed c;
+  std::unique_ptr<btf::Decoder> dec;
+  std::vector<uint16_t> lc, vc;
+  explicit CpuTwin(const std::string& path) {
+    auto r = btf::read_btfc(path);
+    EXPECT_TRUE(r) << r.message();
+    c = std::move(*r);
+    auto d = btf::Decoder::create(c);
+    EXPECT_TRUE(d) << d.message();
+    dec = std::move(*d);
+    lc = direction_candidates(c.lights);
+    vc = direction_candidates(c.views);
+  }
+  btf::DirectionInterpolator::Weights weights(const std::vector<uint16_t>& cand, const std::vector<btf::Direction>& s,
+                                              const glm::dvec3& d) const {
+    const auto cell = direction_cell(d);
+    return candidate_weights(s, &cand[(static_cast<size_t>(cell[1]) * kDirectionLookupSide + cell[0]) * kDirectionCandidates], d);
+  }
+  glm::dvec3 value(size_t texel, const glm::dvec3& wi, const glm::dvec3& wo) const {
+    const auto wl = weights(lc, c.lights, wi), wv = weights(vc, c.views, wo);
+    glm::dvec3 acc(0.0);
+    for (int a = 0; a < wl.count; ++a)
+      for (int b = 0; b < wv.count; ++b) {
+        float s[3];
+        dec->sample(texel, wl.index[a], wv.index[b], s);
+        acc += static_cast<double>(wl.weight[a]) * wv.weight[b] * glm::dvec3(s[0], s[1], s[2]);
+      }
+    return acc;
+  }
+  double water(const btf::CompressedWater& w, size_t texel, const glm::dvec3& wo) const {
+    const auto wv = weights(vc, c.views, wo);
+    double x = 0;
+    for (int b = 0; b < wv.count; ++b) x += wv.weight[b] * w.visibility(texel, wv.index[b]);
+    return x;
+  }
+};
+
+struct Compared {
+  size_t pixels = 0;
+  double worst_rel = 0;
+};
+
+// Renders and compares every pixel whose texel is unambiguous with expect(texel): relative to the
+// expected value, or to 1e-6 of the light where the expected value is 0.
+template <class Expect>
+Compared compare_frame(Renderer& r, const FrameInputs& in, double tile_m, int n, double E, Expect&& expect) {
+  auto done = r.render(in, true);
+  EXPECT_TRUE(done) << done.message();
+  const auto rgb = r.read_linear_rgb();
+  const int w = r.width(), h = r.height();
+  Compared out;
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      const long t = texel_of(road_point(in, w, h, i, j), tile_m, n);
+      if (t < 0) continue;
+      const glm::dvec3 want = expect(static_cast<size_t>(t));
+      for (int c = 0; c < 3; ++c) {
+        const double got = rgb[(static_cast<size_t>(j) * w + i) * 3 + c];
+        const double err = want[c] > 0 ? std::abs(got - want[c]) / want[c] : std::abs(got) / (1e-6 * E);
+        out.worst_rel = std::max(out.worst_rel, err);
+      }
+      ++out.pixels;
+    }
+  return out;
+}
+
+// The bound of every pixel against the CPU: both sides multiply the same bytes and float scales;
+// what differs is float rounding (about 1e-6 through a product of five factors and nine sums),
+// GLSL's exp and atan (a few ulp) and the weights' float arithmetic near a sample (a_i of 1e-4
+// rad gives 1/a_i of 1e4 with 1e-7 relative error). 1e-3 is 100 times that, and 1/4 of the
+// smallest change one 8-bit step of any factor makes (1/255 of a value of 1 is 4e-3), so a wrong
+// index, table row, cell or weight fails it.
+constexpr double kGpuVsCpu = 1e-3;
+
+}  // namespace
+
+TEST(BtfGLTest, FlatPatchMatchesTheCpuDecoderAtAndBetweenSampleDirections) {
+  ROADLUX_REQUIRE_GL(ctx, 96, 96);
+  const std::string dry = make_btfc("asphalt-dry", 16, 8);
+  auto made = Renderer::create(96, 96, btf_scene(dry, "", false));
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  CpuTwin twin(dry);
+  const double tile = 0.04, E = 50000;  // asphalt-dry's tile_size_m
+  const auto sample = [](double th, double ph) { return btf::Direction{th, ph}.vector(); };
+  struct Case {
+    glm::dvec3 wi, wo;
+    const char* what;
+  } cases[] = {
+      {sample(30, 60), sample(0, 0), "light and view on samples"},
+      {sample(60, 195), sample(45, 18), "light and view on samples, grazing light"},
+      {sample(37, 100), sample(0, 0), "light between samples"},
+      {sample(52, 250), sample(22, 41), "light and view between samples"},
+      {sample(75, 10), sample(68, 200), "both near the horizon"},
+  };
+  for (const Case& k : cases) {
+    FrameInputs in = frame_inputs(patch_view(k.wo), sun_only(k.wi, E), r.scene(), 96, 96);
+    const glm::dvec3 wi = to_surface(in.daylight.sun_direction_enu);
+    const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
+    const Compared got = compare_frame(r, in, tile, 16, E, [&](size_t t) { return twin.value(t, wi, wo) * E; });
+    EXPECT_GT(got.pixels, 2000u) << k.what;
+    EXPECT_LT(got.worst_rel, kGpuVsCpu) << k.what;
+    std::printf("%-45s %zu pixels, worst relative difference GPU vs CPU %.2e\n", k.what, got.pixels, got.worst_rel);
+    // The twin is btf::DirectionInterpolator where the cell's candidates are the true 4 nearest:
+    // on the samples, exactly.
+    if (std::string(k.what).rfind("light and view on samples", 0) == 0) {
+      const btf::DirectionInterpolator li(twin.c.lights), vi(twin.c.views);
+      float s[3];
+      btf::sample_between(*twin.dec, li, vi, 5, wi, wo, s);
+      const glm::dvec3 t = twin.value(5, wi, wo);
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(t[c], s[c], 1e-6 * std::max(1.0, double(s[c]))) << k.what;
+    }
+  }
+  EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"BTF"}));
+}
+
+// Physics first: a Lambertian BTF (B = rho cos(theta_i) / pi) through cmf and the shader gives
+// rho E cos / pi under the sun and rho E_sky / pi under the sky.
+TEST(BtfGLTest, LambertianBtfGivesRhoEOverPiUnderSunAndSky) {
+  ROADLUX_REQUIRE_GL(ctx, 48, 48);
+  const double rho = 0.5;
+  const std::string lam = make_btfc("lambert", 8, 4, {{"albedo", rho}, {"tile_size_m", 0.01}});
+  auto made = Renderer::create(48, 48, btf_scene(lam, "", true));
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  auto mean_luminance = [&](const FrameInputs& in) {
+    EXPECT_TRUE(r.render(in, true));
+    const auto rgb = r.read_linear_rgb();
+    double sum = 0;
+    for (size_t p = 0; p < rgb.size(); p += 3) sum += luminance({rgb[p], rgb[p + 1], rgb[p + 2]});
+    return sum / (rgb.size() / 3);
+  };
+  // The sun alone (no sky), at sampled and unsampled elevations. The renderer adds nothing to
+  // the decoded B (the first test holds it to the CPU decoder within 1e-3); what is left is the
+  // compression's error on a Lambertian: the 8-bit steps, half a step of 1/255 of a factor's peak
+  // each, 0.2 % of the value at normal incidence and 0.8 % at 75 deg (cos = 0.26), and cmf's H U V
+  // product, which does not hold a separable cos(theta_i) exactly (its H varies with h). The
+  // bound: 1 % to 60 deg, 3 % at 75 deg; measured below.
+  for (double th : {0.0, 30.0, 45.0, 52.0, 60.0, 75.0}) {
+    Lighting l = sun_only(btf::Direction{th, 33}.vector(), 10000);
+    const FrameInputs in = frame_inputs(patch_view(btf::Direction{20, 0}.vector()), l, r.scene(), 48, 48);
+    FrameInputs no_sky = in;
+    no_sky.variant.bits &= ~uint32_t(kSkyAmbient);
+    const double want = rho * 10000 * std::cos(th * kDeg) / std::numbers::pi;
+    const double got = mean_luminance(no_sky);
+    std::printf("Lambertian BTF, sun at %2.0f deg: %.2f cd/m2, rho E cos / pi = %.2f (%+.2f %%)\n", th, got, want, 100 * (got / want - 1));
+    EXPECT_NEAR(got, want, (th > 60 ? 0.03 : 0.01) * want) << "sun at " << th << " deg";
+  }
+  // The sky alone: the product quadrature is exact for a Lambertian BTF.
+  Lighting sky;
+  sky.daylight.sun_direction_enu = {0, 0, -1};
+  sky.daylight.sky_illuminance_lx = 8000;
+  sky.daylight.horizontal_illuminance_lx = 8000;
+  const FrameInputs in = frame_inputs(patch_view(btf::Direction{40, 100}.vector()), sky, r.scene(), 48, 48);
+  ASSERT_TRUE(in.variant.has(kSkyAmbient));
+  const double want = rho * 8000 / std::numbers::pi;
+  const double got = mean_luminance(in);
+  EXPECT_NEAR(got, want, 0.01 * want);
+  std::printf("Lambertian BTF under the sky: %.2f cd/m2, rho E / pi = %.2f (%.2f %%)\n", got, want, 100 * (got / want - 1));
+}
+
+// The sky term's one approximation (H averaged over the sky apart from U: btf_surface.hpp),
+// measured on asphalt against the exact sum over the 81 light samples of the CPU decoder.
+TEST(BtfGLTest, SkyTermOnAsphaltAgainstTheSumOverEveryLightSample) {
+  ROADLUX_REQUIRE_GL(ctx, 64, 64);
+  const std::string dry = make_btfc("asphalt-dry", 16, 8);
+  auto made = Renderer::create(64, 64, btf_scene(dry, "", true));
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  CpuTwin twin(dry);
+  const std::vector<double> w = sky_quadrature_weights(twin.c.lights);
+  const double E = 10000;
+  for (const glm::dvec3 wo_in : {btf::Direction{0, 0}.vector(), btf::Direction{45, 18}.vector(), btf::Direction{70, 140}.vector()}) {
+    Lighting sky;
+    sky.daylight.sun_direction_enu = {0, 0, -1};
+    sky.daylight.sky_illuminance_lx = E;
+    sky.daylight.horizontal_illuminance_lx = E;
+    const FrameInputs in = frame_inputs(patch_view(wo_in), sky, r.scene(), 64, 64);
+    const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
+    double sum_got = 0, sum_want = 0;
+    ASSERT_TRUE(r.render(in, true));
+    const auto rgb = r.read_linear_rgb();
+    for (int j = 0; j < 64; ++j)
+      for (int i = 0; i < 64; ++i) {
+        const long t = texel_of(road_point(in, 64, 64, i, j), 0.04, 16);
+        if (t < 0) continue;
+        glm::dvec3 want(0.0);
+        for (size_t l = 0; l < twin.c.lights.size(); ++l) want += twin.value(static_cast<size_t>(t), twin.c.lights[l].vector(), wo) * w[l] * E;
+        const float* p = &rgb[(static_cast<size_t>(j) * 64 + i) * 3];
+        sum_got += luminance({p[0], p[1], p[2]});
+        sum_want += luminance(want);
+      }
+    const double ratio = sum_got / sum_want;
+    std::printf("sky on asphalt, view theta %.0f deg: one fetch / 81-light sum = %.4f\n", std::acos(wo.z) / kDeg, ratio);
+    // Measured 1.003 (top down), 1.004 (45 deg), 1.037 (70 deg): the correlation of H and U over
+    // the sky that the separation leaves out grows towards grazing views. (H at the zenith's half
+    // vector alone, the first try, gave 0.96, 0.93, 0.86.) A wrong integral (a missing cos, weight
+    // or cluster) is off by far more than 5 %.
+    EXPECT_NEAR(ratio, 1.0, 0.05);
+  }
+}
+
+namespace {
+// The wet set's total as the shader forms it: the BTF plus the water layer's closed-form lobe.
+glm::dvec3 wet_total(const CpuTwin& twin, const btf::CompressedWater& w, size_t t, const glm::dvec3& wi, const glm::dvec3& wo,
+                     double alpha, double delta) {
+  const double lobe = btf::water_lobe_closed_form(wi, wo, btf::WaterLobe{w.params.ior, delta, alpha});
+  return twin.value(t, wi, wo) + glm::dvec3(twin.water(w, t, wo) * lobe);
+}
+constexpr double kSunRadius = 0.004653;
+}  // namespace
+
+// The wet BTF with its water layer, alone (a film at least full_wet_film_mm) and blended with the
+// dry one (a thinner film), every pixel against the CPU: decoder, interpolated visibility and
+// btf::water_lobe_closed_form, near the sun's mirror direction where the layer dominates.
+TEST(BtfGLTest, WetAndBlendedFramesMatchTheCpuWithTheWaterLayer) {
+  ROADLUX_REQUIRE_GL(ctx, 64, 64);
+  const std::string dry = make_btfc("asphalt-dry", 16, 8), wet = make_btfc("asphalt-wet", 16, 8);
+  auto made = Renderer::create(64, 64, btf_scene(dry, wet, false));
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  CpuTwin dry_twin(dry), wet_twin(wet);
+  auto water = btf::water_of(wet_twin.c);
+  ASSERT_TRUE(water && *water) << "the wet .btfc carries a water layer";
+  const btf::CompressedWater& w = **water;
+  const double E = 20000;
+  struct Case {
+    double film_mm, rain, weight;
+    std::vector<std::string> variant;
+  } cases[] = {
+      {2.0, 0.0, 1.0, {"BTF", "BTF_WET"}},                    // calm deep film: the wet set alone
+      {2.0, 10.0, 1.0, {"BTF", "BTF_WET"}},                   // rain roughens it
+      {0.5, 4.0, 0.25 + 0.75 * 0.5, {"BTF", "BTF_WET", "BTF_BLEND"}},  // half the full film: blended
+  };
+  for (const Case& k : cases) {
+    // The sun at 40 deg, the view 2 deg off its mirror direction, both off the samples' azimuths.
+    const glm::dvec3 wi_in = btf::Direction{40, 10}.vector(), wo_in = btf::Direction{42, 191}.vector();
+    FrameInputs in = frame_inputs(patch_view(wo_in), sun_only(wi_in, E), r.scene(), 64, 64);
+    in.wetness = {true, k.film_mm * 1e-3, k.rain};
+    ASSERT_NEAR(wet_weight(in.wetness, 1.0), k.weight, 1e-12);
+    const glm::dvec3 wi = to_surface(in.daylight.sun_direction_enu);
+    const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
+    const double alpha = btf::water_alpha(k.rain, k.film_mm);
+    double water_sum = 0, total_sum = 0;
+    const Compared got = compare_frame(r, in, 0.04, 16, E, [&](size_t t) {
+      const glm::dvec3 total = wet_total(wet_twin, w, t, wi, wo, alpha, kSunRadius);
+      water_sum += luminance(total - wet_twin.value(t, wi, wo)), total_sum += luminance(total);
+      return ((1 - k.weight) * dry_twin.value(t, wi, wo) + k.weight * total) * E;
+    });
+    EXPECT_GT(got.pixels, 1500u);
+    EXPECT_LT(got.worst_rel, kGpuVsCpu) << "film " << k.film_mm << " mm, rain " << k.rain;
+    const double water_share = water_sum / total_sum;
+    EXPECT_GT(water_share, 0.5) << "the view is in the water's lobe: the layer holds most of the light";
+    EXPECT_EQ(variant_names(r.last_variant()), k.variant);
+    std::printf("wet, film %.1f mm, rain %.0f mm/h (alpha %.3f, weight %.3f): worst relative difference %.2e, water's share of the light %.0f %%\n",
+                k.film_mm, k.rain, alpha, k.weight, got.worst_rel, 100 * water_share);
+  }
+}
+
+// Leave out what the frame does not need: a dry frame uploads and decodes only the dry BTF, a
+// fully wet one only the wet; the wet frame differs from the dry one.
+TEST(BtfGLTest, EachFrameUploadsOnlyTheSetsItDraws) {
+  ROADLUX_REQUIRE_GL(ctx, 32, 32);
+  const std::string dry = make_btfc("asphalt-dry", 16, 8), wet = make_btfc("asphalt-wet", 16, 8);
+  const glm::dvec3 wi = btf::Direction{40, 10}.vector(), wo = btf::Direction{40, 190}.vector();
+  auto frame = [&](Renderer& r, bool is_wet, double film_mm) {
+    FrameInputs in = frame_inputs(patch_view(wo), sun_only(wi, 20000), r.scene(), 32, 32);
+    in.wetness = {is_wet, film_mm * 1e-3, 0.0};
+    EXPECT_TRUE(r.render(in, true));
+    return r.read_linear_rgb();
+  };
+  auto count = [](const std::vector<std::string>& lines, const char* what) {
+    return std::count_if(lines.begin(), lines.end(), [&](const std::string& l) { return l.find(what) != std::string::npos; });
+  };
+  {
+    auto made = Renderer::create(32, 32, btf_scene(dry, wet, false));
+    ASSERT_TRUE(made) << made.message();
+    Renderer& r = **made;
+    EXPECT_TRUE(r.materials_uploaded().empty()) << "nothing before the first frame";
+    const auto a = frame(r, false, 0.0);
+    EXPECT_EQ(r.materials_uploaded().size(), 1u);
+    EXPECT_EQ(count(r.materials_uploaded(), "asphalt: dry"), 1);
+    EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"BTF"}));
+    const auto b = frame(r, true, 2.0);
+    EXPECT_EQ(count(r.materials_uploaded(), "asphalt: wet"), 1);
+    double diff = 0, sum = 0;
+    for (size_t i = 0; i < a.size(); ++i) diff += std::abs(a[i] - b[i]), sum += a[i];
+    EXPECT_GT(diff, 0.5 * sum) << "a wet frame in the water's lobe is not the dry frame";
+  }
+  {
+    auto made = Renderer::create(32, 32, btf_scene(dry, wet, false));
+    ASSERT_TRUE(made) << made.message();
+    Renderer& r = **made;
+    frame(r, true, 2.0);
+    EXPECT_EQ(r.materials_uploaded().size(), 1u);
+    EXPECT_EQ(count(r.materials_uploaded(), "asphalt: wet"), 1) << "a fully wet frame never uploads the dry BTF";
+  }
+}
+
+// A scene naming a file the renderer cannot draw is refused with the key and the reason, and the
+// renderer keeps its scene.
+TEST(BtfGLTest, UnusableBtfFilesAreRefusedWithTheKey) {
+  ROADLUX_REQUIRE_GL(ctx, 16, 16);
+  const std::string dry = make_btfc("asphalt-dry", 16, 8), wet = make_btfc("asphalt-wet", 16, 8);
+  auto made = Renderer::create(16, 16, btf_scene(dry, "", false));
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  auto refused = [&](const SceneDescription& s, const char* what) {
+    auto set = r.set_scene(s);
+    ASSERT_FALSE(set);
+    EXPECT_NE(set.message().find(what), std::string::npos) << set.message();
+    EXPECT_EQ(r.scene().materials[kAsphalt].btf.dry, dry) << "the old scene stays";
+  };
+  refused(btf_scene(wet, "", false), "materials.asphalt.btf.dry");               // a water layer named dry
+  refused(btf_scene(tmp("missing.btfc").string(), "", false), "missing.btfc");  // no such file
+  // PCA is not what the shader decodes.
+  btf::CompressOptions o;
+  o.method = btf::Method::kPca;
+  o.components = 2;
+  auto pca = btf::compress(fs::path(dry).replace_extension(".btf").string(), o);  // make_btfc's source
+  ASSERT_TRUE(pca) << pca.message();
+  ASSERT_TRUE(btf::write_btfc(tmp("pca.btfc").string(), *pca));
+  refused(btf_scene(tmp("pca.btfc").string(), "", false), "decodes cmf");
+}

@@ -1,0 +1,115 @@
+// The CPU side of the BTF surface (btf_surface.hpp): the shader's direction candidates against
+// btf::DirectionInterpolator, the sky quadrature's known answers, the wet weight, and the checks
+// on the files a scene names.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include <glm/geometric.hpp>
+
+#include "roadlux/btf/sampling.hpp"
+#include "roadlux/visual_server/btf_surface.hpp"
+
+using namespace roadlux::visual_server;
+namespace btf = roadlux::btf;
+constexpr double kPi = std::numbers::pi;
+
+namespace {
+glm::dvec3 random_direction(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  const double z = u(rng), phi = 2 * kPi * u(rng), r = std::sqrt(1 - z * z);
+  return {r * std::cos(phi), r * std::sin(phi), z};
+}
+}  // namespace
+
+// The candidates' weights equal DirectionInterpolator's wherever the cell holds the query's true
+// 4 nearest: with 8 candidates a cell, at every one of 20000 random directions.
+TEST(BtfSurfaceTest, CandidateWeightsAreTheInterpolatorsAlmostEverywhere) {
+  for (const auto& samples : {btf::ubo2003_directions(), btf::ubo2014_directions()}) {
+    const auto cand = direction_candidates(samples);
+    const btf::DirectionInterpolator exact(samples);
+    std::mt19937_64 rng(4);
+    int same = 0, n = 20000;
+    double worst = 0;
+    for (int k = 0; k < n; ++k) {
+      const glm::dvec3 d = random_direction(rng);
+      const auto cell = direction_cell(d);
+      const auto a = candidate_weights(samples, &cand[(static_cast<size_t>(cell[1]) * kDirectionLookupSide + cell[0]) * kDirectionCandidates], d);
+      const auto b = exact.weights(d);
+      // As dense vectors over the samples.
+      std::vector<double> wa(samples.size(), 0.0), wb(samples.size(), 0.0);
+      for (int i = 0; i < a.count; ++i) wa[a.index[i]] += a.weight[i];
+      for (int i = 0; i < b.count; ++i) wb[b.index[i]] += b.weight[i];
+      double diff = 0;
+      for (size_t i = 0; i < samples.size(); ++i) diff += std::abs(wa[i] - wb[i]);
+      worst = std::max(worst, diff);
+      same += diff < 1e-5;
+    }
+    std::printf("%zu samples: %.2f %% of random directions weighted as the CPU interpolator, worst L1 difference %.3f\n",
+                samples.size(), 100.0 * same / n, worst);
+    // With 4 candidates a cell, 92 % (81 samples) and 88 % (151) agreed, worst L1 0.11 and 0.36.
+    EXPECT_GE(same, n - n / 10000);
+    EXPECT_LT(worst, 1e-3);
+    // On every sample: that sample alone.
+    for (size_t i = 0; i < samples.size(); ++i) {
+      const glm::dvec3 d = samples[i].vector();
+      const auto cell = direction_cell(d);
+      const auto w = candidate_weights(samples, &cand[(static_cast<size_t>(cell[1]) * kDirectionLookupSide + cell[0]) * kDirectionCandidates], d);
+      ASSERT_EQ(w.count, 1);
+      EXPECT_EQ(w.index[0], i);
+    }
+  }
+}
+
+// The product quadrature: sum_l cos(theta_l) w_l = 1 for every sampling (a Lambertian under the
+// sky model, per lux: rho E_sky / pi times pi / rho).
+TEST(BtfSurfaceTest, SkyQuadratureIsExactForALambertianSurface) {
+  for (const auto& samples : {btf::ubo2003_directions(), btf::ubo2014_directions(), btf::regular_directions(7, 12, 80.0)}) {
+    const auto w = sky_quadrature_weights(samples);
+    double lambert = 0;
+    for (size_t l = 0; l < samples.size(); ++l) lambert += samples[l].vector().z * w[l];
+    EXPECT_NEAR(lambert, 1.0, 1e-5) << samples.size() << " samples";
+  }
+  // The sky model itself gives 1 lx on a horizontal plane per lux.
+  double E = 0;
+  constexpr int kN = 20000;
+  for (int i = 0; i < kN; ++i) {
+    const double th = (i + 0.5) / kN * kPi / 2;
+    E += sky_luminance_per_lux(std::cos(th)) * std::cos(th) * std::sin(th) * 2 * kPi * (kPi / 2 / kN);
+  }
+  EXPECT_NEAR(E, 1.0, 1e-6);
+}
+
+TEST(BtfSurfaceTest, WetWeightIsContinuousAndMonotoneInTheFilm) {
+  EXPECT_EQ(wet_weight({false, 0.003, 10}, 1.0), 0.0);
+  EXPECT_EQ(wet_weight({true, 0.0, 0}, 1.0), kDampWetWeight);
+  EXPECT_EQ(wet_weight({true, 0.001, 0}, 1.0), 1.0);
+  EXPECT_EQ(wet_weight({true, 0.005, 0}, 1.0), 1.0);
+  EXPECT_NEAR(wet_weight({true, 0.0005, 0}, 1.0), kDampWetWeight + 0.5 * (1 - kDampWetWeight), 1e-12);
+  EXPECT_NEAR(wet_weight({true, 0.001, 0}, 2.0), kDampWetWeight + 0.5 * (1 - kDampWetWeight), 1e-12);
+  double last = -1;
+  for (int i = 0; i <= 3000; ++i) {
+    const double w = wet_weight({true, i * 1e-6, 0}, 1.0);
+    EXPECT_GE(w, last);
+    if (last >= 0) EXPECT_LT(w - last, 1e-3) << "no jump at film " << i * 1e-3 << " mm";
+    last = w;
+  }
+  EXPECT_EQ(wet_weight({true, std::nan(""), 0}, 1.0), kDampWetWeight);
+  EXPECT_EQ(wet_weight({true, -1.0, 0}, 1.0), kDampWetWeight);
+}
+
+TEST(BtfSurfaceTest, LoadingNamesTheKeyAndTheFile) {
+  roadlux::scenarios::BtfSurface s;
+  s.dry = "/nonexistent/dry.btfc";
+  auto r = load_btf_surface(s, "asphalt");
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.message().find("materials.asphalt.btf.dry"), std::string::npos) << r.message();
+  EXPECT_NE(r.message().find("/nonexistent/dry.btfc"), std::string::npos) << r.message();
+  s.dry = "roadlux:materials/no-such-material.btfc";
+  r = load_btf_surface(s, "marking");
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.message().find("materials.marking.btf.dry"), std::string::npos) << r.message();
+}

@@ -1,0 +1,107 @@
+#pragma once
+// What a BTF surface needs on the CPU before the shader (btf.glsl) can decode it: the direction
+// candidates its interpolation reads, the quadrature of the sky integral per light cluster, the
+// dry/wet blend weight, and the water lobe's parameters. Pure CPU, unit-tested without GL; the
+// upload is BtfMaterial's (passes/btf_material.cpp).
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "roadlux/btf/compress.hpp"
+#include "roadlux/btf/sampling.hpp"
+#include "roadlux/scenarios/road_scene.hpp"
+#include "roadlux/visual_server/frame_inputs.hpp"
+
+namespace roadlux::visual_server {
+
+// Direction interpolation in the shader: btf::DirectionInterpolator's modified Shepard weights
+// over the 4 nearest samples, with candidates read from a parabolic map instead of a scan over
+// every sample. Cell (i, j) of the side x side map covers p = (x, y) / (1 + z) in
+// [-1 + 2i/side, -1 + 2(i+1)/side) x ...; it holds the kDirectionCandidates samples nearest its
+// centre by angle. The shader takes the 4 of them nearest the query itself and weighs those as
+// the CPU does: a sample's own direction gets weight 1, and the result is the CPU's wherever the
+// cell's candidates hold the query's true 4 nearest. With 4 candidates a cell that failed in
+// 8 to 12 % of random directions (the 4th nearest enters every weight); with 8 it held at all
+// of 20000 (btf_surface_test). 128 cells a side: 1.8 to 3.6 deg, against 15 deg
+// between UBO2003 samples.
+inline constexpr int kDirectionLookupSide = 128;
+inline constexpr int kDirectionCandidates = 8;
+std::vector<uint16_t> direction_candidates(const std::vector<btf::Direction>& samples, int side = kDirectionLookupSide);
+// The cell of a unit direction (z clamped to >= 0), as the shader computes it.
+std::array<int, 2> direction_cell(const glm::dvec3& d, int side = kDirectionLookupSide);
+// The weights the shader computes from a cell's kDirectionCandidates candidates: the 4 nearest
+// the direction; one within 1e-6 rad gets weight 1; else w_i = (1/a_i - 1/a_4)+ normalised over
+// the 3 nearest.
+btf::DirectionInterpolator::Weights candidate_weights(const std::vector<btf::Direction>& samples, const uint16_t* candidates,
+                                                      const glm::dvec3& d);
+
+// The sky's light on a BTF, two fetches a view sample: L_sky(x, wo) = sum_l B(x, wl, wo) L(wl) dw_l
+// with B = s H(h(wl, wo)) U(wl) V(wo). H and U both vary over the lights; the shader takes them
+// apart, L_sky ~ s V(wo) Hbar_j(wo) S_k, with
+//   S_k      = sum_l U_k(wl) w_l                      (per U cluster; sky_cluster_integrals)
+//   Hbar_j(v) = sum_l H_j(h(wl, v)) c_l / sum_l c_l,  c_l = w_l cos(theta_l)  (per H cluster and
+//               view sample: H averaged over the sky as a Lambertian U would weigh it; sky_h_means)
+// so the only approximation is that H and U do not correlate over the sky beyond what cos does
+// (measured on asphalt against the 81-light sum: docs/benchmarks.md and a GL test). Both tables
+// are per unit sky illuminance and fixed for a material (the sky model's shape does not change;
+// its rgb illuminance is the frame block's sky_E), so a frame costs the CPU nothing.
+// w_l: a product quadrature over the samples' elevation rings (band edges half way between
+// rings, the last ring reaching the horizon), w_l = integral of L(theta) cos(theta) over the
+// ring's band / (azimuths x cos(theta_l)), L the sky model per lux of horizontal illuminance;
+// so a Lambertian BTF (B = rho cos(theta) / pi) gives rho E_sky / pi exactly, where the plain
+// ring rule (w_l L(theta_l)) is 1.4 % low under this sky's horizon brightening.
+std::vector<double> sky_quadrature_weights(const std::vector<btf::Direction>& samples);
+// S_k for every U cluster, rgba (a unused), with U_k's 8-bit values (the cluster's u_scale / 255
+// stays in the texel's factor, as for U itself).
+std::vector<float> sky_cluster_integrals(const btf::CmfTables& t, const std::vector<btf::Direction>& lights);
+// Hbar_j(v), rgba, [H cluster][view sample], in H's 8-bit units.
+std::vector<float> sky_h_means(const btf::CmfTables& t, const std::vector<btf::Direction>& lights);
+// The sky model's luminance at elevation cosine mu (common.glsl sky_luminance), per unit E_sky.
+double sky_luminance_per_lux(double mu);
+
+// How wet the road looks (docs/formats.md#btf-surfaces): 0 dry, 1 the wet BTF alone.
+//   dry (or unspecified) surface: 0;
+//   wet surface with film depth d: w = w_damp + (1 - w_damp) min(1, d / d_full),
+// w_damp = 0.25 (a wet road with no standing film is damp: part of the way to the wet BTF's
+// darkening). Continuous and monotone in d; d_full is the scene's full_wet_film_mm. The shader
+// draws (1 - w) B_dry + w (B_wet + W B_water): both BTFs (BTF_BLEND) only for 0 < w < 1.
+inline constexpr double kDampWetWeight = 0.25;
+double wet_weight(const Wetness& w, double full_wet_film_mm);
+
+// The water lobe of a lamp seen as a disc: its angular radius at distance d is r / d, with r
+// the radius of a headlamp's exit face.
+inline constexpr double kLampExitRadiusM = 0.04;
+
+// One compressed BTF as the renderer holds it on the CPU: the file, its tables (pointing into
+// it), its water layer. Not copyable: the tables point into the file's sections.
+struct BtfSet {
+  std::string path;
+  btf::Compressed file;
+  btf::CmfTables tables;
+  std::optional<btf::CompressedWater> water;
+  uint64_t payload_bytes = 0;   // what its textures hold
+  BtfSet() = default;
+  BtfSet(const BtfSet&) = delete;
+  BtfSet& operator=(const BtfSet&) = delete;
+};
+// A surface's dry and wet sets, checked for the renderer: cmf without a D factor (the shader
+// multiplies H U V), a water layer of rank <= 4 on the wet set only, at most 65535 samples, the
+// same tile size for both (the scene's tile_m, else the files' provenance tile_size_m).
+struct BtfSurfaceData {
+  std::string slot;  // "asphalt", ...
+  std::unique_ptr<BtfSet> dry, wet;
+  double tile_along_m = 0, tile_across_m = 0;
+  double full_wet_film_mm = 1;
+};
+inline constexpr int kMaxBtfWaterRank = 4;
+// Reads and checks the files (paths "roadlux:..." from the shipped resources). Errors name the
+// scene key (materials.SLOT.btf.dry) and the file.
+Result<BtfSurfaceData> load_btf_surface(const scenarios::BtfSurface& s, const std::string& slot);
+
+}  // namespace roadlux::visual_server

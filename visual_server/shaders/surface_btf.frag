@@ -1,0 +1,112 @@
+// A road surface with a BTF material (btf.glsl): the dry set, the wet set or both blended.
+in vec3 v_eye_position;
+in vec2 v_uv;
+in vec2 v_tangent;
+
+layout(location = 0) out vec4 out_luminance;  // cd/m2 per linear Rec.709 channel
+
+// The sun's angular radius (the water lobe's source), rad.
+const float kSunRadiusRad = 0.004653;
+
+#ifdef ROADLUX_BTF_DRY
+layout(binding = 8) uniform usampler2D btf0_index;
+layout(binding = 9) uniform usampler2D btf0_hmaps;
+layout(binding = 10) uniform usampler2D btf0_uv;
+layout(binding = 11) uniform sampler2D btf0_scales;
+layout(binding = 12) uniform usampler2D btf0_hcell;
+layout(binding = 13) uniform usampler2DArray btf0_lookup;
+layout(binding = 14) uniform sampler2D btf0_dirs;
+layout(binding = 15) uniform sampler2D btf0_sky;
+layout(binding = 16) uniform sampler2D btf0_skyh;
+#endif
+#ifdef ROADLUX_BTF_WET
+layout(binding = 17) uniform usampler2D btf1_index;
+layout(binding = 18) uniform usampler2D btf1_hmaps;
+layout(binding = 19) uniform usampler2D btf1_uv;
+layout(binding = 20) uniform sampler2D btf1_scales;
+layout(binding = 21) uniform usampler2D btf1_hcell;
+layout(binding = 22) uniform usampler2DArray btf1_lookup;
+layout(binding = 23) uniform sampler2D btf1_dirs;
+layout(binding = 24) uniform sampler2D btf1_sky;
+layout(binding = 25) uniform sampler2D btf1_skyh;
+layout(binding = 26) uniform usampler2D btf1_water_coef;
+layout(binding = 27) uniform sampler2D btf1_water_basis;
+#endif
+
+ivec2 btf_texel_of(int set, vec2 uv) {
+  ivec2 n = ivec2(btf_dims[set].xy + 0.5);
+  return clamp(ivec2(floor(fract(uv) * vec2(n))), ivec2(0), n - 1);
+}
+
+void main() {
+  float d = length(v_eye_position);
+  vec3 v = towards_viewer(v_eye_position);
+  // The surface frame: t along the road, b to its left, n up (the road is level).
+  vec2 tc = normalize(v_tangent);
+  mat3 to_surface = transpose(mat3(vec3(tc, 0.0), vec3(-tc.y, tc.x, 0.0), vec3(0.0, 0.0, 1.0)));
+  vec3 wo = to_surface * v;
+  vec3 wi_sun = to_surface * sun_dir.xyz;
+#if defined(ROADLUX_BTF_BLEND)
+  float wet = btf_water.w;
+#elif defined(ROADLUX_BTF_WET)
+  float wet = 1.0;
+#else
+  float wet = 0.0;
+#endif
+  vec3 L = vec3(0.0);
+#ifdef ROADLUX_BTF_DRY
+  ivec2 x0 = btf_texel_of(0, v_uv);
+  BtfTexel t0 = btf_texel(btf0_index, btf0_scales, 0, x0);
+  BtfDirs V0 = btf_weights(btf0_lookup, btf0_dirs, 1, wo);
+#endif
+#ifdef ROADLUX_BTF_WET
+  ivec2 x1 = btf_texel_of(1, v_uv);
+  BtfTexel t1 = btf_texel(btf1_index, btf1_scales, 1, x1);
+  BtfDirs V1 = btf_weights(btf1_lookup, btf1_dirs, 1, wo);
+  float W = btf_water.x > 0.5 ? btf_water_visibility(btf1_water_coef, btf1_water_basis, x1, V1) : 0.0;
+  float alpha = btf_water.z, ior = btf_water.y;
+#endif
+  // The sun: B E_perp.
+  if (wi_sun.z > 0.0) {
+    vec3 B = vec3(0.0);
+#ifdef ROADLUX_BTF_DRY
+    B += (1.0 - wet) * btf_decode(btf0_hmaps, btf0_uv, btf0_hcell, 0, t0, btf_weights(btf0_lookup, btf0_dirs, 0, wi_sun), V0);
+#endif
+#ifdef ROADLUX_BTF_WET
+    B += wet * (btf_decode(btf1_hmaps, btf1_uv, btf1_hcell, 1, t1, btf_weights(btf1_lookup, btf1_dirs, 0, wi_sun), V1) +
+                vec3(W * water_lobe(wi_sun, wo, alpha, kSunRadiusRad, ior)));
+#endif
+    L += B * sun_E.rgb;
+  }
+#ifdef ROADLUX_SKY_AMBIENT
+  // The sky: one integral per light cluster; on water, its mirror image.
+#ifdef ROADLUX_BTF_DRY
+  L += (1.0 - wet) * btf_sky(btf0_uv, btf0_sky, btf0_skyh, 0, t0, V0);
+#endif
+#ifdef ROADLUX_BTF_WET
+  L += wet * (btf_sky(btf1_uv, btf1_sky, btf1_skyh, 1, t1, V1) +
+              W * water_fresnel(wo.z, ior) * sky_luminance(vec3(0.0, 0.0, wo.z)));
+#endif
+#endif
+#ifdef ROADLUX_HEADLAMPS
+  // Every lamp: B I / d^2 (lamp_E_perp, with the lamp leg's extinction in fog).
+  int count = int(lamp_count.x + 0.5);
+  for (int i = 0; i < count; ++i) {
+    vec3 l;
+    float E = lamp_E_perp(i, v_eye_position, l);
+    vec3 wi = to_surface * l;
+    if (wi.z <= 0.0 || E <= 0.0) continue;
+    vec3 B = vec3(0.0);
+#ifdef ROADLUX_BTF_DRY
+    B += (1.0 - wet) * btf_decode(btf0_hmaps, btf0_uv, btf0_hcell, 0, t0, btf_weights(btf0_lookup, btf0_dirs, 0, wi), V0);
+#endif
+#ifdef ROADLUX_BTF_WET
+    float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * i].xyz - v_eye_position), 1e-3);
+    B += wet * (btf_decode(btf1_hmaps, btf1_uv, btf1_hcell, 1, t1, btf_weights(btf1_lookup, btf1_dirs, 0, wi), V1) +
+                vec3(W * water_lobe(wi, wo, alpha, lamp_radius, ior)));
+#endif
+    L += B * E;
+  }
+#endif
+  out_luminance = vec4(apply_fog(L, d, -v), 1.0);
+}

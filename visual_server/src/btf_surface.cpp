@@ -1,0 +1,228 @@
+#include "roadlux/visual_server/btf_surface.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+
+#include "roadlux/support/resources.hpp"
+
+namespace roadlux::visual_server {
+
+namespace {
+// The angle between two unit vectors, accurate near 0 (acos loses half the digits there).
+double angle_between(const glm::dvec3& a, const glm::dvec3& b) { return std::atan2(glm::length(glm::cross(a, b)), glm::dot(a, b)); }
+}  // namespace
+
+std::array<int, 2> direction_cell(const glm::dvec3& d, int side) {
+  const double z = std::max(d.z, 0.0);
+  const double px = d.x / (1.0 + z), py = d.y / (1.0 + z);
+  auto cell = [&](double p) { return std::clamp(static_cast<int>(std::floor((p * 0.5 + 0.5) * side)), 0, side - 1); };
+  return {cell(px), cell(py)};
+}
+
+std::vector<uint16_t> direction_candidates(const std::vector<btf::Direction>& samples, int side) {
+  std::vector<glm::dvec3> dirs;
+  for (const auto& s : samples) dirs.push_back(s.vector());
+  constexpr size_t K = kDirectionCandidates;
+  std::vector<uint16_t> out(static_cast<size_t>(side) * side * K, 0);
+  std::vector<std::pair<double, uint16_t>> by_angle(dirs.size());
+  for (int j = 0; j < side; ++j)
+    for (int i = 0; i < side; ++i) {
+      glm::dvec2 p((i + 0.5) / side * 2 - 1, (j + 0.5) / side * 2 - 1);
+      if (glm::length(p) > 1) p = glm::normalize(p);  // outside the hemisphere's disc: its rim
+      const glm::dvec3 c = btf::direction_from_parabolic(p);
+      for (size_t k = 0; k < dirs.size(); ++k) by_angle[k] = {angle_between(dirs[k], c), static_cast<uint16_t>(k)};
+      const size_t n = std::min(K, by_angle.size());
+      std::partial_sort(by_angle.begin(), by_angle.begin() + static_cast<std::ptrdiff_t>(n), by_angle.end());
+      uint16_t* cell = &out[(static_cast<size_t>(j) * side + i) * K];
+      for (size_t k = 0; k < K; ++k) cell[k] = by_angle[std::min(k, n - 1)].second;
+    }
+  return out;
+}
+
+btf::DirectionInterpolator::Weights candidate_weights(const std::vector<btf::Direction>& samples, const uint16_t* cand,
+                                                      const glm::dvec3& d) {
+  // The 4 nearest of the candidates, nearest first (an insertion list, as the shader's).
+  constexpr int K = kDirectionCandidates;
+  double a[4] = {1e30, 1e30, 1e30, 1e30};
+  uint16_t id[4] = {cand[0], cand[0], cand[0], cand[0]};
+  for (int k = 0; k < K; ++k) {
+    const double x = angle_between(samples[cand[k]].vector(), d);
+    if (x >= a[3] || (k > 0 && cand[k] == cand[k - 1])) continue;  // a repeat pads a short sampling
+    int at = 3;
+    while (at > 0 && a[at - 1] > x) {
+      a[at] = a[at - 1], id[at] = id[at - 1];
+      --at;
+    }
+    a[at] = x, id[at] = cand[k];
+  }
+  btf::DirectionInterpolator::Weights w;
+  if (a[0] < 1e-6 || !(a[3] < 1e29) || a[3] <= a[0]) {  // on a sample, fewer than 4, or equidistant
+    w.count = 1;
+    w.index[0] = id[0];
+    w.weight[0] = 1.0f;
+    return w;
+  }
+  double raw[3], sum = 0;
+  for (int k = 0; k < 3; ++k) sum += (raw[k] = std::max(1.0 / a[k] - 1.0 / a[3], 0.0));
+  w.count = 3;
+  for (int k = 0; k < 3; ++k) w.index[k] = id[k], w.weight[k] = static_cast<float>(raw[k] / sum);
+  return w;
+}
+
+std::vector<double> sky_quadrature_weights(const std::vector<btf::Direction>& samples) {
+  std::vector<double> rings;
+  for (const auto& s : samples)
+    if (std::find(rings.begin(), rings.end(), s.theta_deg) == rings.end()) rings.push_back(s.theta_deg);
+  std::sort(rings.begin(), rings.end());
+  std::vector<int> count(rings.size(), 0);
+  for (const auto& s : samples) ++count[static_cast<size_t>(std::find(rings.begin(), rings.end(), s.theta_deg) - rings.begin())];
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  // Per ring: the integral of L(theta) cos(theta) over its band (2 pi sin cos dtheta), by the
+  // midpoint rule on 256 steps (the sky model is smooth: 1e-6 relative).
+  std::vector<double> band(rings.size());
+  for (size_t r = 0; r < rings.size(); ++r) {
+    const double lo = r == 0 ? 0.0 : 0.5 * (rings[r - 1] + rings[r]) * kDeg;
+    const double hi = r + 1 == rings.size() ? std::numbers::pi / 2 : 0.5 * (rings[r] + rings[r + 1]) * kDeg;
+    constexpr int kSteps = 256;
+    double sum = 0;
+    for (int i = 0; i < kSteps; ++i) {
+      const double th = lo + (hi - lo) * (i + 0.5) / kSteps;
+      sum += sky_luminance_per_lux(std::cos(th)) * std::cos(th) * std::sin(th);
+    }
+    band[r] = 2 * std::numbers::pi * sum * (hi - lo) / kSteps;
+  }
+  std::vector<double> w;
+  for (const auto& s : samples) {
+    const size_t r = static_cast<size_t>(std::find(rings.begin(), rings.end(), s.theta_deg) - rings.begin());
+    w.push_back(band[r] / (count[r] * std::max(std::cos(s.theta_deg * kDeg), 1e-3)));
+  }
+  return w;
+}
+
+double sky_luminance_per_lux(double mu) {
+  const double N = 1.0 + (1.0 - 9.0 * std::exp(-8.0)) / 16.0;
+  return (1.0 + 2.0 * std::exp(-8.0 * std::max(mu, 0.0))) / (std::numbers::pi * N);
+}
+
+std::vector<float> sky_cluster_integrals(const btf::CmfTables& t, const std::vector<btf::Direction>& lights) {
+  const std::vector<double> lw = sky_quadrature_weights(lights);
+  std::vector<float> out(t.ku * 4, 0.0f);
+  for (size_t k = 0; k < t.ku; ++k) {
+    double acc[3] = {0, 0, 0};
+    for (size_t l = 0; l < t.lights; ++l)
+      for (int c = 0; c < 3; ++c) acc[c] += t.utab[(k * t.lights + l) * 3 + c] * lw[l];
+    for (int c = 0; c < 3; ++c) out[k * 4 + c] = static_cast<float>(acc[c]);
+  }
+  return out;
+}
+
+std::vector<float> sky_h_means(const btf::CmfTables& t, const std::vector<btf::Direction>& lights) {
+  const std::vector<double> lw = sky_quadrature_weights(lights);
+  // The weight of light sample l: a Lambertian U (cos theta) under the sky.
+  std::vector<double> c(t.lights);
+  double sum = 0;
+  for (size_t l = 0; l < t.lights; ++l) sum += (c[l] = lw[l] * std::max(lights[l].vector().z, 0.0));
+  const size_t R2 = static_cast<size_t>(t.R) * t.R;
+  std::vector<float> out(t.kh * t.views * 4, 0.0f);
+  for (size_t j = 0; j < t.kh; ++j)
+    for (size_t v = 0; v < t.views; ++v) {
+      double acc[3] = {0, 0, 0};
+      for (size_t l = 0; l < t.lights; ++l) {
+        const uint8_t* H = &t.hmaps[(j * R2 + static_cast<size_t>(t.hcell[l * t.views + v])) * 3];
+        for (int ch = 0; ch < 3; ++ch) acc[ch] += H[ch] * c[l];
+      }
+      for (int ch = 0; ch < 3; ++ch) out[(j * t.views + v) * 4 + ch] = static_cast<float>(acc[ch] / std::max(sum, 1e-30));
+    }
+  return out;
+}
+
+double wet_weight(const Wetness& w, double full_wet_film_mm) {
+  if (!w.wet) return 0.0;
+  const double d_mm = std::isfinite(w.water_film_m) ? std::max(w.water_film_m * 1e3, 0.0) : 0.0;
+  const double full = full_wet_film_mm > 0 ? full_wet_film_mm : 1.0;
+  return kDampWetWeight + (1.0 - kDampWetWeight) * std::min(1.0, d_mm / full);
+}
+
+namespace {
+
+Result<std::unique_ptr<BtfSet>> load_set(const std::string& path, const std::string& key, bool wet) {
+  std::string file = path;
+  if (path.rfind("roadlux:", 0) == 0) {
+    auto found = support::find_resource(path.substr(8));
+    if (!found) return make_error(fmt::format("{}: {}", key, found.message()));
+    file = found->string();
+  }
+  auto c = btf::read_btfc(file);
+  if (!c) return make_error(fmt::format("{}: {}", key, c.message()));
+  auto set = std::make_unique<BtfSet>();
+  set->path = path;
+  set->file = std::move(*c);
+  const btf::Compressed& f = set->file;
+  if (f.method != btf::Method::kCmf)
+    return make_error(fmt::format("{}: {} is {}; the renderer decodes cmf (btf compress --method cmf)", key, file, btf::method_name(f.method)));
+  auto t = btf::cmf_tables(f);
+  if (!t) return make_error(fmt::format("{}: {}: {}", key, file, t.message()));
+  if (t->hd)
+    return make_error(fmt::format("{}: {} has a D factor (divide_by_hd); the shader multiplies H U V: compress it without", key, file));
+  if (f.lights.size() > 65535 || f.views.size() > 65535 || t->kh > 65535 || t->ku + t->kv > 65535)
+    return make_error(fmt::format("{}: {}: more than 65535 samples or clusters", key, file));
+  set->tables = std::move(*t);
+  auto w = btf::water_of(f);
+  if (!w) return make_error(fmt::format("{}: {}: {}", key, file, w.message()));
+  if (*w && !wet)
+    return make_error(fmt::format("{}: {} has a water layer; a dry material has none: name it as the wet one", key, file));
+  if (*w && (*w)->rank > kMaxBtfWaterRank)
+    return make_error(fmt::format("{}: {}: water rank {}, the shader takes at most {} (btf compress --water-rank)", key, file,
+                                  (*w)->rank, kMaxBtfWaterRank));
+  set->water = std::move(*w);
+  set->payload_bytes = btf::btfc_payload_bytes(f);
+  return set;
+}
+
+// The tile size a file's provenance records (btf synth's tile_size_m), 0 if none.
+double provenance_tile(const btf::Compressed& c) {
+  try {
+    const auto j = nlohmann::json::parse(c.params_json);
+    if (j.contains("source_provenance") && j["source_provenance"].contains("tile_size_m") && j["source_provenance"]["tile_size_m"].is_number())
+      return j["source_provenance"]["tile_size_m"].get<double>();
+  } catch (const nlohmann::json::exception&) {
+  }
+  return 0;
+}
+
+}  // namespace
+
+Result<BtfSurfaceData> load_btf_surface(const scenarios::BtfSurface& s, const std::string& slot) {
+  BtfSurfaceData d;
+  d.slot = slot;
+  d.full_wet_film_mm = s.full_wet_film_mm;
+  const std::string key = "materials." + slot + ".btf";
+  if (!s.dry.empty()) {
+    auto set = load_set(s.dry, key + ".dry", false);
+    if (!set) return set.error();
+    d.dry = std::move(*set);
+  }
+  if (!s.wet.empty()) {
+    auto set = load_set(s.wet, key + ".wet", true);
+    if (!set) return set.error();
+    d.wet = std::move(*set);
+  }
+  d.tile_along_m = s.tile_along_m, d.tile_across_m = s.tile_across_m;
+  if (!(d.tile_along_m > 0)) {
+    const double a = d.dry ? provenance_tile(d.dry->file) : 0, b = d.wet ? provenance_tile(d.wet->file) : 0;
+    if (a > 0 && b > 0 && std::abs(a - b) > 1e-9 * std::max(a, b))
+      return make_error(fmt::format("{}: the dry BTF's tile is {} m and the wet one's {} m: give tile_m", key, a, b));
+    d.tile_along_m = d.tile_across_m = a > 0 ? a : b;
+    if (!(d.tile_along_m > 0))
+      return make_error(fmt::format("{}.tile_m: the files do not record their tile size: give it (m)", key));
+  }
+  if (!(d.tile_across_m > 0)) d.tile_across_m = d.tile_along_m;
+  return d;
+}
+
+}  // namespace roadlux::visual_server

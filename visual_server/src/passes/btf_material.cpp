@@ -1,0 +1,214 @@
+// The BTF road material: a surface's dry and wet cmf tables as textures (btf.glsl), uploaded the
+// first time a frame needs them, and its per-frame block (sky integrals, water roughness, wet
+// weight).
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "../uniform_blocks.hpp"
+#include "passes.hpp"
+
+namespace roadlux::visual_server {
+
+namespace {
+
+gl::Texture texture(GLenum target, GLenum format, int w, int h, int layers = 1) {
+  GLuint id = 0;
+  glCreateTextures(target, 1, &id);
+  if (target == GL_TEXTURE_2D_ARRAY)
+    glTextureStorage3D(id, 1, format, w, h, layers);
+  else
+    glTextureStorage2D(id, 1, format, w, h);
+  // texelFetch only: no filtering, no mip levels.
+  glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  return gl::Texture(id);
+}
+
+template <class T>
+void put(const gl::Texture& t, int w, int h, GLenum format, GLenum type, const std::vector<T>& data) {
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glTextureSubImage2D(t.id(), 0, 0, 0, w, h, format, type, data.data());
+}
+
+// Texture units of set 0 (dry) and set 1 (wet): btf.glsl / surface_btf.frag.
+constexpr GLuint kSetUnit[2] = {8, 17};
+
+}  // namespace
+
+const ShaderSpec BtfMaterial::kShaders = {{"surface_btf.vert"}, {"lamps.glsl", "fog.glsl", "btf.glsl", "surface_btf.frag"}};
+
+BtfMaterial::BtfMaterial(BtfSurfaceData data, int material_slot) : data_(std::move(data)), slot_(material_slot) {
+  ubo_ = gl::make_buffer(sizeof(std140::BtfBlock), nullptr, GL_DYNAMIC_STORAGE_BIT);
+}
+
+Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
+  GLint units = 0, size = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_IMAGE_UNITS, &units);
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &size);
+  if (units < 28)
+    return make_error(fmt::format("materials.{}.btf: the BTF shader binds texture units up to 27, this GL has {}", d.slot, units));
+  for (const BtfSet* s : {d.dry.get(), d.wet.get()}) {
+    if (!s) continue;
+    const btf::CmfTables& t = s->tables;
+    const size_t widest = std::max({static_cast<size_t>(s->file.width), static_cast<size_t>(s->file.height),
+                                    static_cast<size_t>(t.R) * t.R, t.lights, t.views, t.kh, t.ku + t.kv});
+    if (widest > static_cast<size_t>(size))
+      return make_error(fmt::format("materials.{}.btf: {} needs a texture {} texels wide, this GL allows {}", d.slot, s->path, widest, size));
+  }
+  return {};
+}
+
+void BtfMaterial::upload(int which) {
+  const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
+  Gpu& g = gpu_[which];
+  const btf::CmfTables& t = s.tables;
+  const int W = s.file.width, H = s.file.height, R = t.R;
+  const int L = static_cast<int>(t.lights), V = static_cast<int>(t.views);
+  const size_t N = t.texels;
+  // Index: H, U, V cluster and the 16-bit log scale.
+  std::vector<uint16_t> index(N * 4);
+  for (size_t x = 0; x < N; ++x) {
+    for (int f = 0; f < 3; ++f) index[x * 4 + f] = t.index[x * t.factors() + f];
+    index[x * 4 + 3] = t.scale[x];
+  }
+  g.index = texture(GL_TEXTURE_2D, GL_RGBA16UI, W, H);
+  put(g.index, W, H, GL_RGBA_INTEGER, GL_UNSIGNED_SHORT, index);
+  auto rgba8 = [](const uint8_t* rgb, size_t count) {
+    std::vector<uint8_t> out(count * 4, 0);
+    for (size_t i = 0; i < count; ++i)
+      for (int c = 0; c < 3; ++c) out[i * 4 + c] = rgb[i * 3 + c];
+    return out;
+  };
+  const int cells = R * R;
+  g.hmaps = texture(GL_TEXTURE_2D, GL_RGBA8UI, cells, static_cast<int>(t.kh));
+  put(g.hmaps, cells, static_cast<int>(t.kh), GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, rgba8(t.hmaps, t.kh * static_cast<size_t>(cells)));
+  // U rows then V rows, each as wide as the wider sampling.
+  const int uvw = std::max(L, V), uvh = static_cast<int>(t.ku + t.kv);
+  std::vector<uint8_t> uv(static_cast<size_t>(uvw) * uvh * 4, 0);
+  for (size_t k = 0; k < t.ku; ++k)
+    for (int l = 0; l < L; ++l)
+      for (int c = 0; c < 3; ++c) uv[(k * uvw + l) * 4 + c] = t.utab[(k * t.lights + l) * 3 + c];
+  for (size_t k = 0; k < t.kv; ++k)
+    for (int v = 0; v < V; ++v)
+      for (int c = 0; c < 3; ++c) uv[((t.ku + k) * uvw + v) * 4 + c] = t.vtab[(k * t.views + v) * 3 + c];
+  g.uv = texture(GL_TEXTURE_2D, GL_RGBA8UI, uvw, uvh);
+  put(g.uv, uvw, uvh, GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, uv);
+  const int kmax = static_cast<int>(std::max({t.kh, t.ku, t.kv}));
+  std::vector<float> scales(static_cast<size_t>(kmax) * 3, 0.0f);
+  std::copy(t.hsc, t.hsc + t.kh, scales.begin());
+  std::copy(t.usc, t.usc + t.ku, scales.begin() + kmax);
+  std::copy(t.vsc, t.vsc + t.kv, scales.begin() + 2 * kmax);
+  g.scales = texture(GL_TEXTURE_2D, GL_R32F, kmax, 3);
+  put(g.scales, kmax, 3, GL_RED, GL_FLOAT, scales);
+  std::vector<uint16_t> hcell(t.hcell.begin(), t.hcell.end());  // [light][view]: row = light
+  g.hcell = texture(GL_TEXTURE_2D, GL_R16UI, V, L);
+  put(g.hcell, V, L, GL_RED_INTEGER, GL_UNSIGNED_SHORT, hcell);
+  // Direction candidates, 8 a cell in two RGBA layers: layers 0-1 lights, 2-3 views.
+  const int P = kDirectionLookupSide;
+  g.lookup = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA16UI, P, P, 4);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  int layer = 0;
+  for (const auto* samples : {&s.file.lights, &s.file.views}) {
+    const std::vector<uint16_t> cand = direction_candidates(*samples, P);
+    for (int half = 0; half < 2; ++half, ++layer) {
+      std::vector<uint16_t> four(static_cast<size_t>(P) * P * 4);
+      for (size_t c = 0; c < static_cast<size_t>(P) * P; ++c)
+        for (size_t k = 0; k < 4; ++k) four[c * 4 + k] = cand[c * kDirectionCandidates + 4 * static_cast<size_t>(half) + k];
+      glTextureSubImage3D(g.lookup.id(), 0, 0, 0, layer, P, P, 1, GL_RGBA_INTEGER, GL_UNSIGNED_SHORT, four.data());
+    }
+  }
+  std::vector<float> dirs(static_cast<size_t>(uvw) * 2 * 4, 0.0f);
+  for (int l = 0; l < L; ++l) {
+    const glm::dvec3 d = s.file.lights[static_cast<size_t>(l)].vector();
+    for (int c = 0; c < 3; ++c) dirs[static_cast<size_t>(l) * 4 + c] = static_cast<float>(d[c]);
+  }
+  for (int v = 0; v < V; ++v) {
+    const glm::dvec3 d = s.file.views[static_cast<size_t>(v)].vector();
+    for (int c = 0; c < 3; ++c) dirs[(static_cast<size_t>(uvw) + v) * 4 + c] = static_cast<float>(d[c]);
+  }
+  g.dirs = texture(GL_TEXTURE_2D, GL_RGBA32F, uvw, 2);
+  put(g.dirs, uvw, 2, GL_RGBA, GL_FLOAT, dirs);
+  // The sky's tables, per unit sky illuminance (btf_surface.hpp): fixed for the material.
+  g.sky = texture(GL_TEXTURE_2D, GL_RGBA32F, static_cast<int>(t.ku), 1);
+  put(g.sky, static_cast<int>(t.ku), 1, GL_RGBA, GL_FLOAT, sky_cluster_integrals(t, s.file.lights));
+  g.skyh = texture(GL_TEXTURE_2D, GL_RGBA32F, V, static_cast<int>(t.kh));
+  put(g.skyh, V, static_cast<int>(t.kh), GL_RGBA, GL_FLOAT, sky_h_means(t, s.file.lights));
+  if (which == 1) {
+    // The water layer (or a rank-0 stand-in, never read: btf_water.x = 0).
+    const btf::CompressedWater* w = s.water ? &*s.water : nullptr;
+    const int rank = w ? w->rank : 0;
+    std::vector<uint8_t> coef(N * 4, 0);
+    if (w)
+      for (size_t x = 0; x < N; ++x)
+        for (int r = 0; r < rank; ++r) coef[x * 4 + static_cast<size_t>(r)] = w->coef[x * static_cast<size_t>(rank) + static_cast<size_t>(r)];
+    g.water_coef = texture(GL_TEXTURE_2D, GL_RGBA8UI, W, H);
+    put(g.water_coef, W, H, GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, coef);
+    std::vector<float> basis(static_cast<size_t>(V) * (1 + rank), 0.0f);
+    if (w) {
+      std::copy(w->mean.begin(), w->mean.end(), basis.begin());
+      std::copy(w->basis.begin(), w->basis.end(), basis.begin() + V);
+    }
+    g.water_basis = texture(GL_TEXTURE_2D, GL_R32F, V, 1 + rank);
+    put(g.water_basis, V, 1 + rank, GL_RED, GL_FLOAT, basis);
+  }
+  g.bytes = s.payload_bytes;
+}
+
+Result<void> BtfMaterial::prepare(const FrameInputs& in) {
+  const double w = wet_weight(in.wetness, data_.full_wet_film_mm);
+  // Which sets the frame draws: only what it needs, and what the surface has.
+  bool dry = data_.dry && (w < 1.0 || !data_.wet);
+  bool wet = data_.wet && (w > 0.0 || !data_.dry);
+  double mix = !dry ? 1.0 : !wet ? 0.0 : w;
+  bits_ = Variant{kBtf};
+  if (wet) bits_.bits |= kBtfWet;
+  if (dry && wet) bits_.bits |= kBtfBlend;
+  std140::BtfBlock b{};
+  for (int which = 0; which < 2; ++which) {
+    if (!(which == 0 ? dry : wet)) continue;
+    if (!gpu_[which].index) upload(which);
+    const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
+    Gpu& g = gpu_[which];
+    b.btf_dims[which] = {{static_cast<float>(s.file.width), static_cast<float>(s.file.height), static_cast<float>(s.tables.R),
+                          static_cast<float>(s.tables.ku)}};
+    b.btf_scale[which] = {{static_cast<float>(s.tables.scale_log_lo), static_cast<float>(s.tables.scale_log_hi), 0.0f, 0.0f}};
+  }
+  b.btf_tile = {{static_cast<float>(1.0 / data_.tile_along_m), static_cast<float>(1.0 / data_.tile_across_m),
+                 static_cast<float>(slot_ - 1), 0.0f}};
+  if (wet && data_.wet->water) {
+    const btf::CompressedWater& cw = *data_.wet->water;
+    for (int r = 0; r < cw.rank; ++r)
+      b.btf_water_range[r] = {{cw.coef_range[2 * static_cast<size_t>(r)], cw.coef_range[2 * static_cast<size_t>(r) + 1], 0.0f, 0.0f}};
+    b.btf_water = {{static_cast<float>(cw.rank), static_cast<float>(cw.params.ior),
+                    static_cast<float>(btf::water_alpha(in.wetness.rain_mm_per_h, in.wetness.water_film_m * 1e3)),
+                    static_cast<float>(mix)}};
+  } else {
+    b.btf_water = {{0.0f, 1.333f, 0.0f, static_cast<float>(mix)}};
+  }
+  glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
+  return {};
+}
+
+void BtfMaterial::bind() const {
+  glBindBufferBase(GL_UNIFORM_BUFFER, std140::BtfBlock::kBinding, ubo_.id());
+  for (int which = 0; which < 2; ++which) {
+    const Gpu& g = gpu_[which];
+    if (!g.index) continue;
+    const GLuint u = kSetUnit[which];
+    const GLuint ids[11] = {g.index.id(), g.hmaps.id(), g.uv.id(), g.scales.id(), g.hcell.id(), g.lookup.id(),
+                            g.dirs.id(), g.sky.id(), g.skyh.id(), g.water_coef.id(), g.water_basis.id()};
+    for (GLuint k = 0; k < (which == 1 ? 11u : 9u); ++k) glBindTextureUnit(u + k, ids[k]);
+  }
+}
+
+std::vector<std::string> BtfMaterial::uploaded() const {
+  std::vector<std::string> out;
+  if (gpu_[0].index) out.push_back(fmt::format("{}: dry {} ({} B)", data_.slot, data_.dry->path, gpu_[0].bytes));
+  if (gpu_[1].index) out.push_back(fmt::format("{}: wet {} ({} B)", data_.slot, data_.wet->path, gpu_[1].bytes));
+  return out;
+}
+
+}  // namespace roadlux::visual_server
