@@ -4,7 +4,7 @@
 // sun (B E_perp), the sky (one integral per light cluster, made on the CPU each frame), the
 // headlamps (B I / d^2) and, on the wet BTF, the water layer's analytic reflection.
 //
-// Two texture sets: 0 the dry BTF (units 8..16), 1 the wet one (units 17..27, with its water
+// Two texture sets: 0 the dry BTF (units 8..14), 1 the wet one (units 15..23, with its water
 // layer). BTF alone draws set 0; BTF_WET set 1; BTF_WET + BTF_BLEND both, mixed by the wet
 // weight. Every table is an integer or float texture read with texelFetch: no filtering, so the
 // shader sees the bytes the CPU decoder multiplies.
@@ -22,42 +22,37 @@ float btf_angle(vec3 a, vec3 b) { return atan(length(cross(a, b)), dot(a, b)); }
 
 // The weights of the samples near the unit direction d (surface frame, z >= 0), as
 // candidate_weights in btf_surface.cpp. lookup: RGBA16UI, 8 candidates a cell in two layers,
-// layers 0-1 lights, 2-3 views; dirs: RGBA32F, the sample directions, row 0 lights, row 1 views.
-BtfDirs btf_weights(usampler2DArray lookup, sampler2D dirs, int row, vec3 d) {
+// layers 0-1 lights, 2-3 views; the sample directions are the Btf block's btf_dirs. The 4
+// nearest are found by their cosines (the same order as their angles) and only those 4 angles
+// are computed: on llvmpipe the 8 angles and 8 texture reads of the first version cost 45 ms a
+// 1280x1024 frame for each direction interpolated.
+BtfDirs btf_weights(usampler2DArray lookup, int set, int row, vec3 d) {
   d.z = max(d.z, 0.0);
   d = normalize(d);
   vec2 p = d.xy / (1.0 + d.z);
   ivec2 cell = clamp(ivec2(floor((p * 0.5 + 0.5) * float(ROADLUX_BTF_LOOKUP_SIDE))), ivec2(0), ivec2(ROADLUX_BTF_LOOKUP_SIDE - 1));
   ivec4 c0 = ivec4(texelFetch(lookup, ivec3(cell, 2 * row), 0)), c1 = ivec4(texelFetch(lookup, ivec3(cell, 2 * row + 1), 0));
-  // The 4 nearest of the 8 candidates, nearest first.
-  vec4 a = vec4(1e30);
+  int base = (2 * set + row) * ROADLUX_BTF_MAX_SAMPLES;
+  // The 4 largest cosines of the 8 candidates, largest first (a repeat pads a short sampling and
+  // never displaces a distinct sample: equal cosines do not move).
+  vec4 cs = vec4(-2.0);
   ivec4 id = ivec4(c0.x);
-  int prev = -1;
   for (int k = 0; k < 8; ++k) {
-    int c = k < 4 ? c0[k] : c1[k - 4];
-    if (c == prev) continue;  // a repeat pads a short sampling
-    prev = c;
-    float x = btf_angle(texelFetch(dirs, ivec2(c, row), 0).xyz, d);
-    if (x >= a.w) continue;
-    if (x < a.z) {
-      a.w = a.z, id.w = id.z;
-      if (x < a.y) {
-        a.z = a.y, id.z = id.y;
-        if (x < a.x) {
-          a.y = a.x, id.y = id.x;
-          a.x = x, id.x = c;
-        } else {
-          a.y = x, id.y = c;
-        }
-      } else {
-        a.z = x, id.z = c;
-      }
-    } else {
-      a.w = x, id.w = c;
-    }
+    int c = min(k < 4 ? c0[k] : c1[k - 4], ROADLUX_BTF_MAX_SAMPLES - 1);  // a stray texture cannot read past the block
+    float x = dot(btf_dirs[base + c].xyz, d);
+    bool dup = any(equal(id, ivec4(c))) && cs.x > -2.0;
+    if (dup || x <= cs.w) continue;
+    bvec4 gt = greaterThan(vec4(x), cs);
+    // Shift down from the first place x beats.
+    if (gt.x) { cs = vec4(x, cs.xyz); id = ivec4(c, id.xyz); }
+    else if (gt.y) { cs = vec4(cs.x, x, cs.yz); id = ivec4(id.x, c, id.yz); }
+    else if (gt.z) { cs = vec4(cs.xy, x, cs.z); id = ivec4(id.xy, c, id.z); }
+    else { cs.w = x; id.w = c; }
   }
+  vec4 a;
+  for (int k = 0; k < 4; ++k) a[k] = btf_angle(btf_dirs[base + id[k]].xyz, d);
   BtfDirs r;
-  if (a.x < 1e-6 || !(a.w < 1e29) || a.w <= a.x) {
+  if (a.x < 1e-6 || !(cs.w > -2.0) || a.w <= a.x) {
     r.index = ivec3(id.x);
     r.weight = vec3(1.0, 0.0, 0.0);
     return r;
@@ -68,61 +63,59 @@ BtfDirs btf_weights(usampler2DArray lookup, sampler2D dirs, int row, vec3 d) {
   return r;
 }
 
-// One set's tables. index: RGBA16UI per texel (H, U, V cluster, 16-bit log scale); hmaps: RGBA8UI,
-// row = H cluster, column = GSHD cell; uv: RGBA8UI, rows [0, ku) the U clusters over the light
-// samples, rows [ku, ku + kv) the V clusters over the view samples; scales: R32F, row 0 H, 1 U, 2 V
-// per cluster; hcell: R16UI, the GSHD cell of (light row, view column).
+// One set's tables. index: RGBA32UI per texel: H, U, V cluster and, as float bits, the texel's
+// factor k = s h_scale u_scale v_scale / 255^3 (formed on the CPU with the CPU decoder's float
+// arithmetic, so one fetch gives the texel: four fetches and an exp cost 40 ms a 1280x1024 frame
+// on llvmpipe); hmaps: RGBA8UI, row = H cluster, column = GSHD cell; uv: RGBA8UI, rows [0, ku)
+// the U clusters over the light samples, rows [ku, ku + kv) the V clusters over the view
+// samples; hcell: R16UI, the GSHD cell of (light row, view column).
 struct BtfTexel {
   uvec4 id;
-  float k;  // s h_scale u_scale v_scale / 255^3 (0: a black texel)
+  float k;  // 0: a black texel
 };
 
-BtfTexel btf_texel(usampler2D index, sampler2D scales, int set, ivec2 texel) {
+BtfTexel btf_texel(usampler2D index, ivec2 texel) {
   BtfTexel t;
   t.id = texelFetch(index, texel, 0);
-  if (t.id.a == 0u) {
-    t.k = 0.0;
-    return t;
-  }
-  vec2 range = btf_scale[set].xy;
-  float s = exp(range.x + float(t.id.a - 1u) / 65534.0 * (range.y - range.x));
-  t.k = s * texelFetch(scales, ivec2(int(t.id.x), 0), 0).r * texelFetch(scales, ivec2(int(t.id.y), 1), 0).r *
-        texelFetch(scales, ivec2(int(t.id.z), 2), 0).r / (255.0 * 255.0 * 255.0);
+  t.k = uintBitsToFloat(t.id.w);
   return t;
 }
 
+// The V factor's bytes at the 3 view samples (shared by every light of the pixel).
+struct BtfView {
+  BtfDirs dirs;
+  vec3 f[3];
+};
+BtfView btf_view(usampler2D uv, int set, BtfTexel t, BtfDirs V) {
+  BtfView r;
+  r.dirs = V;
+  int row = int(btf_dims[set].w + 0.5) + int(t.id.z);
+  for (int b = 0; b < 3; ++b) r.f[b] = vec3(texelFetch(uv, ivec2(V.index[b], row), 0).rgb);
+  return r;
+}
+
 // B(x, wi, wo) in 1/sr between the samples: sum over the light and view weights of the decoded
-// sample pairs, each s H(cell of the pair) U(light) V(view).
-vec3 btf_decode(usampler2D hmaps, usampler2D uv, usampler2D hcell, int set, BtfTexel t, BtfDirs L, BtfDirs V) {
-  if (t.k == 0.0) return vec3(0.0);
-  int ku = int(btf_dims[set].w + 0.5);
-  vec3 Vf[3];
-  for (int b = 0; b < 3; ++b) Vf[b] = V.weight[b] > 0.0 ? vec3(texelFetch(uv, ivec2(V.index[b], ku + int(t.id.z)), 0).rgb) : vec3(0.0);
+// sample pairs, each k H(cell of the pair) U(light) V(view).
+vec3 btf_decode(usampler2D hmaps, usampler2D uv, usampler2D hcell, BtfTexel t, BtfDirs L, BtfView V) {
   vec3 acc = vec3(0.0);
   for (int a = 0; a < 3; ++a) {
     if (L.weight[a] <= 0.0) continue;
     vec3 U = vec3(texelFetch(uv, ivec2(L.index[a], int(t.id.y)), 0).rgb);
+    vec3 HV = vec3(0.0);
     for (int b = 0; b < 3; ++b) {
-      if (V.weight[b] <= 0.0) continue;
-      int cell = int(texelFetch(hcell, ivec2(V.index[b], L.index[a]), 0).r);
-      vec3 H = vec3(texelFetch(hmaps, ivec2(cell, int(t.id.x)), 0).rgb);
-      acc += (L.weight[a] * V.weight[b]) * (H * U * Vf[b]);
+      int cell = int(texelFetch(hcell, ivec2(V.dirs.index[b], L.index[a]), 0).r);
+      HV += V.dirs.weight[b] * vec3(texelFetch(hmaps, ivec2(cell, int(t.id.x)), 0).rgb) * V.f[b];
     }
+    acc += L.weight[a] * U * HV;
   }
   return t.k * acc;
 }
 
-// The sky (btf_surface.hpp): s sum_b w_b Hbar_j(view b) V(view b) S_k, per unit sky illuminance.
+// The sky (btf_surface.hpp): k sum_b w_b Hbar_j(view b) V(view b) S_k, per unit sky illuminance.
 // sky: RGBA32F, row 0 S_k per U cluster; skyh: RGBA32F, Hbar_j(v) at (v, j).
-vec3 btf_sky(usampler2D uv, sampler2D sky, sampler2D skyh, int set, BtfTexel t, BtfDirs V) {
-  if (t.k == 0.0) return vec3(0.0);
-  int ku = int(btf_dims[set].w + 0.5);
+vec3 btf_sky(sampler2D sky, sampler2D skyh, BtfTexel t, BtfView V) {
   vec3 acc = vec3(0.0);
-  for (int b = 0; b < 3; ++b) {
-    if (V.weight[b] <= 0.0) continue;
-    vec3 H = texelFetch(skyh, ivec2(V.index[b], int(t.id.x)), 0).rgb;
-    acc += V.weight[b] * H * vec3(texelFetch(uv, ivec2(V.index[b], ku + int(t.id.z)), 0).rgb);
-  }
+  for (int b = 0; b < 3; ++b) acc += V.dirs.weight[b] * texelFetch(skyh, ivec2(V.dirs.index[b], int(t.id.x)), 0).rgb * V.f[b];
   return t.k * acc * texelFetch(sky, ivec2(int(t.id.y), 0), 0).rgb * sky_E.rgb;
 }
 

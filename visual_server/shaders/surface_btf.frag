@@ -2,6 +2,9 @@
 in vec3 v_eye_position;
 in vec2 v_uv;
 in vec2 v_tangent;
+// The sun's weights per set, per triangle (surface_btf.vert).
+flat in ivec3 v_sun_index[2];
+flat in vec3 v_sun_weight[2];
 
 layout(location = 0) out vec4 out_luminance;  // cd/m2 per linear Rec.709 channel
 
@@ -12,25 +15,21 @@ const float kSunRadiusRad = 0.004653;
 layout(binding = 8) uniform usampler2D btf0_index;
 layout(binding = 9) uniform usampler2D btf0_hmaps;
 layout(binding = 10) uniform usampler2D btf0_uv;
-layout(binding = 11) uniform sampler2D btf0_scales;
-layout(binding = 12) uniform usampler2D btf0_hcell;
-layout(binding = 13) uniform usampler2DArray btf0_lookup;
-layout(binding = 14) uniform sampler2D btf0_dirs;
-layout(binding = 15) uniform sampler2D btf0_sky;
-layout(binding = 16) uniform sampler2D btf0_skyh;
+layout(binding = 11) uniform usampler2D btf0_hcell;
+layout(binding = 12) uniform usampler2DArray btf0_lookup;
+layout(binding = 13) uniform sampler2D btf0_sky;
+layout(binding = 14) uniform sampler2D btf0_skyh;
 #endif
 #ifdef ROADLUX_BTF_WET
-layout(binding = 17) uniform usampler2D btf1_index;
-layout(binding = 18) uniform usampler2D btf1_hmaps;
-layout(binding = 19) uniform usampler2D btf1_uv;
-layout(binding = 20) uniform sampler2D btf1_scales;
-layout(binding = 21) uniform usampler2D btf1_hcell;
-layout(binding = 22) uniform usampler2DArray btf1_lookup;
-layout(binding = 23) uniform sampler2D btf1_dirs;
-layout(binding = 24) uniform sampler2D btf1_sky;
-layout(binding = 25) uniform sampler2D btf1_skyh;
-layout(binding = 26) uniform usampler2D btf1_water_coef;
-layout(binding = 27) uniform sampler2D btf1_water_basis;
+layout(binding = 15) uniform usampler2D btf1_index;
+layout(binding = 16) uniform usampler2D btf1_hmaps;
+layout(binding = 17) uniform usampler2D btf1_uv;
+layout(binding = 18) uniform usampler2D btf1_hcell;
+layout(binding = 19) uniform usampler2DArray btf1_lookup;
+layout(binding = 20) uniform sampler2D btf1_sky;
+layout(binding = 21) uniform sampler2D btf1_skyh;
+layout(binding = 22) uniform usampler2D btf1_water_coef;
+layout(binding = 23) uniform sampler2D btf1_water_basis;
 #endif
 
 ivec2 btf_texel_of(int set, vec2 uv) {
@@ -56,24 +55,25 @@ void main() {
   vec3 L = vec3(0.0);
 #ifdef ROADLUX_BTF_DRY
   ivec2 x0 = btf_texel_of(0, v_uv);
-  BtfTexel t0 = btf_texel(btf0_index, btf0_scales, 0, x0);
-  BtfDirs V0 = btf_weights(btf0_lookup, btf0_dirs, 1, wo);
+  BtfTexel t0 = btf_texel(btf0_index, x0);
+  BtfView V0 = btf_view(btf0_uv, 0, t0, btf_weights(btf0_lookup, 0, 1, wo));
 #endif
 #ifdef ROADLUX_BTF_WET
   ivec2 x1 = btf_texel_of(1, v_uv);
-  BtfTexel t1 = btf_texel(btf1_index, btf1_scales, 1, x1);
-  BtfDirs V1 = btf_weights(btf1_lookup, btf1_dirs, 1, wo);
-  float W = btf_water.x > 0.5 ? btf_water_visibility(btf1_water_coef, btf1_water_basis, x1, V1) : 0.0;
+  BtfTexel t1 = btf_texel(btf1_index, x1);
+  BtfView V1 = btf_view(btf1_uv, 1, t1, btf_weights(btf1_lookup, 1, 1, wo));
+  float W = btf_water.x > 0.5 ? btf_water_visibility(btf1_water_coef, btf1_water_basis, x1, V1.dirs) : 0.0;
   float alpha = btf_water.z, ior = btf_water.y;
 #endif
-  // The sun: B E_perp.
+  // The sun: B E_perp, its weights taken per triangle (the sun's direction in the surface frame
+  // turns only with the road: 0.6 deg between vertices on a 400 m arc).
   if (wi_sun.z > 0.0) {
     vec3 B = vec3(0.0);
 #ifdef ROADLUX_BTF_DRY
-    B += (1.0 - wet) * btf_decode(btf0_hmaps, btf0_uv, btf0_hcell, 0, t0, btf_weights(btf0_lookup, btf0_dirs, 0, wi_sun), V0);
+    B += (1.0 - wet) * btf_decode(btf0_hmaps, btf0_uv, btf0_hcell, t0, BtfDirs(v_sun_index[0], v_sun_weight[0]), V0);
 #endif
 #ifdef ROADLUX_BTF_WET
-    B += wet * (btf_decode(btf1_hmaps, btf1_uv, btf1_hcell, 1, t1, btf_weights(btf1_lookup, btf1_dirs, 0, wi_sun), V1) +
+    B += wet * (btf_decode(btf1_hmaps, btf1_uv, btf1_hcell, t1, BtfDirs(v_sun_index[1], v_sun_weight[1]), V1) +
                 vec3(W * water_lobe(wi_sun, wo, alpha, kSunRadiusRad, ior)));
 #endif
     L += B * sun_E.rgb;
@@ -81,10 +81,10 @@ void main() {
 #ifdef ROADLUX_SKY_AMBIENT
   // The sky: one integral per light cluster; on water, its mirror image.
 #ifdef ROADLUX_BTF_DRY
-  L += (1.0 - wet) * btf_sky(btf0_uv, btf0_sky, btf0_skyh, 0, t0, V0);
+  L += (1.0 - wet) * btf_sky(btf0_sky, btf0_skyh, t0, V0);
 #endif
 #ifdef ROADLUX_BTF_WET
-  L += wet * (btf_sky(btf1_uv, btf1_sky, btf1_skyh, 1, t1, V1) +
+  L += wet * (btf_sky(btf1_sky, btf1_skyh, t1, V1) +
               W * water_fresnel(wo.z, ior) * sky_luminance(vec3(0.0, 0.0, wo.z)));
 #endif
 #endif
@@ -98,11 +98,11 @@ void main() {
     if (wi.z <= 0.0 || E <= 0.0) continue;
     vec3 B = vec3(0.0);
 #ifdef ROADLUX_BTF_DRY
-    B += (1.0 - wet) * btf_decode(btf0_hmaps, btf0_uv, btf0_hcell, 0, t0, btf_weights(btf0_lookup, btf0_dirs, 0, wi), V0);
+    B += (1.0 - wet) * btf_decode(btf0_hmaps, btf0_uv, btf0_hcell, t0, btf_weights(btf0_lookup, 0, 0, wi), V0);
 #endif
 #ifdef ROADLUX_BTF_WET
     float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * i].xyz - v_eye_position), 1e-3);
-    B += wet * (btf_decode(btf1_hmaps, btf1_uv, btf1_hcell, 1, t1, btf_weights(btf1_lookup, btf1_dirs, 0, wi), V1) +
+    B += wet * (btf_decode(btf1_hmaps, btf1_uv, btf1_hcell, t1, btf_weights(btf1_lookup, 1, 0, wi), V1) +
                 vec3(W * water_lobe(wi, wo, alpha, lamp_radius, ior)));
 #endif
     L += B * E;

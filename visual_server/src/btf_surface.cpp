@@ -169,8 +169,10 @@ Result<std::unique_ptr<BtfSet>> load_set(const std::string& path, const std::str
   if (!t) return make_error(fmt::format("{}: {}: {}", key, file, t.message()));
   if (t->hd)
     return make_error(fmt::format("{}: {} has a D factor (divide_by_hd); the shader multiplies H U V: compress it without", key, file));
-  if (f.lights.size() > 65535 || f.views.size() > 65535 || t->kh > 65535 || t->ku + t->kv > 65535)
-    return make_error(fmt::format("{}: {}: more than 65535 samples or clusters", key, file));
+  if (f.lights.size() > static_cast<size_t>(kMaxBtfSamples) || f.views.size() > static_cast<size_t>(kMaxBtfSamples))
+    return make_error(fmt::format("{}: {}: {} light and {} view samples; the renderer takes at most {} each (UBO2003 has 81, UBO2014 151)",
+                                  key, file, f.lights.size(), f.views.size(), kMaxBtfSamples));
+  if (t->kh > 65535 || t->ku + t->kv > 65535) return make_error(fmt::format("{}: {}: more than 65535 clusters", key, file));
   set->tables = std::move(*t);
   auto w = btf::water_of(f);
   if (!w) return make_error(fmt::format("{}: {}: {}", key, file, w.message()));

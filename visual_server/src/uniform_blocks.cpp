@@ -19,7 +19,8 @@ const ShaderCount kShaderCounts[] = {{"ROADLUX_MATERIAL_COUNT", ROADLUX_MATERIAL
                                      {"ROADLUX_ASPHALT_MATERIAL", scenarios::kAsphalt},
                                      {"ROADLUX_MAX_LAMPS", ROADLUX_MAX_LAMPS},
                                      {"ROADLUX_MAX_GLARE", ROADLUX_MAX_GLARE},
-                                     {"ROADLUX_BTF_LOOKUP_SIDE", kDirectionLookupSide}};
+                                     {"ROADLUX_BTF_LOOKUP_SIDE", kDirectionLookupSide},
+                                     {"ROADLUX_BTF_MAX_SAMPLES", ROADLUX_BTF_MAX_SAMPLES}};
 
 // The intensity tables' grids (headlamps/lamp_table.hpp) for lamps.glsl: first node and
 // node count per axis, and the reciprocal of the step.

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "roadlux/scenarios/road_scene.hpp"
+#include "roadlux/visual_server/btf_surface.hpp"
 #include "roadlux/visual_server/frame_inputs.hpp"
 
 namespace roadlux::visual_server::std140 {
@@ -19,6 +20,7 @@ struct mat4 {
 #define ROADLUX_MATERIAL_COUNT (::roadlux::scenarios::kMaterialCount)
 #define ROADLUX_MAX_LAMPS (static_cast<int>(::roadlux::visual_server::kMaxLitLamps))
 #define ROADLUX_MAX_GLARE (static_cast<int>(::roadlux::visual_server::kMaxGlareSources))
+#define ROADLUX_BTF_MAX_SAMPLES (::roadlux::visual_server::kMaxBtfSamples)
 
 #define ROADLUX_BLOCK_BEGIN(cpp, glsl, binding_index) \
   struct cpp {                                         \

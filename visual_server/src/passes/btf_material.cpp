@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include <fmt/format.h>
 
@@ -34,11 +35,11 @@ void put(const gl::Texture& t, int w, int h, GLenum format, GLenum type, const s
 }
 
 // Texture units of set 0 (dry) and set 1 (wet): btf.glsl / surface_btf.frag.
-constexpr GLuint kSetUnit[2] = {8, 17};
+constexpr GLuint kSetUnit[2] = {8, 15};
 
 }  // namespace
 
-const ShaderSpec BtfMaterial::kShaders = {{"surface_btf.vert"}, {"lamps.glsl", "fog.glsl", "btf.glsl", "surface_btf.frag"}};
+const ShaderSpec BtfMaterial::kShaders = {{"btf.glsl", "surface_btf.vert"}, {"lamps.glsl", "fog.glsl", "btf.glsl", "surface_btf.frag"}};
 
 BtfMaterial::BtfMaterial(BtfSurfaceData data, int material_slot) : data_(std::move(data)), slot_(material_slot) {
   ubo_ = gl::make_buffer(sizeof(std140::BtfBlock), nullptr, GL_DYNAMIC_STORAGE_BIT);
@@ -48,8 +49,8 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
   GLint units = 0, size = 0;
   glGetIntegerv(GL_MAX_TEXTURE_IMAGE_UNITS, &units);
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &size);
-  if (units < 28)
-    return make_error(fmt::format("materials.{}.btf: the BTF shader binds texture units up to 27, this GL has {}", d.slot, units));
+  if (units < 24)
+    return make_error(fmt::format("materials.{}.btf: the BTF shader binds texture units up to 23, this GL has {}", d.slot, units));
   for (const BtfSet* s : {d.dry.get(), d.wet.get()}) {
     if (!s) continue;
     const btf::CmfTables& t = s->tables;
@@ -68,14 +69,17 @@ void BtfMaterial::upload(int which) {
   const int W = s.file.width, H = s.file.height, R = t.R;
   const int L = static_cast<int>(t.lights), V = static_cast<int>(t.views);
   const size_t N = t.texels;
-  // Index: H, U, V cluster and the 16-bit log scale.
-  std::vector<uint16_t> index(N * 4);
+  // Index: H, U, V cluster and, as float bits, the texel's factor k as CmfDecoder forms it.
+  std::vector<uint32_t> index(N * 4);
   for (size_t x = 0; x < N; ++x) {
-    for (int f = 0; f < 3; ++f) index[x * 4 + f] = t.index[x * t.factors() + f];
-    index[x * 4 + 3] = t.scale[x];
+    const uint16_t* id = &t.index[x * t.factors()];
+    for (int f = 0; f < 3; ++f) index[x * 4 + f] = id[f];
+    const float k = t.scale[x] == 0 ? 0.0f
+                                    : t.texel_scale(t.scale[x]) * t.hsc[id[0]] * t.usc[id[1]] * t.vsc[id[2]] / (255.0f * 255.0f * 255.0f);
+    std::memcpy(&index[x * 4 + 3], &k, sizeof k);
   }
-  g.index = texture(GL_TEXTURE_2D, GL_RGBA16UI, W, H);
-  put(g.index, W, H, GL_RGBA_INTEGER, GL_UNSIGNED_SHORT, index);
+  g.index = texture(GL_TEXTURE_2D, GL_RGBA32UI, W, H);
+  put(g.index, W, H, GL_RGBA_INTEGER, GL_UNSIGNED_INT, index);
   auto rgba8 = [](const uint8_t* rgb, size_t count) {
     std::vector<uint8_t> out(count * 4, 0);
     for (size_t i = 0; i < count; ++i)
@@ -96,13 +100,6 @@ void BtfMaterial::upload(int which) {
       for (int c = 0; c < 3; ++c) uv[((t.ku + k) * uvw + v) * 4 + c] = t.vtab[(k * t.views + v) * 3 + c];
   g.uv = texture(GL_TEXTURE_2D, GL_RGBA8UI, uvw, uvh);
   put(g.uv, uvw, uvh, GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, uv);
-  const int kmax = static_cast<int>(std::max({t.kh, t.ku, t.kv}));
-  std::vector<float> scales(static_cast<size_t>(kmax) * 3, 0.0f);
-  std::copy(t.hsc, t.hsc + t.kh, scales.begin());
-  std::copy(t.usc, t.usc + t.ku, scales.begin() + kmax);
-  std::copy(t.vsc, t.vsc + t.kv, scales.begin() + 2 * kmax);
-  g.scales = texture(GL_TEXTURE_2D, GL_R32F, kmax, 3);
-  put(g.scales, kmax, 3, GL_RED, GL_FLOAT, scales);
   std::vector<uint16_t> hcell(t.hcell.begin(), t.hcell.end());  // [light][view]: row = light
   g.hcell = texture(GL_TEXTURE_2D, GL_R16UI, V, L);
   put(g.hcell, V, L, GL_RED_INTEGER, GL_UNSIGNED_SHORT, hcell);
@@ -120,17 +117,6 @@ void BtfMaterial::upload(int which) {
       glTextureSubImage3D(g.lookup.id(), 0, 0, 0, layer, P, P, 1, GL_RGBA_INTEGER, GL_UNSIGNED_SHORT, four.data());
     }
   }
-  std::vector<float> dirs(static_cast<size_t>(uvw) * 2 * 4, 0.0f);
-  for (int l = 0; l < L; ++l) {
-    const glm::dvec3 d = s.file.lights[static_cast<size_t>(l)].vector();
-    for (int c = 0; c < 3; ++c) dirs[static_cast<size_t>(l) * 4 + c] = static_cast<float>(d[c]);
-  }
-  for (int v = 0; v < V; ++v) {
-    const glm::dvec3 d = s.file.views[static_cast<size_t>(v)].vector();
-    for (int c = 0; c < 3; ++c) dirs[(static_cast<size_t>(uvw) + v) * 4 + c] = static_cast<float>(d[c]);
-  }
-  g.dirs = texture(GL_TEXTURE_2D, GL_RGBA32F, uvw, 2);
-  put(g.dirs, uvw, 2, GL_RGBA, GL_FLOAT, dirs);
   // The sky's tables, per unit sky illuminance (btf_surface.hpp): fixed for the material.
   g.sky = texture(GL_TEXTURE_2D, GL_RGBA32F, static_cast<int>(t.ku), 1);
   put(g.sky, static_cast<int>(t.ku), 1, GL_RGBA, GL_FLOAT, sky_cluster_integrals(t, s.file.lights));
@@ -174,7 +160,14 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
     Gpu& g = gpu_[which];
     b.btf_dims[which] = {{static_cast<float>(s.file.width), static_cast<float>(s.file.height), static_cast<float>(s.tables.R),
                           static_cast<float>(s.tables.ku)}};
-    b.btf_scale[which] = {{static_cast<float>(s.tables.scale_log_lo), static_cast<float>(s.tables.scale_log_hi), 0.0f, 0.0f}};
+    int row = 0;
+    for (const auto* samples : {&s.file.lights, &s.file.views}) {
+      for (size_t i = 0; i < samples->size(); ++i) {
+        const glm::dvec3 d = (*samples)[i].vector();
+        b.btf_dirs[(2 * which + row) * kMaxBtfSamples + static_cast<int>(i)] = {{static_cast<float>(d.x), static_cast<float>(d.y), static_cast<float>(d.z), 0.0f}};
+      }
+      ++row;
+    }
   }
   b.btf_tile = {{static_cast<float>(1.0 / data_.tile_along_m), static_cast<float>(1.0 / data_.tile_across_m),
                  static_cast<float>(slot_ - 1), 0.0f}};
@@ -198,9 +191,9 @@ void BtfMaterial::bind() const {
     const Gpu& g = gpu_[which];
     if (!g.index) continue;
     const GLuint u = kSetUnit[which];
-    const GLuint ids[11] = {g.index.id(), g.hmaps.id(), g.uv.id(), g.scales.id(), g.hcell.id(), g.lookup.id(),
-                            g.dirs.id(), g.sky.id(), g.skyh.id(), g.water_coef.id(), g.water_basis.id()};
-    for (GLuint k = 0; k < (which == 1 ? 11u : 9u); ++k) glBindTextureUnit(u + k, ids[k]);
+    const GLuint ids[9] = {g.index.id(), g.hmaps.id(), g.uv.id(), g.hcell.id(), g.lookup.id(),
+                           g.sky.id(), g.skyh.id(), g.water_coef.id(), g.water_basis.id()};
+    for (GLuint k = 0; k < (which == 1 ? 9u : 7u); ++k) glBindTextureUnit(u + k, ids[k]);
   }
 }
 

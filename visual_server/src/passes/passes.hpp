@@ -62,7 +62,7 @@ class PhongMaterial final : public Material {
 };
 
 // A BTF road surface (btf.glsl, surface_btf.frag): its dry and wet cmf tables as textures at
-// units 8..16 and 17..27, uploaded the first time a frame needs that set and then kept; its
+// units 8..14 and 15..23, uploaded the first time a frame needs that set and then kept; its
 // block (binding 5) rewritten each frame. The variant bits it adds follow the frame's wetness:
 // BTF (dry), BTF|BTF_WET (wet), BTF|BTF_WET|BTF_BLEND (both, mixed by wet_weight).
 class BtfMaterial final : public Material {
@@ -84,7 +84,7 @@ class BtfMaterial final : public Material {
 
  private:
   struct Gpu {
-    gl::Texture index, hmaps, uv, scales, hcell, lookup, dirs, sky, skyh, water_coef, water_basis;
+    gl::Texture index, hmaps, uv, hcell, lookup, sky, skyh, water_coef, water_basis;
     uint64_t bytes = 0;
   };
   void upload(int which);

@@ -100,6 +100,9 @@ struct BtfSurfaceData {
   double full_wet_film_mm = 1;
 };
 inline constexpr int kMaxBtfWaterRank = 4;
+// Light and view samples a set may have: the shader holds their directions in a uniform block
+// (4 x 160 vec4, 10 KiB of the 16 KiB every GL allows). UBO2003 has 81, UBO2014 151.
+inline constexpr int kMaxBtfSamples = 160;
 // Reads and checks the files (paths "roadlux:..." from the shipped resources). Errors name the
 // scene key (materials.SLOT.btf.dry) and the file.
 Result<BtfSurfaceData> load_btf_surface(const scenarios::BtfSurface& s, const std::string& slot);
