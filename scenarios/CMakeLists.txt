@@ -34,7 +34,7 @@ target_include_directories(roadlux_scenarios PUBLIC include)
 target_link_libraries(roadlux_scenarios PUBLIC roadlux::protocol roadlux::support glm::glm
   PRIVATE roadlux_osi3 roadlux::warnings roadlux::sanitizers fmt::fmt nlohmann_json::nlohmann_json PkgConfig::GEOGRAPHICLIB)
 
-roadlux_add_resources(DESTINATION scenes FILES scenes/country-road.json scenes/night-country-road.json)
+roadlux_add_resources(DESTINATION scenes FILES scenes/country-road.json scenes/night-country-road.json scenes/btf-country-road.json)
 
 # `roadlux scenario`, `record`, `replay`.
 add_library(roadlux_scenarios_cli cli/scenario_command.cpp cli/record_replay_command.cpp cli/import_command.cpp)

@@ -75,3 +75,5 @@ target_link_libraries(roadlux PRIVATE roadlux::visual_server_cli roadlux::protoc
 add_dependencies(roadlux roadlux_resources)
 install(TARGETS roadlux RUNTIME DESTINATION bin)
 roadlux_add_resources(DESTINATION plots FILES tools/plot_fog.py)
+# The shipped BTF road materials (scripts/make_road_materials.sh; provenance in materials/PROVENANCE.md).
+roadlux_add_resources(DESTINATION materials FILES materials/asphalt-dry.btfc materials/asphalt-wet.btfc materials/marking-paint.btfc)
