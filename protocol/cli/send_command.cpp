@@ -178,7 +178,12 @@ void add_send_command(CLI::App& app) {
   cmd->add_option("--traffic", o->traffic, "A traffic vehicle X,Y,YAW (m, m, deg; yaw counter-clockwise from east) with its lamps on; repeat for more")
       ->take_all();
   cmd->add_flag("--wet", o->wet, "Wet road");
-  cmd->add_option("--water-film", o->water_film_m, "Water film depth with --wet, m")->capture_default_str();
+  auto* film_m = cmd->add_option("--water-film", o->water_film_m, "Water film depth with --wet, m")->capture_default_str();
+  cmd->add_option_function<double>(
+         "--film-mm", [o](double mm) { o->water_film_m = mm * 1e-3; },
+         "Water film depth with --wet, mm (the same as --water-film in m; the renderer draws the wet BTF alone from the "
+         "scene's full_wet_film_mm, 1 mm by default, and blends it with the dry one below)")
+      ->excludes(film_m);
   cmd->add_option("--json", o->json_file, "Start from a FrameState in proto3 JSON; flags override it")
       ->check(CLI::ExistingFile);
   cmd->add_option("--raw-file", o->raw_file, "Publish this file's bytes unchanged (for testing receivers)")
