@@ -102,6 +102,7 @@ int print_reply(const v1::ControlReply& r) {
     j["sun"] = {{"azimuth_rad", s.sun_azimuth_rad()}, {"elevation_rad", s.sun_elevation_rad()}, {"source", s.sun_source()}};
     j["ego_lamp_set"] = s.ego_lamp_set();
     j["ego_lamp_sets"] = std::vector<std::string>(s.ego_lamp_sets().begin(), s.ego_lamp_sets().end());
+    j["materials_uploaded"] = std::vector<std::string>(s.materials_uploaded().begin(), s.materials_uploaded().end());
     fmt::print("{}\n", j.dump(2));
   } else if (r.result_case() == v1::ControlReply::kMessage) {
     fmt::print("{}\n", r.message());

@@ -785,3 +785,53 @@ TEST(ServerIntegrationTest, ShippedDrivesAreCurrentAndReplayCleanly) {
     EXPECT_EQ(st["messages_rejected"], 0) << name << ": " << st.dump();
   }
 }
+
+// The BTF road contract (issue: BTF road in the server): the shipped BTF scene, a dry day frame
+// and a wet one differ on the road; stats name the BTF bits and what is in GPU memory, and a dry
+// frame never uploads the wet BTF.
+TEST(ServerIntegrationTest, BtfRoadDryWetAndBlendedThroughTheContract) {
+  ServerProcess server("btf", {"--fps", "0", "--scene", std::string(ROADLUX_SCENES_DIR) + "/btf-country-road.json"});
+  ASSERT_TRUE(server.ok()) << server.log();
+  const std::vector<std::string> day = {"--pose", "20,-1.75,0", "--ypr", "0,0,0", "--sun", "200,35"};
+  auto send = [&](int seq, std::vector<std::string> more) {
+    std::vector<std::string> f = day;
+    f.insert(f.end(), {"--seq", std::to_string(seq)});
+    f.insert(f.end(), more.begin(), more.end());
+    const auto r = server.send(f);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+  };
+  auto capture = [&](int seq, const std::string& name) {
+    const std::string exr = server.file(name).string();
+    const auto r = server.ctl({"capture", exr, "--min-seq", std::to_string(seq)});
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    auto im = roadlux::visual_server::read_image_linear(exr);
+    EXPECT_TRUE(im) << im.message();
+    return im ? *im : roadlux::visual_server::LinearImage{};
+  };
+  auto strings = [](const nlohmann::json& j, const char* key) {
+    return j.contains(key) ? j.at(key).get<std::vector<std::string>>() : std::vector<std::string>{};
+  };
+  auto has = [](const std::vector<std::string>& v, const std::string& what) {
+    return std::any_of(v.begin(), v.end(), [&](const std::string& s) { return s.find(what) != std::string::npos; });
+  };
+  send(1, {});
+  const auto dry = capture(1, "dry.exr");
+  auto stats = server.stats();
+  EXPECT_TRUE(has(strings(stats, "variant"), "BTF"));
+  EXPECT_FALSE(has(strings(stats, "variant"), "BTF_WET"));
+  EXPECT_TRUE(has(strings(stats, "materials_uploaded"), "asphalt: dry")) << stats.dump();
+  EXPECT_FALSE(has(strings(stats, "materials_uploaded"), "wet")) << "a dry frame uploads no wet BTF: " << stats.dump();
+  send(2, {"--wet", "--film-mm", "2"});
+  const auto wet = capture(2, "wet.exr");
+  stats = server.stats();
+  EXPECT_TRUE(has(strings(stats, "variant"), "BTF_WET"));
+  EXPECT_FALSE(has(strings(stats, "variant"), "BTF_BLEND")) << "a 2 mm film is past full_wet_film_mm: the wet BTF alone";
+  EXPECT_TRUE(has(strings(stats, "materials_uploaded"), "asphalt: wet")) << stats.dump();
+  // The road (lower middle) differs; the sky (top) does not.
+  const double road_dry = mean_y(dry, 0.3, 0.7, 0.75, 0.95), road_wet = mean_y(wet, 0.3, 0.7, 0.75, 0.95);
+  EXPECT_GT(std::abs(road_wet - road_dry), 0.05 * road_dry) << road_wet << " vs " << road_dry;
+  EXPECT_NEAR(mean_y(wet, 0.3, 0.7, 0.05, 0.2), mean_y(dry, 0.3, 0.7, 0.05, 0.2), 1e-3 * mean_y(dry, 0.3, 0.7, 0.05, 0.2));
+  send(3, {"--wet", "--film-mm", "0.3"});
+  capture(3, "blend.exr");
+  EXPECT_TRUE(has(strings(server.stats(), "variant"), "BTF_BLEND"));
+}
