@@ -39,6 +39,7 @@ int main(int argc, char** argv) {
   roadlux::headlamps::add_lamp_bench_commands(*bench);
   roadlux::btf::add_btf_bench_commands(*bench);
   roadlux::visual_server::add_bench_commands(*bench);
+  roadlux::visual_server::add_btf_render_bench(*bench);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {

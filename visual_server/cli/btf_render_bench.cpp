@@ -1,0 +1,179 @@
+// roadlux bench btf-render: the BTF road's cost per frame against the Phong baseline of the same
+// views in the same run, and what leaving out each set saves (dry alone, wet alone, both blended).
+
+#include <algorithm>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "cli_util.hpp"
+#include "roadlux/protocol/pose.hpp"
+#include "roadlux/support/resources.hpp"
+#include "roadlux/visual_server/cli.hpp"
+#include "roadlux/visual_server/gl_context.hpp"
+#include "roadlux/visual_server/renderer.hpp"
+
+namespace roadlux::visual_server {
+
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// A view of the road ahead from the driver's seat: sun, weather and beams.
+v1::FrameState view_state(double sun_az_deg, double sun_el_deg, bool wet, double film_mm, bool lamps) {
+  v1::FrameState s;
+  protocol::set_pose({20.0, -1.75, 0.0}, {0.0, 0.0, 0.0}, s.mutable_ego_pose());
+  s.mutable_sun()->mutable_direction()->set_azimuth_rad(sun_az_deg * kDeg);
+  s.mutable_sun()->mutable_direction()->set_elevation_rad(sun_el_deg * kDeg);
+  if (wet) {
+    s.mutable_weather()->set_road_surface(v1::ROAD_SURFACE_WET);
+    s.mutable_weather()->set_water_film_depth_m(film_mm * 1e-3);
+  }
+  for (uint32_t unit : {0u, 1u}) {
+    auto* l = s.add_headlamps();
+    l->set_id(unit);
+    l->set_on(lamps);
+    l->set_beam(v1::BEAM_LOW);
+  }
+  return s;
+}
+
+struct Row {
+  std::string view, method, variant;
+  double road_ms = 0, frame_ms = 0;
+};
+
+int bench_btf_render(int w, int h, int frames, const std::string& scene_arg, bool json) {
+  std::string scene_path = scene_arg;
+  if (scene_path.empty()) {
+    auto found = support::find_resource("scenes/btf-country-road.json");
+    if (!found) {
+      fmt::print(stderr, "roadlux bench btf-render: {}\n", found.message());
+      return 3;
+    }
+    scene_path = found->string();
+  }
+  auto scene = scenarios::load_scene_file(scene_path);
+  if (!scene) {
+    fmt::print(stderr, "roadlux bench btf-render: {}\n", scene.message());
+    return 2;
+  }
+  scenarios::SceneDescription phong_scene = *scene;
+  for (auto& m : phong_scene.materials) m.btf = {};
+  auto gl = create_headless_context(w, h);
+  if (!gl) {
+    fmt::print(stderr, "roadlux bench btf-render: {}\n", gl.message());
+    return 3;
+  }
+  auto btf_r = Renderer::create(w, h, *scene);
+  auto phong_r = Renderer::create(w, h, phong_scene);
+  if (!btf_r || !phong_r) {
+    fmt::print(stderr, "roadlux bench btf-render: {}\n", btf_r ? phong_r.message() : btf_r.message());
+    return 2;
+  }
+  auto lamps = VehicleLamps::for_scene(*scene);
+  if (!lamps) {
+    fmt::print(stderr, "roadlux bench btf-render: {}\n", lamps.message());
+    return 2;
+  }
+  (*btf_r)->set_lamps(*lamps);
+  (*phong_r)->set_lamps(*lamps);
+  struct View {
+    const char* name;
+    v1::FrameState state;
+  } views[] = {
+      {"day, dry", view_state(200, 35, false, 0, false)},
+      {"dusk, wet 2 mm", view_state(280, 4, true, 2.0, false)},
+      {"dusk, wet 0.5 mm (blend)", view_state(280, 4, true, 0.5, false)},
+      {"night, dry, low beams", view_state(280, -12, false, 0, true)},
+      {"night, wet 2 mm, low beams", view_state(280, -12, true, 2.0, true)},
+  };
+  // The road pass alone (glFinish around it) and the whole frame, interleaved in rounds so that
+  // the machine's noise falls on every row alike.
+  std::vector<Row> rows;
+  std::vector<std::vector<double>> road(2 * std::size(views)), frame(2 * std::size(views));
+  for (int round = 0; round < 3; ++round)
+    for (size_t v = 0; v < std::size(views); ++v)
+      for (int which = 0; which < 2; ++which) {
+        Renderer& r = which == 0 ? **phong_r : **btf_r;
+        const FrameInputs in = frame_inputs_from_state(views[v].state, r.scene(), *lamps, w, h);
+        r.set_serialized_pass_timing(true);
+        for (int i = 0; i < 2; ++i) (void)r.render(in, true);  // warm-up: uploads, first use
+        r.reset_timings();
+        for (int i = 0; i < frames; ++i) {
+          auto t = r.render(in, true);
+          if (!t) {
+            fmt::print(stderr, "roadlux bench btf-render: {}\n", t.message());
+            return 3;
+          }
+          frame[2 * v + which].push_back(t->cpu_ms);
+        }
+        for (const PassTiming& p : r.pass_timings())
+          if (p.name == "road") road[2 * v + which].push_back(p.gpu_ms);
+        if (round == 2) {
+          Row row;
+          row.view = views[v].name;
+          row.method = which == 0 ? "phong" : "cmf";
+          for (const std::string& n : variant_names(r.last_variant())) row.variant += (row.variant.empty() ? "" : "|") + n;
+          rows.push_back(row);
+        }
+      }
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const size_t k = (i / 2) * 2 + (i % 2);
+    rows[i].road_ms = median(road[k]);
+    rows[i].frame_ms = median(frame[k]);
+  }
+  if (json) {
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const Row& r = rows[i];
+      fmt::print("{}\n", nlohmann::json{{"view", r.view}, {"material", "asphalt"}, {"method", r.method},
+                                        {"param", r.method == "cmf" ? nlohmann::json("shipped (k = 64)") : nlohmann::json(nullptr)},
+                                        {"variant", r.variant}, {"gpu_ms", r.road_ms}, {"frame_ms", r.frame_ms},
+                                        {"ratio_to_phong", r.road_ms / std::max(rows[i - i % 2].road_ms, 1e-9)},
+                                        // Image error against an uncompressed reference: not built yet.
+                                        {"rmse_cd_m2", nullptr}, {"flip", nullptr}, {"width", w}, {"height", h},
+                                        {"renderer", (*gl)->description()}, {"scene", scene_path}}
+                             .dump());
+    }
+    return 0;
+  }
+  fmt::print("BTF road against Phong, {}x{}, {} frames a row and round, 3 rounds, {}; road pass by glFinish:\n", w, h, frames,
+             (*gl)->description());
+  fmt::print("  {:<28} {:<6} {:>10} {:>10} {:>8}  {}\n", "view", "road", "road ms", "frame ms", "x phong", "variant");
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const Row& r = rows[i];
+    fmt::print("  {:<28} {:<6} {:>10.2f} {:>10.2f} {:>8.2f}  {}\n", r.view, r.method, r.road_ms, r.frame_ms,
+               r.road_ms / std::max(rows[i - i % 2].road_ms, 1e-9), r.variant);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_btf_render_bench(CLI::App& bench) {
+  auto size = std::make_shared<std::string>("1280x1024");
+  auto frames = std::make_shared<int>(5);
+  auto scene = std::make_shared<std::string>();
+  auto* b = bench.add_subcommand("btf-render", "BTF road frame time against the Phong baseline of the same views, dry, wet and blended");
+  b->add_option("--size", *size, "Frame size")->capture_default_str();
+  b->add_option("--frames", *frames, "Frames per row and round")->capture_default_str()->check(CLI::Range(1, 10000));
+  b->add_option("--scene", *scene, "A scene with BTF surfaces (default: the shipped scenes/btf-country-road.json)")->check(CLI::ExistingFile);
+  b->fallthrough();
+  b->callback([size, frames, scene, b] {
+    int w = 0, h = 0;
+    parse_size(*size, &w, &h);
+    if (int rc = bench_btf_render(w, h, *frames, *scene, b->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
+  });
+}
+
+}  // namespace roadlux::visual_server
