@@ -18,6 +18,7 @@
 #include "roadlux/scenarios/route_drive.hpp"
 #include "roadlux/support/atomic_file.hpp"
 #include "roadlux/support/progress.hpp"
+#include "roadlux/support/resources.hpp"
 #include "roadlux/visual_server/cli.hpp"
 #include "roadlux/visual_server/in_process_server.hpp"
 #include "roadlux/visual_server/sun.hpp"
@@ -39,6 +40,10 @@ struct DemoOptions {
 // The demo's night: low beams below this sun elevation, oncoming traffic, a fog bank at the end.
 constexpr double kLampsOnBelowDeg = 2.0;
 constexpr double kFogBankVisibilityM = 120.0;
+// From dusk on the road is wet: a 1.5 mm film (past the shipped materials' full_wet_film_mm, so
+// the wet BTF alone) under light rain.
+constexpr double kWetBelowDeg = 8.0;
+constexpr double kDuskFilmM = 0.0015, kDuskRainMmPerH = 2.0;
 
 int run_demo(const DemoOptions& o) {
   namespace fs = std::filesystem;
@@ -46,9 +51,18 @@ int run_demo(const DemoOptions& o) {
   parse_size(o.size, &cfg.width, &cfg.height);
   cfg.fps = 0;  // render as each state arrives
   cfg.quiet = true;
+  // The shipped BTF road (scenes/btf-country-road.json) unless a scene is given; the built-in
+  // Phong road if the shipped files are not found.
   scenarios::SceneDescription scene = scenarios::builtin_scene();
-  if (!o.scene_path.empty()) {
-    auto s = scenarios::load_scene_file(o.scene_path);
+  std::string scene_path = o.scene_path;
+  if (scene_path.empty()) {
+    if (auto shipped = support::find_resource("scenes/btf-country-road.json"))
+      scene_path = shipped->string();
+    else
+      fmt::print(stderr, "roadlux demo: {}; driving the built-in Phong road instead\n", shipped.message());
+  }
+  if (!scene_path.empty()) {
+    auto s = scenarios::load_scene_file(scene_path);
     if (!s) {
       fmt::print(stderr, "roadlux demo: {}\n", s.message());
       return 2;
@@ -119,6 +133,13 @@ int run_demo(const DemoOptions& o) {
                            {c.heading_rad + std::numbers::pi, 0.0, 0.0}, t->mutable_pose());
       }
     }
+    const bool wet = sun_now.elevation_rad * 180 / std::numbers::pi < kWetBelowDeg;
+    if (wet) {
+      st.mutable_weather()->set_road_surface(v1::ROAD_SURFACE_WET);
+      st.mutable_weather()->set_water_film_depth_m(kDuskFilmM);
+      st.mutable_weather()->set_precipitation(v1::PRECIPITATION_RAIN);
+      st.mutable_weather()->set_precipitation_rate_mm_per_h(kDuskRainMmPerH);
+    }
     if (fog) st.mutable_weather()->set_fog_visibility_m(kFogBankVisibilityM);
     const auto t0 = std::chrono::steady_clock::now();
     pub.publish(env);
@@ -147,6 +168,7 @@ int run_demo(const DemoOptions& o) {
                       {"sun_elevation_deg", sun.elevation_rad * 180 / std::numbers::pi},
                       {"utc_unix_s", utc},
                       {"headlamps", night ? "low" : "off"},
+                      {"road_surface", wet ? "wet" : "dry"},
                       {"oncoming_vehicles", night ? 2 : 0},
                       {"fog_visibility_m", fog ? nlohmann::json(kFogBankVisibilityM) : nlohmann::json(nullptr)},
                       {"render_ms", reply->capture().render_ms()},
@@ -166,7 +188,8 @@ int run_demo(const DemoOptions& o) {
     const auto& s = stats->stats();
     summary["server"] = {{"frames_rendered", s.frames_rendered()}, {"last_seq", s.last_seq()},
                          {"messages_rejected", s.messages_rejected()}, {"mean_frame_ms", s.mean_frame_ms()},
-                         {"renderer", s.renderer()}};
+                         {"renderer", s.renderer()},
+                         {"materials_uploaded", std::vector<std::string>(s.materials_uploaded().begin(), s.materials_uploaded().end())}};
   }
   const std::string summary_path = (fs::path(o.out_dir) / "summary.json").string();
   if (auto w = support::write_file_atomically(summary_path, summary.dump(2) + "\n"); !w) {
@@ -181,12 +204,12 @@ int run_demo(const DemoOptions& o) {
 
 void add_demo_command(CLI::App& app) {
   auto o = std::make_shared<DemoOptions>();
-  auto* cmd = app.add_subcommand("demo", "Drive the built-in route headless into out/demo/ (PNG frames, summary.json)");
+  auto* cmd = app.add_subcommand("demo", "Drive the shipped BTF road headless into out/demo/ (PNG frames, summary.json): dry in the afternoon, wet from dusk");
   cmd->add_option("-o,--out", o->out_dir, "Output directory")->capture_default_str();
   cmd->add_option("--size", o->size, "Frame size WIDTHxHEIGHT")->capture_default_str();
   cmd->add_option("--frames", o->frames, "Number of frames along the route")->capture_default_str()
       ->check(CLI::Range(1, 10000));
-  cmd->add_option("--scene", o->scene_path, "Scene file instead of the built-in road")->check(CLI::ExistingFile);
+  cmd->add_option("--scene", o->scene_path, "Scene file instead of the shipped scenes/btf-country-road.json")->check(CLI::ExistingFile);
   cmd->add_option("--utc", o->utc_s, "UTC time of the drive's start, Unix seconds (sets the sun)")->capture_default_str();
   cmd->add_option("--time-lapse", o->time_lapse_h,
                   "Hours the clock runs over the drive: the default takes it from the afternoon into the night (low beams, "
