@@ -62,7 +62,7 @@ target_link_libraries(roadlux_visual_server
           PkgConfig::OIIO fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
 
 # `roadlux serve|demo` and `roadlux bench latency|frame`
-add_library(roadlux_visual_server_cli cli/serve_command.cpp cli/demo_command.cpp cli/bench_command.cpp)
+add_library(roadlux_visual_server_cli cli/serve_command.cpp cli/demo_command.cpp cli/bench_command.cpp cli/btf_render_bench.cpp)
 add_library(roadlux::visual_server_cli ALIAS roadlux_visual_server_cli)
 target_include_directories(roadlux_visual_server_cli PUBLIC cli/include)
 target_link_libraries(roadlux_visual_server_cli PUBLIC roadlux::visual_server CLI11::CLI11

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <cstring>
 
 #include <glm/geometric.hpp>
 
@@ -112,4 +113,36 @@ TEST(BtfSurfaceTest, LoadingNamesTheKeyAndTheFile) {
   r = load_btf_surface(s, "marking");
   ASSERT_FALSE(r);
   EXPECT_NE(r.message().find("materials.marking.btf.dry"), std::string::npos) << r.message();
+}
+
+// The mip pyramid: every level down to 1 x 1, each measured against the box-filtered BTF; the
+// shipped asphalt's levels stay well inside its own signal (measured 0.08-0.13).
+TEST(BtfSurfaceTest, MipPyramidReachesTheBrdfAndIsMeasuredAgainstTheBoxFilter) {
+  roadlux::scenarios::BtfSurface s;
+  s.dry = "roadlux:materials/asphalt-dry.btfc";
+  auto d = load_btf_surface(s, "asphalt");
+  ASSERT_TRUE(d) << d.message();
+  const BtfPyramid p = build_btf_pyramid(*d->dry, 243);
+  const int W = d->dry->file.width;
+  ASSERT_EQ(p.levels.size(), static_cast<size_t>(std::log2(W)) + 1);
+  for (size_t l = 0; l < p.levels.size(); ++l) {
+    EXPECT_EQ(p.levels[l].width, std::max(1, W >> l));
+    EXPECT_EQ(p.levels[l].index.size(), static_cast<size_t>(p.levels[l].width) * p.levels[l].height * 4);
+    EXPECT_TRUE(std::isfinite(p.levels[l].rel_error));
+    EXPECT_LT(p.levels[l].rel_error, 0.5) << "level " << l;
+    std::printf("asphalt-dry level %zu (%dx%d): relative error against the box filter %.3f\n", l, p.levels[l].width, p.levels[l].height,
+                p.levels[l].rel_error);
+  }
+  EXPECT_EQ(p.levels[0].rel_error, 0.0);
+  EXPECT_EQ(p.levels.back().width, 1);
+  // Every level's ids are clusters that exist, and its k is finite and not negative.
+  for (const auto& lv : p.levels)
+    for (size_t x = 0; x < lv.index.size(); x += 4) {
+      ASSERT_LT(lv.index[x], d->dry->tables.kh);
+      ASSERT_LT(lv.index[x + 1], d->dry->tables.ku);
+      ASSERT_LT(lv.index[x + 2], d->dry->tables.kv);
+      float k;
+      std::memcpy(&k, &lv.index[x + 3], sizeof k);
+      ASSERT_TRUE(std::isfinite(k) && k >= 0);
+    }
 }

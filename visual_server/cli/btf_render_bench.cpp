@@ -158,21 +158,135 @@ int bench_btf_render(int w, int h, int frames, const std::string& scene_arg, boo
   return 0;
 }
 
+// Mip-mapping against aliasing: the day view rendered under sub-pixel camera jitter, level 0
+// only (the seed paper's renderer), the nearest level and trilinear, each against a supersampled
+// reference (level 0, 16 x 16 jittered samples a pixel, averaged). RMSE in cd/m2 of one frame
+// against the reference, and flicker: the RMS over pixels of each pixel's standard deviation over
+// 16 jittered frames. Over the lower half of the image (the road; the sky does not change).
+int bench_btf_mip(int w, int h, const std::string& scene_path, bool json) {
+  auto scene = scenarios::load_scene_file(scene_path);
+  if (!scene) {
+    fmt::print(stderr, "roadlux bench btf-render --mip: {}\n", scene.message());
+    return 2;
+  }
+  auto gl = create_headless_context(w, h);
+  if (!gl) {
+    fmt::print(stderr, "roadlux bench btf-render --mip: {}\n", gl.message());
+    return 3;
+  }
+  auto made = Renderer::create(w, h, *scene);
+  if (!made) {
+    fmt::print(stderr, "roadlux bench btf-render --mip: {}\n", made.message());
+    return 2;
+  }
+  Renderer& r = **made;
+  auto lamps = VehicleLamps::for_scene(*scene);
+  if (!lamps) return 2;
+  r.set_lamps(*lamps);
+  const FrameInputs base = frame_inputs_from_state(view_state(200, 35, false, 0, false), r.scene(), *lamps, w, h);
+  // The frame shifted by (dx, dy) pixels: a translation in clip space after the projection.
+  auto render_jittered = [&](double dx, double dy, std::vector<float>& out) -> bool {
+    FrameInputs in = base;
+    glm::dmat4 shift(1.0);
+    shift[3] = glm::dvec4(2.0 * dx / w, 2.0 * dy / h, 0.0, 1.0);
+    in.camera.clip_from_eye = shift * in.camera.clip_from_eye;
+    if (!r.render(in, true)) return false;
+    out = r.read_linear_rgb();
+    return true;
+  };
+  const size_t first = static_cast<size_t>(h / 2) * w, count = static_cast<size_t>(w) * h - first;  // rows from the top: lower half
+  auto lum = [&](const std::vector<float>& rgb, size_t p) {
+    return 0.2126 * rgb[p * 3] + 0.7152 * rgb[p * 3 + 1] + 0.0722 * rgb[p * 3 + 2];
+  };
+  std::vector<double> ref(count, 0.0);
+  std::vector<float> img;
+  r.set_btf_filter(BtfFilter::kNone);
+  constexpr int kRef = 16;
+  for (int j = 0; j < kRef; ++j)
+    for (int i = 0; i < kRef; ++i) {
+      if (!render_jittered((i + 0.5) / kRef - 0.5, (j + 0.5) / kRef - 0.5, img)) return 3;
+      for (size_t p = 0; p < count; ++p) ref[p] += lum(img, first + p) / (kRef * kRef);
+    }
+  struct Result {
+    const char* name;
+    double rmse = 0, flicker = 0, road_ms = 0, mean = 0;
+  } results[] = {{"level 0 only"}, {"nearest level"}, {"trilinear"}};
+  const BtfFilter filters[] = {BtfFilter::kNone, BtfFilter::kNearestLevel, BtfFilter::kTrilinear};
+  double ref_mean = 0;
+  for (double x : ref) ref_mean += x / count;
+  for (int f = 0; f < 3; ++f) {
+    r.set_btf_filter(filters[f]);
+    r.set_serialized_pass_timing(true);
+    r.reset_timings();
+    constexpr int kJitter = 16;
+    std::vector<double> sum(count, 0.0), sum2(count, 0.0);
+    double se = 0;
+    for (int k = 0; k < kJitter; ++k) {
+      // A 4 x 4 stratified jitter, offset from the reference's samples.
+      if (!render_jittered((k % 4 + 0.25) / 4 - 0.5, (k / 4 + 0.25) / 4 - 0.5, img)) return 3;
+      for (size_t p = 0; p < count; ++p) {
+        const double y = lum(img, first + p);
+        sum[p] += y, sum2[p] += y * y;
+        se += (y - ref[p]) * (y - ref[p]);
+      }
+    }
+    double var = 0;
+    for (size_t p = 0; p < count; ++p) var += std::max(sum2[p] / kJitter - (sum[p] / kJitter) * (sum[p] / kJitter), 0.0);
+    results[f].rmse = std::sqrt(se / (kJitter * static_cast<double>(count)));
+    results[f].flicker = std::sqrt(var / count);
+    for (size_t p = 0; p < count; ++p) results[f].mean += sum[p] / kJitter / count;
+    for (const PassTiming& p : r.pass_timings())
+      if (p.name == "road") results[f].road_ms = p.gpu_ms;
+  }
+  r.set_btf_filter(BtfFilter::kTrilinear);
+  // The reference's own noise: level 0's per-pixel spread over jitter, averaged over its samples.
+  const double ref_noise = results[0].flicker / kRef;
+  if (json) {
+    for (const Result& x : results)
+      fmt::print("{}\n", nlohmann::json{{"mip", x.name}, {"rmse_cd_m2", x.rmse}, {"flicker_cd_m2", x.flicker}, {"road_ms", x.road_ms},
+                                        {"mean_cd_m2", x.mean}, {"reference_mean_cd_m2", ref_mean},
+                                        {"reference_noise_cd_m2", ref_noise}, {"width", w}, {"height", h},
+                                        {"reference_samples", kRef * kRef}, {"jitters", 16}}
+                               .dump());
+    return 0;
+  }
+  fmt::print("BTF mip-mapping, day view {}x{}, lower half (mean {:.1f} cd/m2) against level 0 at {} jittered samples a pixel\n"
+             "(the reference's own noise: {:.1f} cd/m2 RMS):\n", w, h, ref_mean, kRef * kRef, ref_noise);
+  fmt::print("  {:<14} {:>12} {:>14} {:>12} {:>9}\n", "mip", "RMSE cd/m2", "flicker cd/m2", "mean cd/m2", "road ms");
+  for (const Result& x : results)
+    fmt::print("  {:<14} {:>12.1f} {:>14.1f} {:>12.1f} {:>9.2f}\n", x.name, x.rmse, x.flicker, x.mean, x.road_ms);
+  return 0;
+}
+
 }  // namespace
 
 void add_btf_render_bench(CLI::App& bench) {
   auto size = std::make_shared<std::string>("1280x1024");
   auto frames = std::make_shared<int>(5);
   auto scene = std::make_shared<std::string>();
+  auto mip = std::make_shared<bool>(false);
   auto* b = bench.add_subcommand("btf-render", "BTF road frame time against the Phong baseline of the same views, dry, wet and blended");
   b->add_option("--size", *size, "Frame size")->capture_default_str();
   b->add_option("--frames", *frames, "Frames per row and round")->capture_default_str()->check(CLI::Range(1, 10000));
   b->add_option("--scene", *scene, "A scene with BTF surfaces (default: the shipped scenes/btf-country-road.json)")->check(CLI::ExistingFile);
+  b->add_flag("--mip", *mip,
+              "Instead: mip-mapping's RMSE and flicker under sub-pixel jitter against a supersampled reference (level 0 only, "
+              "nearest level, trilinear)");
   b->fallthrough();
-  b->callback([size, frames, scene, b] {
+  b->callback([size, frames, scene, mip, b] {
     int w = 0, h = 0;
     parse_size(*size, &w, &h);
-    if (int rc = bench_btf_render(w, h, *frames, *scene, b->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
+    const bool json = b->get_parent()->count("--json") > 0;
+    std::string path = *scene;
+    if (path.empty()) {
+      auto found = support::find_resource("scenes/btf-country-road.json");
+      if (!found) {
+        fmt::print(stderr, "roadlux bench btf-render: {}\n", found.message());
+        throw CLI::RuntimeError(3);
+      }
+      path = found->string();
+    }
+    if (int rc = *mip ? bench_btf_mip(w, h, path, json) : bench_btf_render(w, h, *frames, path, json)) throw CLI::RuntimeError(rc);
   });
 }
 

@@ -74,9 +74,10 @@ struct BtfTexel {
   float k;  // 0: a black texel
 };
 
-BtfTexel btf_texel(usampler2D index, ivec2 texel) {
+// texel: xy the texel, z its mip level.
+BtfTexel btf_texel(usampler2D index, ivec3 texel) {
   BtfTexel t;
-  t.id = texelFetch(index, texel, 0);
+  t.id = texelFetch(index, texel.xy, texel.z);
   t.k = uintBitsToFloat(t.id.w);
   return t;
 }
@@ -122,9 +123,9 @@ vec3 btf_sky(sampler2D sky, sampler2D skyh, BtfTexel t, BtfView V) {
 // The water layer (wet set): W(x, wo) between the view samples, each clamp(mean + sum_r c_r b_r, 0, 1)
 // as CompressedWater::visibility. coef: RGBA8UI per texel (rank <= 4); basis: R32F, row 0 the
 // mean, row 1 + r component r, over the view samples.
-float btf_water_visibility(usampler2D coef, sampler2D basis, ivec2 texel, BtfDirs V) {
+float btf_water_visibility(usampler2D coef, sampler2D basis, ivec3 texel, BtfDirs V) {
   int rank = int(btf_water.x + 0.5);
-  uvec4 code = texelFetch(coef, texel, 0);
+  uvec4 code = texelFetch(coef, texel.xy, texel.z);
   vec4 c;
   for (int r = 0; r < 4; ++r) c[r] = btf_water_range[r].x + btf_water_range[r].y * float(code[r]);
   float W = 0.0;

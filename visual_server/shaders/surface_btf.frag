@@ -32,10 +32,48 @@ layout(binding = 22) uniform usampler2D btf1_water_coef;
 layout(binding = 23) uniform sampler2D btf1_water_basis;
 #endif
 
-ivec2 btf_texel_of(int set, vec2 uv) {
-  ivec2 n = ivec2(btf_dims[set].xy + 0.5);
-  return clamp(ivec2(floor(fract(uv) * vec2(n))), ivec2(0), n - 1);
+// Trilinear between mip levels: a pixel's two texels, at levels floor(lambda) and the next, each
+// with its k weighted by its share (lambda = log2 of the footprint in texels; at level 0 and
+// below, the second has weight 0 and the first is the file's own texel).
+struct BtfPixel {
+  ivec3 xa, xb;  // texel and level
+  float f;       // the share of the coarser level
+  BtfTexel a, b;
+  BtfView va, vb;
+};
+
+// The levels and texels of the pixel's footprint. The derivatives are of the continuous uv
+// (v_uv is not wrapped), so tile seams do not spike it.
+BtfPixel btf_pixel(usampler2D index, usampler2D uv, usampler2DArray lookup, int set, vec2 st, vec3 wo) {
+  BtfPixel p;
+  vec2 n = btf_dims[set].xy;
+  int levels = int(btf_dims[set].z + 0.5);
+  float rho = max(length(dFdx(st) * n), length(dFdy(st) * n));
+  float lambda = clamp(log2(max(rho, 1e-6)), 0.0, float(levels - 1));
+  // btf_tile.w: 2 trilinear (the default), 1 the nearest level, 0 level 0 only (for measuring).
+  if (btf_tile.w < 1.5) lambda = btf_tile.w < 0.5 ? 0.0 : floor(lambda + 0.5);
+  int la = int(floor(lambda));
+  int lb = min(la + 1, levels - 1);
+  p.f = lambda - float(la);
+  ivec2 na = max(ivec2(n + 0.5) >> la, ivec2(1)), nb = max(ivec2(n + 0.5) >> lb, ivec2(1));
+  vec2 w = fract(st);
+  p.xa = ivec3(clamp(ivec2(floor(w * vec2(na))), ivec2(0), na - 1), la);
+  p.xb = ivec3(clamp(ivec2(floor(w * vec2(nb))), ivec2(0), nb - 1), lb);
+  p.a = btf_texel(index, p.xa);
+  p.b = btf_texel(index, p.xb);
+  p.a.k *= 1.0 - p.f;
+  p.b.k *= p.f;
+  BtfDirs V = btf_weights(lookup, set, 1, wo);
+  p.va = btf_view(uv, set, p.a, V);
+  p.vb = btf_view(uv, set, p.b, V);
+  return p;
 }
+
+vec3 btf_decode_pixel(usampler2D hmaps, usampler2D uv, usampler2D hcell, BtfPixel p, BtfDirs L) {
+  return btf_decode(hmaps, uv, hcell, p.a, L, p.va) + btf_decode(hmaps, uv, hcell, p.b, L, p.vb);
+}
+
+vec3 btf_sky_pixel(sampler2D sky, sampler2D skyh, BtfPixel p) { return btf_sky(sky, skyh, p.a, p.va) + btf_sky(sky, skyh, p.b, p.vb); }
 
 void main() {
   float d = length(v_eye_position);
@@ -54,15 +92,13 @@ void main() {
 #endif
   vec3 L = vec3(0.0);
 #ifdef ROADLUX_BTF_DRY
-  ivec2 x0 = btf_texel_of(0, v_uv);
-  BtfTexel t0 = btf_texel(btf0_index, x0);
-  BtfView V0 = btf_view(btf0_uv, 0, t0, btf_weights(btf0_lookup, 0, 1, wo));
+  BtfPixel P0 = btf_pixel(btf0_index, btf0_uv, btf0_lookup, 0, v_uv, wo);
 #endif
 #ifdef ROADLUX_BTF_WET
-  ivec2 x1 = btf_texel_of(1, v_uv);
-  BtfTexel t1 = btf_texel(btf1_index, x1);
-  BtfView V1 = btf_view(btf1_uv, 1, t1, btf_weights(btf1_lookup, 1, 1, wo));
-  float W = btf_water.x > 0.5 ? btf_water_visibility(btf1_water_coef, btf1_water_basis, x1, V1.dirs) : 0.0;
+  BtfPixel P1 = btf_pixel(btf1_index, btf1_uv, btf1_lookup, 1, v_uv, wo);
+  float W = btf_water.x > 0.5 ? (1.0 - P1.f) * btf_water_visibility(btf1_water_coef, btf1_water_basis, P1.xa, P1.va.dirs) +
+                                    P1.f * btf_water_visibility(btf1_water_coef, btf1_water_basis, P1.xb, P1.va.dirs)
+                              : 0.0;
   float alpha = btf_water.z, ior = btf_water.y;
 #endif
   // The sun: B E_perp, its weights taken per triangle (the sun's direction in the surface frame
@@ -70,10 +106,10 @@ void main() {
   if (wi_sun.z > 0.0) {
     vec3 B = vec3(0.0);
 #ifdef ROADLUX_BTF_DRY
-    B += (1.0 - wet) * btf_decode(btf0_hmaps, btf0_uv, btf0_hcell, t0, BtfDirs(v_sun_index[0], v_sun_weight[0]), V0);
+    B += (1.0 - wet) * btf_decode_pixel(btf0_hmaps, btf0_uv, btf0_hcell, P0, BtfDirs(v_sun_index[0], v_sun_weight[0]));
 #endif
 #ifdef ROADLUX_BTF_WET
-    B += wet * (btf_decode(btf1_hmaps, btf1_uv, btf1_hcell, t1, BtfDirs(v_sun_index[1], v_sun_weight[1]), V1) +
+    B += wet * (btf_decode_pixel(btf1_hmaps, btf1_uv, btf1_hcell, P1, BtfDirs(v_sun_index[1], v_sun_weight[1])) +
                 vec3(W * water_lobe(wi_sun, wo, alpha, kSunRadiusRad, ior)));
 #endif
     L += B * sun_E.rgb;
@@ -81,10 +117,10 @@ void main() {
 #ifdef ROADLUX_SKY_AMBIENT
   // The sky: one integral per light cluster; on water, its mirror image.
 #ifdef ROADLUX_BTF_DRY
-  L += (1.0 - wet) * btf_sky(btf0_sky, btf0_skyh, t0, V0);
+  L += (1.0 - wet) * btf_sky_pixel(btf0_sky, btf0_skyh, P0);
 #endif
 #ifdef ROADLUX_BTF_WET
-  L += wet * (btf_sky(btf1_sky, btf1_skyh, t1, V1) +
+  L += wet * (btf_sky_pixel(btf1_sky, btf1_skyh, P1) +
               W * water_fresnel(wo.z, ior) * sky_luminance(vec3(0.0, 0.0, wo.z)));
 #endif
 #endif
@@ -98,11 +134,11 @@ void main() {
     if (wi.z <= 0.0 || E <= 0.0) continue;
     vec3 B = vec3(0.0);
 #ifdef ROADLUX_BTF_DRY
-    B += (1.0 - wet) * btf_decode(btf0_hmaps, btf0_uv, btf0_hcell, t0, btf_weights(btf0_lookup, 0, 0, wi), V0);
+    B += (1.0 - wet) * btf_decode_pixel(btf0_hmaps, btf0_uv, btf0_hcell, P0, btf_weights(btf0_lookup, 0, 0, wi));
 #endif
 #ifdef ROADLUX_BTF_WET
     float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * i].xyz - v_eye_position), 1e-3);
-    B += wet * (btf_decode(btf1_hmaps, btf1_uv, btf1_hcell, t1, btf_weights(btf1_lookup, 1, 0, wi), V1) +
+    B += wet * (btf_decode_pixel(btf1_hmaps, btf1_uv, btf1_hcell, P1, btf_weights(btf1_lookup, 1, 0, wi)) +
                 vec3(W * water_lobe(wi, wo, alpha, lamp_radius, ior)));
 #endif
     L += B * E;

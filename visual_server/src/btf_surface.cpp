@@ -1,6 +1,7 @@
 #include "roadlux/visual_server/btf_surface.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <cmath>
 #include <numbers>
 
@@ -146,6 +147,115 @@ double wet_weight(const Wetness& w, double full_wet_film_mm) {
   const double d_mm = std::isfinite(w.water_film_m) ? std::max(w.water_film_m * 1e3, 0.0) : 0.0;
   const double full = full_wet_film_mm > 0 ? full_wet_film_mm : 1.0;
   return kDampWetWeight + (1.0 - kDampWetWeight) * std::min(1.0, d_mm / full);
+}
+
+BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
+  const btf::CmfTables& t = set.tables;
+  const int W = set.file.width, H = set.file.height;
+  const size_t L = t.lights, V = t.views, P = std::min(pair_count, L * V);
+  BtfPyramid out;
+  out.pairs = P;
+  // The pairs, spread evenly over all L x V.
+  std::vector<std::pair<uint32_t, uint32_t>> pairs(P);
+  for (size_t i = 0; i < P; ++i) {
+    const size_t q = i * (L * V) / P;
+    pairs[i] = {static_cast<uint32_t>(q / V), static_cast<uint32_t>(q % V)};
+  }
+  auto dec = btf::Decoder::create(set.file);
+  if (!dec) return out;  // the set was checked when it was loaded
+  const size_t M = P * 3;
+  // The unit product of a triple at the pairs: H U V without k (so rep = k * unit).
+  const size_t R2 = static_cast<size_t>(t.R) * t.R;
+  auto unit = [&](const uint32_t* id, float* dst) {
+    for (size_t i = 0; i < P; ++i) {
+      const auto [l, v] = pairs[i];
+      const uint8_t* h = &t.hmaps[(id[0] * R2 + static_cast<size_t>(t.hcell[l * V + v])) * 3];
+      const uint8_t* u = &t.utab[(id[1] * L + l) * 3];
+      const uint8_t* w = &t.vtab[(id[2] * V + v) * 3];
+      for (int c = 0; c < 3; ++c) dst[i * 3 + c] = static_cast<float>(h[c]) * u[c] * w[c];
+    }
+  };
+  // Level 0: the file's texels; their means are their own decoded values.
+  BtfPyramid::Level l0;
+  l0.width = W, l0.height = H;
+  const size_t N = t.texels;
+  l0.index.resize(N * 4);
+  std::vector<float> mean(N * M);
+  for (size_t x = 0; x < N; ++x) {
+    const uint16_t* id = &t.index[x * t.factors()];
+    for (int f = 0; f < 3; ++f) l0.index[x * 4 + f] = id[f];
+    const float k = t.scale[x] == 0 ? 0.0f : t.texel_scale(t.scale[x]) * t.hsc[id[0]] * t.usc[id[1]] * t.vsc[id[2]] / (255.0f * 255.0f * 255.0f);
+    std::memcpy(&l0.index[x * 4 + 3], &k, sizeof k);
+    for (size_t i = 0; i < P; ++i) (*dec)->sample(x, pairs[i].first, pairs[i].second, &mean[x * M + i * 3]);
+  }
+  const btf::CompressedWater* water = set.water ? &*set.water : nullptr;
+  if (water) {
+    l0.water.assign(N * 4, 0);
+    for (size_t x = 0; x < N; ++x)
+      for (int r = 0; r < water->rank; ++r) l0.water[x * 4 + static_cast<size_t>(r)] = water->coef[x * static_cast<size_t>(water->rank) + static_cast<size_t>(r)];
+  }
+  out.levels.push_back(std::move(l0));
+  // Each pair's weight in the fits: 1 / its mean square over the texels, so that every pair
+  // counts by its relative error rather than the few pairs of the stones' glints deciding k.
+  // (It does not recover what one triple a texel cannot hold: on the day view's grazing pairs
+  // the coarse levels keep about half the light of the box filter, weighted or not; bench
+  // btf-render --mip, docs/benchmarks.md.)
+  std::vector<double> wgt(M, 0.0);
+  for (size_t x = 0; x < N; ++x)
+    for (size_t j = 0; j < M; ++j) wgt[j] += static_cast<double>(mean[x * M + j]) * mean[x * M + j] / static_cast<double>(N);
+  for (double& g : wgt) g = g > 0 ? 1.0 / g : 0.0;
+  std::vector<float> u(M);
+  while (out.levels.back().width > 1 || out.levels.back().height > 1) {
+    const BtfPyramid::Level& below = out.levels.back();
+    BtfPyramid::Level lv;
+    lv.width = std::max(1, below.width / 2), lv.height = std::max(1, below.height / 2);
+    const size_t n = static_cast<size_t>(lv.width) * lv.height;
+    lv.index.resize(n * 4);
+    if (water) lv.water.assign(n * 4, 0);
+    std::vector<float> lmean(n * M, 0.0f);
+    double rel2 = 0;
+    size_t counted = 0;
+    for (int y = 0; y < lv.height; ++y)
+      for (int x = 0; x < lv.width; ++x) {
+        const size_t o = static_cast<size_t>(y) * lv.width + x;
+        size_t kids[4];
+        for (int k = 0; k < 4; ++k) {
+          const int cx = std::min(2 * x + (k & 1), below.width - 1), cy = std::min(2 * y + (k >> 1), below.height - 1);
+          kids[k] = static_cast<size_t>(cy) * below.width + cx;
+        }
+        float* m = &lmean[o * M];
+        for (size_t kid : kids)
+          for (size_t j = 0; j < M; ++j) m[j] += 0.25f * mean[kid * M + j];
+        // The child triple whose refitted product is nearest the mean.
+        double best = 1e300, best_k = 0;
+        size_t best_kid = kids[0];
+        for (size_t kid : kids) {
+          unit(&below.index[kid * 4], u.data());
+          double mu = 0, uu = 0;
+          for (size_t j = 0; j < M; ++j) mu += wgt[j] * m[j] * u[j], uu += wgt[j] * u[j] * u[j];
+          const double k = uu > 0 ? std::max(mu / uu, 0.0) : 0.0;
+          double e = 0;
+          for (size_t j = 0; j < M; ++j) e += wgt[j] * (m[j] - k * u[j]) * (m[j] - k * u[j]);
+          if (e < best) best = e, best_k = k, best_kid = kid;
+        }
+        for (int f = 0; f < 3; ++f) lv.index[o * 4 + f] = below.index[best_kid * 4 + f];
+        const float kf = static_cast<float>(best_k);
+        std::memcpy(&lv.index[o * 4 + 3], &kf, sizeof kf);
+        double mm = 0;
+        for (size_t j = 0; j < M; ++j) mm += wgt[j] * m[j] * m[j];
+        if (mm > 0) rel2 += best / mm, ++counted;
+        if (water)
+          for (size_t r = 0; r < 4; ++r) {
+            int sum = 0;
+            for (size_t kid : kids) sum += below.water[kid * 4 + r];
+            lv.water[o * 4 + r] = static_cast<uint8_t>((sum + 2) / 4);
+          }
+      }
+    lv.rel_error = counted ? std::sqrt(rel2 / counted) : 0.0;
+    mean = std::move(lmean);
+    out.levels.push_back(std::move(lv));
+  }
+  return out;
 }
 
 namespace {

@@ -71,6 +71,7 @@ struct Renderer::Impl {
   PhongMaterial phong;
   // BTF surfaces of the scene, by material slot (null: Phong).
   std::array<std::unique_ptr<BtfMaterial>, scenarios::kMaterialCount> btf;
+  BtfFilter btf_filter = BtfFilter::kTrilinear;
   LampLights lights;
   RoadPass road;
   SkyPass sky;
@@ -206,6 +207,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
     if (!data) return make_error(fmt::format("{}: {}", scene.source.empty() ? scene.name : scene.source, data.message()));
     if (auto ok = BtfMaterial::check_limits(*data); !ok) return ok;
     btf[static_cast<size_t>(slot)] = std::make_unique<BtfMaterial>(std::move(*data), slot);
+    btf[static_cast<size_t>(slot)]->set_filter(m.btf_filter);
   }
   if (auto c = m.compile_ahead(scene); !c) return c;  // nothing changed yet
   m.btf = std::move(btf);
@@ -326,6 +328,12 @@ int Renderer::width() const { return impl_->width; }
 int Renderer::height() const { return impl_->height; }
 double Renderer::exposure() const { return impl_->exposure; }
 size_t Renderer::road_vertex_count() const { return impl_->road.vertex_count(); }
+void Renderer::set_btf_filter(BtfFilter f) {
+  impl_->btf_filter = f;
+  for (auto& b : impl_->btf)
+    if (b) b->set_filter(f);
+}
+
 std::vector<std::string> Renderer::materials_uploaded() const {
   std::vector<std::string> out;
   for (const auto& b : impl_->btf)

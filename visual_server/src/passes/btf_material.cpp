@@ -15,13 +15,13 @@ namespace roadlux::visual_server {
 
 namespace {
 
-gl::Texture texture(GLenum target, GLenum format, int w, int h, int layers = 1) {
+gl::Texture texture(GLenum target, GLenum format, int w, int h, int layers = 1, int levels = 1) {
   GLuint id = 0;
   glCreateTextures(target, 1, &id);
   if (target == GL_TEXTURE_2D_ARRAY)
-    glTextureStorage3D(id, 1, format, w, h, layers);
+    glTextureStorage3D(id, levels, format, w, h, layers);
   else
-    glTextureStorage2D(id, 1, format, w, h);
+    glTextureStorage2D(id, levels, format, w, h);
   // texelFetch only: no filtering, no mip levels.
   glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
@@ -69,17 +69,20 @@ void BtfMaterial::upload(int which) {
   const int W = s.file.width, H = s.file.height, R = t.R;
   const int L = static_cast<int>(t.lights), V = static_cast<int>(t.views);
   const size_t N = t.texels;
-  // Index: H, U, V cluster and, as float bits, the texel's factor k as CmfDecoder forms it.
-  std::vector<uint32_t> index(N * 4);
-  for (size_t x = 0; x < N; ++x) {
-    const uint16_t* id = &t.index[x * t.factors()];
-    for (int f = 0; f < 3; ++f) index[x * 4 + f] = id[f];
-    const float k = t.scale[x] == 0 ? 0.0f
-                                    : t.texel_scale(t.scale[x]) * t.hsc[id[0]] * t.usc[id[1]] * t.vsc[id[2]] / (255.0f * 255.0f * 255.0f);
-    std::memcpy(&index[x * 4 + 3], &k, sizeof k);
+  // Index: H, U, V cluster and, as float bits, the texel's factor k as CmfDecoder forms it; its
+  // mip levels down to 1 x 1 (build_btf_pyramid), read with texelFetch at the level the pixel's
+  // footprint asks for.
+  const BtfPyramid pyramid = build_btf_pyramid(s);
+  const int levels = static_cast<int>(pyramid.levels.size());
+  g.levels = levels;
+  g.level_errors.clear();
+  for (const auto& lv : pyramid.levels) g.level_errors.push_back(lv.rel_error);
+  g.index = texture(GL_TEXTURE_2D, GL_RGBA32UI, W, H, 1, levels);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  for (int l = 0; l < levels; ++l) {
+    const auto& lv = pyramid.levels[static_cast<size_t>(l)];
+    glTextureSubImage2D(g.index.id(), l, 0, 0, lv.width, lv.height, GL_RGBA_INTEGER, GL_UNSIGNED_INT, lv.index.data());
   }
-  g.index = texture(GL_TEXTURE_2D, GL_RGBA32UI, W, H);
-  put(g.index, W, H, GL_RGBA_INTEGER, GL_UNSIGNED_INT, index);
   auto rgba8 = [](const uint8_t* rgb, size_t count) {
     std::vector<uint8_t> out(count * 4, 0);
     for (size_t i = 0; i < count; ++i)
@@ -126,12 +129,13 @@ void BtfMaterial::upload(int which) {
     // The water layer (or a rank-0 stand-in, never read: btf_water.x = 0).
     const btf::CompressedWater* w = s.water ? &*s.water : nullptr;
     const int rank = w ? w->rank : 0;
-    std::vector<uint8_t> coef(N * 4, 0);
-    if (w)
-      for (size_t x = 0; x < N; ++x)
-        for (int r = 0; r < rank; ++r) coef[x * 4 + static_cast<size_t>(r)] = w->coef[x * static_cast<size_t>(rank) + static_cast<size_t>(r)];
-    g.water_coef = texture(GL_TEXTURE_2D, GL_RGBA8UI, W, H);
-    put(g.water_coef, W, H, GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, coef);
+    g.water_coef = texture(GL_TEXTURE_2D, GL_RGBA8UI, W, H, 1, levels);
+    for (int l = 0; l < levels; ++l) {
+      const auto& lv = pyramid.levels[static_cast<size_t>(l)];
+      std::vector<uint8_t> coef = lv.water;
+      coef.resize(static_cast<size_t>(lv.width) * lv.height * 4, 0);
+      glTextureSubImage2D(g.water_coef.id(), l, 0, 0, lv.width, lv.height, GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, coef.data());
+    }
     std::vector<float> basis(static_cast<size_t>(V) * (1 + rank), 0.0f);
     if (w) {
       std::copy(w->mean.begin(), w->mean.end(), basis.begin());
@@ -158,7 +162,7 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
     if (!gpu_[which].index) upload(which);
     const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
     Gpu& g = gpu_[which];
-    b.btf_dims[which] = {{static_cast<float>(s.file.width), static_cast<float>(s.file.height), static_cast<float>(s.tables.R),
+    b.btf_dims[which] = {{static_cast<float>(s.file.width), static_cast<float>(s.file.height), static_cast<float>(g.levels),
                           static_cast<float>(s.tables.ku)}};
     int row = 0;
     for (const auto* samples : {&s.file.lights, &s.file.views}) {
@@ -170,7 +174,7 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
     }
   }
   b.btf_tile = {{static_cast<float>(1.0 / data_.tile_along_m), static_cast<float>(1.0 / data_.tile_across_m),
-                 static_cast<float>(slot_ - 1), 0.0f}};
+                 static_cast<float>(slot_ - 1), static_cast<float>(static_cast<int>(filter_))}};
   if (wet && data_.wet->water) {
     const btf::CompressedWater& cw = *data_.wet->water;
     for (int r = 0; r < cw.rank; ++r)
@@ -199,8 +203,14 @@ void BtfMaterial::bind() const {
 
 std::vector<std::string> BtfMaterial::uploaded() const {
   std::vector<std::string> out;
-  if (gpu_[0].index) out.push_back(fmt::format("{}: dry {} ({} B)", data_.slot, data_.dry->path, gpu_[0].bytes));
-  if (gpu_[1].index) out.push_back(fmt::format("{}: wet {} ({} B)", data_.slot, data_.wet->path, gpu_[1].bytes));
+  for (int which = 0; which < 2; ++which) {
+    const Gpu& g = gpu_[which];
+    if (!g.index) continue;
+    std::string errs;
+    for (size_t l = 1; l < g.level_errors.size(); ++l) errs += fmt::format("{}{:.3f}", l == 1 ? "" : " ", g.level_errors[l]);
+    out.push_back(fmt::format("{}: {} {} ({} B, {} mip levels, rel. error of levels 1.. against the box-filtered BTF: {})", data_.slot,
+                              which == 0 ? "dry" : "wet", which == 0 ? data_.dry->path : data_.wet->path, g.bytes, g.levels, errs));
+  }
   return out;
 }
 

@@ -79,6 +79,7 @@ class BtfMaterial final : public Material {
   // What is in GPU memory: "asphalt: dry roadlux:materials/asphalt-dry.btfc (12345 B)".
   std::vector<std::string> uploaded() const;
   int slot() const { return slot_; }
+  void set_filter(BtfFilter f) { filter_ = f; }
   double tile_along_m() const { return data_.tile_along_m; }
   static const ShaderSpec kShaders;
 
@@ -86,6 +87,8 @@ class BtfMaterial final : public Material {
   struct Gpu {
     gl::Texture index, hmaps, uv, hcell, lookup, sky, skyh, water_coef, water_basis;
     uint64_t bytes = 0;
+    int levels = 1;                    // mip levels of index and water_coef
+    std::vector<double> level_errors;  // BtfPyramid::Level::rel_error by level
   };
   void upload(int which);
   BtfSurfaceData data_;
@@ -93,6 +96,7 @@ class BtfMaterial final : public Material {
   Gpu gpu_[2];
   gl::Buffer ubo_;
   Variant bits_{kBtf};
+  BtfFilter filter_ = BtfFilter::kTrilinear;
 };
 
 // The lamps as the shaders see them (lamps.glsl): every photometry's intensity tables (core

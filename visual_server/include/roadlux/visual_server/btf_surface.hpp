@@ -103,6 +103,32 @@ inline constexpr int kMaxBtfWaterRank = 4;
 // Light and view samples a set may have: the shader holds their directions in a uniform block
 // (4 x 160 vec4, 10 KiB of the 16 KiB every GL allows). UBO2003 has 81, UBO2014 151.
 inline constexpr int kMaxBtfSamples = 160;
+// Mip-mapping a cmf BTF (the seed paper's stated limitation: index maps cannot be averaged).
+// Level l is the box filter of level l - 1 (2 x 2 texels, the last level 1 x 1: the material's
+// BRDF). Each texel of a level keeps the tables of level 0: it is represented by one of its 4
+// children's (H, U, V) cluster triples with the factor k refitted, by least squares on a fixed set
+// of sample pairs, to the block's true mean; the child chosen is the one whose refitted product
+// is nearest that mean. Each pair is weighted by 1 / its mean square over the texels (relative
+// error), so the stones' glints do not decide k for every other direction. The true means are carried up the pyramid (each level's mean is the mean
+// of its children's), so every level is measured against the box-filtered BTF, not against the
+// level below's representation. The water layer's coefficients average exactly (W is linear in
+// them before its clamp) and are rounded to their 8-bit codes.
+struct BtfPyramid {
+  struct Level {
+    int width = 0, height = 0;
+    std::vector<uint32_t> index;     // RGBA32UI texels as the shader reads them: H, U, V, float bits of k
+    std::vector<uint8_t> water;      // RGBA8UI water codes (empty without a layer)
+    double rel_error = 0;            // RMS over the level's texels of ||rep - mean|| / ||mean||, pairs weighted as the fit
+  };
+  std::vector<Level> levels;         // levels[0] is the file's own
+  size_t pairs = 0;                  // sample pairs the fit and the errors use
+};
+// How a BTF surface picks its mip level: trilinear between the two nearest (the default), the
+// nearest level alone, or level 0 always (the seed paper's renderer; for measuring).
+enum class BtfFilter { kNone = 0, kNearestLevel = 1, kTrilinear = 2 };
+// `pairs`: how many (light, view) sample pairs, spread over all of them, the fits use.
+BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pairs = 729);
+
 // Reads and checks the files (paths "roadlux:..." from the shipped resources). Errors name the
 // scene key (materials.SLOT.btf.dry) and the file.
 Result<BtfSurfaceData> load_btf_surface(const scenarios::BtfSurface& s, const std::string& slot);

@@ -10,6 +10,7 @@
 
 #include "roadlux/scenarios/road_scene.hpp"
 #include "roadlux/support/error.hpp"
+#include "roadlux/visual_server/btf_surface.hpp"
 #include "roadlux/visual_server/frame_inputs.hpp"
 #include "roadlux/visual_server/variant.hpp"
 #include "roadlux/visual_server/vehicle_lamps.hpp"
@@ -94,6 +95,8 @@ class Renderer {
   int height() const;
   double exposure() const;
   size_t road_vertex_count() const;
+  // The BTF surfaces' mip filter (trilinear unless set).
+  void set_btf_filter(BtfFilter f);
   // The BTF sets in GPU memory, one line each ("asphalt: dry PATH (BYTES B)").
   std::vector<std::string> materials_uploaded() const;
   size_t tiles_drawn() const;  // road tiles in view in the last frame
