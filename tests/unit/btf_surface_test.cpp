@@ -95,7 +95,9 @@ TEST(BtfSurfaceTest, WetWeightIsContinuousAndMonotoneInTheFilm) {
   for (int i = 0; i <= 3000; ++i) {
     const double w = wet_weight({true, i * 1e-6, 0}, 1.0);
     EXPECT_GE(w, last);
-    if (last >= 0) EXPECT_LT(w - last, 1e-3) << "no jump at film " << i * 1e-3 << " mm";
+    if (last >= 0) {
+      EXPECT_LT(w - last, 1e-3) << "no jump at film " << i * 1e-3 << " mm";
+    }
     last = w;
   }
   EXPECT_EQ(wet_weight({true, std::nan(""), 0}, 1.0), kDampWetWeight);

@@ -68,7 +68,6 @@ void BtfMaterial::upload(int which) {
   const btf::CmfTables& t = s.tables;
   const int W = s.file.width, H = s.file.height, R = t.R;
   const int L = static_cast<int>(t.lights), V = static_cast<int>(t.views);
-  const size_t N = t.texels;
   // Index: H, U, V cluster and, as float bits, the texel's factor k as CmfDecoder forms it; its
   // mip levels down to 1 x 1 (build_btf_pyramid), read with texelFetch at the level the pixel's
   // footprint asks for.
