@@ -129,7 +129,12 @@ glm::dvec3 road_point(const FrameInputs& in, int w, int h, int i, int j) {
 // `margin` texels of a texel's edge (where float rounding may pick the neighbour).
 long texel_of(const glm::dvec3& p, double tile_m, int n, double margin = 0.05) {
   const double u = glm::dot(p, road_t()) / tile_m, v = glm::dot(p, road_b()) / tile_m;
-  const double fu = (u - std::floor(u)) * n, fv = (v - std::floor(v)) * n;
+  // The tile instance's random offset (on by default), counted from the mesh tile's start (the
+  // patch lies in the mesh tile that starts at s = 50 m).
+  const double u_mesh = (glm::dot(p, road_t()) - 50.0) / tile_m;
+  const glm::dvec2 off = btf_tile_offset(static_cast<int>(std::floor(u_mesh + 1e-9)), static_cast<int>(std::floor(v)), n, n);
+  const double wu = u - std::floor(u) + off.x, wv = v - std::floor(v) + off.y;
+  const double fu = (wu - std::floor(wu)) * n, fv = (wv - std::floor(wv)) * n;
   const double eu = fu - std::floor(fu), ev = fv - std::floor(fv);
   if (eu < margin || eu > 1 - margin || ev < margin || ev > 1 - margin) return -1;
   return static_cast<long>(std::floor(fv)) * n + static_cast<long>(std::floor(fu));
@@ -461,4 +466,47 @@ TEST(BtfGLTest, UnusableBtfFilesAreRefusedWithTheKey) {
   ASSERT_TRUE(pca) << pca.message();
   ASSERT_TRUE(btf::write_btfc(tmp("pca.btfc").string(), *pca));
   refused(btf_scene(tmp("pca.btfc").string(), "", false), "decodes cmf");
+}
+
+namespace {
+// The normalised autocorrelation of a w x h luminance image at a lag of `lag` pixels, along x and
+// along y (the mean of the two): 1 for an image periodic with that period.
+double autocorrelation(const std::vector<float>& rgb, int w, int h, int lag) {
+  std::vector<double> y(static_cast<size_t>(w) * h);
+  double mean = 0;
+  for (size_t p = 0; p < y.size(); ++p) mean += (y[p] = luminance({rgb[3 * p], rgb[3 * p + 1], rgb[3 * p + 2]})) / y.size();
+  double var = 0, cx = 0, cy = 0;
+  size_t nx = 0, ny = 0;
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      const double a = y[static_cast<size_t>(j) * w + i] - mean;
+      var += a * a;
+      if (i + lag < w) cx += a * (y[static_cast<size_t>(j) * w + i + lag] - mean), ++nx;
+      if (j + lag < h) cy += a * (y[static_cast<size_t>(j + lag) * w + i] - mean), ++ny;
+    }
+  var /= y.size();
+  return 0.5 * (cx / nx + cy / ny) / var;
+}
+}  // namespace
+
+// No visible repetition: a top-down view of 4 x 4 tiles, one pixel a texel, is periodic at the
+// tile's period with plain tiling (autocorrelation near 1) and not with the random offsets.
+TEST(BtfGLTest, RandomTileOffsetsRemoveThePeriod) {
+  ROADLUX_REQUIRE_GL(ctx, 64, 64);
+  const std::string dry = make_btfc("asphalt-dry", 16, 8);
+  auto made = Renderer::create(64, 64, btf_scene(dry, "", false));
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  // 4 tiles of 0.04 m across 64 pixels: 1 pixel a texel (level 0).
+  const FrameInputs in = frame_inputs(patch_view(btf::Direction{0, 0}.vector(), 0.08), sun_only(btf::Direction{40, 30}.vector(), 50000),
+                                      r.scene(), 64, 64);
+  double rho[2];
+  for (int on = 0; on < 2; ++on) {
+    r.set_btf_random_tiling(on == 1);
+    ASSERT_TRUE(r.render(in, true));
+    rho[on] = autocorrelation(r.read_linear_rgb(), 64, 64, 16);
+  }
+  std::printf("autocorrelation at the tile period: periodic %.3f, random offsets %.3f\n", rho[0], rho[1]);
+  EXPECT_GT(rho[0], 0.8);
+  EXPECT_LT(std::abs(rho[1]), 0.3);
 }

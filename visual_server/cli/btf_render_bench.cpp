@@ -2,6 +2,7 @@
 // views in the same run, and what leaving out each set saves (dry alone, wet alone, both blended).
 
 #include <algorithm>
+#include <cmath>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -15,7 +16,9 @@
 #include "roadlux/support/resources.hpp"
 #include "roadlux/visual_server/cli.hpp"
 #include "roadlux/visual_server/gl_context.hpp"
+#include "roadlux/visual_server/btf_surface.hpp"
 #include "roadlux/visual_server/renderer.hpp"
+#include "roadlux/visual_server/sun.hpp"
 
 namespace roadlux::visual_server {
 
@@ -258,6 +261,95 @@ int bench_btf_mip(int w, int h, const std::string& scene_path, bool json) {
   return 0;
 }
 
+// No visible repetition: the normalised autocorrelation of a top-down view of 8 x 8 asphalt
+// tiles (one pixel a texel, level 0) at the tile's period, periodic tiling against the random
+// tile offsets; and what the offsets cost on the driver's day view (road pass, same run).
+int bench_btf_tiling(const std::string& scene_path, bool json) {
+  auto scene = scenarios::load_scene_file(scene_path);
+  if (!scene) {
+    fmt::print(stderr, "roadlux bench btf-render --tiling: {}\n", scene.message());
+    return 2;
+  }
+  auto data = load_btf_surface(scene->materials[scenarios::kAsphalt].btf, "asphalt");
+  if (!data || !data->dry) {
+    fmt::print(stderr, "roadlux bench btf-render --tiling: the scene's asphalt needs a dry BTF{}\n", data ? "" : ": " + data.message());
+    return 2;
+  }
+  const int n = data->dry->file.width, side = 8 * n;
+  const double tile = data->tile_along_m;
+  auto gl = create_headless_context(side, side);
+  if (!gl) {
+    fmt::print(stderr, "roadlux bench btf-render --tiling: {}\n", gl.message());
+    return 3;
+  }
+  auto made = Renderer::create(side, side, *scene);
+  if (!made) {
+    fmt::print(stderr, "roadlux bench btf-render --tiling: {}\n", made.message());
+    return 2;
+  }
+  Renderer& r = **made;
+  // Straight down on the right lane at s = 20 m (the first straight), the image's up along the road.
+  const scenarios::CenterlinePoint c = scenarios::centerline_at(*scene, 20.0);
+  const glm::dvec3 t(std::cos(c.heading_rad), std::sin(c.heading_rad), 0.0), b(-t.y, t.x, 0.0);
+  View top;
+  top.world_from_vehicle = glm::dmat4(1.0);
+  top.eye_point_vehicle = c.position_enu - 1.75 * b + glm::dvec3(0, 0, 5.0);
+  top.vehicle_from_eye = glm::dmat3(glm::dvec3(0, 0, -1), glm::normalize(glm::cross(t, glm::dvec3(0, 0, -1))), t);
+  top.orthographic = Orthographic{4 * tile, 4 * tile, 50.0};
+  Lighting sun;
+  sun.daylight = clear_sky_daylight({200 * kDeg, 40 * kDeg});
+  const FrameInputs in = frame_inputs(top, sun, r.scene(), side, side);
+  auto rho = [&]() {
+    (void)r.render(in, true);
+    const std::vector<float> rgb = r.read_linear_rgb();
+    std::vector<double> y(static_cast<size_t>(side) * side);
+    double mean = 0;
+    for (size_t p = 0; p < y.size(); ++p) mean += (y[p] = luminance({rgb[3 * p], rgb[3 * p + 1], rgb[3 * p + 2]})) / y.size();
+    double var = 0, cx = 0, cy = 0;
+    size_t nx = 0, ny = 0;
+    for (int j = 0; j < side; ++j)
+      for (int i = 0; i < side; ++i) {
+        const double a = y[static_cast<size_t>(j) * side + i] - mean;
+        var += a * a;
+        if (i + n < side) cx += a * (y[static_cast<size_t>(j) * side + i + n] - mean), ++nx;
+        if (j + n < side) cy += a * (y[static_cast<size_t>(j + n) * side + i] - mean), ++ny;
+      }
+    return 0.5 * (cx / nx + cy / ny) / (var / y.size());
+  };
+  r.set_btf_random_tiling(false);
+  const double periodic = rho();
+  r.set_btf_random_tiling(true);
+  const double random = rho();
+  // The cost, on the driver's day view at the same size.
+  auto lamps = VehicleLamps::for_scene(*scene);
+  if (!lamps) return 2;
+  const FrameInputs day = frame_inputs_from_state(view_state(200, 35, false, 0, false), r.scene(), *lamps, side, side);
+  double ms[2] = {0, 0};
+  for (int round = 0; round < 3; ++round)
+    for (int on = 0; on < 2; ++on) {
+      r.set_btf_random_tiling(on == 1);
+      r.set_serialized_pass_timing(true);
+      for (int i = 0; i < 2; ++i) (void)r.render(day, true);
+      r.reset_timings();
+      for (int i = 0; i < 5; ++i) (void)r.render(day, true);
+      for (const PassTiming& p : r.pass_timings())
+        if (p.name == "road") ms[on] += p.gpu_ms / 3;
+    }
+  r.set_btf_random_tiling(true);
+  if (json) {
+    fmt::print("{}\n", nlohmann::json{{"autocorrelation_periodic", periodic}, {"autocorrelation_random_offsets", random},
+                                      {"tile_texels", n}, {"tiles", 8}, {"road_ms_periodic", ms[0]}, {"road_ms_random_offsets", ms[1]},
+                                      {"size", side}}
+                           .dump());
+    return 0;
+  }
+  fmt::print("BTF tiling, top-down asphalt, 8 x 8 tiles of {} texels, one pixel a texel ({}x{}):\n", n, side, side);
+  fmt::print("  autocorrelation at the tile period: periodic {:.3f}, random tile offsets {:.3f}\n", periodic, random);
+  fmt::print("  road pass on the driver's day view ({}x{}): periodic {:.2f} ms, random offsets {:.2f} ms ({:+.1f} %)\n", side, side, ms[0],
+             ms[1], 100 * (ms[1] / ms[0] - 1));
+  return 0;
+}
+
 }  // namespace
 
 void add_btf_render_bench(CLI::App& bench) {
@@ -265,6 +357,7 @@ void add_btf_render_bench(CLI::App& bench) {
   auto frames = std::make_shared<int>(5);
   auto scene = std::make_shared<std::string>();
   auto mip = std::make_shared<bool>(false);
+  auto tiling = std::make_shared<bool>(false);
   auto* b = bench.add_subcommand("btf-render", "BTF road frame time against the Phong baseline of the same views, dry, wet and blended");
   b->add_option("--size", *size, "Frame size")->capture_default_str();
   b->add_option("--frames", *frames, "Frames per row and round")->capture_default_str()->check(CLI::Range(1, 10000));
@@ -272,8 +365,9 @@ void add_btf_render_bench(CLI::App& bench) {
   b->add_flag("--mip", *mip,
               "Instead: mip-mapping's RMSE and flicker under sub-pixel jitter against a supersampled reference (level 0 only, "
               "nearest level, trilinear)");
+  b->add_flag("--tiling", *tiling, "Instead: the autocorrelation at the tile period of a top-down view, periodic against random tile offsets, and their cost");
   b->fallthrough();
-  b->callback([size, frames, scene, mip, b] {
+  b->callback([size, frames, scene, mip, tiling, b] {
     int w = 0, h = 0;
     parse_size(*size, &w, &h);
     const bool json = b->get_parent()->count("--json") > 0;
@@ -286,7 +380,8 @@ void add_btf_render_bench(CLI::App& bench) {
       }
       path = found->string();
     }
-    if (int rc = *mip ? bench_btf_mip(w, h, path, json) : bench_btf_render(w, h, *frames, path, json)) throw CLI::RuntimeError(rc);
+    const int rc = *tiling ? bench_btf_tiling(path, json) : *mip ? bench_btf_mip(w, h, path, json) : bench_btf_render(w, h, *frames, path, json);
+    if (rc) throw CLI::RuntimeError(rc);
   });
 }
 

@@ -12,6 +12,19 @@
 #define ROADLUX_BTF_DRY 1
 #endif
 
+// The random offset of tile instance t, in tiles (btf_surface.hpp btf_tile_offset: the same
+// hash in uint arithmetic, a whole number of texels of an n-texel tile).
+vec2 btf_tile_offset(ivec2 t, ivec2 n) {
+  uint h = uint(t.x) * 0x8da6b343u ^ uint(t.y) * 0xd8163841u;
+  h ^= h >> 13u;
+  h *= 0x2c1b3c6du;
+  h ^= h >> 12u;
+  h *= 0x297a2d39u;
+  h ^= h >> 15u;
+  uvec2 o = uvec2(h & 0xffffu, h >> 16u) % uvec2(n);
+  return vec2(o) / vec2(n);
+}
+
 // Sampled directions: the 3 with non-zero weight and their weights.
 struct BtfDirs {
   ivec3 index;

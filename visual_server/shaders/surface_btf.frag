@@ -57,6 +57,7 @@ BtfPixel btf_pixel(usampler2D index, usampler2D uv, usampler2DArray lookup, int 
   p.f = lambda - float(la);
   ivec2 na = max(ivec2(n + 0.5) >> la, ivec2(1)), nb = max(ivec2(n + 0.5) >> lb, ivec2(1));
   vec2 w = fract(st);
+  if (btf_options.x > 0.5) w = fract(w + btf_tile_offset(ivec2(floor(st)), ivec2(n + 0.5)));
   p.xa = ivec3(clamp(ivec2(floor(w * vec2(na))), ivec2(0), na - 1), la);
   p.xb = ivec3(clamp(ivec2(floor(w * vec2(nb))), ivec2(0), nb - 1), lb);
   p.a = btf_texel(index, p.xa);

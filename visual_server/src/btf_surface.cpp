@@ -149,6 +149,18 @@ double wet_weight(const Wetness& w, double full_wet_film_mm) {
   return kDampWetWeight + (1.0 - kDampWetWeight) * std::min(1.0, d_mm / full);
 }
 
+glm::dvec2 btf_tile_offset(int ix, int iy, int width, int height) {
+  // A 32-bit integer hash (xor-shift-multiply), the same operations as the shader's in uint.
+  uint32_t h = static_cast<uint32_t>(ix) * 0x8da6b343u ^ static_cast<uint32_t>(iy) * 0xd8163841u;
+  h ^= h >> 13;
+  h *= 0x2c1b3c6du;
+  h ^= h >> 12;
+  h *= 0x297a2d39u;
+  h ^= h >> 15;
+  const uint32_t ox = (h & 0xffffu) % static_cast<uint32_t>(width), oy = (h >> 16) % static_cast<uint32_t>(height);
+  return {static_cast<double>(ox) / width, static_cast<double>(oy) / height};
+}
+
 BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
   const btf::CmfTables& t = set.tables;
   const int W = set.file.width, H = set.file.height;

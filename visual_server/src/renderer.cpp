@@ -72,6 +72,7 @@ struct Renderer::Impl {
   // BTF surfaces of the scene, by material slot (null: Phong).
   std::array<std::unique_ptr<BtfMaterial>, scenarios::kMaterialCount> btf;
   BtfFilter btf_filter = BtfFilter::kTrilinear;
+  bool btf_random_tiling = true;
   LampLights lights;
   RoadPass road;
   SkyPass sky;
@@ -208,6 +209,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
     if (auto ok = BtfMaterial::check_limits(*data); !ok) return ok;
     btf[static_cast<size_t>(slot)] = std::make_unique<BtfMaterial>(std::move(*data), slot);
     btf[static_cast<size_t>(slot)]->set_filter(m.btf_filter);
+    btf[static_cast<size_t>(slot)]->set_random_tiling(m.btf_random_tiling);
   }
   if (auto c = m.compile_ahead(scene); !c) return c;  // nothing changed yet
   m.btf = std::move(btf);
@@ -328,6 +330,12 @@ int Renderer::width() const { return impl_->width; }
 int Renderer::height() const { return impl_->height; }
 double Renderer::exposure() const { return impl_->exposure; }
 size_t Renderer::road_vertex_count() const { return impl_->road.vertex_count(); }
+void Renderer::set_btf_random_tiling(bool on) {
+  impl_->btf_random_tiling = on;
+  for (auto& b : impl_->btf)
+    if (b) b->set_random_tiling(on);
+}
+
 void Renderer::set_btf_filter(BtfFilter f) {
   impl_->btf_filter = f;
   for (auto& b : impl_->btf)

@@ -172,6 +172,7 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
       ++row;
     }
   }
+  b.btf_options = {{tiling_ ? 1.0f : 0.0f, 0.0f, 0.0f, 0.0f}};
   b.btf_tile = {{static_cast<float>(1.0 / data_.tile_along_m), static_cast<float>(1.0 / data_.tile_across_m),
                  static_cast<float>(slot_ - 1), static_cast<float>(static_cast<int>(filter_))}};
   if (wet && data_.wet->water) {

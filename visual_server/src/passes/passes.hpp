@@ -80,6 +80,7 @@ class BtfMaterial final : public Material {
   std::vector<std::string> uploaded() const;
   int slot() const { return slot_; }
   void set_filter(BtfFilter f) { filter_ = f; }
+  void set_random_tiling(bool on) { tiling_ = on; }
   double tile_along_m() const { return data_.tile_along_m; }
   static const ShaderSpec kShaders;
 
@@ -97,6 +98,7 @@ class BtfMaterial final : public Material {
   gl::Buffer ubo_;
   Variant bits_{kBtf};
   BtfFilter filter_ = BtfFilter::kTrilinear;
+  bool tiling_ = true;
 };
 
 // The lamps as the shaders see them (lamps.glsl): every photometry's intensity tables (core

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
 #include "roadlux/btf/compress.hpp"
@@ -123,6 +124,15 @@ struct BtfPyramid {
   std::vector<Level> levels;         // levels[0] is the file's own
   size_t pairs = 0;                  // sample pairs the fit and the errors use
 };
+// No visible repetition: each tile instance (integer tile coordinates ix, iy of the surface's uv)
+// is shifted by a random whole number of texels, the same every frame (a hash of the tile's
+// coordinates), so a texel of instance (ix, iy) at place w in [0, 1)^2 shows the BTF at
+// fract(w + offset). Translations only: a rotated or mirrored instance would turn the BTF's
+// frame, so the sun's interpolation weights, now formed once a vertex, would have to be formed
+// once a pixel (45 ms a 1280x1024 frame on llvmpipe), and the seams it leaves are the same. The
+// shader's twin: btf.glsl btf_tile_offset.
+glm::dvec2 btf_tile_offset(int ix, int iy, int width, int height);
+
 // How a BTF surface picks its mip level: trilinear between the two nearest (the default), the
 // nearest level alone, or level 0 always (the seed paper's renderer; for measuring).
 enum class BtfFilter { kNone = 0, kNearestLevel = 1, kTrilinear = 2 };

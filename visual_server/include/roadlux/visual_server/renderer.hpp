@@ -97,6 +97,8 @@ class Renderer {
   size_t road_vertex_count() const;
   // The BTF surfaces' mip filter (trilinear unless set).
   void set_btf_filter(BtfFilter f);
+  // Random offsets of the BTF tile instances (btf_tile_offset; on unless set off).
+  void set_btf_random_tiling(bool on);
   // The BTF sets in GPU memory, one line each ("asphalt: dry PATH (BYTES B)").
   std::vector<std::string> materials_uploaded() const;
   size_t tiles_drawn() const;  // road tiles in view in the last frame
