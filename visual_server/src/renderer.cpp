@@ -71,6 +71,7 @@ struct Renderer::Impl {
   PhongMaterial phong;
   // BTF surfaces of the scene, by material slot (null: Phong).
   std::array<std::unique_ptr<BtfMaterial>, scenarios::kMaterialCount> btf;
+  std::unique_ptr<BtfGpuCache> btf_gpu = std::make_unique<BtfGpuCache>();  // the scene's uploaded sets, by role and file
   BtfFilter btf_filter = BtfFilter::kTrilinear;
   bool btf_random_tiling = true;
   LampLights lights;
@@ -200,6 +201,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
   Impl& m = *impl_;
   // The BTF files read and checked, and the programs compiled, before anything changes.
   std::array<std::unique_ptr<BtfMaterial>, scenarios::kMaterialCount> btf;
+  auto cache = std::make_unique<BtfGpuCache>();
   for (int slot = 0; slot < scenarios::kMaterialCount; ++slot) {
     const scenarios::BtfSurface& b = scene.materials[static_cast<size_t>(slot)].btf;
     if (!b.any()) continue;
@@ -210,9 +212,11 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
     btf[static_cast<size_t>(slot)] = std::make_unique<BtfMaterial>(std::move(*data), slot);
     btf[static_cast<size_t>(slot)]->set_filter(m.btf_filter);
     btf[static_cast<size_t>(slot)]->set_random_tiling(m.btf_random_tiling);
+    btf[static_cast<size_t>(slot)]->set_cache(cache.get());
   }
   if (auto c = m.compile_ahead(scene); !c) return c;  // nothing changed yet
   m.btf = std::move(btf);
+  m.btf_gpu = std::move(cache);
   m.scene = scene;
   m.road.set_mesh(scenarios::build_road_mesh(m.scene));
   m.phong.set_scene(m.scene);

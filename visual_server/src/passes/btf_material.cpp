@@ -64,7 +64,15 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
 
 void BtfMaterial::upload(int which) {
   const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
-  Gpu& g = gpu_[which];
+  const std::string key = std::string(which == 0 ? "dry:" : "wet:") + s.path;
+  if (cache_)
+    if (auto it = cache_->find(key); it != cache_->end()) {
+      gpu_[which] = it->second;  // another surface of the scene uploaded it
+      return;
+    }
+  gpu_[which] = std::make_shared<Gpu>();
+  if (cache_) (*cache_)[key] = gpu_[which];
+  Gpu& g = *gpu_[which];
   const btf::CmfTables& t = s.tables;
   const int W = s.file.width, H = s.file.height, R = t.R;
   const int L = static_cast<int>(t.lights), V = static_cast<int>(t.views);
@@ -158,9 +166,9 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
   std140::BtfBlock b{};
   for (int which = 0; which < 2; ++which) {
     if (!(which == 0 ? dry : wet)) continue;
-    if (!gpu_[which].index) upload(which);
+    if (!uploaded(which)) upload(which);
     const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
-    Gpu& g = gpu_[which];
+    const Gpu& g = *gpu_[which];
     b.btf_dims[which] = {{static_cast<float>(s.file.width), static_cast<float>(s.file.height), static_cast<float>(g.levels),
                           static_cast<float>(s.tables.ku)}};
     int row = 0;
@@ -192,8 +200,8 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
 void BtfMaterial::bind() const {
   glBindBufferBase(GL_UNIFORM_BUFFER, std140::BtfBlock::kBinding, ubo_.id());
   for (int which = 0; which < 2; ++which) {
-    const Gpu& g = gpu_[which];
-    if (!g.index) continue;
+    if (!uploaded(which)) continue;
+    const Gpu& g = *gpu_[which];
     const GLuint u = kSetUnit[which];
     const GLuint ids[9] = {g.index.id(), g.hmaps.id(), g.uv.id(), g.hcell.id(), g.lookup.id(),
                            g.sky.id(), g.skyh.id(), g.water_coef.id(), g.water_basis.id()};
@@ -204,12 +212,13 @@ void BtfMaterial::bind() const {
 std::vector<std::string> BtfMaterial::uploaded() const {
   std::vector<std::string> out;
   for (int which = 0; which < 2; ++which) {
-    const Gpu& g = gpu_[which];
-    if (!g.index) continue;
+    if (!uploaded(which)) continue;
+    const Gpu& g = *gpu_[which];
     std::string errs;
     for (size_t l = 1; l < g.level_errors.size(); ++l) errs += fmt::format("{}{:.3f}", l == 1 ? "" : " ", g.level_errors[l]);
-    out.push_back(fmt::format("{}: {} {} ({} B, {} mip levels, rel. error of levels 1.. against the box-filtered BTF: {})", data_.slot,
-                              which == 0 ? "dry" : "wet", which == 0 ? data_.dry->path : data_.wet->path, g.bytes, g.levels, errs));
+    out.push_back(fmt::format("{}: {} {} ({} B{}, {} mip levels, rel. error of levels 1.. against the box-filtered BTF: {})", data_.slot,
+                              which == 0 ? "dry" : "wet", which == 0 ? data_.dry->path : data_.wet->path, g.bytes,
+                              gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels, errs));
   }
   return out;
 }

@@ -6,6 +6,8 @@
 // under the FOG variant (fog.glsl says why, with the measurement). Lights (headlamps) and
 // glare join this list with the night-lighting work, between sky and tone map.
 
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -61,6 +63,16 @@ class PhongMaterial final : public Material {
   gl::Buffer ubo_;
 };
 
+// One compressed BTF's textures on the GPU (a BtfMaterial's dry or wet set). Surfaces that name
+// the same file in the same role share one (BtfGpuCache, per scene).
+struct BtfGpuSet {
+  gl::Texture index, hmaps, uv, hcell, lookup, sky, skyh, water_coef, water_basis;
+  uint64_t bytes = 0;
+  int levels = 1;                    // mip levels of index and water_coef
+  std::vector<double> level_errors;  // BtfPyramid::Level::rel_error by level
+};
+using BtfGpuCache = std::map<std::string, std::shared_ptr<BtfGpuSet>>;  // "dry:PATH", "wet:PATH"
+
 // A BTF road surface (btf.glsl, surface_btf.frag): its dry and wet cmf tables as textures at
 // units 8..14 and 15..23, uploaded the first time a frame needs that set and then kept; its
 // block (binding 5) rewritten each frame. The variant bits it adds follow the frame's wetness:
@@ -81,20 +93,19 @@ class BtfMaterial final : public Material {
   int slot() const { return slot_; }
   void set_filter(BtfFilter f) { filter_ = f; }
   void set_random_tiling(bool on) { tiling_ = on; }
+  // Where sets already uploaded for another surface of the scene are found (may be null).
+  void set_cache(BtfGpuCache* cache) { cache_ = cache; }
   double tile_along_m() const { return data_.tile_along_m; }
   static const ShaderSpec kShaders;
 
  private:
-  struct Gpu {
-    gl::Texture index, hmaps, uv, hcell, lookup, sky, skyh, water_coef, water_basis;
-    uint64_t bytes = 0;
-    int levels = 1;                    // mip levels of index and water_coef
-    std::vector<double> level_errors;  // BtfPyramid::Level::rel_error by level
-  };
+  using Gpu = BtfGpuSet;
   void upload(int which);
+  bool uploaded(int which) const { return gpu_[which] && gpu_[which]->index; }
   BtfSurfaceData data_;
   int slot_ = 0;
-  Gpu gpu_[2];
+  std::shared_ptr<Gpu> gpu_[2];
+  BtfGpuCache* cache_ = nullptr;
   gl::Buffer ubo_;
   Variant bits_{kBtf};
   BtfFilter filter_ = BtfFilter::kTrilinear;
