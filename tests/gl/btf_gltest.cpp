@@ -468,26 +468,6 @@ TEST(BtfGLTest, UnusableBtfFilesAreRefusedWithTheKey) {
   refused(btf_scene(tmp("pca.btfc").string(), "", false), "decodes cmf");
 }
 
-namespace {
-// The normalised autocorrelation of a w x h luminance image at a lag of `lag` pixels, along x and
-// along y (the mean of the two): 1 for an image periodic with that period.
-double autocorrelation(const std::vector<float>& rgb, int w, int h, int lag) {
-  std::vector<double> y(static_cast<size_t>(w) * h);
-  double mean = 0;
-  for (size_t p = 0; p < y.size(); ++p) mean += (y[p] = luminance({rgb[3 * p], rgb[3 * p + 1], rgb[3 * p + 2]})) / y.size();
-  double var = 0, cx = 0, cy = 0;
-  size_t nx = 0, ny = 0;
-  for (int j = 0; j < h; ++j)
-    for (int i = 0; i < w; ++i) {
-      const double a = y[static_cast<size_t>(j) * w + i] - mean;
-      var += a * a;
-      if (i + lag < w) cx += a * (y[static_cast<size_t>(j) * w + i + lag] - mean), ++nx;
-      if (j + lag < h) cy += a * (y[static_cast<size_t>(j + lag) * w + i] - mean), ++ny;
-    }
-  var /= y.size();
-  return 0.5 * (cx / nx + cy / ny) / var;
-}
-}  // namespace
 
 // No visible repetition: a top-down view of 4 x 4 tiles, one pixel a texel, is periodic at the
 // tile's period with plain tiling (autocorrelation near 1) and not with the random offsets.
@@ -504,7 +484,7 @@ TEST(BtfGLTest, RandomTileOffsetsRemoveThePeriod) {
   for (int on = 0; on < 2; ++on) {
     r.set_btf_random_tiling(on == 1);
     ASSERT_TRUE(r.render(in, true));
-    rho[on] = autocorrelation(r.read_linear_rgb(), 64, 64, 16);
+    rho[on] = luminance_autocorrelation(r.read_linear_rgb(), 64, 64, 16);
   }
   std::printf("autocorrelation at the tile period: periodic %.3f, random offsets %.3f\n", rho[0], rho[1]);
   EXPECT_GT(rho[0], 0.8);

@@ -80,6 +80,23 @@ class ServerProcess {
     EXPECT_EQ(r.exit_code, 0) << r.output;
     return nlohmann::json::parse(r.output);
   }
+  // `send` of a base state's flags with --seq and more flags; expects success.
+  void send_seq(const std::vector<std::string>& base, int seq, const std::vector<std::string>& more) const {
+    std::vector<std::string> f = base;
+    f.insert(f.end(), {"--seq", std::to_string(seq)});
+    f.insert(f.end(), more.begin(), more.end());
+    const auto r = send(f);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+  }
+  // The frame of state seq or newer as an EXR in the server's folder, read back in cd/m2.
+  roadlux::visual_server::LinearImage capture_exr(int seq, const std::string& name) const {
+    const std::string exr = file(name).string();
+    const auto r = ctl({"capture", exr, "--min-seq", std::to_string(seq)});
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    auto im = roadlux::visual_server::read_image_linear(exr);
+    EXPECT_TRUE(im) << im.message();
+    return im ? *im : roadlux::visual_server::LinearImage{};
+  }
 
  private:
   fs::path dir_;
@@ -378,21 +395,8 @@ TEST(ServerIntegrationTest, NightContractHeadlampsTrafficGlareAndUploadedPhotome
   ServerProcess server("night", {"--fps", "0"});
   ASSERT_TRUE(server.ok()) << server.log();
   const std::vector<std::string> night = {"--pose", "0,-1.75,0", "--ypr", "0,0,0", "--sun", "270,-10"};
-  auto send = [&](int seq, std::vector<std::string> more) {
-    std::vector<std::string> f = night;
-    f.insert(f.end(), {"--seq", std::to_string(seq)});
-    f.insert(f.end(), more.begin(), more.end());
-    const auto r = server.send(f);
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-  };
-  auto capture = [&](int seq, const std::string& name) {
-    const std::string exr = server.file(name).string();
-    const auto r = server.ctl({"capture", exr, "--min-seq", std::to_string(seq)});
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    auto im = roadlux::visual_server::read_image_linear(exr);
-    EXPECT_TRUE(im) << im.message();
-    return im ? *im : roadlux::visual_server::LinearImage{};
-  };
+  auto send = [&](int seq, const std::vector<std::string>& more) { server.send_seq(night, seq, more); };
+  auto capture = [&](int seq, const std::string& name) { return server.capture_exr(seq, name); };
   send(2, {"--headlamps", "off"});
   const auto dark = capture(2, "dark.exr");
   send(3, {"--headlamps", "low", "--traffic", "60,1.75,180"});
@@ -793,21 +797,8 @@ TEST(ServerIntegrationTest, BtfRoadDryWetAndBlendedThroughTheContract) {
   ServerProcess server("btf", {"--fps", "0", "--scene", std::string(ROADLUX_SCENES_DIR) + "/btf-country-road.json"});
   ASSERT_TRUE(server.ok()) << server.log();
   const std::vector<std::string> day = {"--pose", "20,-1.75,0", "--ypr", "0,0,0", "--sun", "200,35"};
-  auto send = [&](int seq, std::vector<std::string> more) {
-    std::vector<std::string> f = day;
-    f.insert(f.end(), {"--seq", std::to_string(seq)});
-    f.insert(f.end(), more.begin(), more.end());
-    const auto r = server.send(f);
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-  };
-  auto capture = [&](int seq, const std::string& name) {
-    const std::string exr = server.file(name).string();
-    const auto r = server.ctl({"capture", exr, "--min-seq", std::to_string(seq)});
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    auto im = roadlux::visual_server::read_image_linear(exr);
-    EXPECT_TRUE(im) << im.message();
-    return im ? *im : roadlux::visual_server::LinearImage{};
-  };
+  auto send = [&](int seq, const std::vector<std::string>& more) { server.send_seq(day, seq, more); };
+  auto capture = [&](int seq, const std::string& name) { return server.capture_exr(seq, name); };
   auto strings = [](const nlohmann::json& j, const char* key) {
     return j.contains(key) ? j.at(key).get<std::vector<std::string>>() : std::vector<std::string>{};
   };

@@ -301,20 +301,7 @@ int bench_btf_tiling(const std::string& scene_path, bool json) {
   const FrameInputs in = frame_inputs(top, sun, r.scene(), side, side);
   auto rho = [&]() {
     (void)r.render(in, true);
-    const std::vector<float> rgb = r.read_linear_rgb();
-    std::vector<double> y(static_cast<size_t>(side) * side);
-    double mean = 0;
-    for (size_t p = 0; p < y.size(); ++p) mean += (y[p] = luminance({rgb[3 * p], rgb[3 * p + 1], rgb[3 * p + 2]})) / y.size();
-    double var = 0, cx = 0, cy = 0;
-    size_t nx = 0, ny = 0;
-    for (int j = 0; j < side; ++j)
-      for (int i = 0; i < side; ++i) {
-        const double a = y[static_cast<size_t>(j) * side + i] - mean;
-        var += a * a;
-        if (i + n < side) cx += a * (y[static_cast<size_t>(j) * side + i + n] - mean), ++nx;
-        if (j + n < side) cy += a * (y[static_cast<size_t>(j + n) * side + i] - mean), ++ny;
-      }
-    return 0.5 * (cx / nx + cy / ny) / (var / y.size());
+    return luminance_autocorrelation(r.read_linear_rgb(), side, side, n);
   };
   r.set_btf_random_tiling(false);
   const double periodic = rho();

@@ -161,6 +161,25 @@ glm::dvec2 btf_tile_offset(int ix, int iy, int width, int height) {
   return {static_cast<double>(ox) / width, static_cast<double>(oy) / height};
 }
 
+double luminance_autocorrelation(const std::vector<float>& rgb, int w, int h, int lag) {
+  const size_t n = static_cast<size_t>(w) * h;
+  std::vector<double> y(n);
+  double mean = 0;
+  for (size_t p = 0; p < n; ++p) mean += (y[p] = 0.2126 * rgb[3 * p] + 0.7152 * rgb[3 * p + 1] + 0.0722 * rgb[3 * p + 2]) / n;
+  double var = 0, cx = 0, cy = 0;
+  size_t nx = 0, ny = 0;
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      const double a = y[static_cast<size_t>(j) * w + i] - mean;
+      var += a * a;
+      if (i + lag < w) cx += a * (y[static_cast<size_t>(j) * w + i + lag] - mean), ++nx;
+      if (j + lag < h) cy += a * (y[static_cast<size_t>(j + lag) * w + i] - mean), ++ny;
+    }
+  var /= static_cast<double>(n);
+  if (!(var > 0) || nx == 0 || ny == 0) return 0.0;
+  return 0.5 * (cx / nx + cy / ny) / var;
+}
+
 BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
   const btf::CmfTables& t = set.tables;
   const int W = set.file.width, H = set.file.height;

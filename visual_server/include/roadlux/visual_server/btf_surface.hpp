@@ -132,6 +132,10 @@ struct BtfPyramid {
 // once a pixel (45 ms a 1280x1024 frame on llvmpipe), and the seams it leaves are the same. The
 // shader's twin: btf.glsl btf_tile_offset.
 glm::dvec2 btf_tile_offset(int ix, int iy, int width, int height);
+// The measure of repetition: the normalised autocorrelation of a w x h image's luminance (rgb,
+// linear) at a lag of `lag` pixels, the mean of along x and along y; 1 for an image periodic with
+// that period, near 0 for one without.
+double luminance_autocorrelation(const std::vector<float>& rgb, int w, int h, int lag);
 
 // How a BTF surface picks its mip level: trilinear between the two nearest (the default), the
 // nearest level alone, or level 0 always (the seed paper's renderer; for measuring).
