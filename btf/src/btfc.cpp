@@ -204,17 +204,15 @@ class CmfDecoder final : public Decoder {
   void sample(size_t x, size_t l, size_t v, float rgb[3]) const override {
     const size_t nfac = t_.factors();
     const uint16_t* id = &t_.index[x * nfac];
-    const uint16_t s16 = t_.scale[x];
-    if (s16 == 0) {
+    if (t_.scale[x] == 0) {
       rgb[0] = rgb[1] = rgb[2] = 0;
       return;
     }
-    const float s = t_.texel_scale(s16);
     const size_t p = l * t_.views + v, R = static_cast<size_t>(t_.R);
     const uint8_t* H = &t_.hmaps[(static_cast<size_t>(id[0]) * R * R + static_cast<size_t>(t_.hcell[p])) * 3];
     const uint8_t* U = &t_.utab[(static_cast<size_t>(id[1]) * t_.lights + l) * 3];
     const uint8_t* Vv = &t_.vtab[(static_cast<size_t>(id[2]) * t_.views + v) * 3];
-    const float k = s * t_.hsc[id[0]] * t_.usc[id[1]] * t_.vsc[id[2]] / (255.0f * 255.0f * 255.0f);
+    const float k = t_.texel_factor(x);
     for (int ch = 0; ch < 3; ++ch) rgb[ch] = k * H[ch] * U[ch] * Vv[ch];
     if (t_.hd) {
       const uint8_t* D = &t_.dmaps[(static_cast<size_t>(id[3]) * R * R + static_cast<size_t>(t_.dcell[p])) * 3];
@@ -669,6 +667,12 @@ Result<Compressed> read_btfc(const std::string& path) {
 
 float CmfTables::texel_scale(uint16_t s16) const {
   return static_cast<float>(std::exp(scale_log_lo + (s16 - 1) / 65534.0 * (scale_log_hi - scale_log_lo)));
+}
+
+float CmfTables::texel_factor(size_t texel) const {
+  if (scale[texel] == 0) return 0.0f;
+  const uint16_t* id = &index[texel * factors()];
+  return texel_scale(scale[texel]) * hsc[id[0]] * usc[id[1]] * vsc[id[2]] / (255.0f * 255.0f * 255.0f);
 }
 
 Result<CmfTables> cmf_tables(const Compressed& c) {

@@ -273,10 +273,9 @@ Result<SceneDescription> parse_scene(const std::string& text, const std::string&
 
     Reader mats = top.object("materials");
     mats.only({"ground", "verge", "shoulder", "asphalt", "marking", "vehicle"});
-    const char* names[kMaterialCount] = {"ground", "verge", "shoulder", "asphalt", "marking", "vehicle"};
     const std::filesystem::path dir = std::filesystem::path(source).parent_path();
     for (int m = 0; m < kMaterialCount; ++m)
-      s.materials[m] = read_material(mats.object(names[m]), s.materials[m], dir, m != kGround && m != kVehicle);
+      s.materials[m] = read_material(mats.object(material_name(m)), s.materials[m], dir, m != kGround && m != kVehicle);
 
     const double vertices = estimated_road_vertices(s);
     if (vertices > static_cast<double>(kMaxRoadVertices))
@@ -522,6 +521,11 @@ RoadMesh build_road_mesh(const SceneDescription& scene, double max_step_m, doubl
     for (size_t m = 1; m < t.material_first.size(); ++m) t.material_first[m] += t.material_first[m - 1];
   }
   return mesh;
+}
+
+const char* material_name(int id) {
+  static const char* kNames[kMaterialCount] = {"ground", "verge", "shoulder", "asphalt", "marking", "vehicle"};
+  return id >= 0 && id < kMaterialCount ? kNames[id] : "unknown";
 }
 
 size_t RoadMesh::vertex_count() const {

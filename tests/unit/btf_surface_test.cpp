@@ -8,6 +8,8 @@
 #include <numbers>
 #include <random>
 #include <cstring>
+#include <filesystem>
+#include <unistd.h>
 
 #include <glm/geometric.hpp>
 
@@ -147,4 +149,39 @@ TEST(BtfSurfaceTest, MipPyramidReachesTheBrdfAndIsMeasuredAgainstTheBoxFilter) {
       std::memcpy(&k, &lv.index[x + 3], sizeof k);
       ASSERT_TRUE(std::isfinite(k) && k >= 0);
     }
+}
+
+// A BTF larger than the renderer takes is refused by its size, before any table or pyramid is
+// built for it (a 1025 x 1024 cmf file, consistent in every section).
+TEST(BtfSurfaceTest, ABtfBeyondTheTexelBoundIsRefusedBeforeItsPyramid) {
+  btf::Compressed c;
+  c.method = btf::Method::kCmf;
+  c.width = 1025, c.height = 1024;
+  c.lights = c.views = btf::ubo2003_directions();
+  c.params_json = R"({"scale_log_range": [0, 1]})";
+  const size_t N = static_cast<size_t>(c.width) * c.height, R = 4;
+  auto section = [&](const char* name, const char* type, std::vector<int> shape, size_t bytes) {
+    c.sections.push_back({name, type, std::move(shape), std::vector<uint8_t>(bytes, 1)});
+  };
+  section("index", "u8", {c.height, c.width, 3}, N * 3);
+  section("scale", "u16", {c.height, c.width}, N * 2);
+  section("h_maps", "u8", {1, static_cast<int>(R), static_cast<int>(R), 3}, R * R * 3);
+  section("h_scales", "f32", {1}, 4);
+  section("u_tables", "u8", {1, 81, 3}, 81 * 3);
+  section("u_scales", "f32", {1}, 4);
+  section("v_tables", "u8", {1, 81, 3}, 81 * 3);
+  section("v_scales", "f32", {1}, 4);
+  for (auto& s : c.sections)
+    if (s.name == "index") std::fill(s.bytes.begin(), s.bytes.end(), uint8_t{0});
+  const std::string path = (std::filesystem::temp_directory_path() / ("roadlux-big-" + std::to_string(::getpid()) + ".btfc")).string();
+  ASSERT_TRUE(btf::write_btfc(path, c));
+  ASSERT_TRUE(btf::read_btfc(path)) << "the file itself is well formed";
+  roadlux::scenarios::BtfSurface s;
+  s.dry = path;
+  s.tile_along_m = s.tile_across_m = 0.1;
+  auto r = load_btf_surface(s, "asphalt");
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.message().find("1025x1024 texels"), std::string::npos) << r.message();
+  EXPECT_NE(r.message().find("materials.asphalt.btf.dry"), std::string::npos) << r.message();
+  std::filesystem::remove(path);
 }

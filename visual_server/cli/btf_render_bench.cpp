@@ -346,13 +346,19 @@ void add_btf_render_bench(CLI::App& bench) {
   auto mip = std::make_shared<bool>(false);
   auto tiling = std::make_shared<bool>(false);
   auto* b = bench.add_subcommand("btf-render", "BTF road frame time against the Phong baseline of the same views, dry, wet and blended");
-  b->add_option("--size", *size, "Frame size")->capture_default_str();
-  b->add_option("--frames", *frames, "Frames per row and round")->capture_default_str()->check(CLI::Range(1, 10000));
+  auto* size_opt = b->add_option("--size", *size, "Frame size (not with --tiling: one pixel a texel of 8 x 8 tiles)")->capture_default_str();
+  auto* frames_opt = b->add_option("--frames", *frames, "Frames per row and round (not with --mip or --tiling: their counts are fixed)")
+                         ->capture_default_str()
+                         ->check(CLI::Range(1, 10000));
   b->add_option("--scene", *scene, "A scene with BTF surfaces (default: the shipped scenes/btf-country-road.json)")->check(CLI::ExistingFile);
-  b->add_flag("--mip", *mip,
+  auto* mip_opt = b->add_flag("--mip", *mip,
               "Instead: mip-mapping's RMSE and flicker under sub-pixel jitter against a supersampled reference (level 0 only, "
               "nearest level, trilinear)");
-  b->add_flag("--tiling", *tiling, "Instead: the autocorrelation at the tile period of a top-down view, periodic against random tile offsets, and their cost");
+  auto* tiling_opt = b->add_flag("--tiling", *tiling,
+                                 "Instead: the autocorrelation at the tile period of a top-down view, periodic against random tile offsets, and their cost");
+  // An option a mode does not read is refused, not ignored.
+  mip_opt->excludes(frames_opt)->excludes(tiling_opt);
+  tiling_opt->excludes(frames_opt)->excludes(size_opt);
   b->fallthrough();
   b->callback([size, frames, scene, mip, tiling, b] {
     int w = 0, h = 0;

@@ -183,7 +183,12 @@ double luminance_autocorrelation(const std::vector<float>& rgb, int w, int h, in
 BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
   const btf::CmfTables& t = set.tables;
   const int W = set.file.width, H = set.file.height;
-  const size_t L = t.lights, V = t.views, P = std::min(pair_count, L * V);
+  // Level 1's means are the largest array held: (texels / 4) x pairs x 3 floats, kept within
+  // kPyramidFloats (64 MiB) by taking fewer pairs for a larger BTF (at most 1024 x 1024 texels:
+  // load_btf_surface), never fewer than 27; the decodes, 2 x texels x pairs, stay within 4.3e7.
+  const size_t L = t.lights, V = t.views;
+  const size_t by_memory = std::max<size_t>(27, kPyramidFloats / (3 * std::max<size_t>(t.texels / 4, 1)));
+  const size_t P = std::min({pair_count, L * V, by_memory});
   BtfPyramid out;
   out.pairs = P;
   // The pairs, spread evenly over all L x V.
@@ -206,19 +211,31 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
       for (int c = 0; c < 3; ++c) dst[i * 3 + c] = static_cast<float>(h[c]) * u[c] * w[c];
     }
   };
-  // Level 0: the file's texels; their means are their own decoded values.
+  // Level 0: the file's texels; their means are their own decoded values, decoded where they are
+  // needed (twice: for the weights, then for level 1), never held for every texel at once.
   BtfPyramid::Level l0;
   l0.width = W, l0.height = H;
   const size_t N = t.texels;
   l0.index.resize(N * 4);
-  std::vector<float> mean(N * M);
+  auto decode = [&](size_t x, float* dst) {
+    for (size_t i = 0; i < P; ++i) (*dec)->sample(x, pairs[i].first, pairs[i].second, &dst[i * 3]);
+  };
+  // Each pair's weight in the fits: 1 / its mean square over the texels, so that every pair
+  // counts by its relative error rather than the few pairs of the stones' glints deciding k.
+  // (It does not recover what one triple a texel cannot hold: on the day view's grazing pairs
+  // the coarse levels keep about half the light of the box filter, weighted or not; bench
+  // btf-render --mip, docs/benchmarks.md.)
+  std::vector<double> wgt(M, 0.0);
+  std::vector<float> u(M), kid_mean(4 * M);
   for (size_t x = 0; x < N; ++x) {
     const uint16_t* id = &t.index[x * t.factors()];
     for (int f = 0; f < 3; ++f) l0.index[x * 4 + f] = id[f];
-    const float k = t.scale[x] == 0 ? 0.0f : t.texel_scale(t.scale[x]) * t.hsc[id[0]] * t.usc[id[1]] * t.vsc[id[2]] / (255.0f * 255.0f * 255.0f);
+    const float k = t.texel_factor(x);
     std::memcpy(&l0.index[x * 4 + 3], &k, sizeof k);
-    for (size_t i = 0; i < P; ++i) (*dec)->sample(x, pairs[i].first, pairs[i].second, &mean[x * M + i * 3]);
+    decode(x, u.data());
+    for (size_t j = 0; j < M; ++j) wgt[j] += static_cast<double>(u[j]) * u[j] / static_cast<double>(N);
   }
+  for (double& g : wgt) g = g > 0 ? 1.0 / g : 0.0;
   const btf::CompressedWater* water = set.water ? &*set.water : nullptr;
   if (water) {
     l0.water.assign(N * 4, 0);
@@ -226,16 +243,7 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
       for (int r = 0; r < water->rank; ++r) l0.water[x * 4 + static_cast<size_t>(r)] = water->coef[x * static_cast<size_t>(water->rank) + static_cast<size_t>(r)];
   }
   out.levels.push_back(std::move(l0));
-  // Each pair's weight in the fits: 1 / its mean square over the texels, so that every pair
-  // counts by its relative error rather than the few pairs of the stones' glints deciding k.
-  // (It does not recover what one triple a texel cannot hold: on the day view's grazing pairs
-  // the coarse levels keep about half the light of the box filter, weighted or not; bench
-  // btf-render --mip, docs/benchmarks.md.)
-  std::vector<double> wgt(M, 0.0);
-  for (size_t x = 0; x < N; ++x)
-    for (size_t j = 0; j < M; ++j) wgt[j] += static_cast<double>(mean[x * M + j]) * mean[x * M + j] / static_cast<double>(N);
-  for (double& g : wgt) g = g > 0 ? 1.0 / g : 0.0;
-  std::vector<float> u(M);
+  std::vector<float> mean;  // the true means of the level below; empty below level 1 (decoded)
   while (out.levels.back().width > 1 || out.levels.back().height > 1) {
     const BtfPyramid::Level& below = out.levels.back();
     BtfPyramid::Level lv;
@@ -250,13 +258,20 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
       for (int x = 0; x < lv.width; ++x) {
         const size_t o = static_cast<size_t>(y) * lv.width + x;
         size_t kids[4];
+        const float* km[4];
         for (int k = 0; k < 4; ++k) {
           const int cx = std::min(2 * x + (k & 1), below.width - 1), cy = std::min(2 * y + (k >> 1), below.height - 1);
           kids[k] = static_cast<size_t>(cy) * below.width + cx;
+          if (mean.empty()) {
+            decode(kids[k], &kid_mean[static_cast<size_t>(k) * M]);
+            km[k] = &kid_mean[static_cast<size_t>(k) * M];
+          } else {
+            km[k] = &mean[kids[k] * M];
+          }
         }
         float* m = &lmean[o * M];
-        for (size_t kid : kids)
-          for (size_t j = 0; j < M; ++j) m[j] += 0.25f * mean[kid * M + j];
+        for (const float* c : km)
+          for (size_t j = 0; j < M; ++j) m[j] += 0.25f * c[j];
         // The child triple whose refitted product is nearest the mean.
         double best = 1e300, best_k = 0;
         size_t best_kid = kids[0];
@@ -306,6 +321,9 @@ Result<std::unique_ptr<BtfSet>> load_set(const std::string& path, const std::str
   const btf::Compressed& f = set->file;
   if (f.method != btf::Method::kCmf)
     return make_error(fmt::format("{}: {} is {}; the renderer decodes cmf (btf compress --method cmf)", key, file, btf::method_name(f.method)));
+  if (static_cast<uint64_t>(f.width) * static_cast<uint64_t>(f.height) > kMaxBtfTexels)
+    return make_error(fmt::format("{}: {} is {}x{} texels; the renderer takes at most {} (1024 x 1024: 0.3 mm texels on a 30 cm tile)",
+                                  key, file, f.width, f.height, kMaxBtfTexels));
   auto t = btf::cmf_tables(f);
   if (!t) return make_error(fmt::format("{}: {}: {}", key, file, t.message()));
   if (t->hd)

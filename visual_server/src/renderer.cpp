@@ -205,8 +205,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
   for (int slot = 0; slot < scenarios::kMaterialCount; ++slot) {
     const scenarios::BtfSurface& b = scene.materials[static_cast<size_t>(slot)].btf;
     if (!b.any()) continue;
-    static const char* kNames[] = {"ground", "verge", "shoulder", "asphalt", "marking", "vehicle"};
-    auto data = load_btf_surface(b, kNames[slot]);
+    auto data = load_btf_surface(b, scenarios::material_name(slot));
     if (!data) return make_error(fmt::format("{}: {}", scene.source.empty() ? scene.name : scene.source, data.message()));
     if (auto ok = BtfMaterial::check_limits(*data); !ok) return ok;
     btf[static_cast<size_t>(slot)] = std::make_unique<BtfMaterial>(std::move(*data), slot);

@@ -68,6 +68,7 @@ void BtfMaterial::upload(int which) {
   if (cache_)
     if (auto it = cache_->find(key); it != cache_->end()) {
       gpu_[which] = it->second;  // another surface of the scene uploaded it
+      write_set_block(which);
       return;
     }
   gpu_[which] = std::make_shared<Gpu>();
@@ -152,6 +153,22 @@ void BtfMaterial::upload(int which) {
     put(g.water_basis, V, 1 + rank, GL_RED, GL_FLOAT, basis);
   }
   g.bytes = s.payload_bytes;
+  write_set_block(which);
+}
+
+void BtfMaterial::write_set_block(int which) {
+  const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
+  block_.btf_dims[which] = {{static_cast<float>(s.file.width), static_cast<float>(s.file.height),
+                             static_cast<float>(gpu_[which]->levels), static_cast<float>(s.tables.ku)}};
+  int row = 0;
+  for (const auto* samples : {&s.file.lights, &s.file.views}) {
+    for (size_t i = 0; i < samples->size(); ++i) {
+      const glm::dvec3 d = (*samples)[i].vector();
+      block_.btf_dirs[(2 * which + row) * kMaxBtfSamples + static_cast<int>(i)] = {
+          {static_cast<float>(d.x), static_cast<float>(d.y), static_cast<float>(d.z), 0.0f}};
+    }
+    ++row;
+  }
 }
 
 Result<void> BtfMaterial::prepare(const FrameInputs& in) {
@@ -163,23 +180,12 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
   bits_ = Variant{kBtf};
   if (wet) bits_.bits |= kBtfWet;
   if (dry && wet) bits_.bits |= kBtfBlend;
-  std140::BtfBlock b{};
-  for (int which = 0; which < 2; ++which) {
-    if (!(which == 0 ? dry : wet)) continue;
-    if (!uploaded(which)) upload(which);
-    const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
-    const Gpu& g = *gpu_[which];
-    b.btf_dims[which] = {{static_cast<float>(s.file.width), static_cast<float>(s.file.height), static_cast<float>(g.levels),
-                          static_cast<float>(s.tables.ku)}};
-    int row = 0;
-    for (const auto* samples : {&s.file.lights, &s.file.views}) {
-      for (size_t i = 0; i < samples->size(); ++i) {
-        const glm::dvec3 d = (*samples)[i].vector();
-        b.btf_dirs[(2 * which + row) * kMaxBtfSamples + static_cast<int>(i)] = {{static_cast<float>(d.x), static_cast<float>(d.y), static_cast<float>(d.z), 0.0f}};
-      }
-      ++row;
-    }
-  }
+  // The sets' dimensions and sample directions were written into the block once, at upload; a
+  // frame sets what changes (wet weight, water roughness, filter, tiling) and uploads the block
+  // only when it differs from the last one.
+  for (int which = 0; which < 2; ++which)
+    if ((which == 0 ? dry : wet) && !uploaded(which)) upload(which);
+  std140::BtfBlock& b = block_;
   b.btf_options = {{tiling_ ? 1.0f : 0.0f, 0.0f, 0.0f, 0.0f}};
   b.btf_tile = {{static_cast<float>(1.0 / data_.tile_along_m), static_cast<float>(1.0 / data_.tile_across_m),
                  static_cast<float>(slot_ - 1), static_cast<float>(static_cast<int>(filter_))}};
@@ -193,7 +199,11 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
   } else {
     b.btf_water = {{0.0f, 1.333f, 0.0f, static_cast<float>(mix)}};
   }
-  glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
+  if (!block_sent_ || std::memcmp(&sent_, &b, sizeof b) != 0) {
+    glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
+    sent_ = b;
+    block_sent_ = true;
+  }
   return {};
 }
 

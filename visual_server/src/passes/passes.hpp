@@ -13,6 +13,7 @@
 
 #include "../gl_objects.hpp"
 #include "../program_cache.hpp"
+#include "../uniform_blocks.hpp"
 #include "roadlux/scenarios/road_scene.hpp"
 #include "roadlux/support/error.hpp"
 #include "roadlux/visual_server/btf_surface.hpp"
@@ -101,11 +102,14 @@ class BtfMaterial final : public Material {
  private:
   using Gpu = BtfGpuSet;
   void upload(int which);
+  void write_set_block(int which);  // the set's dimensions and directions, once
   bool uploaded(int which) const { return gpu_[which] && gpu_[which]->index; }
   BtfSurfaceData data_;
   int slot_ = 0;
   std::shared_ptr<Gpu> gpu_[2];
   BtfGpuCache* cache_ = nullptr;
+  std140::BtfBlock block_{}, sent_{};  // the block as prepared, and as last uploaded
+  bool block_sent_ = false;
   gl::Buffer ubo_;
   Variant bits_{kBtf};
   BtfFilter filter_ = BtfFilter::kTrilinear;

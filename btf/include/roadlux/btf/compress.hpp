@@ -105,6 +105,9 @@ struct CmfTables {
   size_t factors() const { return hd ? 4 : 3; }
   // s = exp(lo + (s16 - 1) / 65534 (hi - lo)), computed in double and rounded to float.
   float texel_scale(uint16_t s16) const;
+  // A texel's whole factor k = s h_scale u_scale v_scale / 255^3 in float (0 for a black texel):
+  // a decoded value is k H U V with the three factors' bytes (times D d_scale / 255 with D).
+  float texel_factor(size_t texel) const;
 };
 Result<CmfTables> cmf_tables(const Compressed& c);
 

@@ -53,6 +53,8 @@ struct SurfaceMaterial {
 // Material slots, in the order the shader's material table holds them.
 // kVehicle: the bodies of traffic vehicles (not part of the road mesh).
 enum MaterialId : int { kGround = 0, kVerge, kShoulder, kAsphalt, kMarking, kVehicle, kMaterialCount };
+// The slot's key in a scene file's "materials": "ground", "verge", ...
+const char* material_name(int id);
 
 struct SceneDescription {
   std::string name = "unnamed";

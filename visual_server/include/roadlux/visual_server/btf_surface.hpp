@@ -104,6 +104,10 @@ inline constexpr int kMaxBtfWaterRank = 4;
 // Light and view samples a set may have: the shader holds their directions in a uniform block
 // (4 x 160 vec4, 10 KiB of the 16 KiB every GL allows). UBO2003 has 81, UBO2014 151.
 inline constexpr int kMaxBtfSamples = 160;
+// Texels a set may have (its index texture and mip pyramid: 16 B a texel on the GPU).
+inline constexpr uint64_t kMaxBtfTexels = 1024 * 1024;
+// The mip pyramid's build holds at most this many floats of block means (64 MiB).
+inline constexpr size_t kPyramidFloats = size_t{16} << 20;
 // Mip-mapping a cmf BTF (the seed paper's stated limitation: index maps cannot be averaged).
 // Level l is the box filter of level l - 1 (2 x 2 texels, the last level 1 x 1: the material's
 // BRDF). Each texel of a level keeps the tables of level 0: it is represented by one of its 4
@@ -140,7 +144,8 @@ double luminance_autocorrelation(const std::vector<float>& rgb, int w, int h, in
 // How a BTF surface picks its mip level: trilinear between the two nearest (the default), the
 // nearest level alone, or level 0 always (the seed paper's renderer; for measuring).
 enum class BtfFilter { kNone = 0, kNearestLevel = 1, kTrilinear = 2 };
-// `pairs`: how many (light, view) sample pairs, spread over all of them, the fits use.
+// `pairs`: how many (light, view) sample pairs, spread over all of them, the fits use (fewer for
+// a large BTF, so that the build stays within kPyramidFloats; BtfPyramid::pairs says how many).
 BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pairs = 729);
 
 // Reads and checks the files (paths "roadlux:..." from the shipped resources). Errors name the
