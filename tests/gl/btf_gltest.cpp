@@ -16,6 +16,7 @@
 #include "../support/gl_test_context.hpp"
 #include "roadlux/btf/btf_file.hpp"
 #include "roadlux/btf/compress.hpp"
+#include "roadlux/btf/half.hpp"
 #include "roadlux/btf/mesostructure.hpp"
 #include "roadlux/btf/synth.hpp"
 #include "roadlux/visual_server/btf_surface.hpp"
@@ -66,6 +67,20 @@ std::string make_btfc(const std::string& material, int size, int clusters, const
   co.method = btf::Method::kCmf;
   co.clusters = clusters;
   auto c = btf::compress(src, co);
+  EXPECT_TRUE(c) << c.message();
+  EXPECT_TRUE(btf::write_btfc(out, *c));
+  return out;
+}
+
+// source (a .btf) compressed with `method` at `param` components (pca, lpca) or clusters.
+std::string make_compressed(const std::string& source, btf::Method method, int param) {
+  const std::string out =
+      tmp(fs::path(source).stem().string() + "-" + btf::method_name(method) + std::to_string(param) + ".btfc").string();
+  if (fs::exists(out)) return out;
+  btf::CompressOptions o;
+  o.method = method;
+  o.components = o.clusters = param;
+  auto c = btf::compress(source, o);
   EXPECT_TRUE(c) << c.message();
   EXPECT_TRUE(btf::write_btfc(out, *c));
   return out;
@@ -142,17 +157,37 @@ long texel_of(const glm::dvec3& p, double tile_m, int n, double margin = 0.05) {
 
 // What the shader computes: the candidates' weights (btf_surface.hpp) times the CPU decoder's
 // sample pairs.
+// A raw .btf as the renderer holds it (half floats), decoded as a btf::Decoder.
+class RawDecoder final : public btf::Decoder {
+ public:
+  explicit RawDecoder(btf::Btf b) : b_(std::move(b)) {}
+  void sample(size_t t, size_t l, size_t v, float rgb[3]) const override {
+    for (int c = 0; c < 3; ++c) rgb[c] = btf::half_to_float(btf::float_to_half(b_.at(t, l, v, c)));
+  }
+
+ private:
+  btf::Btf b_;
+};
+
 struct CpuTwin {
   btf::Compressed c;
   std::unique_ptr<btf::Decoder> dec;
   std::vector<uint16_t> lc, vc;
+  // A .btfc (its decoder) or a .btf (its values rounded to half, as the renderer uploads them).
   explicit CpuTwin(const std::string& path) {
-    auto r = btf::read_btfc(path);
-    EXPECT_TRUE(r) << r.message();
-    c = std::move(*r);
-    auto d = btf::Decoder::create(c);
-    EXPECT_TRUE(d) << d.message();
-    dec = std::move(*d);
+    if (fs::path(path).extension() == ".btf") {
+      auto b = btf::read_btf(path);
+      EXPECT_TRUE(b) << b.message();
+      c.lights = b->header.lights, c.views = b->header.views;
+      dec = std::make_unique<RawDecoder>(std::move(*b));
+    } else {
+      auto r = btf::read_btfc(path);
+      EXPECT_TRUE(r) << r.message();
+      c = std::move(*r);
+      auto d = btf::Decoder::create(c);
+      EXPECT_TRUE(d) << d.message();
+      dec = std::move(*d);
+    }
     lc = direction_candidates(c.lights);
     vc = direction_candidates(c.views);
   }
@@ -458,14 +493,98 @@ TEST(BtfGLTest, UnusableBtfFilesAreRefusedWithTheKey) {
   };
   refused(btf_scene(wet, "", false), "materials.asphalt.btf.dry");               // a water layer named dry
   refused(btf_scene(tmp("missing.btfc").string(), "", false), "missing.btfc");  // no such file
-  // PCA is not what the shader decodes.
-  btf::CompressOptions o;
-  o.method = btf::Method::kPca;
-  o.components = 2;
-  auto pca = btf::compress(fs::path(dry).replace_extension(".btf").string(), o);  // make_btfc's source
-  ASSERT_TRUE(pca) << pca.message();
-  ASSERT_TRUE(btf::write_btfc(tmp("pca.btfc").string(), *pca));
-  refused(btf_scene(tmp("pca.btfc").string(), "", false), "decodes cmf");
+  // The wet role decodes cmf only (its water layer goes with it); pca and raw are for the dry
+  // role, and local PCA for none.
+  const std::string source = fs::path(dry).replace_extension(".btf").string();  // make_btfc's source
+  const std::string pca = make_compressed(source, btf::Method::kPca, 2), lpca = make_compressed(source, btf::Method::kLpca, 2);
+  refused(btf_scene(dry, pca, false), "decodes cmf");
+  refused(btf_scene(lpca, "", false), "decodes cmf");
+  refused(btf_scene(dry, source, false), "the wet role decodes cmf");
+  refused(btf_scene(make_compressed(source, btf::Method::kPca, 17), "", false), "1 to 16");
+  // An uncompressed BTF must be square with a power-of-two side (its mip levels).
+  auto odd = btf::read_btf(source);
+  ASSERT_TRUE(odd) << odd.message();
+  odd->header.width = 12, odd->header.height = 12;
+  odd->values.resize(144 * odd->header.values_per_texel());
+  ASSERT_TRUE(btf::write_btf(tmp("odd.btf").string(), *odd));
+  refused(btf_scene(tmp("odd.btf").string(), "", false), "power-of-two");
+}
+
+// The measurement paths (bench btf-render): the uncompressed BTF and PCA on the dry role, every
+// pixel of the patch against the CPU (raw: the file's values rounded to half, as uploaded; pca:
+// btf::Decoder), at and between sample directions, under the sun and under the sky (against the
+// sum over every light sample, which both paths integrate exactly: they are linear).
+TEST(BtfGLTest, RawAndPcaDrySetsMatchTheCpuAtAndBetweenSampleDirections) {
+  ROADLUX_REQUIRE_GL(ctx, 96, 96);
+  const std::string source = fs::path(make_btfc("asphalt-dry", 16, 8)).replace_extension(".btf").string();
+  const double tile = 0.04, E = 50000;
+  const auto sample = [](double th, double ph) { return btf::Direction{th, ph}.vector(); };
+  for (const auto& [path, variant] : {std::pair{source, "BTF_RAW"}, std::pair{make_compressed(source, btf::Method::kPca, 6), "BTF_PCA"}}) {
+    auto made = Renderer::create(96, 96, btf_scene(path, "", false));
+    ASSERT_TRUE(made) << made.message();
+    Renderer& r = **made;
+    CpuTwin twin(path);
+    struct Case {
+      glm::dvec3 wi, wo;
+      const char* what;
+    } cases[] = {
+        {sample(30, 60), sample(0, 0), "light and view on samples"},
+        {sample(52, 250), sample(22, 41), "light and view between samples"},
+        {sample(75, 10), sample(68, 200), "both near the horizon"},
+    };
+    for (const Case& k : cases) {
+      FrameInputs in = frame_inputs(patch_view(k.wo), sun_only(k.wi, E), r.scene(), 96, 96);
+      const glm::dvec3 wi = to_surface(in.daylight.sun_direction_enu);
+      const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
+      const Compared got = compare_frame(r, in, tile, 16, E, [&](size_t t) { return twin.value(t, wi, wo) * E; });
+      EXPECT_GT(got.pixels, 2000u) << variant << ", " << k.what;
+      EXPECT_LT(got.worst_rel, kGpuVsCpu) << variant << ", " << k.what;
+      std::printf("%-8s %-36s %zu pixels, worst relative difference GPU vs CPU %.2e\n", variant, k.what, got.pixels, got.worst_rel);
+    }
+    EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"BTF", variant}));
+    // The sky alone against sum_l B(x, l, v) w_l over every light sample of the CPU twin.
+    Renderer& rs = **made;
+    ASSERT_TRUE(rs.set_scene(btf_scene(path, "", true)));
+    Lighting sky;
+    sky.daylight.sun_direction_enu = {0, 0, -1};
+    sky.daylight.sky_illuminance_lx = 8000;
+    sky.daylight.horizontal_illuminance_lx = 8000;
+    const glm::dvec3 view = sample(45, 0);
+    const FrameInputs in = frame_inputs(patch_view(view), sky, rs.scene(), 96, 96);
+    const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
+    const std::vector<double> lw = sky_quadrature_weights(twin.c.lights);
+    const auto wv = twin.weights(twin.vc, twin.c.views, wo);
+    // PCA's sky is linear in the coefficients: sum_l w_l sum_c a_c e_c(l, v), without the per-pair
+    // clamp at 0 that its decoder applies (clamping would cost every light sample a pixel).
+    const bool pca = std::string(variant) == "BTF_PCA";
+    const uint16_t* co = pca ? reinterpret_cast<const uint16_t*>(twin.c.section("coefficients")->bytes.data()) : nullptr;
+    const uint16_t* ba = pca ? reinterpret_cast<const uint16_t*>(twin.c.section("basis")->bytes.data()) : nullptr;
+    const size_t L = twin.c.lights.size(), V = twin.c.views.size();
+    auto sky_sum = [&](size_t t, bool clamped) {
+      glm::dvec3 acc(0.0);
+      for (int b = 0; b < wv.count; ++b)
+        for (size_t l = 0; l < L; ++l) {
+          float v[3];
+          twin.dec->sample(t, l, wv.index[b], v);
+          if (pca && !clamped)
+            for (int ch = 0; ch < 3; ++ch) {
+              v[ch] = 0;
+              for (size_t c = 0; c < 6; ++c)
+                v[ch] += btf::half_to_float(co[t * 6 + c]) * btf::half_to_float(ba[(c * L * V + l * V + wv.index[b]) * 3 + ch]);
+            }
+          acc += wv.weight[b] * lw[l] * glm::dvec3(v[0], v[1], v[2]);
+        }
+      return acc * 8000.0;
+    };
+    const Compared got = compare_frame(rs, in, tile, 16, 8000, [&](size_t t) { return sky_sum(t, false); });
+    EXPECT_GT(got.pixels, 2000u) << variant;
+    EXPECT_LT(got.worst_rel, kGpuVsCpu) << variant << " sky";
+    std::printf("%-8s %-36s %zu pixels, worst relative difference GPU vs CPU %.2e\n", variant, "sky", got.pixels, got.worst_rel);
+    if (pca) {
+      const Compared clamp = compare_frame(rs, in, tile, 16, 8000, [&](size_t t) { return sky_sum(t, true); });
+      std::printf("%-8s %-36s worst relative difference to the clamped sum %.2e (PCA's negative values)\n", variant, "sky", clamp.worst_rel);
+    }
+  }
 }
 
 

@@ -13,6 +13,7 @@
 
 #include <glm/geometric.hpp>
 
+#include "roadlux/btf/half.hpp"
 #include "roadlux/btf/sampling.hpp"
 #include "roadlux/visual_server/btf_surface.hpp"
 
@@ -184,4 +185,66 @@ TEST(BtfSurfaceTest, ABtfBeyondTheTexelBoundIsRefusedBeforeItsPyramid) {
   EXPECT_NE(r.message().find("1025x1024 texels"), std::string::npos) << r.message();
   EXPECT_NE(r.message().find("materials.asphalt.btf.dry"), std::string::npos) << r.message();
   std::filesystem::remove(path);
+}
+
+// The dense sets' mip levels are box filters of level 0 in the shader's layout: a raw level's
+// texel is the mean of its 2^l x 2^l block at every (light, view, channel), at layer = light,
+// row = view * h + y; its sky table is sum_l B w_l of that mean; a pca level's coefficients are
+// the block's mean coefficients, 4 a layer, the last block of an odd size reaching the edge.
+TEST(BtfSurfaceTest, DenseMipLevelsAreBoxFiltersInTheShadersLayout) {
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<float> u(0.0f, 2.0f);
+  BtfSet raw;
+  raw.method = BtfSetMethod::kRaw;
+  raw.file.width = raw.file.height = 4;
+  raw.file.lights = {{0, 0}, {40, 90}};
+  raw.file.views = {{0, 0}, {30, 180}, {60, 270}};
+  const size_t L = 2, V = 3, per = L * V * 3;
+  raw.raw.resize(16 * per);
+  for (auto& h : raw.raw) h = btf::float_to_half(u(rng));
+  auto at = [&](int x, int y, size_t l, size_t v, int c) { return btf::half_to_float(raw.raw[(static_cast<size_t>(y) * 4 + x) * per + (l * V + v) * 3 + c]); };
+  ASSERT_EQ(btf_dense_levels(raw), 3);
+  const std::vector<double> lw = sky_quadrature_weights(raw.file.lights);
+  for (int level : {0, 1, 2}) {
+    const int n = 4 >> level, b = 1 << level;
+    const auto lv = btf_raw_level(raw, level);
+    const auto sky = btf_raw_sky_level(raw, level);
+    ASSERT_EQ(lv.size(), L * V * n * n * 4);
+    ASSERT_EQ(sky.size(), V * n * n * 4);
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x)
+        for (size_t v = 0; v < V; ++v)
+          for (int c = 0; c < 3; ++c) {
+            double sky_want = 0;
+            for (size_t l = 0; l < L; ++l) {
+              double mean = 0;
+              for (int yy = y * b; yy < (y + 1) * b; ++yy)
+                for (int xx = x * b; xx < (x + 1) * b; ++xx) mean += at(xx, yy, l, v, c) / (b * b);
+              const float got = btf::half_to_float(lv[((l * V + v) * n + y) * n * 4 + x * 4 + c]);
+              EXPECT_NEAR(got, mean, 1e-3 * mean + 1e-6) << "level " << level;  // half rounding: 2^-11
+              sky_want += mean * lw[l];
+            }
+            EXPECT_NEAR(sky[((v * n + y) * n + x) * 4 + c], sky_want, 1e-5 * sky_want) << "level " << level;
+          }
+  }
+  // pca: 5 components on 3 x 2 texels (an odd width: level 1 is 1 x 1, the mean of all six).
+  BtfSet pca;
+  pca.method = BtfSetMethod::kPca;
+  pca.components = 5;
+  pca.file.width = 3, pca.file.height = 2;
+  btf::Compressed::Section co;
+  co.name = "coefficients", co.type = "f16", co.shape = {6, 5};
+  std::vector<uint16_t> halves(30);
+  for (auto& h : halves) h = btf::float_to_half(u(rng) - 1.0f);
+  co.bytes.resize(60);
+  std::memcpy(co.bytes.data(), halves.data(), 60);
+  pca.file.sections.push_back(co);
+  const auto l1 = btf_pca_coef_level(pca, 1);
+  ASSERT_EQ(l1.size(), 2u * 4u);  // 2 layers of 1 texel
+  for (size_t c = 0; c < 5; ++c) {
+    double mean = 0;
+    for (size_t t = 0; t < 6; ++t) mean += btf::half_to_float(halves[t * 5 + c]) / 6;
+    EXPECT_NEAR(l1[(c / 4) * 4 + c % 4], mean, 1e-6);
+  }
+  EXPECT_EQ(l1[7], 0.0f);  // the unused slots of the last layer
 }

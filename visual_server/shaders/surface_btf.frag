@@ -12,13 +12,24 @@ layout(location = 0) out vec4 out_luminance;  // cd/m2 per linear Rec.709 channe
 const float kSunRadiusRad = 0.004653;
 
 #ifdef ROADLUX_BTF_DRY
+#if defined(ROADLUX_BTF_RAW)
+// The uncompressed dry BTF (btf_raw_level): layer = light sample, row = view sample * h + y.
+layout(binding = 8) uniform sampler2DArray btf0_raw;
+layout(binding = 9) uniform sampler2D btf0_rawsky;  // sum_l B w_l per texel and view, same rows
+#elif defined(ROADLUX_BTF_PCA)
+// PCA over the whole BTF (btf::PcaDecoder): B = max(sum_c a_c(x) e_c(l, v), 0) per sample pair.
+layout(binding = 8) uniform sampler2DArray btf0_coef;   // a_c, 4 a layer
+layout(binding = 9) uniform sampler2DArray btf0_basis;  // e_c at (view, light), layer c
+layout(binding = 10) uniform sampler2D btf0_pcasky;     // sum_l e_c(l, v) w_l at (view, c)
+#else
 layout(binding = 8) uniform usampler2D btf0_index;
 layout(binding = 9) uniform usampler2D btf0_hmaps;
 layout(binding = 10) uniform usampler2D btf0_uv;
 layout(binding = 11) uniform usampler2D btf0_hcell;
-layout(binding = 12) uniform usampler2DArray btf0_lookup;
 layout(binding = 13) uniform sampler2D btf0_sky;
 layout(binding = 14) uniform sampler2D btf0_skyh;
+#endif
+layout(binding = 12) uniform usampler2DArray btf0_lookup;
 #endif
 #ifdef ROADLUX_BTF_WET
 layout(binding = 15) uniform usampler2D btf1_index;
@@ -32,20 +43,18 @@ layout(binding = 22) uniform usampler2D btf1_water_coef;
 layout(binding = 23) uniform sampler2D btf1_water_basis;
 #endif
 
-// Trilinear between mip levels: a pixel's two texels, at levels floor(lambda) and the next, each
-// with its k weighted by its share (lambda = log2 of the footprint in texels; at level 0 and
-// below, the second has weight 0 and the first is the file's own texel).
-struct BtfPixel {
+// Trilinear between mip levels: a pixel's two texels, at levels floor(lambda) and the next
+// (lambda = log2 of the footprint in texels; at level 0 and below, the second has weight 0 and
+// the first is the file's own texel).
+struct BtfFootprint {
   ivec3 xa, xb;  // texel and level
   float f;       // the share of the coarser level
-  BtfTexel a, b;
-  BtfView va, vb;
 };
 
 // The levels and texels of the pixel's footprint. The derivatives are of the continuous uv
 // (v_uv is not wrapped), so tile seams do not spike it.
-BtfPixel btf_pixel(usampler2D index, usampler2D uv, usampler2DArray lookup, int set, vec2 st, vec3 wo) {
-  BtfPixel p;
+BtfFootprint btf_footprint(int set, vec2 st) {
+  BtfFootprint p;
   vec2 n = btf_dims[set].xy;
   int levels = int(btf_dims[set].z + 0.5);
   float rho = max(length(dFdx(st) * n), length(dFdy(st) * n));
@@ -60,6 +69,21 @@ BtfPixel btf_pixel(usampler2D index, usampler2D uv, usampler2DArray lookup, int 
   if (btf_options.x > 0.5) w = fract(w + btf_tile_offset(ivec2(floor(st)), ivec2(n + 0.5)));
   p.xa = ivec3(clamp(ivec2(floor(w * vec2(na))), ivec2(0), na - 1), la);
   p.xb = ivec3(clamp(ivec2(floor(w * vec2(nb))), ivec2(0), nb - 1), lb);
+  return p;
+}
+
+// A cmf set's pixel: the footprint's two texels, each with its k weighted by its share.
+struct BtfPixel {
+  ivec3 xa, xb;
+  float f;
+  BtfTexel a, b;
+  BtfView va, vb;
+};
+
+BtfPixel btf_pixel(usampler2D index, usampler2D uv, usampler2DArray lookup, int set, vec2 st, vec3 wo) {
+  BtfFootprint fp = btf_footprint(set, st);
+  BtfPixel p;
+  p.xa = fp.xa, p.xb = fp.xb, p.f = fp.f;
   p.a = btf_texel(index, p.xa);
   p.b = btf_texel(index, p.xb);
   p.a.k *= 1.0 - p.f;
@@ -75,6 +99,97 @@ vec3 btf_decode_pixel(usampler2D hmaps, usampler2D uv, usampler2D hcell, BtfPixe
 }
 
 vec3 btf_sky_pixel(sampler2D sky, sampler2D skyh, BtfPixel p) { return btf_sky(sky, skyh, p.a, p.va) + btf_sky(sky, skyh, p.b, p.vb); }
+
+// The dry set as the frame reads it: DryPixel, dry_pixel, dry_decode (B between the samples for
+// light weights L) and dry_sky (the sky's light per pixel), for cmf, raw or pca.
+#ifdef ROADLUX_BTF_DRY
+#if defined(ROADLUX_BTF_RAW)
+struct DryPixel {
+  BtfFootprint p;
+  BtfDirs V;
+};
+DryPixel dry_pixel(vec2 st, vec3 wo) { return DryPixel(btf_footprint(0, st), btf_weights(btf0_lookup, 0, 1, wo)); }
+int raw_rows(ivec3 x) { return max(int(btf_dims[0].y + 0.5) >> x.z, 1); }
+vec3 raw_texel(ivec3 x, BtfDirs L, BtfDirs V) {
+  int h = raw_rows(x);
+  vec3 acc = vec3(0.0);
+  for (int a = 0; a < 3; ++a) {
+    if (L.weight[a] <= 0.0) continue;
+    for (int b = 0; b < 3; ++b)
+      if (V.weight[b] > 0.0) acc += L.weight[a] * V.weight[b] * texelFetch(btf0_raw, ivec3(x.x, V.index[b] * h + x.y, L.index[a]), x.z).rgb;
+  }
+  return acc;
+}
+vec3 dry_decode(DryPixel d, BtfDirs L) {
+  vec3 B = (1.0 - d.p.f) * raw_texel(d.p.xa, L, d.V);
+  if (d.p.f > 0.0) B += d.p.f * raw_texel(d.p.xb, L, d.V);
+  return B;
+}
+vec3 raw_sky(ivec3 x, BtfDirs V) {
+  int h = raw_rows(x);
+  vec3 acc = vec3(0.0);
+  for (int b = 0; b < 3; ++b) acc += V.weight[b] * texelFetch(btf0_rawsky, ivec2(x.x, V.index[b] * h + x.y), x.z).rgb;
+  return acc;
+}
+vec3 dry_sky(DryPixel d) { return ((1.0 - d.p.f) * raw_sky(d.p.xa, d.V) + d.p.f * raw_sky(d.p.xb, d.V)) * sky_E.rgb; }
+#elif defined(ROADLUX_BTF_PCA)
+struct DryPixel {
+  BtfFootprint p;
+  BtfDirs V;
+  vec4 ca[4], cb[4];  // the two texels' coefficients
+};
+DryPixel dry_pixel(vec2 st, vec3 wo) {
+  DryPixel d;
+  d.p = btf_footprint(0, st);
+  d.V = btf_weights(btf0_lookup, 0, 1, wo);
+  int layers = (int(btf_dims[0].w + 0.5) + 3) / 4;
+  for (int i = 0; i < 4; ++i) {
+    d.ca[i] = i < layers ? texelFetch(btf0_coef, ivec3(d.p.xa.xy, i), d.p.xa.z) : vec4(0.0);
+    d.cb[i] = i < layers && d.p.f > 0.0 ? texelFetch(btf0_coef, ivec3(d.p.xb.xy, i), d.p.xb.z) : vec4(0.0);
+  }
+  return d;
+}
+// One sample pair at both texels: each basis fetch serves both, each sum clamped at 0 as the
+// CPU decoder clamps it.
+vec3 pca_pair(DryPixel d, int l, int v) {
+  int k = int(btf_dims[0].w + 0.5);
+  vec3 sa = vec3(0.0), sb = vec3(0.0);
+  for (int c = 0; c < k; ++c) {
+    vec3 e = texelFetch(btf0_basis, ivec3(v, l, c), 0).rgb;
+    sa += d.ca[c >> 2][c & 3] * e;
+    sb += d.cb[c >> 2][c & 3] * e;
+  }
+  return (1.0 - d.p.f) * max(sa, vec3(0.0)) + d.p.f * max(sb, vec3(0.0));
+}
+vec3 dry_decode(DryPixel d, BtfDirs L) {
+  vec3 acc = vec3(0.0);
+  for (int a = 0; a < 3; ++a) {
+    if (L.weight[a] <= 0.0) continue;
+    for (int b = 0; b < 3; ++b)
+      if (d.V.weight[b] > 0.0) acc += L.weight[a] * d.V.weight[b] * pca_pair(d, L.index[a], d.V.index[b]);
+  }
+  return acc;
+}
+// The sky: linear in the coefficients (the per-pair clamp is not applied to the integral).
+vec3 dry_sky(DryPixel d) {
+  int k = int(btf_dims[0].w + 0.5);
+  vec3 acc = vec3(0.0);
+  for (int b = 0; b < 3; ++b) {
+    if (d.V.weight[b] <= 0.0) continue;
+    vec3 s = vec3(0.0);
+    for (int c = 0; c < k; ++c)
+      s += ((1.0 - d.p.f) * d.ca[c >> 2][c & 3] + d.p.f * d.cb[c >> 2][c & 3]) * texelFetch(btf0_pcasky, ivec2(d.V.index[b], c), 0).rgb;
+    acc += d.V.weight[b] * s;
+  }
+  return acc * sky_E.rgb;
+}
+#else
+#define DryPixel BtfPixel
+DryPixel dry_pixel(vec2 st, vec3 wo) { return btf_pixel(btf0_index, btf0_uv, btf0_lookup, 0, st, wo); }
+vec3 dry_decode(DryPixel d, BtfDirs L) { return btf_decode_pixel(btf0_hmaps, btf0_uv, btf0_hcell, d, L); }
+vec3 dry_sky(DryPixel d) { return btf_sky_pixel(btf0_sky, btf0_skyh, d); }
+#endif
+#endif
 
 void main() {
   float d = length(v_eye_position);
@@ -93,7 +208,7 @@ void main() {
 #endif
   vec3 L = vec3(0.0);
 #ifdef ROADLUX_BTF_DRY
-  BtfPixel P0 = btf_pixel(btf0_index, btf0_uv, btf0_lookup, 0, v_uv, wo);
+  DryPixel P0 = dry_pixel(v_uv, wo);
 #endif
 #ifdef ROADLUX_BTF_WET
   BtfPixel P1 = btf_pixel(btf1_index, btf1_uv, btf1_lookup, 1, v_uv, wo);
@@ -107,7 +222,7 @@ void main() {
   if (wi_sun.z > 0.0) {
     vec3 B = vec3(0.0);
 #ifdef ROADLUX_BTF_DRY
-    B += (1.0 - wet) * btf_decode_pixel(btf0_hmaps, btf0_uv, btf0_hcell, P0, BtfDirs(v_sun_index[0], v_sun_weight[0]));
+    B += (1.0 - wet) * dry_decode(P0, BtfDirs(v_sun_index[0], v_sun_weight[0]));
 #endif
 #ifdef ROADLUX_BTF_WET
     B += wet * (btf_decode_pixel(btf1_hmaps, btf1_uv, btf1_hcell, P1, BtfDirs(v_sun_index[1], v_sun_weight[1])) +
@@ -118,7 +233,7 @@ void main() {
 #ifdef ROADLUX_SKY_AMBIENT
   // The sky: one integral per light cluster; on water, its mirror image.
 #ifdef ROADLUX_BTF_DRY
-  L += (1.0 - wet) * btf_sky_pixel(btf0_sky, btf0_skyh, P0);
+  L += (1.0 - wet) * dry_sky(P0);
 #endif
 #ifdef ROADLUX_BTF_WET
   L += wet * (btf_sky_pixel(btf1_sky, btf1_skyh, P1) +
@@ -135,7 +250,7 @@ void main() {
     if (wi.z <= 0.0 || E <= 0.0) continue;
     vec3 B = vec3(0.0);
 #ifdef ROADLUX_BTF_DRY
-    B += (1.0 - wet) * btf_decode_pixel(btf0_hmaps, btf0_uv, btf0_hcell, P0, btf_weights(btf0_lookup, 0, 0, wi));
+    B += (1.0 - wet) * dry_decode(P0, btf_weights(btf0_lookup, 0, 0, wi));
 #endif
 #ifdef ROADLUX_BTF_WET
     float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * i].xyz - v_eye_position), 1e-3);

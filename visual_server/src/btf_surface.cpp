@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <cmath>
 #include <numbers>
 
@@ -9,6 +10,8 @@
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
+#include "roadlux/btf/btf_file.hpp"
+#include "roadlux/btf/half.hpp"
 #include "roadlux/support/resources.hpp"
 
 namespace roadlux::visual_server {
@@ -304,7 +307,191 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
   return out;
 }
 
+const char* btf_set_method_name(BtfSetMethod m) {
+  switch (m) {
+    case BtfSetMethod::kPca: return "pca";
+    case BtfSetMethod::kRaw: return "raw";
+    case BtfSetMethod::kCmf: break;
+  }
+  return "cmf";
+}
+
 namespace {
+
+// The texels [lo, hi) of block b of a level of n texels, over level 0's `full` (the last block
+// reaches the edge, so no texel is left out where full is not a multiple of the block).
+std::pair<int, int> block_span(int b, int n, int level, int full) {
+  const int lo = b << level;
+  return {lo, b + 1 == n ? full : std::min(full, (b + 1) << level)};
+}
+
+// half -> float for every half (the dense levels convert 10^8 of them).
+const std::vector<float>& half_table() {
+  static const std::vector<float> t = [] {
+    std::vector<float> v(65536);
+    for (uint32_t h = 0; h < 65536; ++h) v[h] = btf::half_to_float(static_cast<uint16_t>(h));
+    return v;
+  }();
+  return t;
+}
+
+const uint16_t* pca_section(const BtfSet& set, const char* name) {
+  return reinterpret_cast<const uint16_t*>(set.file.section(name)->bytes.data());
+}
+
+}  // namespace
+
+int btf_dense_levels(const BtfSet& set) {
+  int levels = 1;
+  while ((std::max(set.file.width, set.file.height) >> levels) > 0) ++levels;
+  return levels;
+}
+
+std::vector<uint16_t> btf_raw_level(const BtfSet& set, int level) {
+  const int N = set.file.width, n = std::max(1, N >> level);
+  const size_t L = set.file.lights.size(), V = set.file.views.size(), per = L * V * 3;
+  const auto& h2f = half_table();
+  std::vector<uint16_t> out(L * V * static_cast<size_t>(n) * n * 4, 0);
+  std::vector<float> acc(per);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      std::fill(acc.begin(), acc.end(), 0.0f);
+      const auto [y0, y1] = block_span(y, n, level, N);
+      const auto [x0, x1] = block_span(x, n, level, N);
+      for (int yy = y0; yy < y1; ++yy)
+        for (int xx = x0; xx < x1; ++xx) {
+          const uint16_t* src = &set.raw[(static_cast<size_t>(yy) * N + xx) * per];
+          for (size_t i = 0; i < per; ++i) acc[i] += h2f[src[i]];
+        }
+      const float inv = 1.0f / static_cast<float>((y1 - y0) * (x1 - x0));
+      for (size_t l = 0; l < L; ++l)
+        for (size_t v = 0; v < V; ++v) {
+          uint16_t* dst = &out[((l * V + v) * n + static_cast<size_t>(y)) * n * 4 + static_cast<size_t>(x) * 4];
+          for (int c = 0; c < 3; ++c) dst[c] = btf::float_to_half(acc[(l * V + v) * 3 + c] * inv);
+        }
+    }
+  return out;
+}
+
+std::vector<float> btf_raw_sky_level(const BtfSet& set, int level) {
+  const int N = set.file.width, n = std::max(1, N >> level);
+  const size_t L = set.file.lights.size(), V = set.file.views.size(), per = L * V * 3;
+  const std::vector<double> lw = sky_quadrature_weights(set.file.lights);
+  const auto& h2f = half_table();
+  std::vector<float> out(V * static_cast<size_t>(n) * n * 4, 0.0f);
+  std::vector<double> acc(V * 3);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      std::fill(acc.begin(), acc.end(), 0.0);
+      const auto [y0, y1] = block_span(y, n, level, N);
+      const auto [x0, x1] = block_span(x, n, level, N);
+      for (int yy = y0; yy < y1; ++yy)
+        for (int xx = x0; xx < x1; ++xx) {
+          const uint16_t* src = &set.raw[(static_cast<size_t>(yy) * N + xx) * per];
+          for (size_t l = 0; l < L; ++l)
+            for (size_t i = 0; i < V * 3; ++i) acc[i] += h2f[src[l * V * 3 + i]] * lw[l];
+        }
+      const double inv = 1.0 / ((y1 - y0) * (x1 - x0));
+      for (size_t v = 0; v < V; ++v)
+        for (int c = 0; c < 3; ++c)
+          out[((v * n + static_cast<size_t>(y)) * n + static_cast<size_t>(x)) * 4 + static_cast<size_t>(c)] = static_cast<float>(acc[v * 3 + c] * inv);
+    }
+  return out;
+}
+
+std::vector<float> btf_pca_coef_level(const BtfSet& set, int level) {
+  const int W = set.file.width, H = set.file.height, w = std::max(1, W >> level), h = std::max(1, H >> level);
+  const size_t k = static_cast<size_t>(set.components), layers = (k + 3) / 4;
+  const uint16_t* co = pca_section(set, "coefficients");
+  const auto& h2f = half_table();
+  std::vector<float> out(layers * static_cast<size_t>(w) * h * 4, 0.0f);
+  std::vector<double> acc(k);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      std::fill(acc.begin(), acc.end(), 0.0);
+      const auto [y0, y1] = block_span(y, h, level, H);
+      const auto [x0, x1] = block_span(x, w, level, W);
+      for (int yy = y0; yy < y1; ++yy)
+        for (int xx = x0; xx < x1; ++xx)
+          for (size_t c = 0; c < k; ++c) acc[c] += h2f[co[(static_cast<size_t>(yy) * W + xx) * k + c]];
+      const double inv = 1.0 / ((y1 - y0) * (x1 - x0));
+      for (size_t c = 0; c < k; ++c)
+        out[(((c / 4) * h + static_cast<size_t>(y)) * w + static_cast<size_t>(x)) * 4 + c % 4] = static_cast<float>(acc[c] * inv);
+    }
+  return out;
+}
+
+std::vector<float> btf_pca_basis(const BtfSet& set) {
+  const size_t k = static_cast<size_t>(set.components), L = set.file.lights.size(), V = set.file.views.size();
+  const uint16_t* b = pca_section(set, "basis");
+  std::vector<float> out(k * L * V * 4, 0.0f);
+  for (size_t c = 0; c < k; ++c)
+    for (size_t p = 0; p < L * V; ++p)
+      for (size_t ch = 0; ch < 3; ++ch) out[(c * L * V + p) * 4 + ch] = btf::half_to_float(b[(c * L * V + p) * 3 + ch]);
+  return out;
+}
+
+std::vector<float> btf_pca_sky(const BtfSet& set) {
+  const size_t k = static_cast<size_t>(set.components), L = set.file.lights.size(), V = set.file.views.size();
+  const std::vector<double> lw = sky_quadrature_weights(set.file.lights);
+  const uint16_t* b = pca_section(set, "basis");
+  std::vector<float> out(k * V * 4, 0.0f);
+  for (size_t c = 0; c < k; ++c)
+    for (size_t v = 0; v < V; ++v)
+      for (size_t ch = 0; ch < 3; ++ch) {
+        double acc = 0;
+        for (size_t l = 0; l < L; ++l) acc += btf::half_to_float(b[(c * L * V + l * V + v) * 3 + ch]) * lw[l];
+        out[(c * V + v) * 4 + ch] = static_cast<float>(acc);
+      }
+  return out;
+}
+
+namespace {
+
+// An uncompressed BTF for the dry role (the reference of bench btf-render): checked from its
+// header before its values are read, then held as half floats.
+Result<std::unique_ptr<BtfSet>> load_raw_set(const std::string& file, const std::string& path, const std::string& key, bool wet) {
+  if (wet)
+    return make_error(fmt::format("{}: {} is an uncompressed BTF; the wet role decodes cmf with its water layer (btf compress --method cmf)",
+                                  key, file));
+  auto reader = btf::BtfReader::open(file);
+  if (!reader) return make_error(fmt::format("{}: {}", key, reader.message()));
+  const btf::BtfHeader& h = (*reader)->header();
+  if (h.width != h.height || h.width <= 0 || (h.width & (h.width - 1)) != 0)
+    return make_error(fmt::format("{}: {} is {}x{} texels; an uncompressed BTF in the renderer is square with a power-of-two side "
+                                  "(its mip levels stack the views of a level in one texture)", key, file, h.width, h.height));
+  if (h.lights.size() > static_cast<size_t>(kMaxBtfSamples) || h.views.size() > static_cast<size_t>(kMaxBtfSamples))
+    return make_error(fmt::format("{}: {}: {} light and {} view samples; the renderer takes at most {} each", key, file, h.lights.size(),
+                                  h.views.size(), kMaxBtfSamples));
+  const uint64_t values = static_cast<uint64_t>(h.texel_count()) * h.lights.size() * h.views.size();
+  if (values > kMaxBtfRawValues)
+    return make_error(fmt::format("{}: {} holds {} texel-pairs; the renderer takes at most {} uncompressed (64 x 64 texels at 81 x 81 pairs): "
+                                  "compress it (btf compress --method cmf)", key, file, values, kMaxBtfRawValues));
+  if ((*reader)->water_layer())
+    return make_error(fmt::format("{}: {} has a water layer; a dry material has none: name it as the wet one (compressed)", key, file));
+  auto set = std::make_unique<BtfSet>();
+  set->path = path;
+  set->method = BtfSetMethod::kRaw;
+  set->file.width = h.width, set->file.height = h.height;
+  set->file.lights = h.lights, set->file.views = h.views;
+  try {
+    set->file.params_json = nlohmann::json{{"source_provenance", nlohmann::json::parse(h.provenance_json)}}.dump();
+  } catch (const nlohmann::json::exception&) {
+    set->file.params_json = "{}";  // no tile size from it: the scene must give tile_m
+  }
+  const size_t per_texel = h.values_per_texel();
+  set->raw.resize(h.texel_count() * per_texel);
+  std::vector<float> chunk;
+  for (size_t i = 0; i < (*reader)->chunk_count(); ++i) {
+    size_t first = 0, count = 0;
+    if (auto ok = (*reader)->read_chunk(i, &chunk, &first, &count); !ok) return make_error(fmt::format("{}: {}", key, ok.message()));
+    if (first + count > h.texel_count() || chunk.size() < count * per_texel)
+      return make_error(fmt::format("{}: {}: chunk {} lies outside the texels", key, file, i));
+    for (size_t j = 0; j < count * per_texel; ++j) set->raw[first * per_texel + j] = btf::float_to_half(chunk[j]);
+  }
+  set->payload_bytes = set->raw.size() * sizeof(uint16_t);
+  return set;
+}
 
 Result<std::unique_ptr<BtfSet>> load_set(const std::string& path, const std::string& key, bool wet) {
   std::string file = path;
@@ -313,24 +500,41 @@ Result<std::unique_ptr<BtfSet>> load_set(const std::string& path, const std::str
     if (!found) return make_error(fmt::format("{}: {}", key, found.message()));
     file = found->string();
   }
+  if (std::filesystem::path(file).extension() == ".btf") return load_raw_set(file, path, key, wet);
   auto c = btf::read_btfc(file);
   if (!c) return make_error(fmt::format("{}: {}", key, c.message()));
   auto set = std::make_unique<BtfSet>();
   set->path = path;
   set->file = std::move(*c);
   const btf::Compressed& f = set->file;
-  if (f.method != btf::Method::kCmf)
-    return make_error(fmt::format("{}: {} is {}; the renderer decodes cmf (btf compress --method cmf)", key, file, btf::method_name(f.method)));
   if (static_cast<uint64_t>(f.width) * static_cast<uint64_t>(f.height) > kMaxBtfTexels)
     return make_error(fmt::format("{}: {} is {}x{} texels; the renderer takes at most {} (1024 x 1024: 0.3 mm texels on a 30 cm tile)",
                                   key, file, f.width, f.height, kMaxBtfTexels));
+  if (f.lights.size() > static_cast<size_t>(kMaxBtfSamples) || f.views.size() > static_cast<size_t>(kMaxBtfSamples))
+    return make_error(fmt::format("{}: {}: {} light and {} view samples; the renderer takes at most {} each (UBO2003 has 81, UBO2014 151)",
+                                  key, file, f.lights.size(), f.views.size(), kMaxBtfSamples));
+  if (f.method == btf::Method::kPca && !wet) {
+    auto dec = btf::Decoder::create(f);  // checks the sections' sizes
+    if (!dec) return make_error(fmt::format("{}: {}: {}", key, file, dec.message()));
+    const auto* basis = f.section("basis");
+    const int k = basis && !basis->shape.empty() ? basis->shape[0] : 0;
+    if (k < 1 || k > kMaxBtfPcaComponents || basis->type != "f16" || f.section("coefficients")->type != "f16")
+      return make_error(fmt::format("{}: {}: pca with {} components; the renderer takes 1 to {} half-float components", key, file, k,
+                                    kMaxBtfPcaComponents));
+    if (f.section("water_mean"))
+      return make_error(fmt::format("{}: {} has a water layer; a dry material has none: name it as the wet one", key, file));
+    set->method = BtfSetMethod::kPca;
+    set->components = k;
+    set->payload_bytes = btf::btfc_payload_bytes(f);
+    return set;
+  }
+  if (f.method != btf::Method::kCmf)
+    return make_error(fmt::format("{}: {} is {}; the renderer decodes cmf (btf compress --method cmf){}", key, file, btf::method_name(f.method),
+                                  wet ? "" : ", and on the dry role, for measuring, pca or an uncompressed .btf"));
   auto t = btf::cmf_tables(f);
   if (!t) return make_error(fmt::format("{}: {}: {}", key, file, t.message()));
   if (t->hd)
     return make_error(fmt::format("{}: {} has a D factor (divide_by_hd); the shader multiplies H U V: compress it without", key, file));
-  if (f.lights.size() > static_cast<size_t>(kMaxBtfSamples) || f.views.size() > static_cast<size_t>(kMaxBtfSamples))
-    return make_error(fmt::format("{}: {}: {} light and {} view samples; the renderer takes at most {} each (UBO2003 has 81, UBO2014 151)",
-                                  key, file, f.lights.size(), f.views.size(), kMaxBtfSamples));
   if (t->kh > 65535 || t->ku + t->kv > 65535) return make_error(fmt::format("{}: {}: more than 65535 clusters", key, file));
   set->tables = std::move(*t);
   auto w = btf::water_of(f);

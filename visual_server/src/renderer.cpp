@@ -135,21 +135,14 @@ struct Renderer::Impl {
     return out;
   }
 
-  // The BTF bits a surface can reach: its dry set, its wet set, both blended.
-  static std::vector<uint32_t> btf_bits(const scenarios::BtfSurface& b) {
-    std::vector<uint32_t> out;
-    if (!b.dry.empty()) out.push_back(kBtf);
-    if (!b.wet.empty()) out.push_back(kBtf | kBtfWet);
-    if (!b.dry.empty() && !b.wet.empty()) out.push_back(kBtf | kBtfWet | kBtfBlend);
-    return out;
-  }
+  using BtfMaterials = std::array<std::unique_ptr<BtfMaterial>, scenarios::kMaterialCount>;
 
-  Result<void> compile_ahead(const SceneDescription& s) {
+  Result<void> compile_ahead(const SceneDescription& s, const BtfMaterials& surfaces) {
     for (Variant v : reachable(s)) {
       for (const ShaderSpec& spec : {phong.shaders(), SkyPass::kSkyShaders, SkyPass::kGroundShaders})
         if (auto p = programs.get(spec, v); !p) return p.error();
-      for (const auto& m : s.materials)
-        for (uint32_t bits : btf_bits(m.btf))
+      for (const auto& m : surfaces)
+        for (uint32_t bits : m ? m->reachable_bits() : std::vector<uint32_t>{})
           if (auto p = programs.get(BtfMaterial::kShaders, filter_variant(Variant{v.bits | bits})); !p) return p.error();
     }
     if (auto p = programs.get({{"fullscreen.vert"}, {"tonemap.frag"}}, Variant{}); !p) return p.error();
@@ -200,7 +193,7 @@ Result<std::unique_ptr<Renderer>> Renderer::create(int width, int height, const 
 Result<void> Renderer::set_scene(const SceneDescription& scene) {
   Impl& m = *impl_;
   // The BTF files read and checked, and the programs compiled, before anything changes.
-  std::array<std::unique_ptr<BtfMaterial>, scenarios::kMaterialCount> btf;
+  Impl::BtfMaterials btf;
   auto cache = std::make_unique<BtfGpuCache>();
   for (int slot = 0; slot < scenarios::kMaterialCount; ++slot) {
     const scenarios::BtfSurface& b = scene.materials[static_cast<size_t>(slot)].btf;
@@ -213,7 +206,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
     btf[static_cast<size_t>(slot)]->set_random_tiling(m.btf_random_tiling);
     btf[static_cast<size_t>(slot)]->set_cache(cache.get());
   }
-  if (auto c = m.compile_ahead(scene); !c) return c;  // nothing changed yet
+  if (auto c = m.compile_ahead(scene, btf); !c) return c;  // nothing changed yet
   m.btf = std::move(btf);
   m.btf_gpu = std::move(cache);
   m.scene = scene;
@@ -225,7 +218,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
 const SceneDescription& Renderer::scene() const { return impl_->scene; }
 
 Variant Renderer::implemented_bits() {
-  return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare | kBtf | kBtfWet | kBtfBlend};
+  return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare | kBtf | kBtfWet | kBtfBlend | kBtfPca | kBtfRaw};
 }
 
 void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }

@@ -12,13 +12,16 @@ const std::vector<VariantBitInfo>& variant_bits() {
       {kBtfWet, "BTF_WET", "ROADLUX_BTF_WET"},
       {kBtfBlend, "BTF_BLEND", "ROADLUX_BTF_BLEND"},
       {kGlare, "GLARE", "ROADLUX_GLARE"},
+      {kBtfPca, "BTF_PCA", "ROADLUX_BTF_PCA"},
+      {kBtfRaw, "BTF_RAW", "ROADLUX_BTF_RAW"},
   };
   return kBits;
 }
 
 Variant filter_variant(Variant v) {
   if (!v.has(kFog) || !v.has(kHeadlamps)) v.bits &= ~uint32_t(kHeadlampAirlight);
-  if (!v.has(kBtf)) v.bits &= ~uint32_t(kBtfWet | kBtfBlend);
+  if (!v.has(kBtf)) v.bits &= ~uint32_t(kBtfWet | kBtfBlend | kBtfPca | kBtfRaw);
+  if (v.has(kBtfPca)) v.bits &= ~uint32_t(kBtfRaw);
   if (!v.has(kBtfWet)) v.bits &= ~uint32_t(kBtfBlend);
   uint32_t known = 0;
   for (const auto& b : variant_bits()) known |= b.bit;

@@ -34,6 +34,24 @@ void put(const gl::Texture& t, int w, int h, GLenum format, GLenum type, const s
   glTextureSubImage2D(t.id(), 0, 0, 0, w, h, format, type, data.data());
 }
 
+// Direction candidates, 8 a cell in two RGBA layers: layers 0-1 lights, 2-3 views.
+gl::Texture candidate_texture(const btf::Compressed& f) {
+  const int P = kDirectionLookupSide;
+  gl::Texture lookup = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA16UI, P, P, 4);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  int layer = 0;
+  for (const auto* samples : {&f.lights, &f.views}) {
+    const std::vector<uint16_t> cand = direction_candidates(*samples, P);
+    for (int half = 0; half < 2; ++half, ++layer) {
+      std::vector<uint16_t> four(static_cast<size_t>(P) * P * 4);
+      for (size_t c = 0; c < static_cast<size_t>(P) * P; ++c)
+        for (size_t k = 0; k < 4; ++k) four[c * 4 + k] = cand[c * kDirectionCandidates + 4 * static_cast<size_t>(half) + k];
+      glTextureSubImage3D(lookup.id(), 0, 0, 0, layer, P, P, 1, GL_RGBA_INTEGER, GL_UNSIGNED_SHORT, four.data());
+    }
+  }
+  return lookup;
+}
+
 // Texture units of set 0 (dry) and set 1 (wet): btf.glsl / surface_btf.frag.
 constexpr GLuint kSetUnit[2] = {8, 15};
 
@@ -51,8 +69,19 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &size);
   if (units < 24)
     return make_error(fmt::format("materials.{}.btf: the BTF shader binds texture units up to 23, this GL has {}", d.slot, units));
+  GLint layers = 0;
+  glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &layers);
   for (const BtfSet* s : {d.dry.get(), d.wet.get()}) {
     if (!s) continue;
+    if (s->method != BtfSetMethod::kCmf) {
+      const size_t L = s->file.lights.size(), V = s->file.views.size();
+      const size_t tall = s->method == BtfSetMethod::kRaw ? V * static_cast<size_t>(s->file.height) : std::max(L, static_cast<size_t>(s->file.height));
+      const size_t deep = s->method == BtfSetMethod::kRaw ? L : static_cast<size_t>(s->components);
+      if (std::max({tall, V, static_cast<size_t>(s->file.width)}) > static_cast<size_t>(size) || deep > static_cast<size_t>(layers))
+        return make_error(fmt::format("materials.{}.btf: {} needs a texture {} texels tall and {} layers, this GL allows {} and {}", d.slot,
+                                      s->path, tall, deep, size, layers));
+      continue;
+    }
     const btf::CmfTables& t = s->tables;
     const size_t widest = std::max({static_cast<size_t>(s->file.width), static_cast<size_t>(s->file.height),
                                     static_cast<size_t>(t.R) * t.R, t.lights, t.views, t.kh, t.ku + t.kv});
@@ -73,6 +102,11 @@ void BtfMaterial::upload(int which) {
     }
   gpu_[which] = std::make_shared<Gpu>();
   if (cache_) (*cache_)[key] = gpu_[which];
+  if (s.method != BtfSetMethod::kCmf) {
+    upload_dense();
+    write_set_block(which);
+    return;
+  }
   Gpu& g = *gpu_[which];
   const btf::CmfTables& t = s.tables;
   const int W = s.file.width, H = s.file.height, R = t.R;
@@ -114,20 +148,7 @@ void BtfMaterial::upload(int which) {
   std::vector<uint16_t> hcell(t.hcell.begin(), t.hcell.end());  // [light][view]: row = light
   g.hcell = texture(GL_TEXTURE_2D, GL_R16UI, V, L);
   put(g.hcell, V, L, GL_RED_INTEGER, GL_UNSIGNED_SHORT, hcell);
-  // Direction candidates, 8 a cell in two RGBA layers: layers 0-1 lights, 2-3 views.
-  const int P = kDirectionLookupSide;
-  g.lookup = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA16UI, P, P, 4);
-  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  int layer = 0;
-  for (const auto* samples : {&s.file.lights, &s.file.views}) {
-    const std::vector<uint16_t> cand = direction_candidates(*samples, P);
-    for (int half = 0; half < 2; ++half, ++layer) {
-      std::vector<uint16_t> four(static_cast<size_t>(P) * P * 4);
-      for (size_t c = 0; c < static_cast<size_t>(P) * P; ++c)
-        for (size_t k = 0; k < 4; ++k) four[c * 4 + k] = cand[c * kDirectionCandidates + 4 * static_cast<size_t>(half) + k];
-      glTextureSubImage3D(g.lookup.id(), 0, 0, 0, layer, P, P, 1, GL_RGBA_INTEGER, GL_UNSIGNED_SHORT, four.data());
-    }
-  }
+  g.lookup = candidate_texture(s.file);
   // The sky's tables, per unit sky illuminance (btf_surface.hpp): fixed for the material.
   g.sky = texture(GL_TEXTURE_2D, GL_RGBA32F, static_cast<int>(t.ku), 1);
   put(g.sky, static_cast<int>(t.ku), 1, GL_RGBA, GL_FLOAT, sky_cluster_integrals(t, s.file.lights));
@@ -156,10 +177,50 @@ void BtfMaterial::upload(int which) {
   write_set_block(which);
 }
 
+// A raw or pca dry set (btf.glsl, BTF_RAW and BTF_PCA): its levels built on the CPU as exact box
+// filters (btf_surface.hpp), each uploaded as it is made.
+void BtfMaterial::upload_dense() {
+  const BtfSet& s = *data_.dry;
+  Gpu& g = *gpu_[0];
+  const int W = s.file.width, H = s.file.height, L = static_cast<int>(s.file.lights.size()), V = static_cast<int>(s.file.views.size());
+  const int levels = btf_dense_levels(s);
+  g.levels = levels;
+  g.level_errors.assign(static_cast<size_t>(levels), 0.0);  // box filters: exact
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  if (s.method == BtfSetMethod::kRaw) {
+    // Every sample pair a texel: layer = light, row = view * h + y; the sky's light per view.
+    g.index = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA16F, W, V * H, L, levels);
+    g.hmaps = texture(GL_TEXTURE_2D, GL_RGBA32F, W, V * H, 1, levels);
+    for (int l = 0; l < levels; ++l) {
+      const int n = std::max(1, W >> l);
+      const std::vector<uint16_t> values = btf_raw_level(s, l);
+      glTextureSubImage3D(g.index.id(), l, 0, 0, 0, n, V * n, L, GL_RGBA, GL_HALF_FLOAT, values.data());
+      const std::vector<float> sky = btf_raw_sky_level(s, l);
+      glTextureSubImage2D(g.hmaps.id(), l, 0, 0, n, V * n, GL_RGBA, GL_FLOAT, sky.data());
+    }
+  } else {
+    const int k = s.components, layers = (k + 3) / 4;
+    g.index = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA32F, W, H, layers, levels);
+    for (int l = 0; l < levels; ++l) {
+      const std::vector<float> coef = btf_pca_coef_level(s, l);
+      glTextureSubImage3D(g.index.id(), l, 0, 0, 0, std::max(1, W >> l), std::max(1, H >> l), layers, GL_RGBA, GL_FLOAT, coef.data());
+    }
+    // The basis: (view, light) texels, one layer a component; the sky's light per component.
+    g.hmaps = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA32F, V, L, k);
+    glTextureSubImage3D(g.hmaps.id(), 0, 0, 0, 0, V, L, k, GL_RGBA, GL_FLOAT, btf_pca_basis(s).data());
+    g.uv = texture(GL_TEXTURE_2D, GL_RGBA32F, V, k);
+    put(g.uv, V, k, GL_RGBA, GL_FLOAT, btf_pca_sky(s));
+  }
+  g.lookup = candidate_texture(s.file);
+  g.bytes = s.payload_bytes;
+}
+
 void BtfMaterial::write_set_block(int which) {
   const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
+  // w: the cmf set's U clusters; a pca set's components.
+  const float fourth = s.method == BtfSetMethod::kPca ? static_cast<float>(s.components) : static_cast<float>(s.tables.ku);
   block_.btf_dims[which] = {{static_cast<float>(s.file.width), static_cast<float>(s.file.height),
-                             static_cast<float>(gpu_[which]->levels), static_cast<float>(s.tables.ku)}};
+                             static_cast<float>(gpu_[which]->levels), fourth}};
   int row = 0;
   for (const auto* samples : {&s.file.lights, &s.file.views}) {
     for (size_t i = 0; i < samples->size(); ++i) {
@@ -178,6 +239,7 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
   bool wet = data_.wet && (w > 0.0 || !data_.dry);
   double mix = !dry ? 1.0 : !wet ? 0.0 : w;
   bits_ = Variant{kBtf};
+  if (dry) bits_.bits |= method_bits();
   if (wet) bits_.bits |= kBtfWet;
   if (dry && wet) bits_.bits |= kBtfBlend;
   // The sets' dimensions and sample directions were written into the block once, at upload; a
@@ -207,6 +269,19 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
   return {};
 }
 
+uint32_t BtfMaterial::method_bits() const {
+  if (!data_.dry) return 0;
+  return data_.dry->method == BtfSetMethod::kPca ? uint32_t(kBtfPca) : data_.dry->method == BtfSetMethod::kRaw ? uint32_t(kBtfRaw) : 0u;
+}
+
+std::vector<uint32_t> BtfMaterial::reachable_bits() const {
+  std::vector<uint32_t> out;
+  if (data_.dry) out.push_back(kBtf | method_bits());
+  if (data_.wet) out.push_back(kBtf | kBtfWet);
+  if (data_.dry && data_.wet) out.push_back(kBtf | kBtfWet | kBtfBlend | method_bits());
+  return out;
+}
+
 void BtfMaterial::bind() const {
   glBindBufferBase(GL_UNIFORM_BUFFER, std140::BtfBlock::kBinding, ubo_.id());
   for (int which = 0; which < 2; ++which) {
@@ -226,8 +301,15 @@ std::vector<std::string> BtfMaterial::uploaded() const {
     const Gpu& g = *gpu_[which];
     std::string errs;
     for (size_t l = 1; l < g.level_errors.size(); ++l) errs += fmt::format("{}{:.3f}", l == 1 ? "" : " ", g.level_errors[l]);
+    const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
+    if (s.method != BtfSetMethod::kCmf) {
+      out.push_back(fmt::format("{}: dry {} ({} {} B{}, {} mip levels, exact box filters)", data_.slot, s.path,
+                                s.method == BtfSetMethod::kRaw ? "uncompressed," : fmt::format("pca c = {},", s.components), g.bytes,
+                                gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels));
+      continue;
+    }
     out.push_back(fmt::format("{}: {} {} ({} B{}, {} mip levels, rel. error of levels 1.. against the box-filtered BTF: {})", data_.slot,
-                              which == 0 ? "dry" : "wet", which == 0 ? data_.dry->path : data_.wet->path, g.bytes,
+                              which == 0 ? "dry" : "wet", s.path, g.bytes,
                               gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels, errs));
   }
   return out;

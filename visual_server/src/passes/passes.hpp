@@ -66,6 +66,8 @@ class PhongMaterial final : public Material {
 
 // One compressed BTF's textures on the GPU (a BtfMaterial's dry or wet set). Surfaces that name
 // the same file in the same role share one (BtfGpuCache, per scene).
+// A raw or pca dry set uses index (its values or coefficients), hmaps (its sky table or basis)
+// and, pca, uv (its sky table), bound at the same units.
 struct BtfGpuSet {
   gl::Texture index, hmaps, uv, hcell, lookup, sky, skyh, water_coef, water_basis;
   uint64_t bytes = 0;
@@ -89,6 +91,9 @@ class BtfMaterial final : public Material {
   void bind() const override;
   // The frame's sets (uploading what is new), sky integrals, water roughness and wet weight.
   Result<void> prepare(const FrameInputs& in);
+  // Every combination of BTF bits a frame of this surface can draw (its sets, their blend, the
+  // dry set's method), for compiling ahead.
+  std::vector<uint32_t> reachable_bits() const;
   // What is in GPU memory: "asphalt: dry roadlux:materials/asphalt-dry.btfc (12345 B)".
   std::vector<std::string> uploaded() const;
   int slot() const { return slot_; }
@@ -102,6 +107,8 @@ class BtfMaterial final : public Material {
  private:
   using Gpu = BtfGpuSet;
   void upload(int which);
+  void upload_dense();  // a raw or pca dry set
+  uint32_t method_bits() const;  // BTF_PCA or BTF_RAW for the dry set's method
   void write_set_block(int which);  // the set's dimensions and directions, once
   bool uploaded(int which) const { return gpu_[which] && gpu_[which]->index; }
   BtfSurfaceData data_;

@@ -79,12 +79,22 @@ double wet_weight(const Wetness& w, double full_wet_film_mm);
 // the radius of a headlamp's exit face.
 inline constexpr double kLampExitRadiusM = 0.04;
 
-// One compressed BTF as the renderer holds it on the CPU: the file, its tables (pointing into
-// it), its water layer. Not copyable: the tables point into the file's sections.
+// How the shader reads a set. cmf is the renderer's material; the other two are measurement
+// paths for the dry role (bench btf-render's error against frame time): the uncompressed BTF
+// itself (a .btf, every sample pair a texel of an RGBA16F array) and PCA over the whole BTF
+// (a .btfc of btf compress --method pca, at most kMaxBtfPcaComponents components).
+enum class BtfSetMethod { kCmf, kPca, kRaw };
+const char* btf_set_method_name(BtfSetMethod m);  // "cmf", "pca", "raw"
+
+// One BTF as the renderer holds it on the CPU: the file, its tables (pointing into it), its
+// water layer. Not copyable: the tables point into the file's sections.
 struct BtfSet {
   std::string path;
-  btf::Compressed file;
-  btf::CmfTables tables;
+  BtfSetMethod method = BtfSetMethod::kCmf;
+  btf::Compressed file;   // raw: its size and directions only, no sections
+  btf::CmfTables tables;  // cmf only
+  std::vector<uint16_t> raw;  // raw: the values as half floats, [texel][light][view][rgb]
+  int components = 0;         // pca: the basis's components
   std::optional<btf::CompressedWater> water;
   uint64_t payload_bytes = 0;   // what its textures hold
   BtfSet() = default;
@@ -92,8 +102,9 @@ struct BtfSet {
   BtfSet& operator=(const BtfSet&) = delete;
 };
 // A surface's dry and wet sets, checked for the renderer: cmf without a D factor (the shader
-// multiplies H U V), a water layer of rank <= 4 on the wet set only, at most 65535 samples, the
-// same tile size for both (the scene's tile_m, else the files' provenance tile_size_m).
+// multiplies H U V), a water layer of rank <= 4 on the wet set only, at most kMaxBtfSamples
+// samples, the same tile size for both (the scene's tile_m, else the files' provenance
+// tile_size_m). The dry set may instead be raw (a .btf) or pca: the measurement paths.
 struct BtfSurfaceData {
   std::string slot;  // "asphalt", ...
   std::unique_ptr<BtfSet> dry, wet;
@@ -101,6 +112,11 @@ struct BtfSurfaceData {
   double full_wet_film_mm = 1;
 };
 inline constexpr int kMaxBtfWaterRank = 4;
+// A raw set's texels times its sample pairs: 64 x 64 texels at 81 x 81 pairs (215 MB of RGBA16F
+// on the GPU with its mip levels 287 MB); a larger one is refused before it is read.
+inline constexpr uint64_t kMaxBtfRawValues = uint64_t{64} * 64 * 81 * 81;
+// A pca set's components (its shader sums them at every sample pair: 16 is the sweep's largest).
+inline constexpr int kMaxBtfPcaComponents = 16;
 // Light and view samples a set may have: the shader holds their directions in a uniform block
 // (4 x 160 vec4, 10 KiB of the 16 KiB every GL allows). UBO2003 has 81, UBO2014 151.
 inline constexpr int kMaxBtfSamples = 160;
@@ -147,6 +163,24 @@ enum class BtfFilter { kNone = 0, kNearestLevel = 1, kTrilinear = 2 };
 // `pairs`: how many (light, view) sample pairs, spread over all of them, the fits use (fewer for
 // a large BTF, so that the build stays within kPyramidFloats; BtfPyramid::pairs says how many).
 BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pairs = 729);
+
+// The dense sets' mip levels: box filters of level 0 over 2^level x 2^level texels (the last
+// block of a row or column reaching the edge), exact for both (a raw BTF's mean is its box
+// filter; PCA is linear in its coefficients, up to the decoder's clamp at 0). Level sizes are
+// max(1, n >> level), as GL's. A raw set is square with a power-of-two side.
+int btf_dense_levels(const BtfSet& set);
+// raw: level `level` as the shader's RGBA16F array: layer = light sample, row = view * h + y (h
+// the level's height), column = x.
+std::vector<uint16_t> btf_raw_level(const BtfSet& set, int level);
+// raw: the sky's light per unit sky illuminance, sum_l B(x, l, v) w_l (sky_quadrature_weights),
+// RGBA32F in the layout of one layer of btf_raw_level.
+std::vector<float> btf_raw_sky_level(const BtfSet& set, int level);
+// pca: the coefficients of level `level`, RGBA32F layers of 4 components each: [layer][y][x][4].
+std::vector<float> btf_pca_coef_level(const BtfSet& set, int level);
+// pca: the basis as an RGBA32F array, [component][light][view][4]; and the sky's light of each
+// component, sum_l basis_c(l, v) w_l, RGBA32F [component][view][4].
+std::vector<float> btf_pca_basis(const BtfSet& set);
+std::vector<float> btf_pca_sky(const BtfSet& set);
 
 // Reads and checks the files (paths "roadlux:..." from the shipped resources). Errors name the
 // scene key (materials.SLOT.btf.dry) and the file.

@@ -19,6 +19,9 @@ enum VariantBit : uint32_t {
   kBtfWet = 1u << 5,            // the wet BTF and its water layer (needs kBtf)
   kBtfBlend = 1u << 6,          // dry and wet blended by the water film (needs kBtfWet)
   kGlare = 1u << 7,             // CIE 146 veil from visible light sources
+  // How the dry BTF set is read, where it is not cmf (measurement paths: bench btf-render):
+  kBtfPca = 1u << 8,  // PCA over the whole BTF (needs kBtf)
+  kBtfRaw = 1u << 9,  // the uncompressed BTF (needs kBtf; not with kBtfPca)
 };
 
 struct Variant {
@@ -37,7 +40,7 @@ struct VariantBitInfo {
 const std::vector<VariantBitInfo>& variant_bits();
 
 // Drops bits whose prerequisites are missing (airlight without fog or lamps, wet or blend
-// without a BTF): what is left can always be compiled and means what it says.
+// without a BTF, pca and raw together: raw is dropped): what is left can always be compiled and means what it says.
 Variant filter_variant(Variant v);
 bool is_valid_variant(Variant v);
 
