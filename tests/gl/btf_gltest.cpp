@@ -337,6 +337,24 @@ TEST(BtfGLTest, LambertianBtfGivesRhoEOverPiUnderSunAndSky) {
   const double got = mean_luminance(in);
   EXPECT_NEAR(got, want, 0.01 * want);
   std::printf("Lambertian BTF under the sky: %.2f cd/m2, rho E / pi = %.2f (%.2f %%)\n", got, want, 100 * (got / want - 1));
+  // The textured Phong baseline of the same surface: its albedo map is pi B at the normal, rho
+  // through cmf's 8-bit steps (0.2 %), and Phong without specular is Lambert: rho E cos / pi
+  // under the sun and rho E_sky / pi under the sky (its (1 + n_z) / 2 is 1 on the level road).
+  SceneDescription flat = btf_scene(lam, "", true);
+  flat.materials[kAsphalt].specular = 0;
+  ASSERT_TRUE(r.set_scene(flat));
+  r.set_btf_textured_phong(true);
+  const double sky_got = mean_luminance(in);
+  EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"SKY_AMBIENT", "PHONG_TEXTURED"}));
+  EXPECT_NEAR(sky_got, want, 0.01 * want);
+  Lighting sun45 = sun_only(btf::Direction{45, 33}.vector(), 10000);
+  FrameInputs sun_in = frame_inputs(patch_view(btf::Direction{20, 0}.vector()), sun45, r.scene(), 48, 48);
+  sun_in.variant.bits &= ~uint32_t(kSkyAmbient);
+  const double sun_want = rho * 10000 * std::cos(45 * kDeg) / std::numbers::pi, sun_got = mean_luminance(sun_in);
+  EXPECT_NEAR(sun_got, sun_want, 0.01 * sun_want);
+  std::printf("Textured Phong of the Lambertian BTF: sky %.2f cd/m2 (%+.2f %%), sun at 45 deg %.2f cd/m2 (%+.2f %%)\n", sky_got,
+              100 * (sky_got / want - 1), sun_got, 100 * (sun_got / sun_want - 1));
+  for (const std::string& line : r.materials_uploaded()) ADD_FAILURE() << "the textured baseline uploads no BTF set: " << line;
 }
 
 // The sky term's one approximation (H averaged over the sky apart from U: btf_surface.hpp),

@@ -191,6 +191,28 @@ vec3 dry_sky(DryPixel d) { return btf_sky_pixel(btf0_sky, btf0_skyh, d); }
 #endif
 #endif
 
+#ifdef ROADLUX_PHONG_TEXTURED
+// The textured Phong baseline: the BTF's albedo map (btf_albedo_map) on the same tiles, with the
+// same random tile offsets, filtered trilinear by the hardware from the continuous uv's
+// derivatives (so the offsets' seams do not spike the level), shaded as phong.glsl on the level
+// road. Unit 8, in place of the dry set.
+layout(binding = 8) uniform sampler2D phong_albedo;
+
+void main() {
+  float d = length(v_eye_position);
+  vec3 v = towards_viewer(v_eye_position);
+  vec2 st = v_uv;
+  vec2 w = fract(st);
+  if (btf_options.x > 0.5) w = fract(w + btf_tile_offset(ivec2(floor(st)), ivec2(btf_dims[0].xy + 0.5)));
+  vec4 m0 = vec4(textureGrad(phong_albedo, w, dFdx(st), dFdy(st)).rgb, btf_options.y);
+  const vec3 n = vec3(0.0, 0.0, 1.0);
+  vec3 L = phong_shade(m0, btf_options.z, n, v);
+#ifdef ROADLUX_HEADLAMPS
+  L += phong_lamps(m0, btf_options.z, n, v, v_eye_position);
+#endif
+  out_luminance = vec4(apply_fog(L, d, -v), 1.0);
+}
+#else
 void main() {
   float d = length(v_eye_position);
   vec3 v = towards_viewer(v_eye_position);
@@ -262,3 +284,4 @@ void main() {
 #endif
   out_luminance = vec4(apply_fog(L, d, -v), 1.0);
 }
+#endif

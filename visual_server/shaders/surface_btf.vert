@@ -24,6 +24,8 @@ void main() {
   // The sun's interpolation weights: its direction in the surface frame is the same all over a
   // straight road, so they are formed here, once a vertex, not once a pixel (45 ms a 1280x1024
   // frame on llvmpipe).
+  // (Vertex shaders are compiled without variant bits: PHONG_TEXTURED computes these too and
+  // does not read them.)
   vec2 tc = normalize(in_tangent);
   vec3 wi = vec3(dot(sun_dir.xy, tc), dot(sun_dir.xy, vec2(-tc.y, tc.x)), sun_dir.z);
   BtfDirs s0 = btf_weights(btf0_lookup, 0, 0, wi), s1 = btf_weights(btf1_lookup, 1, 0, wi);

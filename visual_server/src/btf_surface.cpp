@@ -446,6 +446,31 @@ std::vector<float> btf_pca_sky(const BtfSet& set) {
   return out;
 }
 
+std::vector<float> btf_albedo_map(const BtfSet& set) {
+  const size_t N = static_cast<size_t>(set.file.width) * set.file.height;
+  auto top = [](const std::vector<btf::Direction>& d) {
+    size_t best = 0;
+    for (size_t i = 1; i < d.size(); ++i)
+      if (d[i].vector().z > d[best].vector().z) best = i;
+    return best;
+  };
+  const size_t l = top(set.file.lights), v = top(set.file.views), V = set.file.views.size();
+  std::unique_ptr<btf::Decoder> dec;
+  if (set.method != BtfSetMethod::kRaw)
+    if (auto d = btf::Decoder::create(set.file)) dec = std::move(*d);
+  std::vector<float> out(N * 4, 0.0f);
+  for (size_t t = 0; t < N; ++t) {
+    float B[3] = {0, 0, 0};
+    if (dec)
+      dec->sample(t, l, v, B);
+    else if (!set.raw.empty())
+      for (int c = 0; c < 3; ++c) B[c] = btf::half_to_float(set.raw[t * set.file.lights.size() * V * 3 + (l * V + v) * 3 + static_cast<size_t>(c)]);
+    for (int c = 0; c < 3; ++c) out[t * 4 + static_cast<size_t>(c)] = std::clamp(static_cast<float>(std::numbers::pi) * B[c], 0.0f, 1.0f);
+    out[t * 4 + 3] = 1.0f;
+  }
+  return out;
+}
+
 namespace {
 
 // An uncompressed BTF for the dry role (the reference of bench btf-render): checked from its

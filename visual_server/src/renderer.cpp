@@ -74,6 +74,7 @@ struct Renderer::Impl {
   std::unique_ptr<BtfGpuCache> btf_gpu = std::make_unique<BtfGpuCache>();  // the scene's uploaded sets, by role and file
   BtfFilter btf_filter = BtfFilter::kTrilinear;
   bool btf_random_tiling = true;
+  bool btf_textured_phong = false;
   LampLights lights;
   RoadPass road;
   SkyPass sky;
@@ -204,6 +205,8 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
     btf[static_cast<size_t>(slot)] = std::make_unique<BtfMaterial>(std::move(*data), slot);
     btf[static_cast<size_t>(slot)]->set_filter(m.btf_filter);
     btf[static_cast<size_t>(slot)]->set_random_tiling(m.btf_random_tiling);
+    btf[static_cast<size_t>(slot)]->set_textured_phong(m.btf_textured_phong, scene.materials[static_cast<size_t>(slot)].specular,
+                                                      scene.materials[static_cast<size_t>(slot)].shininess);
     btf[static_cast<size_t>(slot)]->set_cache(cache.get());
   }
   if (auto c = m.compile_ahead(scene, btf); !c) return c;  // nothing changed yet
@@ -218,7 +221,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
 const SceneDescription& Renderer::scene() const { return impl_->scene; }
 
 Variant Renderer::implemented_bits() {
-  return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare | kBtf | kBtfWet | kBtfBlend | kBtfPca | kBtfRaw};
+  return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare | kBtf | kBtfWet | kBtfBlend | kBtfPca | kBtfRaw | kPhongTextured};
 }
 
 void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }
@@ -330,6 +333,15 @@ void Renderer::set_btf_random_tiling(bool on) {
   impl_->btf_random_tiling = on;
   for (auto& b : impl_->btf)
     if (b) b->set_random_tiling(on);
+}
+
+void Renderer::set_btf_textured_phong(bool on) {
+  impl_->btf_textured_phong = on;
+  for (size_t slot = 0; slot < impl_->btf.size(); ++slot)
+    if (auto& b = impl_->btf[slot]) {
+      const scenarios::SurfaceMaterial& m = impl_->scene.materials[slot];
+      b->set_textured_phong(on, m.specular, m.shininess);
+    }
 }
 
 void Renderer::set_btf_filter(BtfFilter f) {

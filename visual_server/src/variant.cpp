@@ -14,6 +14,7 @@ const std::vector<VariantBitInfo>& variant_bits() {
       {kGlare, "GLARE", "ROADLUX_GLARE"},
       {kBtfPca, "BTF_PCA", "ROADLUX_BTF_PCA"},
       {kBtfRaw, "BTF_RAW", "ROADLUX_BTF_RAW"},
+      {kPhongTextured, "PHONG_TEXTURED", "ROADLUX_PHONG_TEXTURED"},
   };
   return kBits;
 }
@@ -22,6 +23,7 @@ Variant filter_variant(Variant v) {
   if (!v.has(kFog) || !v.has(kHeadlamps)) v.bits &= ~uint32_t(kHeadlampAirlight);
   if (!v.has(kBtf)) v.bits &= ~uint32_t(kBtfWet | kBtfBlend | kBtfPca | kBtfRaw);
   if (v.has(kBtfPca)) v.bits &= ~uint32_t(kBtfRaw);
+  if (v.has(kBtf)) v.bits &= ~uint32_t(kPhongTextured);
   if (!v.has(kBtfWet)) v.bits &= ~uint32_t(kBtfBlend);
   uint32_t known = 0;
   for (const auto& b : variant_bits()) known |= b.bit;

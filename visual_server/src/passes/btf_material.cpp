@@ -57,7 +57,8 @@ constexpr GLuint kSetUnit[2] = {8, 15};
 
 }  // namespace
 
-const ShaderSpec BtfMaterial::kShaders = {{"btf.glsl", "surface_btf.vert"}, {"lamps.glsl", "fog.glsl", "btf.glsl", "surface_btf.frag"}};
+const ShaderSpec BtfMaterial::kShaders = {{"btf.glsl", "surface_btf.vert"},
+                                          {"lamps.glsl", "phong.glsl", "fog.glsl", "btf.glsl", "surface_btf.frag"}};
 
 BtfMaterial::BtfMaterial(BtfSurfaceData data, int material_slot) : data_(std::move(data)), slot_(material_slot) {
   ubo_ = gl::make_buffer(sizeof(std140::BtfBlock), nullptr, GL_DYNAMIC_STORAGE_BIT);
@@ -233,6 +234,34 @@ void BtfMaterial::write_set_block(int which) {
 }
 
 Result<void> BtfMaterial::prepare(const FrameInputs& in) {
+  if (textured_phong_) {
+    bits_ = Variant{kPhongTextured};
+    const BtfSet& s = data_.dry ? *data_.dry : *data_.wet;
+    if (!albedo_) {
+      albedo_w_ = s.file.width, albedo_h_ = s.file.height;
+      int levels = 1;
+      while ((std::max(albedo_w_, albedo_h_) >> levels) > 0) ++levels;
+      GLuint id = 0;
+      glCreateTextures(GL_TEXTURE_2D, 1, &id);
+      glTextureStorage2D(id, levels, GL_RGBA16F, albedo_w_, albedo_h_);
+      glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+      glTextureSubImage2D(id, 0, 0, 0, albedo_w_, albedo_h_, GL_RGBA, GL_FLOAT, btf_albedo_map(s).data());
+      glGenerateTextureMipmap(id);
+      glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+      glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+      glTextureParameteri(id, GL_TEXTURE_WRAP_S, GL_REPEAT);
+      glTextureParameteri(id, GL_TEXTURE_WRAP_T, GL_REPEAT);
+      albedo_ = gl::Texture(id);
+    }
+    std140::BtfBlock& b = block_;
+    b.btf_dims[0] = {{static_cast<float>(albedo_w_), static_cast<float>(albedo_h_), 1.0f, 0.0f}};
+    b.btf_options = {{tiling_ ? 1.0f : 0.0f, phong_specular_, phong_shininess_, 0.0f}};
+    b.btf_tile = {{static_cast<float>(1.0 / data_.tile_along_m), static_cast<float>(1.0 / data_.tile_across_m),
+                   static_cast<float>(slot_ - 1), static_cast<float>(static_cast<int>(filter_))}};
+    glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
+    block_sent_ = false;  // the BTF frames rewrite theirs
+    return {};
+  }
   const double w = wet_weight(in.wetness, data_.full_wet_film_mm);
   // Which sets the frame draws: only what it needs, and what the surface has.
   bool dry = data_.dry && (w < 1.0 || !data_.wet);
@@ -284,6 +313,10 @@ std::vector<uint32_t> BtfMaterial::reachable_bits() const {
 
 void BtfMaterial::bind() const {
   glBindBufferBase(GL_UNIFORM_BUFFER, std140::BtfBlock::kBinding, ubo_.id());
+  if (textured_phong_) {
+    glBindTextureUnit(kSetUnit[0], albedo_.id());
+    return;
+  }
   for (int which = 0; which < 2; ++which) {
     if (!uploaded(which)) continue;
     const Gpu& g = *gpu_[which];

@@ -99,6 +99,11 @@ class BtfMaterial final : public Material {
   int slot() const { return slot_; }
   void set_filter(BtfFilter f) { filter_ = f; }
   void set_random_tiling(bool on) { tiling_ = on; }
+  // Draw as the textured Phong baseline instead (PHONG_TEXTURED): the dry set's albedo map (the
+  // wet one's without a dry set) with the slot's Phong specular; the BTF sets are not uploaded.
+  void set_textured_phong(bool on, float specular, float shininess) {
+    textured_phong_ = on, phong_specular_ = specular, phong_shininess_ = shininess;
+  }
   // Where sets already uploaded for another surface of the scene are found (may be null).
   void set_cache(BtfGpuCache* cache) { cache_ = cache; }
   double tile_along_m() const { return data_.tile_along_m; }
@@ -121,6 +126,10 @@ class BtfMaterial final : public Material {
   Variant bits_{kBtf};
   BtfFilter filter_ = BtfFilter::kTrilinear;
   bool tiling_ = true;
+  bool textured_phong_ = false;
+  float phong_specular_ = 0, phong_shininess_ = 16;
+  gl::Texture albedo_;  // PHONG_TEXTURED: RGBA16F, full mip chain, trilinear
+  int albedo_w_ = 0, albedo_h_ = 0;
 };
 
 // The lamps as the shaders see them (lamps.glsl): every photometry's intensity tables (core

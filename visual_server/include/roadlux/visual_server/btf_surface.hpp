@@ -182,6 +182,11 @@ std::vector<float> btf_pca_coef_level(const BtfSet& set, int level);
 std::vector<float> btf_pca_basis(const BtfSet& set);
 std::vector<float> btf_pca_sky(const BtfSet& set);
 
+// The textured Phong baseline's albedo map of a set: rho(x) = pi B(x, l_n, v_n) per channel,
+// l_n and v_n the light and view samples nearest the normal (rho for a Lambertian BTF: B = rho
+// cos(theta_i) / pi), RGBA32F [y][x][4], clamped to [0, 1].
+std::vector<float> btf_albedo_map(const BtfSet& set);
+
 // Reads and checks the files (paths "roadlux:..." from the shipped resources). Errors name the
 // scene key (materials.SLOT.btf.dry) and the file.
 Result<BtfSurfaceData> load_btf_surface(const scenarios::BtfSurface& s, const std::string& slot);

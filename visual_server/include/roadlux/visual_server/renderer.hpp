@@ -99,6 +99,9 @@ class Renderer {
   void set_btf_filter(BtfFilter f);
   // Random offsets of the BTF tile instances (btf_tile_offset; on unless set off).
   void set_btf_random_tiling(bool on);
+  // Draw every BTF surface as the textured Phong baseline (PHONG_TEXTURED: its albedo map with
+  // the slot's Phong specular) instead of its BTF; off unless set. For measuring.
+  void set_btf_textured_phong(bool on);
   // The BTF sets in GPU memory, one line each ("asphalt: dry PATH (BYTES B)").
   std::vector<std::string> materials_uploaded() const;
   size_t tiles_drawn() const;  // road tiles in view in the last frame

@@ -22,6 +22,9 @@ enum VariantBit : uint32_t {
   // How the dry BTF set is read, where it is not cmf (measurement paths: bench btf-render):
   kBtfPca = 1u << 8,  // PCA over the whole BTF (needs kBtf)
   kBtfRaw = 1u << 9,  // the uncompressed BTF (needs kBtf; not with kBtfPca)
+  // A BTF surface drawn as Phong with its albedo map (btf_albedo_map), trilinear: the textured
+  // baseline the BTF's frame time is measured against (bench btf-render). Not with kBtf.
+  kPhongTextured = 1u << 10,
 };
 
 struct Variant {
