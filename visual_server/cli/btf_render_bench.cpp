@@ -3,6 +3,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <optional>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -10,10 +14,15 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include "cli_util.hpp"
 #include "roadlux/protocol/pose.hpp"
+#include "roadlux/btf/compress.hpp"
+#include "roadlux/support/atomic_file.hpp"
+#include "roadlux/support/plot.hpp"
 #include "roadlux/support/resources.hpp"
+#include "roadlux/visual_server/image_io.hpp"
 #include "roadlux/visual_server/cli.hpp"
 #include "roadlux/visual_server/gl_context.hpp"
 #include "roadlux/visual_server/btf_surface.hpp"
@@ -80,17 +89,21 @@ int bench_btf_render(int w, int h, int frames, const std::string& scene_arg, boo
   }
   auto btf_r = Renderer::create(w, h, *scene);
   auto phong_r = Renderer::create(w, h, phong_scene);
-  if (!btf_r || !phong_r) {
-    fmt::print(stderr, "roadlux bench btf-render: {}\n", btf_r ? phong_r.message() : btf_r.message());
+  auto textured_r = Renderer::create(w, h, *scene);
+  if (!btf_r || !phong_r || !textured_r) {
+    fmt::print(stderr, "roadlux bench btf-render: {}\n", !btf_r ? btf_r.message() : !phong_r ? phong_r.message() : textured_r.message());
     return 2;
   }
+  (*textured_r)->set_btf_textured_phong(true);
   auto lamps = VehicleLamps::for_scene(*scene);
   if (!lamps) {
     fmt::print(stderr, "roadlux bench btf-render: {}\n", lamps.message());
     return 2;
   }
-  (*btf_r)->set_lamps(*lamps);
-  (*phong_r)->set_lamps(*lamps);
+  Renderer* renderers[] = {phong_r->get(), textured_r->get(), btf_r->get()};
+  const char* method_names[] = {"phong", "phong-textured", "cmf"};
+  constexpr size_t kMethods = std::size(renderers);
+  for (Renderer* r : renderers) r->set_lamps(*lamps);
   struct View {
     const char* name;
     v1::FrameState state;
@@ -102,13 +115,14 @@ int bench_btf_render(int w, int h, int frames, const std::string& scene_arg, boo
       {"night, wet 2 mm, low beams", view_state(280, -12, true, 2.0, true)},
   };
   // The road pass alone (glFinish around it) and the whole frame, interleaved in rounds so that
-  // the machine's noise falls on every row alike.
+  // the machine's noise falls on every row alike. The textured Phong baseline draws the BTF
+  // surfaces' albedo maps (dry: it has no wet form).
   std::vector<Row> rows;
-  std::vector<std::vector<double>> road(2 * std::size(views)), frame(2 * std::size(views));
+  std::vector<std::vector<double>> road(kMethods * std::size(views)), frame(kMethods * std::size(views));
   for (int round = 0; round < 3; ++round)
     for (size_t v = 0; v < std::size(views); ++v)
-      for (int which = 0; which < 2; ++which) {
-        Renderer& r = which == 0 ? **phong_r : **btf_r;
+      for (size_t which = 0; which < kMethods; ++which) {
+        Renderer& r = *renderers[which];
         const FrameInputs in = frame_inputs_from_state(views[v].state, r.scene(), *lamps, w, h);
         r.set_serialized_pass_timing(true);
         for (int i = 0; i < 2; ++i) (void)r.render(in, true);  // warm-up: uploads, first use
@@ -119,44 +133,44 @@ int bench_btf_render(int w, int h, int frames, const std::string& scene_arg, boo
             fmt::print(stderr, "roadlux bench btf-render: {}\n", t.message());
             return 3;
           }
-          frame[2 * v + which].push_back(t->cpu_ms);
+          frame[kMethods * v + which].push_back(t->cpu_ms);
         }
         for (const PassTiming& p : r.pass_timings())
-          if (p.name == "road") road[2 * v + which].push_back(p.gpu_ms);
+          if (p.name == "road") road[kMethods * v + which].push_back(p.gpu_ms);
         if (round == 2) {
           Row row;
           row.view = views[v].name;
-          row.method = which == 0 ? "phong" : "cmf";
+          row.method = method_names[which];
           for (const std::string& n : variant_names(r.last_variant())) row.variant += (row.variant.empty() ? "" : "|") + n;
           rows.push_back(row);
         }
       }
   for (size_t i = 0; i < rows.size(); ++i) {
-    const size_t k = (i / 2) * 2 + (i % 2);
-    rows[i].road_ms = median(road[k]);
-    rows[i].frame_ms = median(frame[k]);
+    rows[i].road_ms = median(road[i]);
+    rows[i].frame_ms = median(frame[i]);
   }
+  // Each row against the textured Phong road of the same view (the target's baseline).
+  auto base = [&](size_t i) { return std::max(rows[i - i % kMethods + 1].road_ms, 1e-9); };
   if (json) {
     for (size_t i = 0; i < rows.size(); ++i) {
       const Row& r = rows[i];
       fmt::print("{}\n", nlohmann::json{{"view", r.view}, {"material", "asphalt"}, {"method", r.method},
                                         {"param", r.method == "cmf" ? nlohmann::json("shipped (k = 64)") : nlohmann::json(nullptr)},
                                         {"variant", r.variant}, {"gpu_ms", r.road_ms}, {"frame_ms", r.frame_ms},
-                                        {"ratio_to_phong", r.road_ms / std::max(rows[i - i % 2].road_ms, 1e-9)},
-                                        // Image error against an uncompressed reference: not built yet.
+                                        {"ratio_to_phong_textured", r.road_ms / base(i)},
+                                        // No uncompressed wet BTF to hold the frames to: the error rows are the sweep's.
                                         {"rmse_cd_m2", nullptr}, {"flip", nullptr}, {"width", w}, {"height", h},
                                         {"renderer", (*gl)->description()}, {"scene", scene_path}}
                              .dump());
     }
     return 0;
   }
-  fmt::print("BTF road against Phong, {}x{}, {} frames a row and round, 3 rounds, {}; road pass by glFinish:\n", w, h, frames,
+  fmt::print("BTF road against the Phong baselines, {}x{}, {} frames a row and round, 3 rounds, {}; road pass by glFinish:\n", w, h, frames,
              (*gl)->description());
-  fmt::print("  {:<28} {:<6} {:>10} {:>10} {:>8}  {}\n", "view", "road", "road ms", "frame ms", "x phong", "variant");
+  fmt::print("  {:<28} {:<15} {:>10} {:>10} {:>11}  {}\n", "view", "road", "road ms", "frame ms", "x textured", "variant");
   for (size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
-    fmt::print("  {:<28} {:<6} {:>10.2f} {:>10.2f} {:>8.2f}  {}\n", r.view, r.method, r.road_ms, r.frame_ms,
-               r.road_ms / std::max(rows[i - i % 2].road_ms, 1e-9), r.variant);
+    fmt::print("  {:<28} {:<15} {:>10.2f} {:>10.2f} {:>11.2f}  {}\n", r.view, r.method, r.road_ms, r.frame_ms, r.road_ms / base(i), r.variant);
   }
   return 0;
 }
@@ -337,6 +351,314 @@ int bench_btf_tiling(const std::string& scene_path, bool json) {
   return 0;
 }
 
+// Error against frame time: the same day and night views of the dry road rendered with the
+// uncompressed BTF (the reference: BTF_RAW, exact box-filtered mip levels), with cmf at k = 16 ...
+// 1024 and PCA at c = 1 ... 16 made from it, and with the Phong baselines (plain, and textured
+// with the BTF's albedo map). All from one btf synth of asphalt-dry, 64 x 64 texels (the largest
+// raw BTF the renderer holds). Error over the road half of the frame (the lower half; the sky
+// is the same in every row): RMSE of luminance in cd/m2, and HDR-FLIP (flip_eval.py, the
+// flip-evaluator package that scripts/setup.sh installs in .venv-flip) at the camera's own pixels
+// per degree. Road pass time: median of `frames` frames a round, 3 rounds interleaved.
+struct SweepRow {
+  std::string view, method, variant;
+  std::optional<int> param;
+  uint64_t bytes = 0;
+  std::vector<double> road, frame;
+  double road_ms = 0, frame_ms = 0, rmse = 0, mean = 0;
+  std::optional<double> rmse_level0;  // BTF rows: both at mip level 0 (the compression alone)
+  std::optional<double> flip;
+};
+
+// The venv's python for FLIP: --flip-python, else $ROADLUX_FLIP_PYTHON, else .venv-flip beside
+// the build or install tree; empty when none exists.
+std::string find_flip_python(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("ROADLUX_FLIP_PYTHON"); env && *env) return env;
+  const std::filesystem::path exe = support::executable_dir();
+  for (const auto& p : {exe / "../../.venv-flip/bin/python", exe / "../.venv-flip/bin/python"}) {
+    std::error_code ec;
+    if (std::filesystem::exists(p, ec)) return p.lexically_normal().string();  // not canonical: the venv is its link
+  }
+  return "";
+}
+
+int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, const std::string& work_arg, const std::string& report_dir,
+                    const std::string& flip_arg, bool quick, bool json) {
+  namespace fs = std::filesystem;
+  const char* who = "roadlux bench btf-render";
+  std::error_code ec;
+  const bool keep = !work_arg.empty();
+  const fs::path work = keep ? fs::path(work_arg) : fs::temp_directory_path() / fmt::format("roadlux-btf-sweep-{}", ::getpid());
+  fs::create_directories(work, ec);
+  if (ec) {
+    fmt::print(stderr, "{}: cannot make {}: {}\n", who, work.string(), ec.message());
+    return 2;
+  }
+  struct Cleanup {
+    fs::path dir;
+    bool keep;
+    ~Cleanup() {
+      std::error_code e;
+      if (!keep) fs::remove_all(dir, e);
+    }
+  } cleanup{work, keep};
+  // The materials, made by this same executable's btf synth and btf compress (a file already in
+  // --work is reused).
+  const std::string self = (support::executable_dir() / "roadlux").string();
+  const std::string src = (work / "asphalt-dry-64.btf").string();
+  auto make = [&](const std::string& out, std::vector<std::string> args, const std::string& what) -> bool {
+    if (fs::exists(out, ec)) return true;
+    fmt::print(stderr, "{}: {}\n", who, what);
+    args.insert(args.begin(), self);
+    args.insert(args.end(), {"--quiet", "-o", out});
+    if (auto r = support::run_command(args, true); !r) {
+      fmt::print(stderr, "{}: {}\n", who, r.message());
+      return false;
+    }
+    return true;
+  };
+  if (!make(src, {"btf", "synth", "--material", "asphalt-dry", "--size", "64", "--sampling", "ubo2003", "--spp", "4", "--seed", "1"},
+            "btf synth asphalt-dry, 64 x 64 texels, UBO2003, spp 4 (about 10 s)"))
+    return 3;
+  struct Method {
+    std::string method;
+    std::optional<int> param;
+    std::string path;
+  };
+  std::vector<Method> methods = {{"raw", std::nullopt, src}};
+  const std::vector<int> ks = quick ? std::vector<int>{16, 256} : std::vector<int>{16, 64, 256, 1024};
+  const std::vector<int> cs = quick ? std::vector<int>{1, 4} : std::vector<int>{1, 2, 4, 8, 16};
+  for (int k : ks) {
+    const std::string out = (work / fmt::format("cmf-k{}.btfc", k)).string();
+    if (!make(out, {"btf", "compress", src, "--method", "cmf", "--clusters", std::to_string(k)}, fmt::format("btf compress --method cmf --clusters {}", k)))
+      return 3;
+    methods.push_back({"cmf", k, out});
+  }
+  for (int c : cs) {
+    const std::string out = (work / fmt::format("pca-c{}.btfc", c)).string();
+    if (!make(out, {"btf", "compress", src, "--method", "pca", "--components", std::to_string(c)}, fmt::format("btf compress --method pca --components {}", c)))
+      return 3;
+    methods.push_back({"pca", c, out});
+  }
+  methods.push_back({"phong-textured", std::nullopt, src});
+  methods.push_back({"phong", std::nullopt, ""});
+  auto scene = scenarios::load_scene_file(scene_path);
+  if (!scene) {
+    fmt::print(stderr, "{}: {}\n", who, scene.message());
+    return 2;
+  }
+  const std::string asphalt = scene->materials[scenarios::kAsphalt].btf.dry;
+  if (asphalt.empty()) {
+    fmt::print(stderr, "{}: {} has no dry asphalt BTF to replace\n", who, scene_path);
+    return 2;
+  }
+  auto gl = create_headless_context(w, h);
+  if (!gl) {
+    fmt::print(stderr, "{}: {}\n", who, gl.message());
+    return 3;
+  }
+  auto lamps = VehicleLamps::for_scene(*scene);
+  if (!lamps) {
+    fmt::print(stderr, "{}: {}\n", who, lamps.message());
+    return 2;
+  }
+  // One renderer a method: every surface that wore the scene's dry asphalt wears the method's
+  // file (its tile size from the synth's provenance), without a wet set; markings keep theirs.
+  std::vector<std::unique_ptr<Renderer>> renderers;
+  for (const Method& m : methods) {
+    scenarios::SceneDescription sc = *scene;
+    for (auto& mat : sc.materials) {
+      if (mat.btf.dry != asphalt) continue;
+      if (m.method == "phong") {
+        mat.btf = {};
+        continue;
+      }
+      mat.btf.dry = m.path;
+      mat.btf.wet.clear();
+      mat.btf.tile_along_m = mat.btf.tile_across_m = 0;
+    }
+    if (m.method == "phong")
+      for (auto& mat : sc.materials) mat.btf = {};
+    auto r = Renderer::create(w, h, sc);
+    if (!r) {
+      fmt::print(stderr, "{}: {} {}: {}\n", who, m.method, m.param ? std::to_string(*m.param) : "", r.message());
+      return 2;
+    }
+    (*r)->set_lamps(*lamps);
+    if (m.method == "phong-textured") (*r)->set_btf_textured_phong(true);
+    renderers.push_back(std::move(*r));
+  }
+  struct ViewCase {
+    const char* name;
+    v1::FrameState state;
+  } views[] = {{"day, dry", view_state(200, 35, false, 0, false)}, {"night, dry, low beams", view_state(280, -12, false, 0, true)}};
+  const size_t V = std::size(views), M = methods.size();
+  std::vector<SweepRow> rows(V * M);
+  for (size_t v = 0; v < V; ++v)
+    for (size_t m = 0; m < M; ++m) {
+      SweepRow& row = rows[v * M + m];
+      row.view = views[v].name, row.method = methods[m].method, row.param = methods[m].param;
+      if (row.method == "raw") {
+        row.bytes = uint64_t{64} * 64 * 81 * 81 * 3;  // as 8-bit RGB; the GPU holds it as RGBA16F
+      } else if (row.method == "cmf" || row.method == "pca") {
+        if (auto c = btf::read_btfc(methods[m].path)) row.bytes = btf::btfc_payload_bytes(*c);
+      }
+    }
+  fmt::print(stderr, "{}: timing {} methods x {} views, 3 rounds of {} frames\n", who, M, V, frames);
+  for (int round = 0; round < 3; ++round)
+    for (size_t v = 0; v < V; ++v)
+      for (size_t m = 0; m < M; ++m) {
+        Renderer& r = *renderers[m];
+        SweepRow& row = rows[v * M + m];
+        const FrameInputs in = frame_inputs_from_state(views[v].state, r.scene(), *lamps, w, h);
+        r.set_serialized_pass_timing(true);
+        for (int i = 0; i < 2; ++i) (void)r.render(in, true);
+        r.reset_timings();
+        for (int i = 0; i < frames; ++i) {
+          auto t = r.render(in, true);
+          if (!t) {
+            fmt::print(stderr, "{}: {}\n", who, t.message());
+            return 3;
+          }
+          row.frame.push_back(t->cpu_ms);
+        }
+        for (const PassTiming& p : r.pass_timings())
+          if (p.name == "road") row.road.push_back(p.gpu_ms);
+        row.variant.clear();
+        for (const std::string& n : variant_names(r.last_variant())) row.variant += (row.variant.empty() ? "" : "|") + n;
+      }
+  // The images: the road half of each frame, luminance error against the reference's.
+  const size_t first = static_cast<size_t>(h / 2) * w, count = static_cast<size_t>(w) * h - first;
+  const int crop_h = h - h / 2;
+  const std::string flip_python = find_flip_python(flip_arg);
+  std::string flip_note = flip_python.empty() ? "flip-evaluator not found (scripts/setup.sh makes .venv-flip; or --flip-python)" : "";
+  double ppd = 0;
+  for (size_t v = 0; v < V; ++v) {
+    std::vector<std::vector<float>> crops(M);
+    for (size_t m = 0; m < M; ++m) {
+      Renderer& r = *renderers[m];
+      const FrameInputs in = frame_inputs_from_state(views[v].state, r.scene(), *lamps, w, h);
+      ppd = (std::numbers::pi / 180.0) / in.camera.pixel_angle_rad;
+      if (!r.render(in, true)) return 3;
+      const std::vector<float> rgb = r.read_linear_rgb();
+      crops[m].assign(rgb.begin() + static_cast<std::ptrdiff_t>(first * 3), rgb.end());
+    }
+    auto lum = [](const std::vector<float>& c, size_t p) { return 0.2126 * c[p * 3] + 0.7152 * c[p * 3 + 1] + 0.0722 * c[p * 3 + 2]; };
+    auto rmse = [&](const std::vector<float>& a, const std::vector<float>& ref) {
+      double se = 0;
+      for (size_t p = 0; p < count; ++p) se += (lum(a, p) - lum(ref, p)) * (lum(a, p) - lum(ref, p));
+      return std::sqrt(se / static_cast<double>(count));
+    };
+    for (size_t m = 0; m < M; ++m) {
+      double mean = 0;
+      for (size_t p = 0; p < count; ++p) mean += lum(crops[m], p) / static_cast<double>(count);
+      rows[v * M + m].rmse = rmse(crops[m], crops[0]);
+      rows[v * M + m].mean = mean;
+    }
+    // The same at mip level 0 for the BTF rows: what the compression alone costs, apart from
+    // each method's coarse levels (cmf's refitted triples; raw's and PCA's are exact).
+    std::vector<float> ref0;
+    for (size_t m = 0; m < M; ++m) {
+      if (methods[m].method.rfind("phong", 0) == 0) continue;
+      Renderer& r = *renderers[m];
+      r.set_btf_filter(BtfFilter::kNone);
+      const FrameInputs in = frame_inputs_from_state(views[v].state, r.scene(), *lamps, w, h);
+      const bool ok = static_cast<bool>(r.render(in, true));
+      r.set_btf_filter(BtfFilter::kTrilinear);
+      if (!ok) return 3;
+      const std::vector<float> rgb = r.read_linear_rgb();
+      std::vector<float> crop(rgb.begin() + static_cast<std::ptrdiff_t>(first * 3), rgb.end());
+      if (m == 0) ref0 = std::move(crop);
+      rows[v * M + m].rmse_level0 = m == 0 ? 0.0 : rmse(crop, ref0);
+    }
+    if (!flip_python.empty()) {
+      std::vector<std::string> args = {flip_python, "", (work / "flip.json").string(), fmt::format("{:.3f}", ppd)};
+      auto script = support::find_resource("plots/flip_eval.py");
+      if (!script) {
+        flip_note = script.message();
+        continue;
+      }
+      args[1] = script->string();
+      for (size_t m = 0; m < M; ++m) {
+        const fs::path exr = work / fmt::format("view{}-{}.exr", v, m);
+        auto bytes = encode_exr_rgb(crops[m], w, crop_h);
+        if (!bytes || !support::write_file_atomically(exr, *bytes)) {
+          flip_note = "cannot write " + exr.string();
+          break;
+        }
+        if (m == 0) args.push_back(exr.string());  // the reference, then every image (the reference too: 0)
+        args.push_back(exr.string());
+      }
+      if (!flip_note.empty()) continue;
+      fmt::print(stderr, "{}: HDR-FLIP of {} images, view {}\n", who, M, views[v].name);
+      if (auto ran = support::run_command(args, true); !ran) {
+        flip_note = ran.message();
+        continue;
+      }
+      try {
+        std::ifstream f(work / "flip.json");
+        const auto j = nlohmann::json::parse(f);
+        if (j.at("results").size() != M) throw std::runtime_error(fmt::format("{} results for {} images", j.at("results").size(), M));
+        for (size_t m = 0; m < M; ++m) rows[v * M + m].flip = j.at("results").at(m).at("mean_flip").get<double>();
+      } catch (const std::exception& e) {
+        flip_note = std::string("flip.json: ") + e.what();
+      }
+    }
+  }
+  for (SweepRow& r : rows) r.road_ms = median(r.road), r.frame_ms = median(r.frame);
+  const std::string material = "asphalt-dry 64x64 (btf synth, UBO2003, spp 4)";
+  auto ratio_to = [&](const SweepRow& r, const char* base) {
+    for (const SweepRow& b : rows)
+      if (b.view == r.view && b.method == base) return r.road_ms / std::max(b.road_ms, 1e-9);
+    return 0.0;
+  };
+  nlohmann::json out_rows = nlohmann::json::array();
+  for (const SweepRow& r : rows) {
+    const double values = 64.0 * 64 * 81 * 81 * 3;
+    out_rows.push_back({{"view", r.view}, {"material", material}, {"method", r.method},
+                        {"param", r.param ? nlohmann::json(*r.param) : nlohmann::json(nullptr)},
+                        {"param_name", r.method == "cmf" ? "k" : r.method == "pca" ? "c" : ""}, {"bytes", r.bytes},
+                        {"ratio_8bit", r.bytes ? nlohmann::json(values / static_cast<double>(r.bytes)) : nlohmann::json(nullptr)},
+                        {"gpu_ms", r.road_ms}, {"frame_ms", r.frame_ms}, {"ratio_to_phong_textured", ratio_to(r, "phong-textured")},
+                        {"rmse_cd_m2", r.rmse}, {"flip", r.flip ? nlohmann::json(*r.flip) : nlohmann::json(nullptr)},
+                        {"rmse_level0_cd_m2", r.rmse_level0 ? nlohmann::json(*r.rmse_level0) : nlohmann::json(nullptr)},
+                        {"mean_cd_m2", r.mean}, {"variant", r.variant}});
+  }
+  const nlohmann::json doc = {{"rows", out_rows}, {"width", w}, {"height", h}, {"material", material}, {"renderer", (*gl)->description()},
+                              {"ppd", ppd}, {"flip_note", flip_note}, {"error_pixels", "the lower half of the frame (the road)"}};
+  if (!report_dir.empty()) {
+    fs::create_directories(report_dir, ec);
+    const fs::path data = fs::path(report_dir) / "btf-sweep.json";
+    if (auto wrote = support::write_file_atomically(data, doc.dump(1)); !wrote) {
+      fmt::print(stderr, "{}: {}\n", who, wrote.message());
+      return 2;
+    }
+    if (auto p = support::run_plot_script("plot_btf_sweep.py", {data.string(), (fs::path(report_dir) / "btf-sweep.png").string()}); !p)
+      fmt::print(stderr, "{}: no plot: {}\n", who, p.message());
+  }
+  if (json) {
+    for (nlohmann::json row : out_rows) {
+      row["width"] = w, row["height"] = h, row["renderer"] = (*gl)->description();
+      if (!flip_note.empty()) row["flip_note"] = flip_note;
+      fmt::print("{}\n", row.dump());
+    }
+    return 0;
+  }
+  fmt::print("BTF road {}x{}, {}: error over the road half against the uncompressed BTF, {} ({} frames a row and round, 3 rounds)\n", w, h,
+             material, (*gl)->description(), frames);
+  if (!flip_note.empty()) fmt::print("  HDR-FLIP left out: {}\n", flip_note);
+  fmt::print("  {:<22} {:<15} {:>5} {:>9} {:>8} {:>9} {:>9} {:>11} {:>7} {:>12} {:>10}\n", "view", "method", "param", "bytes", "ratio",
+             "road ms", "x t.phong", "RMSE cd/m2", "FLIP", "RMSE level 0", "mean cd/m2");
+  for (const SweepRow& r : rows)
+    fmt::print("  {:<22} {:<15} {:>5} {:>9} {:>8} {:>9.2f} {:>9.2f} {:>11.2f} {:>7} {:>12} {:>10.2f}\n", r.view, r.method,
+               r.param ? std::to_string(*r.param) : "", r.bytes ? std::to_string(r.bytes) : "",
+               r.bytes ? fmt::format("{:.0f}:1", 64.0 * 64 * 81 * 81 * 3 / static_cast<double>(r.bytes)) : "", r.road_ms,
+               ratio_to(r, "phong-textured"), r.rmse, r.flip ? fmt::format("{:.4f}", *r.flip) : "-",
+               r.rmse_level0 ? fmt::format("{:.2f}", *r.rmse_level0) : "-", r.mean);
+  if (!report_dir.empty()) fmt::print("  written: {}/btf-sweep.json, btf-sweep.png\n", report_dir);
+  return 0;
+}
+
 }  // namespace
 
 void add_btf_render_bench(CLI::App& bench) {
@@ -345,22 +667,40 @@ void add_btf_render_bench(CLI::App& bench) {
   auto scene = std::make_shared<std::string>();
   auto mip = std::make_shared<bool>(false);
   auto tiling = std::make_shared<bool>(false);
-  auto* b = bench.add_subcommand("btf-render", "BTF road frame time against the Phong baseline of the same views, dry, wet and blended");
+  auto variants = std::make_shared<bool>(false);
+  auto quick = std::make_shared<bool>(false);
+  auto work = std::make_shared<std::string>();
+  auto report = std::make_shared<std::string>();
+  auto flip_python = std::make_shared<std::string>();
+  auto* b = bench.add_subcommand(
+      "btf-render",
+      "BTF road: image error against frame time, the uncompressed BTF against cmf k = 16..1024, PCA c = 1..16 and the Phong baselines "
+      "(RMSE in cd/m2 and HDR-FLIP); --variants, --mip, --tiling for the other measurements");
   auto* size_opt = b->add_option("--size", *size, "Frame size (not with --tiling: one pixel a texel of 8 x 8 tiles)")->capture_default_str();
   auto* frames_opt = b->add_option("--frames", *frames, "Frames per row and round (not with --mip or --tiling: their counts are fixed)")
                          ->capture_default_str()
                          ->check(CLI::Range(1, 10000));
   b->add_option("--scene", *scene, "A scene with BTF surfaces (default: the shipped scenes/btf-country-road.json)")->check(CLI::ExistingFile);
+  auto* report_opt = b->add_option("--report", *report, "Write btf-sweep.json and the plot btf-sweep.png here");
+  auto* work_opt = b->add_option("--work", *work, "Keep the synthesised and compressed materials here and reuse them (default: a temporary folder)");
+  auto* flip_opt = b->add_option("--flip-python", *flip_python,
+                                 "Python with flip-evaluator (default: $ROADLUX_FLIP_PYTHON, else .venv-flip made by scripts/setup.sh)");
+  auto* quick_opt = b->add_flag("--quick", *quick, "Fewer points: cmf k = 16, 256 and PCA c = 1, 4");
+  auto* variants_opt = b->add_flag("--variants", *variants,
+                                   "Instead: the shipped BTF road's frame time, dry, wet and blended, against the Phong baselines of the same views");
   auto* mip_opt = b->add_flag("--mip", *mip,
               "Instead: mip-mapping's RMSE and flicker under sub-pixel jitter against a supersampled reference (level 0 only, "
               "nearest level, trilinear)");
   auto* tiling_opt = b->add_flag("--tiling", *tiling,
                                  "Instead: the autocorrelation at the tile period of a top-down view, periodic against random tile offsets, and their cost");
   // An option a mode does not read is refused, not ignored.
+  for (CLI::Option* mode : {variants_opt, mip_opt, tiling_opt})
+    for (CLI::Option* sweep_only : {report_opt, work_opt, flip_opt, quick_opt}) mode->excludes(sweep_only);
+  variants_opt->excludes(mip_opt)->excludes(tiling_opt);
   mip_opt->excludes(frames_opt)->excludes(tiling_opt);
   tiling_opt->excludes(frames_opt)->excludes(size_opt);
   b->fallthrough();
-  b->callback([size, frames, scene, mip, tiling, b] {
+  b->callback([=] {
     int w = 0, h = 0;
     parse_size(*size, &w, &h);
     const bool json = b->get_parent()->count("--json") > 0;
@@ -373,7 +713,10 @@ void add_btf_render_bench(CLI::App& bench) {
       }
       path = found->string();
     }
-    const int rc = *tiling ? bench_btf_tiling(path, json) : *mip ? bench_btf_mip(w, h, path, json) : bench_btf_render(w, h, *frames, path, json);
+    const int rc = *tiling     ? bench_btf_tiling(path, json)
+                   : *mip      ? bench_btf_mip(w, h, path, json)
+                   : *variants ? bench_btf_render(w, h, *frames, path, json)
+                               : bench_btf_sweep(w, h, *frames, path, *work, *report, *flip_python, *quick, json);
     if (rc) throw CLI::RuntimeError(rc);
   });
 }

@@ -14,4 +14,9 @@ namespace roadlux::support {
 // Runs share/roadlux/plots/<script> with `args`; waits for it. The error says what to install.
 Result<void> run_plot_script(std::string_view script, const std::vector<std::string>& args);
 
+// Runs argv[0] (looked up on PATH) with argv and waits for it: an error unless it exits 0,
+// naming the program and its exit status. stdout_to_stderr: the child's output goes to our
+// stderr (so that a --json caller's stdout holds only its JSON).
+Result<void> run_command(const std::vector<std::string>& argv, bool stdout_to_stderr = false);
+
 }  // namespace roadlux::support

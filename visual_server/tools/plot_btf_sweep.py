@@ -1,0 +1,64 @@
+#!/usr/bin/env python3
+"""Plot for `roadlux bench btf-render --report DIR`: image error against frame time.
+
+Usage: plot_btf_sweep.py SWEEP.json OUT.png
+One column per view (day, night). Top: RMSE (cd/m2) of the road half of the frame against the
+uncompressed BTF's frame; bottom: HDR-FLIP over the same pixels (left out when flip-evaluator is
+not installed). x: the road pass's GPU time per frame. One series per method (cmf over k, pca
+over c), single points for the Phong baselines; the reference's own time is a vertical line.
+"""
+import json
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+STYLE = {"cmf": ("o-", "tab:blue"), "pca": ("s-", "tab:orange"), "phong": ("x", "tab:gray"),
+         "phong-textured": ("D", "tab:green")}
+
+
+def main():
+    if len(sys.argv) != 3:
+        sys.exit(__doc__)
+    d = json.load(open(sys.argv[1]))
+    rows = d["rows"]
+    views = []
+    for r in rows:
+        if r["view"] not in views:
+            views.append(r["view"])
+    has_flip = any(r.get("flip") is not None for r in rows)
+    metrics = [("rmse_cd_m2", "RMSE, cd/m\u00b2")] + ([("flip", "HDR-FLIP (mean)")] if has_flip else [])
+    fig, axes = plt.subplots(len(metrics), len(views), figsize=(6 * len(views), 4.2 * len(metrics)), dpi=110, squeeze=False)
+    for col, view in enumerate(views):
+        vr = [r for r in rows if r["view"] == view]
+        ref = [r for r in vr if r["method"] == "raw"]
+        for row, (key, label) in enumerate(metrics):
+            ax = axes[row][col]
+            for method, (style, color) in STYLE.items():
+                pts = sorted([r for r in vr if r["method"] == method and r.get(key) is not None], key=lambda r: r["gpu_ms"])
+                if not pts:
+                    continue
+                ax.plot([p["gpu_ms"] for p in pts], [max(p[key], 1e-6) for p in pts], style, color=color, label=method)
+                for p in pts:
+                    if p.get("param") is not None:
+                        ax.annotate(str(p["param"]), (p["gpu_ms"], max(p[key], 1e-6)), fontsize=7, xytext=(3, 3),
+                                    textcoords="offset points")
+            if ref:
+                ax.axvline(ref[0]["gpu_ms"], color="k", lw=0.8, ls=":", label="uncompressed (%.0f ms)" % ref[0]["gpu_ms"])
+            ax.set_yscale("log")
+            ax.set_xscale("log")
+            ax.set_xlabel("road pass, GPU ms per frame")
+            ax.set_ylabel(label)
+            ax.set_title("%s: %s" % (view, label), fontsize=10)
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=7)
+    fig.suptitle("BTF road %dx%d, %s: error against the uncompressed BTF vs frame time\n%s" % (
+        d["width"], d["height"], d["material"], d.get("renderer", "")), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(sys.argv[2])
+
+
+if __name__ == "__main__":
+    main()
