@@ -357,44 +357,38 @@ TEST(BtfGLTest, LambertianBtfGivesRhoEOverPiUnderSunAndSky) {
   for (const std::string& line : r.materials_uploaded()) ADD_FAILURE() << "the textured baseline uploads no BTF set: " << line;
 }
 
-// The sky term's one approximation (H averaged over the sky apart from U: btf_surface.hpp),
-// measured on asphalt against the exact sum over the 81 light samples of the CPU decoder.
-TEST(BtfGLTest, SkyTermOnAsphaltAgainstTheSumOverEveryLightSample) {
+// The sky term, exact over the sampled lights (btf_surface.hpp btf_sky_table): every pixel
+// against the CPU decoder's sum over the 81 light samples, up to grazing views (the driver sees
+// the road at 85 to 89 deg). The product k V T_jk is the sum's own terms regrouped, so the bound
+// is kGpuVsCpu's. (H and U taken apart, the first version, gave a 16 x 16 asphalt's mean within
+// 4 % but put 7 times the light on the shipped asphalt's day view.)
+TEST(BtfGLTest, SkyTermOnAsphaltEqualsTheSumOverEveryLightSample) {
   ROADLUX_REQUIRE_GL(ctx, 64, 64);
   const std::string dry = make_btfc("asphalt-dry", 16, 8);
   auto made = Renderer::create(64, 64, btf_scene(dry, "", true));
   ASSERT_TRUE(made) << made.message();
   Renderer& r = **made;
+  r.set_btf_filter(BtfFilter::kNone);  // level 0: at grazing views the patch's footprint reaches level 2
   CpuTwin twin(dry);
   const std::vector<double> w = sky_quadrature_weights(twin.c.lights);
   const double E = 10000;
-  for (const glm::dvec3 wo_in : {btf::Direction{0, 0}.vector(), btf::Direction{45, 18}.vector(), btf::Direction{70, 140}.vector()}) {
+  for (const glm::dvec3 wo_in : {btf::Direction{0, 0}.vector(), btf::Direction{45, 18}.vector(), btf::Direction{70, 140}.vector(),
+                                 btf::Direction{86, 200}.vector()}) {
     Lighting sky;
     sky.daylight.sun_direction_enu = {0, 0, -1};
     sky.daylight.sky_illuminance_lx = E;
     sky.daylight.horizontal_illuminance_lx = E;
     const FrameInputs in = frame_inputs(patch_view(wo_in), sky, r.scene(), 64, 64);
     const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
-    double sum_got = 0, sum_want = 0;
-    ASSERT_TRUE(r.render(in, true));
-    const auto rgb = r.read_linear_rgb();
-    for (int j = 0; j < 64; ++j)
-      for (int i = 0; i < 64; ++i) {
-        const long t = texel_of(road_point(in, 64, 64, i, j), 0.04, 16);
-        if (t < 0) continue;
-        glm::dvec3 want(0.0);
-        for (size_t l = 0; l < twin.c.lights.size(); ++l) want += twin.value(static_cast<size_t>(t), twin.c.lights[l].vector(), wo) * w[l] * E;
-        const float* p = &rgb[(static_cast<size_t>(j) * 64 + i) * 3];
-        sum_got += luminance({p[0], p[1], p[2]});
-        sum_want += luminance(want);
-      }
-    const double ratio = sum_got / sum_want;
-    std::printf("sky on asphalt, view theta %.0f deg: one fetch / 81-light sum = %.4f\n", std::acos(wo.z) / kDeg, ratio);
-    // Measured 1.003 (top down), 1.004 (45 deg), 1.037 (70 deg): the correlation of H and U over
-    // the sky that the separation leaves out grows towards grazing views. (H at the zenith's half
-    // vector alone, the first try, gave 0.96, 0.93, 0.86.) A wrong integral (a missing cos, weight
-    // or cluster) is off by far more than 5 %.
-    EXPECT_NEAR(ratio, 1.0, 0.05);
+    const Compared got = compare_frame(r, in, 0.04, 16, E, [&](size_t t) {
+      glm::dvec3 want(0.0);
+      for (size_t l = 0; l < twin.c.lights.size(); ++l) want += twin.value(t, twin.c.lights[l].vector(), wo) * w[l] * E;
+      return want;
+    });
+    std::printf("sky on asphalt, view theta %.0f deg: %zu pixels, worst relative difference to the 81-light sum %.2e\n",
+                std::acos(wo.z) / kDeg, got.pixels, got.worst_rel);
+    EXPECT_GT(got.pixels, 500u);
+    EXPECT_LT(got.worst_rel, kGpuVsCpu);
   }
 }
 

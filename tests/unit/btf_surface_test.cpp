@@ -248,3 +248,74 @@ TEST(BtfSurfaceTest, DenseMipLevelsAreBoxFiltersInTheShadersLayout) {
   }
   EXPECT_EQ(l1[7], 0.0f);  // the unused slots of the last layer
 }
+
+// The projected coarse levels: the mean ABRDF is the mean of the decoded texels at every pair
+// (the 1 x 1 level's box filter), a averages to 1 over the tile at every level (no level gains
+// or loses light), the top level's projection is exact, and the projection is used from the
+// first level where it and every level above are no worse than the triples.
+TEST(BtfSurfaceTest, ProjectedLevelsKeepTheLightAndStartWhereTheyAreBetter) {
+  roadlux::scenarios::BtfSurface s;
+  s.dry = "roadlux:materials/asphalt-dry.btfc";
+  auto d = load_btf_surface(s, "asphalt");
+  ASSERT_TRUE(d) << d.message();
+  const BtfSet& set = *d->dry;
+  const BtfPyramid p = build_btf_pyramid(set, 243);
+  auto dec = btf::Decoder::create(set.file);
+  ASSERT_TRUE(dec) << dec.message();
+  const size_t V = set.file.views.size(), N = set.tables.texels;
+  for (const auto& [l, v] : {std::pair<size_t, size_t>{0, 0}, {40, 7}, {80, 80}, {17, 63}}) {
+    double mean[3] = {0, 0, 0};
+    for (size_t x = 0; x < N; ++x) {
+      float rgb[3];
+      (*dec)->sample(x, l, v, rgb);
+      for (int c = 0; c < 3; ++c) mean[c] += rgb[c] / static_cast<double>(N);
+    }
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(p.brdf[(l * V + v) * 4 + c], mean[c], 1e-5 * mean[c] + 1e-9) << l << "," << v;
+  }
+  for (const auto& lv : p.levels) {
+    double a = 0;
+    for (size_t x = 0; x < lv.albedo.size(); x += 4) a += lv.albedo[x + 1] / static_cast<double>(lv.albedo.size() / 4);
+    EXPECT_NEAR(a, 1.0, 1e-4) << lv.width << "x" << lv.height;
+  }
+  EXPECT_LT(p.levels.back().proj_error, 1e-6);
+  ASSERT_GE(p.first_projected, 1);
+  for (size_t l = static_cast<size_t>(p.first_projected); l < p.levels.size(); ++l) EXPECT_LE(p.levels[l].proj_error, p.levels[l].rel_error);
+  if (p.first_projected > 1) {
+    EXPECT_GT(p.levels[static_cast<size_t>(p.first_projected) - 1].proj_error, p.levels[static_cast<size_t>(p.first_projected) - 1].rel_error);
+  }
+}
+
+// The sky table: each (H, U) pair a texel uses has a row, and k V(v) T_jk(v) is the CPU
+// decoder's sum over every light sample, sum_l B(x, l, v) w_l, for every texel and view.
+TEST(BtfSurfaceTest, SkyTableIsTheSumOverEveryLightSample) {
+  roadlux::scenarios::BtfSurface s;
+  s.dry = "roadlux:materials/marking-paint.btfc";
+  auto d = load_btf_surface(s, "marking");
+  ASSERT_TRUE(d) << d.message();
+  const BtfSet& set = *d->dry;
+  const btf::CmfTables& t = set.tables;
+  const BtfSkyTable sky = btf_sky_table(t, set.file.lights);
+  const std::vector<double> w = sky_quadrature_weights(set.file.lights);
+  auto dec = btf::Decoder::create(set.file);
+  ASSERT_TRUE(dec) << dec.message();
+  ASSERT_LE(sky.rows, t.texels);
+  double worst = 0;
+  for (size_t x = 0; x < t.texels; x += 37)
+    for (size_t v = 0; v < t.views; v += 5) {
+      const uint16_t* id = &t.index[x * t.factors()];
+      const uint32_t row = sky.row[static_cast<size_t>(id[0]) * t.ku + id[1]];
+      ASSERT_NE(row, kNoSkyRow);
+      double want[3] = {0, 0, 0};
+      for (size_t l = 0; l < t.lights; ++l) {
+        float rgb[3];
+        (*dec)->sample(x, l, v, rgb);
+        for (int c = 0; c < 3; ++c) want[c] += rgb[c] * w[l];
+      }
+      for (int c = 0; c < 3; ++c) {
+        const double got = t.texel_factor(x) * t.vtab[(id[2] * t.views + v) * 3 + static_cast<size_t>(c)] * sky.values[(row * t.views + v) * 4 + static_cast<size_t>(c)];
+        if (want[c] > 1e-9) worst = std::max(worst, std::abs(got - want[c]) / want[c]);
+      }
+    }
+  EXPECT_LT(worst, 1e-5);
+  std::printf("sky table: %zu rows for %zu texels, worst relative difference to the sum %.2e\n", sky.rows, t.texels, worst);
+}

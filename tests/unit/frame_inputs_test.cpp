@@ -152,6 +152,12 @@ TEST(VariantTest, FilterDropsBitsWithoutTheirPrerequisites) {
   EXPECT_EQ(filter_variant({kBtfWet | kBtfBlend}).bits, 0u);
   EXPECT_EQ(filter_variant({kBtf | kBtfBlend}).bits, uint32_t(kBtf));
   EXPECT_TRUE(is_valid_variant({kBtf | kBtfWet | kBtfBlend}));
+  // The dry set's method needs a BTF, and is one of pca or raw; the textured Phong baseline is
+  // not a BTF.
+  EXPECT_EQ(filter_variant({kBtfPca | kBtfRaw}).bits, 0u);
+  EXPECT_EQ(filter_variant({kBtf | kBtfPca | kBtfRaw}).bits, uint32_t(kBtf | kBtfPca));
+  EXPECT_EQ(filter_variant({kBtf | kPhongTextured}).bits, uint32_t(kBtf));
+  EXPECT_TRUE(is_valid_variant({kSkyAmbient | kPhongTextured}));
   EXPECT_FALSE(is_valid_variant({1u << 30}));  // unknown bits are not a variant
 }
 
@@ -167,7 +173,7 @@ TEST(VariantTest, OneTableGivesNamesAndDefines) {
     seen |= b.bit;
     EXPECT_EQ(std::string(b.define), std::string("ROADLUX_") + b.name);
   }
-  EXPECT_EQ(variant_bits().size(), 8u);
+  EXPECT_EQ(variant_bits().size(), 11u);
 }
 
 TEST(FrameInputsTest, Cie146VeilKnownValues) {

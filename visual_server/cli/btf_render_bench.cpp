@@ -227,12 +227,14 @@ int bench_btf_mip(int w, int h, const std::string& scene_path, bool json) {
   struct Result {
     const char* name;
     double rmse = 0, flicker = 0, road_ms = 0, mean = 0;
-  } results[] = {{"level 0 only"}, {"nearest level"}, {"trilinear"}};
-  const BtfFilter filters[] = {BtfFilter::kNone, BtfFilter::kNearestLevel, BtfFilter::kTrilinear};
+  } results[] = {{"level 0 only"}, {"nearest level"}, {"trilinear"}, {"trilinear, triples"}};
+  // The last: every coarse level a refitted cluster triple (the projection off), as before it.
+  const BtfFilter filters[] = {BtfFilter::kNone, BtfFilter::kNearestLevel, BtfFilter::kTrilinear, BtfFilter::kTrilinear};
   double ref_mean = 0;
   for (double x : ref) ref_mean += x / count;
-  for (int f = 0; f < 3; ++f) {
+  for (int f = 0; f < 4; ++f) {
     r.set_btf_filter(filters[f]);
+    r.set_btf_projection(f != 3);
     r.set_serialized_pass_timing(true);
     r.reset_timings();
     constexpr int kJitter = 16;
@@ -256,6 +258,7 @@ int bench_btf_mip(int w, int h, const std::string& scene_path, bool json) {
       if (p.name == "road") results[f].road_ms = p.gpu_ms;
   }
   r.set_btf_filter(BtfFilter::kTrilinear);
+  r.set_btf_projection(true);
   // The reference's own noise: level 0's per-pixel spread over jitter, averaged over its samples.
   const double ref_noise = results[0].flicker / kRef;
   if (json) {
@@ -269,9 +272,10 @@ int bench_btf_mip(int w, int h, const std::string& scene_path, bool json) {
   }
   fmt::print("BTF mip-mapping, day view {}x{}, lower half (mean {:.1f} cd/m2) against level 0 at {} jittered samples a pixel\n"
              "(the reference's own noise: {:.1f} cd/m2 RMS):\n", w, h, ref_mean, kRef * kRef, ref_noise);
-  fmt::print("  {:<14} {:>12} {:>14} {:>12} {:>9}\n", "mip", "RMSE cd/m2", "flicker cd/m2", "mean cd/m2", "road ms");
+  fmt::print("  {:<20} {:>12} {:>14} {:>12} {:>9}\n", "mip", "RMSE cd/m2", "flicker cd/m2", "mean cd/m2", "road ms");
   for (const Result& x : results)
-    fmt::print("  {:<14} {:>12.1f} {:>14.1f} {:>12.1f} {:>9.2f}\n", x.name, x.rmse, x.flicker, x.mean, x.road_ms);
+    fmt::print("  {:<20} {:>12.1f} {:>14.1f} {:>12.1f} {:>9.2f}\n", x.name, x.rmse, x.flicker, x.mean, x.road_ms);
+  for (const std::string& line : r.materials_uploaded()) fmt::print("  {}\n", line);
   return 0;
 }
 

@@ -82,16 +82,30 @@ BtfDirs btf_weights(usampler2DArray lookup, int set, int row, vec3 d) {
 // on llvmpipe); hmaps: RGBA8UI, row = H cluster, column = GSHD cell; uv: RGBA8UI, rows [0, ku)
 // the U clusters over the light samples, rows [ku, ku + kv) the V clusters over the view
 // samples; hcell: R16UI, the GSHD cell of (light row, view column).
+// A texel of a level from first_projected up (btf_proj) is projected instead: a(x) times the
+// material's mean ABRDF (btf_surface.hpp BtfPyramid). albedo: RGBA16F a per texel and level;
+// brdf: RGBA32F, row 0 the mean ABRDF's sky integral per view sample, row 1 + l its values at
+// (view, light l).
 struct BtfTexel {
   uvec4 id;
   float k;  // 0: a black texel
+  bool proj;
+  vec3 a;   // projected: a, times the texel's share
 };
 
 // texel: xy the texel, z its mip level.
-BtfTexel btf_texel(usampler2D index, ivec3 texel) {
+BtfTexel btf_texel(usampler2D index, sampler2D albedo, int set, ivec3 texel) {
   BtfTexel t;
+  t.proj = float(texel.z) >= btf_proj_levels[set];
+  if (t.proj) {
+    t.id = uvec4(0u);
+    t.k = 0.0;
+    t.a = texelFetch(albedo, texel.xy, texel.z).rgb;
+    return t;
+  }
   t.id = texelFetch(index, texel.xy, texel.z);
   t.k = uintBitsToFloat(t.id.w);
+  t.a = vec3(0.0);
   return t;
 }
 
@@ -104,14 +118,23 @@ BtfView btf_view(usampler2D uv, int set, BtfTexel t, BtfDirs V) {
   BtfView r;
   r.dirs = V;
   int row = int(btf_dims[set].w + 0.5) + int(t.id.z);
-  for (int b = 0; b < 3; ++b) r.f[b] = vec3(texelFetch(uv, ivec2(V.index[b], row), 0).rgb);
+  for (int b = 0; b < 3; ++b) r.f[b] = t.proj ? vec3(0.0) : vec3(texelFetch(uv, ivec2(V.index[b], row), 0).rgb);
   return r;
 }
 
 // B(x, wi, wo) in 1/sr between the samples: sum over the light and view weights of the decoded
 // sample pairs, each k H(cell of the pair) U(light) V(view).
-vec3 btf_decode(usampler2D hmaps, usampler2D uv, usampler2D hcell, BtfTexel t, BtfDirs L, BtfView V) {
+vec3 btf_decode(usampler2D hmaps, usampler2D uv, usampler2D hcell, sampler2D brdf, BtfTexel t, BtfDirs L, BtfView V) {
   vec3 acc = vec3(0.0);
+  if (t.proj) {
+    if (dot(t.a, vec3(1.0)) <= 0.0) return acc;
+    for (int a = 0; a < 3; ++a) {
+      if (L.weight[a] <= 0.0) continue;
+      for (int b = 0; b < 3; ++b)
+        if (V.dirs.weight[b] > 0.0) acc += L.weight[a] * V.dirs.weight[b] * texelFetch(brdf, ivec2(V.dirs.index[b], 1 + L.index[a]), 0).rgb;
+    }
+    return t.a * acc;
+  }
   for (int a = 0; a < 3; ++a) {
     if (L.weight[a] <= 0.0) continue;
     vec3 U = vec3(texelFetch(uv, ivec2(L.index[a], int(t.id.y)), 0).rgb);
@@ -125,12 +148,21 @@ vec3 btf_decode(usampler2D hmaps, usampler2D uv, usampler2D hcell, BtfTexel t, B
   return t.k * acc;
 }
 
-// The sky (btf_surface.hpp): k sum_b w_b Hbar_j(view b) V(view b) S_k, per unit sky illuminance.
-// sky: RGBA32F, row 0 S_k per U cluster; skyh: RGBA32F, Hbar_j(v) at (v, j).
-vec3 btf_sky(sampler2D sky, sampler2D skyh, BtfTexel t, BtfView V) {
+// The sky (btf_surface.hpp btf_sky_table): k sum_b w_b V(view b) T_jk(view b), per unit sky
+// illuminance. skyrow: R32UI, the (H, U) pair's row at (U, H); skyt: RGBA32F, T at (view, row %
+// 4096, row / 4096).
+vec3 btf_sky(usampler2D skyrow, sampler2DArray skyt, sampler2D brdf, BtfTexel t, BtfView V) {
   vec3 acc = vec3(0.0);
-  for (int b = 0; b < 3; ++b) acc += V.dirs.weight[b] * texelFetch(skyh, ivec2(V.dirs.index[b], int(t.id.x)), 0).rgb * V.f[b];
-  return t.k * acc * texelFetch(sky, ivec2(int(t.id.y), 0), 0).rgb * sky_E.rgb;
+  if (t.proj) {
+    for (int b = 0; b < 3; ++b) acc += V.dirs.weight[b] * texelFetch(brdf, ivec2(V.dirs.index[b], 0), 0).rgb;
+    return t.a * acc * sky_E.rgb;
+  }
+  if (t.k <= 0.0) return acc;
+  uint r = texelFetch(skyrow, ivec2(int(t.id.y), int(t.id.x)), 0).r;
+  if (r == 0xffffffffu) return acc;  // no texel uses the pair: never read
+  ivec2 at = ivec2(int(r & 4095u), int(r >> 12u));
+  for (int b = 0; b < 3; ++b) acc += V.dirs.weight[b] * texelFetch(skyt, ivec3(V.dirs.index[b], at), 0).rgb * V.f[b];
+  return t.k * acc * sky_E.rgb;
 }
 
 // The water layer (wet set): W(x, wo) between the view samples, each clamp(mean + sum_r c_r b_r, 0, 1)

@@ -26,8 +26,10 @@ layout(binding = 8) uniform usampler2D btf0_index;
 layout(binding = 9) uniform usampler2D btf0_hmaps;
 layout(binding = 10) uniform usampler2D btf0_uv;
 layout(binding = 11) uniform usampler2D btf0_hcell;
-layout(binding = 13) uniform sampler2D btf0_sky;
-layout(binding = 14) uniform sampler2D btf0_skyh;
+layout(binding = 13) uniform usampler2D btf0_sky;
+layout(binding = 14) uniform sampler2DArray btf0_skyh;
+layout(binding = 24) uniform sampler2D btf0_albedo;
+layout(binding = 25) uniform sampler2D btf0_brdf;
 #endif
 layout(binding = 12) uniform usampler2DArray btf0_lookup;
 #endif
@@ -37,10 +39,12 @@ layout(binding = 16) uniform usampler2D btf1_hmaps;
 layout(binding = 17) uniform usampler2D btf1_uv;
 layout(binding = 18) uniform usampler2D btf1_hcell;
 layout(binding = 19) uniform usampler2DArray btf1_lookup;
-layout(binding = 20) uniform sampler2D btf1_sky;
-layout(binding = 21) uniform sampler2D btf1_skyh;
+layout(binding = 20) uniform usampler2D btf1_sky;
+layout(binding = 21) uniform sampler2DArray btf1_skyh;
 layout(binding = 22) uniform usampler2D btf1_water_coef;
 layout(binding = 23) uniform sampler2D btf1_water_basis;
+layout(binding = 26) uniform sampler2D btf1_albedo;
+layout(binding = 27) uniform sampler2D btf1_brdf;
 #endif
 
 // Trilinear between mip levels: a pixel's two texels, at levels floor(lambda) and the next
@@ -80,25 +84,31 @@ struct BtfPixel {
   BtfView va, vb;
 };
 
-BtfPixel btf_pixel(usampler2D index, usampler2D uv, usampler2DArray lookup, int set, vec2 st, vec3 wo) {
+BtfPixel btf_pixel(usampler2D index, sampler2D albedo, usampler2D uv, usampler2DArray lookup, int set, vec2 st, vec3 wo) {
   BtfFootprint fp = btf_footprint(set, st);
   BtfPixel p;
   p.xa = fp.xa, p.xb = fp.xb, p.f = fp.f;
-  p.a = btf_texel(index, p.xa);
-  p.b = btf_texel(index, p.xb);
+  p.a = btf_texel(index, albedo, set, p.xa);
+  p.b = btf_texel(index, albedo, set, p.xb);
   p.a.k *= 1.0 - p.f;
   p.b.k *= p.f;
+  p.a.a *= 1.0 - p.f;
+  p.b.a *= p.f;
   BtfDirs V = btf_weights(lookup, set, 1, wo);
   p.va = btf_view(uv, set, p.a, V);
   p.vb = btf_view(uv, set, p.b, V);
   return p;
 }
 
-vec3 btf_decode_pixel(usampler2D hmaps, usampler2D uv, usampler2D hcell, BtfPixel p, BtfDirs L) {
-  return btf_decode(hmaps, uv, hcell, p.a, L, p.va) + btf_decode(hmaps, uv, hcell, p.b, L, p.vb);
+vec3 btf_decode_pixel(usampler2D hmaps, usampler2D uv, usampler2D hcell, sampler2D brdf, BtfPixel p, BtfDirs L) {
+  vec3 B = btf_decode(hmaps, uv, hcell, brdf, p.a, L, p.va);
+  if (p.f > 0.0) B += btf_decode(hmaps, uv, hcell, brdf, p.b, L, p.vb);
+  return B;
 }
 
-vec3 btf_sky_pixel(sampler2D sky, sampler2D skyh, BtfPixel p) { return btf_sky(sky, skyh, p.a, p.va) + btf_sky(sky, skyh, p.b, p.vb); }
+vec3 btf_sky_pixel(usampler2D sky, sampler2DArray skyh, sampler2D brdf, BtfPixel p) {
+  return btf_sky(sky, skyh, brdf, p.a, p.va) + btf_sky(sky, skyh, brdf, p.b, p.vb);
+}
 
 // The dry set as the frame reads it: DryPixel, dry_pixel, dry_decode (B between the samples for
 // light weights L) and dry_sky (the sky's light per pixel), for cmf, raw or pca.
@@ -185,9 +195,9 @@ vec3 dry_sky(DryPixel d) {
 }
 #else
 #define DryPixel BtfPixel
-DryPixel dry_pixel(vec2 st, vec3 wo) { return btf_pixel(btf0_index, btf0_uv, btf0_lookup, 0, st, wo); }
-vec3 dry_decode(DryPixel d, BtfDirs L) { return btf_decode_pixel(btf0_hmaps, btf0_uv, btf0_hcell, d, L); }
-vec3 dry_sky(DryPixel d) { return btf_sky_pixel(btf0_sky, btf0_skyh, d); }
+DryPixel dry_pixel(vec2 st, vec3 wo) { return btf_pixel(btf0_index, btf0_albedo, btf0_uv, btf0_lookup, 0, st, wo); }
+vec3 dry_decode(DryPixel d, BtfDirs L) { return btf_decode_pixel(btf0_hmaps, btf0_uv, btf0_hcell, btf0_brdf, d, L); }
+vec3 dry_sky(DryPixel d) { return btf_sky_pixel(btf0_sky, btf0_skyh, btf0_brdf, d); }
 #endif
 #endif
 
@@ -233,7 +243,7 @@ void main() {
   DryPixel P0 = dry_pixel(v_uv, wo);
 #endif
 #ifdef ROADLUX_BTF_WET
-  BtfPixel P1 = btf_pixel(btf1_index, btf1_uv, btf1_lookup, 1, v_uv, wo);
+  BtfPixel P1 = btf_pixel(btf1_index, btf1_albedo, btf1_uv, btf1_lookup, 1, v_uv, wo);
   float W = btf_water.x > 0.5 ? (1.0 - P1.f) * btf_water_visibility(btf1_water_coef, btf1_water_basis, P1.xa, P1.va.dirs) +
                                     P1.f * btf_water_visibility(btf1_water_coef, btf1_water_basis, P1.xb, P1.va.dirs)
                               : 0.0;
@@ -247,7 +257,7 @@ void main() {
     B += (1.0 - wet) * dry_decode(P0, BtfDirs(v_sun_index[0], v_sun_weight[0]));
 #endif
 #ifdef ROADLUX_BTF_WET
-    B += wet * (btf_decode_pixel(btf1_hmaps, btf1_uv, btf1_hcell, P1, BtfDirs(v_sun_index[1], v_sun_weight[1])) +
+    B += wet * (btf_decode_pixel(btf1_hmaps, btf1_uv, btf1_hcell, btf1_brdf, P1, BtfDirs(v_sun_index[1], v_sun_weight[1])) +
                 vec3(W * water_lobe(wi_sun, wo, alpha, kSunRadiusRad, ior)));
 #endif
     L += B * sun_E.rgb;
@@ -258,7 +268,7 @@ void main() {
   L += (1.0 - wet) * dry_sky(P0);
 #endif
 #ifdef ROADLUX_BTF_WET
-  L += wet * (btf_sky_pixel(btf1_sky, btf1_skyh, P1) +
+  L += wet * (btf_sky_pixel(btf1_sky, btf1_skyh, btf1_brdf, P1) +
               W * water_fresnel(wo.z, ior) * sky_luminance(vec3(0.0, 0.0, wo.z)));
 #endif
 #endif
@@ -276,7 +286,7 @@ void main() {
 #endif
 #ifdef ROADLUX_BTF_WET
     float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * i].xyz - v_eye_position), 1e-3);
-    B += wet * (btf_decode_pixel(btf1_hmaps, btf1_uv, btf1_hcell, P1, btf_weights(btf1_lookup, 1, 0, wi)) +
+    B += wet * (btf_decode_pixel(btf1_hmaps, btf1_uv, btf1_hcell, btf1_brdf, P1, btf_weights(btf1_lookup, 1, 0, wi)) +
                 vec3(W * water_lobe(wi, wo, alpha, lamp_radius, ior)));
 #endif
     L += B * E;

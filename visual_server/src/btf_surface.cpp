@@ -113,35 +113,31 @@ double sky_luminance_per_lux(double mu) {
   return (1.0 + 2.0 * std::exp(-8.0 * std::max(mu, 0.0))) / (std::numbers::pi * N);
 }
 
-std::vector<float> sky_cluster_integrals(const btf::CmfTables& t, const std::vector<btf::Direction>& lights) {
+BtfSkyTable btf_sky_table(const btf::CmfTables& t, const std::vector<btf::Direction>& lights) {
   const std::vector<double> lw = sky_quadrature_weights(lights);
-  std::vector<float> out(t.ku * 4, 0.0f);
-  for (size_t k = 0; k < t.ku; ++k) {
-    double acc[3] = {0, 0, 0};
-    for (size_t l = 0; l < t.lights; ++l)
-      for (int c = 0; c < 3; ++c) acc[c] += t.utab[(k * t.lights + l) * 3 + c] * lw[l];
-    for (int c = 0; c < 3; ++c) out[k * 4 + c] = static_cast<float>(acc[c]);
+  BtfSkyTable out;
+  out.row.assign(t.kh * t.ku, kNoSkyRow);
+  std::vector<std::pair<uint32_t, uint32_t>> used;
+  for (size_t x = 0; x < t.texels; ++x) {
+    const uint16_t* id = &t.index[x * t.factors()];
+    uint32_t& r = out.row[static_cast<size_t>(id[0]) * t.ku + id[1]];
+    if (r == kNoSkyRow) r = static_cast<uint32_t>(used.size()), used.push_back({id[0], id[1]});
   }
-  return out;
-}
-
-std::vector<float> sky_h_means(const btf::CmfTables& t, const std::vector<btf::Direction>& lights) {
-  const std::vector<double> lw = sky_quadrature_weights(lights);
-  // The weight of light sample l: a Lambertian U (cos theta) under the sky.
-  std::vector<double> c(t.lights);
-  double sum = 0;
-  for (size_t l = 0; l < t.lights; ++l) sum += (c[l] = lw[l] * std::max(lights[l].vector().z, 0.0));
-  const size_t R2 = static_cast<size_t>(t.R) * t.R;
-  std::vector<float> out(t.kh * t.views * 4, 0.0f);
-  for (size_t j = 0; j < t.kh; ++j)
-    for (size_t v = 0; v < t.views; ++v) {
+  out.rows = used.size();
+  const size_t L = t.lights, V = t.views, R2 = static_cast<size_t>(t.R) * t.R;
+  out.values.assign(out.rows * V * 4, 0.0f);
+  for (size_t r = 0; r < out.rows; ++r) {
+    const uint8_t* H = &t.hmaps[used[r].first * R2 * 3];
+    const uint8_t* U = &t.utab[used[r].second * L * 3];
+    for (size_t v = 0; v < V; ++v) {
       double acc[3] = {0, 0, 0};
-      for (size_t l = 0; l < t.lights; ++l) {
-        const uint8_t* H = &t.hmaps[(j * R2 + static_cast<size_t>(t.hcell[l * t.views + v])) * 3];
-        for (int ch = 0; ch < 3; ++ch) acc[ch] += H[ch] * c[l];
+      for (size_t l = 0; l < L; ++l) {
+        const uint8_t* h = &H[static_cast<size_t>(t.hcell[l * V + v]) * 3];
+        for (size_t c = 0; c < 3; ++c) acc[c] += static_cast<double>(h[c]) * U[l * 3 + c] * lw[l];
       }
-      for (int ch = 0; ch < 3; ++ch) out[(j * t.views + v) * 4 + ch] = static_cast<float>(acc[ch] / std::max(sum, 1e-30));
+      for (size_t c = 0; c < 3; ++c) out.values[(r * V + v) * 4 + c] = static_cast<float>(acc[c]);
     }
+  }
   return out;
 }
 
@@ -225,9 +221,6 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
   };
   // Each pair's weight in the fits: 1 / its mean square over the texels, so that every pair
   // counts by its relative error rather than the few pairs of the stones' glints deciding k.
-  // (It does not recover what one triple a texel cannot hold: on the day view's grazing pairs
-  // the coarse levels keep about half the light of the box filter, weighted or not; bench
-  // btf-render --mip, docs/benchmarks.md.)
   std::vector<double> wgt(M, 0.0);
   std::vector<float> u(M), kid_mean(4 * M);
   for (size_t x = 0; x < N; ++x) {
@@ -239,6 +232,23 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
     for (size_t j = 0; j < M; ++j) wgt[j] += static_cast<double>(u[j]) * u[j] / static_cast<double>(N);
   }
   for (double& g : wgt) g = g > 0 ? 1.0 / g : 0.0;
+  // The projected representation: the material's mean ABRDF at every pair, and at the fit's
+  // pairs; each texel's a = its mean over the pairs / the BRDF's, per channel.
+  out.brdf = btf_mean_abrdf(set);
+  std::vector<double> bsub(M), bsum(3, 0.0);
+  for (size_t i = 0; i < P; ++i)
+    for (int c = 0; c < 3; ++c) {
+      bsub[i * 3 + c] = out.brdf[(pairs[i].first * V + pairs[i].second) * 4 + c];
+      bsum[c] += bsub[i * 3 + c];
+    }
+  l0.albedo.assign(N * 4, 0.0f);
+  for (size_t x = 0; x < N; ++x) {
+    decode(x, u.data());
+    double s3[3] = {0, 0, 0};
+    for (size_t j = 0; j < M; ++j) s3[j % 3] += u[j];
+    for (int c = 0; c < 3; ++c) l0.albedo[x * 4 + c] = bsum[c] > 0 ? static_cast<float>(s3[c] / bsum[c]) : 0.0f;
+    l0.albedo[x * 4 + 3] = 1.0f;
+  }
   const btf::CompressedWater* water = set.water ? &*set.water : nullptr;
   if (water) {
     l0.water.assign(N * 4, 0);
@@ -253,9 +263,10 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
     lv.width = std::max(1, below.width / 2), lv.height = std::max(1, below.height / 2);
     const size_t n = static_cast<size_t>(lv.width) * lv.height;
     lv.index.resize(n * 4);
+    lv.albedo.assign(n * 4, 0.0f);
     if (water) lv.water.assign(n * 4, 0);
     std::vector<float> lmean(n * M, 0.0f);
-    double rel2 = 0;
+    double rel2 = 0, proj2 = 0;
     size_t counted = 0;
     for (int y = 0; y < lv.height; ++y)
       for (int x = 0; x < lv.width; ++x) {
@@ -290,9 +301,17 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
         for (int f = 0; f < 3; ++f) lv.index[o * 4 + f] = below.index[best_kid * 4 + f];
         const float kf = static_cast<float>(best_k);
         std::memcpy(&lv.index[o * 4 + 3], &kf, sizeof kf);
-        double mm = 0;
-        for (size_t j = 0; j < M; ++j) mm += wgt[j] * m[j] * m[j];
-        if (mm > 0) rel2 += best / mm, ++counted;
+        // The projection a B: a the children's mean (a is linear in the texel's values).
+        float* a = &lv.albedo[o * 4];
+        for (size_t kid : kids)
+          for (int c = 0; c < 4; ++c) a[c] += 0.25f * below.albedo[kid * 4 + static_cast<size_t>(c)];
+        double ep = 0, mm = 0;
+        for (size_t j = 0; j < M; ++j) {
+          const double d = m[j] - a[j % 3] * bsub[j];
+          ep += wgt[j] * d * d;
+          mm += wgt[j] * m[j] * m[j];
+        }
+        if (mm > 0) rel2 += best / mm, proj2 += ep / mm, ++counted;
         if (water)
           for (size_t r = 0; r < 4; ++r) {
             int sum = 0;
@@ -301,9 +320,39 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
           }
       }
     lv.rel_error = counted ? std::sqrt(rel2 / counted) : 0.0;
+    lv.proj_error = counted ? std::sqrt(proj2 / counted) : 0.0;
     mean = std::move(lmean);
     out.levels.push_back(std::move(lv));
   }
+  // The projection from the first level where it, and every level above, is no worse.
+  out.first_projected = static_cast<int>(out.levels.size());
+  for (int l = static_cast<int>(out.levels.size()) - 1; l >= 1 && out.levels[static_cast<size_t>(l)].proj_error <= out.levels[static_cast<size_t>(l)].rel_error; --l)
+    out.first_projected = l;
+  return out;
+}
+
+std::vector<float> btf_mean_abrdf(const BtfSet& set) {
+  const btf::CmfTables& t = set.tables;
+  const size_t L = t.lights, V = t.views, R2 = static_cast<size_t>(t.R) * t.R;
+  std::vector<double> acc(L * V * 3, 0.0);
+  std::vector<float> uv(L * V * 3);
+  for (size_t x = 0; x < t.texels; ++x) {
+    const float k = t.texel_factor(x);
+    if (k == 0.0f) continue;
+    const uint16_t* id = &t.index[x * t.factors()];
+    const uint8_t* h = &t.hmaps[id[0] * R2 * 3];
+    const uint8_t* u = &t.utab[id[1] * L * 3];
+    const uint8_t* w = &t.vtab[id[2] * V * 3];
+    for (size_t l = 0; l < L; ++l)
+      for (size_t v = 0; v < V; ++v) {
+        const uint8_t* hc = &h[static_cast<size_t>(t.hcell[l * V + v]) * 3];
+        for (size_t c = 0; c < 3; ++c)
+          acc[(l * V + v) * 3 + c] += static_cast<double>(k * (static_cast<float>(hc[c]) * u[l * 3 + c] * w[v * 3 + c]));
+      }
+  }
+  std::vector<float> out(L * V * 4, 0.0f);
+  for (size_t p = 0; p < L * V; ++p)
+    for (size_t c = 0; c < 3; ++c) out[p * 4 + c] = static_cast<float>(acc[p * 3 + c] / static_cast<double>(std::max<size_t>(t.texels, 1)));
   return out;
 }
 

@@ -75,6 +75,7 @@ struct Renderer::Impl {
   BtfFilter btf_filter = BtfFilter::kTrilinear;
   bool btf_random_tiling = true;
   bool btf_textured_phong = false;
+  bool btf_projection = true;
   LampLights lights;
   RoadPass road;
   SkyPass sky;
@@ -205,6 +206,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
     btf[static_cast<size_t>(slot)] = std::make_unique<BtfMaterial>(std::move(*data), slot);
     btf[static_cast<size_t>(slot)]->set_filter(m.btf_filter);
     btf[static_cast<size_t>(slot)]->set_random_tiling(m.btf_random_tiling);
+    btf[static_cast<size_t>(slot)]->set_projection(m.btf_projection);
     btf[static_cast<size_t>(slot)]->set_textured_phong(m.btf_textured_phong, scene.materials[static_cast<size_t>(slot)].specular,
                                                       scene.materials[static_cast<size_t>(slot)].shininess);
     btf[static_cast<size_t>(slot)]->set_cache(cache.get());
@@ -342,6 +344,12 @@ void Renderer::set_btf_textured_phong(bool on) {
       const scenarios::SurfaceMaterial& m = impl_->scene.materials[slot];
       b->set_textured_phong(on, m.specular, m.shininess);
     }
+}
+
+void Renderer::set_btf_projection(bool on) {
+  impl_->btf_projection = on;
+  for (auto& b : impl_->btf)
+    if (b) b->set_projection(on);
 }
 
 void Renderer::set_btf_filter(BtfFilter f) {

@@ -52,6 +52,9 @@ gl::Texture candidate_texture(const btf::Compressed& f) {
   return lookup;
 }
 
+// The sky table's rows per layer (btf.glsl btf_sky).
+constexpr int kSkyRowsPerLayer = 4096;
+
 // Texture units of set 0 (dry) and set 1 (wet): btf.glsl / surface_btf.frag.
 constexpr GLuint kSetUnit[2] = {8, 15};
 
@@ -68,8 +71,8 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
   GLint units = 0, size = 0;
   glGetIntegerv(GL_MAX_TEXTURE_IMAGE_UNITS, &units);
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &size);
-  if (units < 24)
-    return make_error(fmt::format("materials.{}.btf: the BTF shader binds texture units up to 23, this GL has {}", d.slot, units));
+  if (units < 28)
+    return make_error(fmt::format("materials.{}.btf: the BTF shader binds texture units up to 27, this GL has {}", d.slot, units));
   GLint layers = 0;
   glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &layers);
   for (const BtfSet* s : {d.dry.get(), d.wet.get()}) {
@@ -85,7 +88,11 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
     }
     const btf::CmfTables& t = s->tables;
     const size_t widest = std::max({static_cast<size_t>(s->file.width), static_cast<size_t>(s->file.height),
-                                    static_cast<size_t>(t.R) * t.R, t.lights, t.views, t.kh, t.ku + t.kv});
+                                    static_cast<size_t>(t.R) * t.R, t.lights, t.views, t.kh, t.ku + t.kv, size_t{4096}});
+    // The sky table's layers: at most one row per texel.
+    if ((t.texels + 4095) / 4096 > static_cast<size_t>(layers))
+      return make_error(fmt::format("materials.{}.btf: {}: its sky table needs {} layers, this GL allows {}", d.slot, s->path,
+                                    (t.texels + 4095) / 4096, layers));
     if (widest > static_cast<size_t>(size))
       return make_error(fmt::format("materials.{}.btf: {} needs a texture {} texels wide, this GL allows {}", d.slot, s->path, widest, size));
   }
@@ -119,7 +126,29 @@ void BtfMaterial::upload(int which) {
   const int levels = static_cast<int>(pyramid.levels.size());
   g.levels = levels;
   g.level_errors.clear();
-  for (const auto& lv : pyramid.levels) g.level_errors.push_back(lv.rel_error);
+  g.proj_errors.clear();
+  for (const auto& lv : pyramid.levels) g.level_errors.push_back(lv.rel_error), g.proj_errors.push_back(lv.proj_error);
+  g.first_projected = pyramid.first_projected;
+  // The projected levels: a per texel and level, the mean ABRDF (rows 1 + light) under its sky
+  // integral per view (row 0).
+  g.albedo = texture(GL_TEXTURE_2D, GL_RGBA16F, W, H, 1, levels);
+  for (int l = 0; l < levels; ++l) {
+    const auto& lv = pyramid.levels[static_cast<size_t>(l)];
+    glTextureSubImage2D(g.albedo.id(), l, 0, 0, lv.width, lv.height, GL_RGBA, GL_FLOAT, lv.albedo.data());
+  }
+  {
+    std::vector<float> brdf(static_cast<size_t>(V) * (1 + L) * 4, 0.0f);
+    const std::vector<double> lw = sky_quadrature_weights(s.file.lights);
+    for (int l = 0; l < L; ++l)
+      for (int v = 0; v < V; ++v)
+        for (int c = 0; c < 3; ++c) {
+          const float b = pyramid.brdf[(static_cast<size_t>(l) * V + v) * 4 + c];
+          brdf[((1 + static_cast<size_t>(l)) * V + v) * 4 + c] = b;
+          brdf[static_cast<size_t>(v) * 4 + c] += static_cast<float>(b * lw[static_cast<size_t>(l)]);
+        }
+    g.brdf = texture(GL_TEXTURE_2D, GL_RGBA32F, V, 1 + L);
+    put(g.brdf, V, 1 + L, GL_RGBA, GL_FLOAT, brdf);
+  }
   g.index = texture(GL_TEXTURE_2D, GL_RGBA32UI, W, H, 1, levels);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   for (int l = 0; l < levels; ++l) {
@@ -151,10 +180,19 @@ void BtfMaterial::upload(int which) {
   put(g.hcell, V, L, GL_RED_INTEGER, GL_UNSIGNED_SHORT, hcell);
   g.lookup = candidate_texture(s.file);
   // The sky's tables, per unit sky illuminance (btf_surface.hpp): fixed for the material.
-  g.sky = texture(GL_TEXTURE_2D, GL_RGBA32F, static_cast<int>(t.ku), 1);
-  put(g.sky, static_cast<int>(t.ku), 1, GL_RGBA, GL_FLOAT, sky_cluster_integrals(t, s.file.lights));
-  g.skyh = texture(GL_TEXTURE_2D, GL_RGBA32F, V, static_cast<int>(t.kh));
-  put(g.skyh, V, static_cast<int>(t.kh), GL_RGBA, GL_FLOAT, sky_h_means(t, s.file.lights));
+  // The sky's table (btf_surface.hpp btf_sky_table): sky = each (H, U) pair's row, R32UI at
+  // (U, H); skyh = the rows, RGBA32F at (view, row % 4096, layer row / 4096).
+  const BtfSkyTable sky = btf_sky_table(t, s.file.lights);
+  g.sky = texture(GL_TEXTURE_2D, GL_R32UI, static_cast<int>(t.ku), static_cast<int>(t.kh));
+  put(g.sky, static_cast<int>(t.ku), static_cast<int>(t.kh), GL_RED_INTEGER, GL_UNSIGNED_INT, sky.row);
+  {
+    const int rows = static_cast<int>(std::max<size_t>(sky.rows, 1)), tall = std::min(rows, kSkyRowsPerLayer);
+    const int layers = (rows + kSkyRowsPerLayer - 1) / kSkyRowsPerLayer;
+    std::vector<float> values = sky.values;
+    values.resize(static_cast<size_t>(layers) * tall * V * 4, 0.0f);
+    g.skyh = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA32F, V, tall, layers);
+    glTextureSubImage3D(g.skyh.id(), 0, 0, 0, 0, V, tall, layers, GL_RGBA, GL_FLOAT, values.data());
+  }
   if (which == 1) {
     // The water layer (or a rank-0 stand-in, never read: btf_water.x = 0).
     const btf::CompressedWater* w = s.water ? &*s.water : nullptr;
@@ -222,6 +260,9 @@ void BtfMaterial::write_set_block(int which) {
   const float fourth = s.method == BtfSetMethod::kPca ? static_cast<float>(s.components) : static_cast<float>(s.tables.ku);
   block_.btf_dims[which] = {{static_cast<float>(s.file.width), static_cast<float>(s.file.height),
                              static_cast<float>(gpu_[which]->levels), fourth}};
+  // The projected levels (cmf; the dense sets' levels are exact box filters, never projected).
+  const float first = s.method == BtfSetMethod::kCmf && projection_ ? static_cast<float>(gpu_[which]->first_projected) : 1e6f;
+  block_.btf_proj_levels.v[which] = first;
   int row = 0;
   for (const auto* samples : {&s.file.lights, &s.file.views}) {
     for (size_t i = 0; i < samples->size(); ++i) {
@@ -231,6 +272,12 @@ void BtfMaterial::write_set_block(int which) {
     }
     ++row;
   }
+}
+
+void BtfMaterial::set_projection(bool on) {
+  projection_ = on;
+  for (int which = 0; which < 2; ++which)
+    if (uploaded(which)) write_set_block(which);
 }
 
 Result<void> BtfMaterial::prepare(const FrameInputs& in) {
@@ -324,6 +371,8 @@ void BtfMaterial::bind() const {
     const GLuint ids[9] = {g.index.id(), g.hmaps.id(), g.uv.id(), g.hcell.id(), g.lookup.id(),
                            g.sky.id(), g.skyh.id(), g.water_coef.id(), g.water_basis.id()};
     for (GLuint k = 0; k < (which == 1 ? 9u : 7u); ++k) glBindTextureUnit(u + k, ids[k]);
+    glBindTextureUnit(24 + 2 * static_cast<GLuint>(which), g.albedo.id());
+    glBindTextureUnit(25 + 2 * static_cast<GLuint>(which), g.brdf.id());
   }
 }
 
@@ -332,8 +381,11 @@ std::vector<std::string> BtfMaterial::uploaded() const {
   for (int which = 0; which < 2; ++which) {
     if (!uploaded(which)) continue;
     const Gpu& g = *gpu_[which];
-    std::string errs;
-    for (size_t l = 1; l < g.level_errors.size(); ++l) errs += fmt::format("{}{:.3f}", l == 1 ? "" : " ", g.level_errors[l]);
+    std::string errs, proj;
+    for (size_t l = 1; l < g.level_errors.size(); ++l) {
+      errs += fmt::format("{}{:.3f}", l == 1 ? "" : " ", g.level_errors[l]);
+      proj += fmt::format("{}{:.3f}", l == 1 ? "" : " ", g.proj_errors[l]);
+    }
     const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
     if (s.method != BtfSetMethod::kCmf) {
       out.push_back(fmt::format("{}: dry {} ({} {} B{}, {} mip levels, exact box filters)", data_.slot, s.path,
@@ -341,9 +393,11 @@ std::vector<std::string> BtfMaterial::uploaded() const {
                                 gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels));
       continue;
     }
-    out.push_back(fmt::format("{}: {} {} ({} B{}, {} mip levels, rel. error of levels 1.. against the box-filtered BTF: {})", data_.slot,
-                              which == 0 ? "dry" : "wet", s.path, g.bytes,
-                              gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels, errs));
+    out.push_back(fmt::format("{}: {} {} ({} B{}, {} mip levels, rel. error of levels 1.. against the box-filtered BTF: triples {}, "
+                              "projected {}; projected from level {})",
+                              data_.slot, which == 0 ? "dry" : "wet", s.path, g.bytes,
+                              gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels, errs, proj,
+                              projection_ ? std::to_string(g.first_projected) : "none (off)"));
   }
   return out;
 }

@@ -70,9 +70,12 @@ class PhongMaterial final : public Material {
 // and, pca, uv (its sky table), bound at the same units.
 struct BtfGpuSet {
   gl::Texture index, hmaps, uv, hcell, lookup, sky, skyh, water_coef, water_basis;
+  gl::Texture albedo, brdf;          // cmf: the projected levels' a, and the mean ABRDF with its sky row
   uint64_t bytes = 0;
   int levels = 1;                    // mip levels of index and water_coef
+  int first_projected = 1;           // BtfPyramid::first_projected
   std::vector<double> level_errors;  // BtfPyramid::Level::rel_error by level
+  std::vector<double> proj_errors;   // BtfPyramid::Level::proj_error by level
 };
 using BtfGpuCache = std::map<std::string, std::shared_ptr<BtfGpuSet>>;  // "dry:PATH", "wet:PATH"
 
@@ -99,6 +102,8 @@ class BtfMaterial final : public Material {
   int slot() const { return slot_; }
   void set_filter(BtfFilter f) { filter_ = f; }
   void set_random_tiling(bool on) { tiling_ = on; }
+  // The projected coarse levels (BtfPyramid::first_projected; on unless set off, for measuring).
+  void set_projection(bool on);
   // Draw as the textured Phong baseline instead (PHONG_TEXTURED): the dry set's albedo map (the
   // wet one's without a dry set) with the slot's Phong specular; the BTF sets are not uploaded.
   void set_textured_phong(bool on, float specular, float shininess) {
@@ -127,6 +132,7 @@ class BtfMaterial final : public Material {
   BtfFilter filter_ = BtfFilter::kTrilinear;
   bool tiling_ = true;
   bool textured_phong_ = false;
+  bool projection_ = true;
   float phong_specular_ = 0, phong_shininess_ = 16;
   gl::Texture albedo_;  // PHONG_TEXTURED: RGBA16F, full mip chain, trilinear
   int albedo_w_ = 0, albedo_h_ = 0;

@@ -42,27 +42,31 @@ std::array<int, 2> direction_cell(const glm::dvec3& d, int side = kDirectionLook
 btf::DirectionInterpolator::Weights candidate_weights(const std::vector<btf::Direction>& samples, const uint16_t* candidates,
                                                       const glm::dvec3& d);
 
-// The sky's light on a BTF, two fetches a view sample: L_sky(x, wo) = sum_l B(x, wl, wo) L(wl) dw_l
-// with B = s H(h(wl, wo)) U(wl) V(wo). H and U both vary over the lights; the shader takes them
-// apart, L_sky ~ s V(wo) Hbar_j(wo) S_k, with
-//   S_k      = sum_l U_k(wl) w_l                      (per U cluster; sky_cluster_integrals)
-//   Hbar_j(v) = sum_l H_j(h(wl, v)) c_l / sum_l c_l,  c_l = w_l cos(theta_l)  (per H cluster and
-//               view sample: H averaged over the sky as a Lambertian U would weigh it; sky_h_means)
-// so the only approximation is that H and U do not correlate over the sky beyond what cos does
-// (measured on asphalt against the 81-light sum: docs/benchmarks.md and a GL test). Both tables
-// are per unit sky illuminance and fixed for a material (the sky model's shape does not change;
-// its rgb illuminance is the frame block's sky_E), so a frame costs the CPU nothing.
+// The sky's light on a BTF, exact over the sampled lights at one row of a table: L_sky(x, wo) =
+// sum_l B(x, wl, wo) L(wl) dw_l with B = k H_j(h(wl, wo)) U_k(wl) V(wo), so
+//   L_sky = k V(wo) T_jk(wo),  T_jk(v) = sum_l H_j(h(wl, v)) U_k(wl) w_l,
+// one row T_jk for each (H, U) cluster pair a texel of the set uses (the coarse levels reuse
+// level 0's triples). Tabulated per unit sky illuminance, once for a material (the sky model's
+// shape does not change; its rgb illuminance is the frame block's sky_E): a pixel reads the
+// pair's row and 3 view samples of it. (The first version took H and U apart, k V Hbar_j S_k:
+// within 4 % on a 16 x 16 asphalt, but on the shipped 128 x 128 one at k = 64 it put 7 times
+// the sky's light on the day view's road, where U and H correlate over the sky.)
 // w_l: a product quadrature over the samples' elevation rings (band edges half way between
 // rings, the last ring reaching the horizon), w_l = integral of L(theta) cos(theta) over the
 // ring's band / (azimuths x cos(theta_l)), L the sky model per lux of horizontal illuminance;
 // so a Lambertian BTF (B = rho cos(theta) / pi) gives rho E_sky / pi exactly, where the plain
 // ring rule (w_l L(theta_l)) is 1.4 % low under this sky's horizon brightening.
 std::vector<double> sky_quadrature_weights(const std::vector<btf::Direction>& samples);
-// S_k for every U cluster, rgba (a unused), with U_k's 8-bit values (the cluster's u_scale / 255
-// stays in the texel's factor, as for U itself).
-std::vector<float> sky_cluster_integrals(const btf::CmfTables& t, const std::vector<btf::Direction>& lights);
-// Hbar_j(v), rgba, [H cluster][view sample], in H's 8-bit units.
-std::vector<float> sky_h_means(const btf::CmfTables& t, const std::vector<btf::Direction>& lights);
+// T_jk for every (H, U) pair the set's texels use, in the factors' 8-bit units (the clusters'
+// scales stay in the texel's factor k). row[j * ku + k]: the pair's row, kNoSkyRow for a pair no
+// texel uses; values: RGBA32F [row][view].
+inline constexpr uint32_t kNoSkyRow = 0xffffffffu;
+struct BtfSkyTable {
+  std::vector<uint32_t> row;
+  std::vector<float> values;
+  size_t rows = 0;
+};
+BtfSkyTable btf_sky_table(const btf::CmfTables& t, const std::vector<btf::Direction>& lights);
 // The sky model's luminance at elevation cosine mu (common.glsl sky_luminance), per unit E_sky.
 double sky_luminance_per_lux(double mu);
 
@@ -139,11 +143,26 @@ struct BtfPyramid {
     int width = 0, height = 0;
     std::vector<uint32_t> index;     // RGBA32UI texels as the shader reads them: H, U, V, float bits of k
     std::vector<uint8_t> water;      // RGBA8UI water codes (empty without a layer)
+    std::vector<float> albedo;       // RGBA32F: the projection's a per channel (below)
     double rel_error = 0;            // RMS over the level's texels of ||rep - mean|| / ||mean||, pairs weighted as the fit
+    double proj_error = 0;           // the same for the projection a B
   };
   std::vector<Level> levels;         // levels[0] is the file's own
   size_t pairs = 0;                  // sample pairs the fit and the errors use
+  // The projected representation of a coarse texel: B(x, l, v) ~ a(x) B(l, v), B the material's
+  // mean ABRDF (btf_mean_abrdf: the exact box filter of level 0 over every texel, the 1 x 1
+  // level) and a per channel the texel's mean over the fit's pairs divided by B's. a is linear
+  // in the texel's values, so a coarse texel's a is its children's mean, the mean of a over the
+  // whole tile is 1 and no level loses or gains light on average (the refitted triples lose 3 %
+  // of it on the day view: bench btf-render --mip). It holds no direction
+  // dependence of its own, so it is used from first_projected up: the first level from which
+  // every level's proj_error is at most its rel_error (levels.size(): never).
+  std::vector<float> brdf;           // RGBA32F [light][view]
+  int first_projected = 0;
 };
+// The mean over a cmf set's texels of its decoded values at every sample pair, in 1/sr,
+// RGBA32F [light][view] (rgb; a 0).
+std::vector<float> btf_mean_abrdf(const BtfSet& set);
 // No visible repetition: each tile instance (integer tile coordinates ix, iy of the surface's uv)
 // is shifted by a random whole number of texels, the same every frame (a hash of the tile's
 // coordinates), so a texel of instance (ix, iy) at place w in [0, 1)^2 shows the BTF at

@@ -102,6 +102,9 @@ class Renderer {
   // Draw every BTF surface as the textured Phong baseline (PHONG_TEXTURED: its albedo map with
   // the slot's Phong specular) instead of its BTF; off unless set. For measuring.
   void set_btf_textured_phong(bool on);
+  // The BTF surfaces' projected coarse mip levels (btf_surface.hpp BtfPyramid; on unless set
+  // off: then every level is a cluster triple). For measuring.
+  void set_btf_projection(bool on);
   // The BTF sets in GPU memory, one line each ("asphalt: dry PATH (BYTES B)").
   std::vector<std::string> materials_uploaded() const;
   size_t tiles_drawn() const;  // road tiles in view in the last frame
