@@ -79,9 +79,9 @@ BtfDirs btf_weights(usampler2DArray lookup, int set, int row, vec3 d) {
 // One set's tables. index: RGBA32UI per texel: H, U, V cluster and, as float bits, the texel's
 // factor k = s h_scale u_scale v_scale / 255^3 (formed on the CPU with the CPU decoder's float
 // arithmetic, so one fetch gives the texel: four fetches and an exp cost 40 ms a 1280x1024 frame
-// on llvmpipe); hmaps: RGBA8UI, row = H cluster, column = GSHD cell; uv: RGBA8UI, rows [0, ku)
+// on llvmpipe); hpairs: RGBA8UI, H_j at every sample pair, (view, light, layer j); uv: RGBA8UI, rows [0, ku)
 // the U clusters over the light samples, rows [ku, ku + kv) the V clusters over the view
-// samples; hcell: R16UI, the GSHD cell of (light row, view column).
+// samples.
 // A texel of a level from first_projected up (btf_proj) is projected instead: a(x) times the
 // material's mean ABRDF (btf_surface.hpp BtfPyramid). albedo: RGBA16F a per texel and level;
 // brdf: RGBA32F, row 0 the mean ABRDF's sky integral per view sample, row 1 + l its values at
@@ -124,7 +124,7 @@ BtfView btf_view(usampler2D uv, int set, BtfTexel t, BtfDirs V) {
 
 // B(x, wi, wo) in 1/sr between the samples: sum over the light and view weights of the decoded
 // sample pairs, each k H(cell of the pair) U(light) V(view).
-vec3 btf_decode(usampler2D hmaps, usampler2D uv, usampler2D hcell, sampler2D brdf, BtfTexel t, BtfDirs L, BtfView V) {
+vec3 btf_decode(usampler2DArray hpairs, usampler2D uv, sampler2D brdf, BtfTexel t, BtfDirs L, BtfView V) {
   vec3 acc = vec3(0.0);
   if (t.proj) {
     if (dot(t.a, vec3(1.0)) <= 0.0) return acc;
@@ -140,8 +140,7 @@ vec3 btf_decode(usampler2D hmaps, usampler2D uv, usampler2D hcell, sampler2D brd
     vec3 U = vec3(texelFetch(uv, ivec2(L.index[a], int(t.id.y)), 0).rgb);
     vec3 HV = vec3(0.0);
     for (int b = 0; b < 3; ++b) {
-      int cell = int(texelFetch(hcell, ivec2(V.dirs.index[b], L.index[a]), 0).r);
-      HV += V.dirs.weight[b] * vec3(texelFetch(hmaps, ivec2(cell, int(t.id.x)), 0).rgb) * V.f[b];
+      HV += V.dirs.weight[b] * vec3(texelFetch(hpairs, ivec3(V.dirs.index[b], L.index[a], int(t.id.x)), 0).rgb) * V.f[b];
     }
     acc += L.weight[a] * U * HV;
   }

@@ -89,6 +89,8 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
     const btf::CmfTables& t = s->tables;
     const size_t widest = std::max({static_cast<size_t>(s->file.width), static_cast<size_t>(s->file.height),
                                     static_cast<size_t>(t.R) * t.R, t.lights, t.views, t.kh, t.ku + t.kv, size_t{4096}});
+    if (t.kh > static_cast<size_t>(layers))
+      return make_error(fmt::format("materials.{}.btf: {}: {} H clusters, this GL allows {} texture layers", d.slot, s->path, t.kh, layers));
     // The sky table's layers: at most one row per texel.
     if ((t.texels + 4095) / 4096 > static_cast<size_t>(layers))
       return make_error(fmt::format("materials.{}.btf: {}: its sky table needs {} layers, this GL allows {}", d.slot, s->path,
@@ -155,15 +157,18 @@ void BtfMaterial::upload(int which) {
     const auto& lv = pyramid.levels[static_cast<size_t>(l)];
     glTextureSubImage2D(g.index.id(), l, 0, 0, lv.width, lv.height, GL_RGBA_INTEGER, GL_UNSIGNED_INT, lv.index.data());
   }
-  auto rgba8 = [](const uint8_t* rgb, size_t count) {
-    std::vector<uint8_t> out(count * 4, 0);
-    for (size_t i = 0; i < count; ++i)
-      for (int c = 0; c < 3; ++c) out[i * 4 + c] = rgb[i * 3 + c];
-    return out;
-  };
   const int cells = R * R;
-  g.hmaps = texture(GL_TEXTURE_2D, GL_RGBA8UI, cells, static_cast<int>(t.kh));
-  put(g.hmaps, cells, static_cast<int>(t.kh), GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, rgba8(t.hmaps, t.kh * static_cast<size_t>(cells)));
+  // H at every sample pair, H_j(cell(l, v)) at (view, light, layer j): the cell lookup done here
+  // once rather than by a fetch for each of a pixel's 9 pairs (the same bytes; 9 fetches fewer a
+  // light and level).
+  {
+    std::vector<uint8_t> hp(t.kh * static_cast<size_t>(L) * V * 4, 0);
+    for (size_t j = 0; j < t.kh; ++j)
+      for (size_t p = 0; p < static_cast<size_t>(L) * V; ++p)
+        for (size_t c = 0; c < 3; ++c) hp[(j * L * V + p) * 4 + c] = t.hmaps[(j * static_cast<size_t>(cells) + static_cast<size_t>(t.hcell[p])) * 3 + c];
+    g.hmaps = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA8UI, V, L, static_cast<int>(t.kh));
+    glTextureSubImage3D(g.hmaps.id(), 0, 0, 0, 0, V, L, static_cast<int>(t.kh), GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, hp.data());
+  }
   // U rows then V rows, each as wide as the wider sampling.
   const int uvw = std::max(L, V), uvh = static_cast<int>(t.ku + t.kv);
   std::vector<uint8_t> uv(static_cast<size_t>(uvw) * uvh * 4, 0);
@@ -175,9 +180,6 @@ void BtfMaterial::upload(int which) {
       for (int c = 0; c < 3; ++c) uv[((t.ku + k) * uvw + v) * 4 + c] = t.vtab[(k * t.views + v) * 3 + c];
   g.uv = texture(GL_TEXTURE_2D, GL_RGBA8UI, uvw, uvh);
   put(g.uv, uvw, uvh, GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, uv);
-  std::vector<uint16_t> hcell(t.hcell.begin(), t.hcell.end());  // [light][view]: row = light
-  g.hcell = texture(GL_TEXTURE_2D, GL_R16UI, V, L);
-  put(g.hcell, V, L, GL_RED_INTEGER, GL_UNSIGNED_SHORT, hcell);
   g.lookup = candidate_texture(s.file);
   // The sky's tables, per unit sky illuminance (btf_surface.hpp): fixed for the material.
   // The sky's table (btf_surface.hpp btf_sky_table): sky = each (H, U) pair's row, R32UI at

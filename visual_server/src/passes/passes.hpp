@@ -69,7 +69,7 @@ class PhongMaterial final : public Material {
 // A raw or pca dry set uses index (its values or coefficients), hmaps (its sky table or basis)
 // and, pca, uv (its sky table), bound at the same units.
 struct BtfGpuSet {
-  gl::Texture index, hmaps, uv, hcell, lookup, sky, skyh, water_coef, water_basis;
+  gl::Texture index, hmaps, uv, hcell, lookup, sky, skyh, water_coef, water_basis;  // hcell: unused (H is tabulated per pair)
   gl::Texture albedo, brdf;          // cmf: the projected levels' a, and the mean ABRDF with its sky row
   uint64_t bytes = 0;
   int levels = 1;                    // mip levels of index and water_coef
