@@ -3,8 +3,9 @@
 
 Usage: plot_btf_sweep.py SWEEP.json OUT.png
 One column per view (day, night). Top: RMSE (cd/m2) of the road half of the frame against the
-uncompressed BTF's frame; bottom: HDR-FLIP over the same pixels (left out when flip-evaluator is
-not installed). x: the road pass's GPU time per frame. One series per method (cmf over k, pca
+uncompressed BTF's frame; middle: HDR-FLIP over the same pixels (left out when flip-evaluator is
+not installed); x: the road pass's GPU time per frame. Bottom: the RMSE with both at mip level 0
+(the compression alone, without the coarse levels) against the compressed file's bytes. One series per method (cmf over k, pca
 over c), single points for the Phong baselines; the reference's own time is a vertical line.
 """
 import json
@@ -30,26 +31,30 @@ def main():
             views.append(r["view"])
     has_flip = any(r.get("flip") is not None for r in rows)
     metrics = [("rmse_cd_m2", "RMSE, cd/m\u00b2")] + ([("flip", "HDR-FLIP (mean)")] if has_flip else [])
+    # The last row: the compression alone (mip level 0 on both sides) against the file's size.
+    metrics.append(("rmse_level0_cd_m2", "RMSE at mip level 0, cd/m\u00b2"))
     fig, axes = plt.subplots(len(metrics), len(views), figsize=(6 * len(views), 4.2 * len(metrics)), dpi=110, squeeze=False)
     for col, view in enumerate(views):
         vr = [r for r in rows if r["view"] == view]
         ref = [r for r in vr if r["method"] == "raw"]
         for row, (key, label) in enumerate(metrics):
             ax = axes[row][col]
+            xkey = "bytes" if key == "rmse_level0_cd_m2" else "gpu_ms"
             for method, (style, color) in STYLE.items():
-                pts = sorted([r for r in vr if r["method"] == method and r.get(key) is not None], key=lambda r: r["gpu_ms"])
+                pts = sorted([r for r in vr if r["method"] == method and r.get(key) is not None and r.get(xkey)],
+                             key=lambda r: r[xkey])
                 if not pts:
                     continue
-                ax.plot([p["gpu_ms"] for p in pts], [max(p[key], 1e-6) for p in pts], style, color=color, label=method)
+                ax.plot([p[xkey] for p in pts], [max(p[key], 1e-6) for p in pts], style, color=color, label=method)
                 for p in pts:
                     if p.get("param") is not None:
-                        ax.annotate(str(p["param"]), (p["gpu_ms"], max(p[key], 1e-6)), fontsize=7, xytext=(3, 3),
-                                    textcoords="offset points")
-            if ref:
+                        ax.annotate("%s=%s" % (p.get("param_name", ""), p["param"]), (p[xkey], max(p[key], 1e-6)), fontsize=7,
+                                    xytext=(3, 3), textcoords="offset points")
+            if ref and xkey == "gpu_ms":
                 ax.axvline(ref[0]["gpu_ms"], color="k", lw=0.8, ls=":", label="uncompressed (%.0f ms)" % ref[0]["gpu_ms"])
             ax.set_yscale("log")
             ax.set_xscale("log")
-            ax.set_xlabel("road pass, GPU ms per frame")
+            ax.set_xlabel("bytes of the compressed file" if xkey == "bytes" else "road pass, GPU ms per frame")
             ax.set_ylabel(label)
             ax.set_title("%s: %s" % (view, label), fontsize=10)
             ax.grid(True, which="both", alpha=0.3)
