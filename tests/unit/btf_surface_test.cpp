@@ -318,4 +318,7 @@ TEST(BtfSurfaceTest, SkyTableIsTheSumOverEveryLightSample) {
     }
   EXPECT_LT(worst, 1e-5);
   std::printf("sky table: %zu rows for %zu texels, worst relative difference to the sum %.2e\n", sky.rows, t.texels, worst);
+  // The size load_btf_surface bounds (kMaxBtfSkyTableBytes) is the table's, counted apart.
+  EXPECT_EQ(btf_sky_table_bytes(t), sky.rows * t.views * 16);
+  EXPECT_EQ(sky.values.size() * sizeof(float), sky.rows * t.views * 16);
 }

@@ -113,6 +113,16 @@ double sky_luminance_per_lux(double mu) {
   return (1.0 + 2.0 * std::exp(-8.0 * std::max(mu, 0.0))) / (std::numbers::pi * N);
 }
 
+uint64_t btf_sky_table_bytes(const btf::CmfTables& t) {
+  std::vector<uint8_t> seen(t.kh * t.ku, 0);
+  uint64_t rows = 0;
+  for (size_t x = 0; x < t.texels; ++x) {
+    uint8_t& s8 = seen[static_cast<size_t>(t.index[x * t.factors()]) * t.ku + t.index[x * t.factors() + 1]];
+    if (!s8) s8 = 1, ++rows;
+  }
+  return rows * t.views * 16;
+}
+
 BtfSkyTable btf_sky_table(const btf::CmfTables& t, const std::vector<btf::Direction>& lights) {
   const std::vector<double> lw = sky_quadrature_weights(lights);
   BtfSkyTable out;
@@ -610,6 +620,10 @@ Result<std::unique_ptr<BtfSet>> load_set(const std::string& path, const std::str
   if (t->hd)
     return make_error(fmt::format("{}: {} has a D factor (divide_by_hd); the shader multiplies H U V: compress it without", key, file));
   if (t->kh > 65535 || t->ku + t->kv > 65535) return make_error(fmt::format("{}: {}: more than 65535 clusters", key, file));
+  if (const uint64_t bytes = btf_sky_table_bytes(*t); bytes > kMaxBtfSkyTableBytes)
+    return make_error(fmt::format("{}: {}: its texels use {} (H, U) cluster pairs, a sky table of {} MiB; the renderer takes at most {} MiB "
+                                  "(compress it with fewer clusters)", key, file, bytes / (16 * t->views), bytes >> 20,
+                                  kMaxBtfSkyTableBytes >> 20));
   set->tables = std::move(*t);
   auto w = btf::water_of(f);
   if (!w) return make_error(fmt::format("{}: {}: {}", key, file, w.message()));

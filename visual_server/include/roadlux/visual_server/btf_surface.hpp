@@ -61,12 +61,17 @@ std::vector<double> sky_quadrature_weights(const std::vector<btf::Direction>& sa
 // scales stay in the texel's factor k). row[j * ku + k]: the pair's row, kNoSkyRow for a pair no
 // texel uses; values: RGBA32F [row][view].
 inline constexpr uint32_t kNoSkyRow = 0xffffffffu;
+// The most GPU memory a set's sky table may take (load_btf_surface refuses a file beyond it):
+// 64 MiB, 51 000 pairs at 81 views; the shipped asphalt at k = 64 uses at most 4 096.
+inline constexpr uint64_t kMaxBtfSkyTableBytes = uint64_t{64} << 20;
 struct BtfSkyTable {
   std::vector<uint32_t> row;
   std::vector<float> values;
   size_t rows = 0;
 };
 BtfSkyTable btf_sky_table(const btf::CmfTables& t, const std::vector<btf::Direction>& lights);
+// Its size on the GPU (rows x views x 16 B), counted without building it.
+uint64_t btf_sky_table_bytes(const btf::CmfTables& t);
 // The sky model's luminance at elevation cosine mu (common.glsl sky_luminance), per unit E_sky.
 double sky_luminance_per_lux(double mu);
 
