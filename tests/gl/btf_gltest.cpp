@@ -244,6 +244,25 @@ Compared compare_frame(Renderer& r, const FrameInputs& in, double tile_m, int n,
   return out;
 }
 
+// A 96 x 96 frame of the patch lit by the sun alone, every pixel against the twin (the light
+// and view directions as the frame has them, in the surface frame).
+struct SunCase {
+  glm::dvec3 wi, wo;
+  const char* what;
+};
+struct SunPatch {
+  Compared got;
+  glm::dvec3 wi, wo;
+};
+SunPatch sun_patch(Renderer& r, const CpuTwin& twin, const SunCase& k, double tile, double E) {
+  const FrameInputs in = frame_inputs(patch_view(k.wo), sun_only(k.wi, E), r.scene(), 96, 96);
+  SunPatch out;
+  out.wi = to_surface(in.daylight.sun_direction_enu);
+  out.wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
+  out.got = compare_frame(r, in, tile, 16, E, [&](size_t t) { return twin.value(t, out.wi, out.wo) * E; });
+  return out;
+}
+
 // The bound of every pixel against the CPU: both sides multiply the same bytes and float scales;
 // what differs is float rounding (about 1e-6 through a product of five factors and nine sums),
 // GLSL's exp and atan (a few ulp) and the weights' float arithmetic near a sample (a_i of 1e-4
@@ -263,21 +282,15 @@ TEST(BtfGLTest, FlatPatchMatchesTheCpuDecoderAtAndBetweenSampleDirections) {
   CpuTwin twin(dry);
   const double tile = 0.04, E = 50000;  // asphalt-dry's tile_size_m
   const auto sample = [](double th, double ph) { return btf::Direction{th, ph}.vector(); };
-  struct Case {
-    glm::dvec3 wi, wo;
-    const char* what;
-  } cases[] = {
+  const SunCase cases[] = {
       {sample(30, 60), sample(0, 0), "light and view on samples"},
       {sample(60, 195), sample(45, 18), "light and view on samples, grazing light"},
       {sample(37, 100), sample(0, 0), "light between samples"},
       {sample(52, 250), sample(22, 41), "light and view between samples"},
       {sample(75, 10), sample(68, 200), "both near the horizon"},
   };
-  for (const Case& k : cases) {
-    FrameInputs in = frame_inputs(patch_view(k.wo), sun_only(k.wi, E), r.scene(), 96, 96);
-    const glm::dvec3 wi = to_surface(in.daylight.sun_direction_enu);
-    const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
-    const Compared got = compare_frame(r, in, tile, 16, E, [&](size_t t) { return twin.value(t, wi, wo) * E; });
+  for (const SunCase& k : cases) {
+    const auto [got, wi, wo] = sun_patch(r, twin, k, tile, E);
     EXPECT_GT(got.pixels, 2000u) << k.what;
     EXPECT_LT(got.worst_rel, kGpuVsCpu) << k.what;
     std::printf("%-45s %zu pixels, worst relative difference GPU vs CPU %.2e\n", k.what, got.pixels, got.worst_rel);
@@ -536,19 +549,13 @@ TEST(BtfGLTest, RawAndPcaDrySetsMatchTheCpuAtAndBetweenSampleDirections) {
     ASSERT_TRUE(made) << made.message();
     Renderer& r = **made;
     CpuTwin twin(path);
-    struct Case {
-      glm::dvec3 wi, wo;
-      const char* what;
-    } cases[] = {
+    const SunCase cases[] = {
         {sample(30, 60), sample(0, 0), "light and view on samples"},
         {sample(52, 250), sample(22, 41), "light and view between samples"},
         {sample(75, 10), sample(68, 200), "both near the horizon"},
     };
-    for (const Case& k : cases) {
-      FrameInputs in = frame_inputs(patch_view(k.wo), sun_only(k.wi, E), r.scene(), 96, 96);
-      const glm::dvec3 wi = to_surface(in.daylight.sun_direction_enu);
-      const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
-      const Compared got = compare_frame(r, in, tile, 16, E, [&](size_t t) { return twin.value(t, wi, wo) * E; });
+    for (const SunCase& k : cases) {
+      const Compared got = sun_patch(r, twin, k, tile, E).got;
       EXPECT_GT(got.pixels, 2000u) << variant << ", " << k.what;
       EXPECT_LT(got.worst_rel, kGpuVsCpu) << variant << ", " << k.what;
       std::printf("%-8s %-36s %zu pixels, worst relative difference GPU vs CPU %.2e\n", variant, k.what, got.pixels, got.worst_rel);

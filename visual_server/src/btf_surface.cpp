@@ -384,6 +384,21 @@ std::pair<int, int> block_span(int b, int n, int level, int full) {
   return {lo, b + 1 == n ? full : std::min(full, (b + 1) << level)};
 }
 
+// Calls f(x, y, level-0 texel) for every level-0 texel of every texel (x, y) of a level of
+// w x h over W x H, then done(x, y, 1 / the block's texel count).
+template <class Texel, class Done>
+void each_block(int W, int H, int level, Texel&& f, Done&& done) {
+  const int w = std::max(1, W >> level), h = std::max(1, H >> level);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const auto [y0, y1] = block_span(y, h, level, H);
+      const auto [x0, x1] = block_span(x, w, level, W);
+      for (int yy = y0; yy < y1; ++yy)
+        for (int xx = x0; xx < x1; ++xx) f(static_cast<size_t>(yy) * W + xx);
+      done(x, y, 1.0 / ((y1 - y0) * (x1 - x0)));
+    }
+}
+
 // half -> float for every half (the dense levels convert 10^8 of them).
 const std::vector<float>& half_table() {
   static const std::vector<float> t = [] {
@@ -411,24 +426,21 @@ std::vector<uint16_t> btf_raw_level(const BtfSet& set, int level) {
   const size_t L = set.file.lights.size(), V = set.file.views.size(), per = L * V * 3;
   const auto& h2f = half_table();
   std::vector<uint16_t> out(L * V * static_cast<size_t>(n) * n * 4, 0);
-  std::vector<float> acc(per);
-  for (int y = 0; y < n; ++y)
-    for (int x = 0; x < n; ++x) {
-      std::fill(acc.begin(), acc.end(), 0.0f);
-      const auto [y0, y1] = block_span(y, n, level, N);
-      const auto [x0, x1] = block_span(x, n, level, N);
-      for (int yy = y0; yy < y1; ++yy)
-        for (int xx = x0; xx < x1; ++xx) {
-          const uint16_t* src = &set.raw[(static_cast<size_t>(yy) * N + xx) * per];
-          for (size_t i = 0; i < per; ++i) acc[i] += h2f[src[i]];
-        }
-      const float inv = 1.0f / static_cast<float>((y1 - y0) * (x1 - x0));
-      for (size_t l = 0; l < L; ++l)
-        for (size_t v = 0; v < V; ++v) {
-          uint16_t* dst = &out[((l * V + v) * n + static_cast<size_t>(y)) * n * 4 + static_cast<size_t>(x) * 4];
-          for (int c = 0; c < 3; ++c) dst[c] = btf::float_to_half(acc[(l * V + v) * 3 + c] * inv);
-        }
-    }
+  std::vector<float> acc(per, 0.0f);
+  each_block(
+      N, N, level,
+      [&](size_t t) {
+        const uint16_t* src = &set.raw[t * per];
+        for (size_t i = 0; i < per; ++i) acc[i] += h2f[src[i]];
+      },
+      [&](int x, int y, double inv) {
+        for (size_t l = 0; l < L; ++l)
+          for (size_t v = 0; v < V; ++v) {
+            uint16_t* dst = &out[((l * V + v) * n + static_cast<size_t>(y)) * n * 4 + static_cast<size_t>(x) * 4];
+            for (int c = 0; c < 3; ++c) dst[c] = btf::float_to_half(acc[(l * V + v) * 3 + c] * static_cast<float>(inv));
+          }
+        std::fill(acc.begin(), acc.end(), 0.0f);
+      });
   return out;
 }
 
@@ -438,23 +450,20 @@ std::vector<float> btf_raw_sky_level(const BtfSet& set, int level) {
   const std::vector<double> lw = sky_quadrature_weights(set.file.lights);
   const auto& h2f = half_table();
   std::vector<float> out(V * static_cast<size_t>(n) * n * 4, 0.0f);
-  std::vector<double> acc(V * 3);
-  for (int y = 0; y < n; ++y)
-    for (int x = 0; x < n; ++x) {
-      std::fill(acc.begin(), acc.end(), 0.0);
-      const auto [y0, y1] = block_span(y, n, level, N);
-      const auto [x0, x1] = block_span(x, n, level, N);
-      for (int yy = y0; yy < y1; ++yy)
-        for (int xx = x0; xx < x1; ++xx) {
-          const uint16_t* src = &set.raw[(static_cast<size_t>(yy) * N + xx) * per];
-          for (size_t l = 0; l < L; ++l)
-            for (size_t i = 0; i < V * 3; ++i) acc[i] += h2f[src[l * V * 3 + i]] * lw[l];
-        }
-      const double inv = 1.0 / ((y1 - y0) * (x1 - x0));
-      for (size_t v = 0; v < V; ++v)
-        for (int c = 0; c < 3; ++c)
-          out[((v * n + static_cast<size_t>(y)) * n + static_cast<size_t>(x)) * 4 + static_cast<size_t>(c)] = static_cast<float>(acc[v * 3 + c] * inv);
-    }
+  std::vector<double> acc(V * 3, 0.0);
+  each_block(
+      N, N, level,
+      [&](size_t t) {
+        const uint16_t* src = &set.raw[t * per];
+        for (size_t l = 0; l < L; ++l)
+          for (size_t i = 0; i < V * 3; ++i) acc[i] += h2f[src[l * V * 3 + i]] * lw[l];
+      },
+      [&](int x, int y, double inv) {
+        for (size_t v = 0; v < V; ++v)
+          for (size_t c = 0; c < 3; ++c)
+            out[((v * n + static_cast<size_t>(y)) * n + static_cast<size_t>(x)) * 4 + c] = static_cast<float>(acc[v * 3 + c] * inv);
+        std::fill(acc.begin(), acc.end(), 0.0);
+      });
   return out;
 }
 
@@ -464,19 +473,17 @@ std::vector<float> btf_pca_coef_level(const BtfSet& set, int level) {
   const uint16_t* co = pca_section(set, "coefficients");
   const auto& h2f = half_table();
   std::vector<float> out(layers * static_cast<size_t>(w) * h * 4, 0.0f);
-  std::vector<double> acc(k);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      std::fill(acc.begin(), acc.end(), 0.0);
-      const auto [y0, y1] = block_span(y, h, level, H);
-      const auto [x0, x1] = block_span(x, w, level, W);
-      for (int yy = y0; yy < y1; ++yy)
-        for (int xx = x0; xx < x1; ++xx)
-          for (size_t c = 0; c < k; ++c) acc[c] += h2f[co[(static_cast<size_t>(yy) * W + xx) * k + c]];
-      const double inv = 1.0 / ((y1 - y0) * (x1 - x0));
-      for (size_t c = 0; c < k; ++c)
-        out[(((c / 4) * h + static_cast<size_t>(y)) * w + static_cast<size_t>(x)) * 4 + c % 4] = static_cast<float>(acc[c] * inv);
-    }
+  std::vector<double> acc(k, 0.0);
+  each_block(
+      W, H, level,
+      [&](size_t t) {
+        for (size_t c = 0; c < k; ++c) acc[c] += h2f[co[t * k + c]];
+      },
+      [&](int x, int y, double inv) {
+        for (size_t c = 0; c < k; ++c)
+          out[(((c / 4) * h + static_cast<size_t>(y)) * w + static_cast<size_t>(x)) * 4 + c % 4] = static_cast<float>(acc[c] * inv);
+        std::fill(acc.begin(), acc.end(), 0.0);
+      });
   return out;
 }
 
