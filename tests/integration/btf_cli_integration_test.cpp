@@ -5,6 +5,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <sstream>
 #include <numbers>
 
 #include <nlohmann/json.hpp>
@@ -237,4 +239,58 @@ TEST(BtfCliTest, CompressEvalDecodeSweepContract) {
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.output.find("a.btfc"), std::string::npos) << bad.output;
   EXPECT_NE(bad.output.find("truncated"), std::string::npos) << bad.output;
+}
+
+// The contract of `roadlux bench btf-render --json`: rows of material, method, param, gpu_ms,
+// rmse_cd_m2 and flip for the uncompressed BTF, cmf, PCA and both Phong roads, day and night;
+// the reference's own error 0, every compressed row's above it, and the night's Phong roads
+// further from the reference than any BTF row (by 50 times on the full run: docs/benchmarks.md).
+// HDR-FLIP where .venv-flip has flip-evaluator (scripts/setup.sh), else null with the reason.
+TEST(BtfCliTest, BenchBtfRenderErrorAgainstFrameTimeContract) {
+  const fs::path d = dir_for("bench-render");
+  auto r = run_command({kRoadlux, "bench", "btf-render", "--size", "160x128", "--frames", "1", "--quick", "--work", (d / "work").string(),
+                        "--report", (d / "report").string(), "--json"},
+                       300s);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::vector<nlohmann::json> rows;
+  std::istringstream lines(r.output);
+  for (std::string line; std::getline(lines, line);)
+    if (!line.empty() && line[0] == '{') rows.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(rows.size(), 14u) << r.output;  // 7 methods (--quick) x 2 views
+  std::map<std::string, double> rmse;
+  for (const auto& row : rows) {
+    for (const char* key : {"view", "material", "method", "param", "gpu_ms", "rmse_cd_m2", "flip", "rmse_level0_cd_m2", "bytes"})
+      ASSERT_TRUE(row.contains(key)) << key << " in " << row.dump();
+    EXPECT_GT(row.at("gpu_ms").get<double>(), 0.0) << row.dump();
+    const std::string m = row.at("method").get<std::string>(), view = row.at("view").get<std::string>();
+    const double e = row.at("rmse_cd_m2").get<double>();
+    const std::string key = view + "/" + m + (row.at("param").is_null() ? "" : std::to_string(row.at("param").get<int>()));
+    rmse[key] = e;
+    if (m == "raw") {
+      EXPECT_EQ(e, 0.0);
+      EXPECT_EQ(row.at("rmse_level0_cd_m2").get<double>(), 0.0);
+    } else {
+      EXPECT_GT(e, 0.0) << key;
+      EXPECT_TRUE(std::isfinite(e)) << key;
+    }
+    if (m == "cmf" || m == "pca") {
+      EXPECT_GT(row.at("bytes").get<double>(), 1000.0) << key;
+    }
+    if (!row.at("flip").is_null()) {
+      const double f = row.at("flip").get<double>();
+      if (m == "raw") {
+        EXPECT_EQ(f, 0.0);
+      } else {
+        EXPECT_GT(f, 0.0) << key;
+      }
+    } else {
+      EXPECT_TRUE(row.contains("flip_note")) << "a row without FLIP says why: " << row.dump();
+    }
+  }
+  const std::string night = "night, dry, low beams/";
+  for (const char* btf_row : {"cmf16", "cmf256", "pca1", "pca4"})
+    for (const char* phong : {"phong", "phong-textured"}) EXPECT_GT(rmse.at(night + phong), rmse.at(night + btf_row)) << phong << " vs " << btf_row;
+  EXPECT_GT(fs::file_size(d / "report" / "btf-sweep.png"), 1000u);
+  const auto doc = nlohmann::json::parse(roadlux::testing::read_text_file((d / "report" / "btf-sweep.json").string()));
+  EXPECT_EQ(doc.at("rows").size(), 14u);
 }
