@@ -52,6 +52,38 @@ gl::Texture candidate_texture(const btf::Compressed& f) {
   return lookup;
 }
 
+// What a texture holds on the GPU: every level's texels times its format's size.
+uint64_t texture_bytes(const gl::Texture& t) {
+  if (!t) return 0;
+  GLint format = 0, levels = 0;
+  glGetTextureLevelParameteriv(t.id(), 0, GL_TEXTURE_INTERNAL_FORMAT, &format);
+  glGetTextureParameteriv(t.id(), GL_TEXTURE_IMMUTABLE_LEVELS, &levels);
+  uint64_t per = 0;
+  switch (format) {
+    case GL_RGBA32UI: case GL_RGBA32F: per = 16; break;
+    case GL_RGBA16UI: case GL_RGBA16F: per = 8; break;
+    case GL_RGBA8UI: case GL_R32UI: case GL_R32F: per = 4; break;
+    case GL_R16UI: per = 2; break;
+    default: per = 0;
+  }
+  uint64_t bytes = 0;
+  for (GLint l = 0; l < std::max(levels, 1); ++l) {
+    GLint w = 0, h = 0, d = 0;
+    glGetTextureLevelParameteriv(t.id(), l, GL_TEXTURE_WIDTH, &w);
+    glGetTextureLevelParameteriv(t.id(), l, GL_TEXTURE_HEIGHT, &h);
+    glGetTextureLevelParameteriv(t.id(), l, GL_TEXTURE_DEPTH, &d);
+    bytes += per * static_cast<uint64_t>(w) * static_cast<uint64_t>(h) * static_cast<uint64_t>(std::max(d, 1));
+  }
+  return bytes;
+}
+
+uint64_t gpu_bytes(const BtfGpuSet& g) {
+  uint64_t b = 0;
+  for (const gl::Texture* t : {&g.index, &g.hmaps, &g.uv, &g.hcell, &g.lookup, &g.sky, &g.skyh, &g.water_coef, &g.water_basis, &g.albedo, &g.brdf})
+    b += texture_bytes(*t);
+  return b;
+}
+
 // The sky table's rows per layer (btf.glsl btf_sky).
 constexpr int kSkyRowsPerLayer = 4096;
 
@@ -214,7 +246,7 @@ void BtfMaterial::upload(int which) {
     g.water_basis = texture(GL_TEXTURE_2D, GL_R32F, V, 1 + rank);
     put(g.water_basis, V, 1 + rank, GL_RED, GL_FLOAT, basis);
   }
-  g.bytes = s.payload_bytes;
+  g.bytes = gpu_bytes(g);
   write_set_block(which);
 }
 
@@ -253,7 +285,7 @@ void BtfMaterial::upload_dense() {
     put(g.uv, V, k, GL_RGBA, GL_FLOAT, btf_pca_sky(s));
   }
   g.lookup = candidate_texture(s.file);
-  g.bytes = s.payload_bytes;
+  g.bytes = gpu_bytes(g);
 }
 
 void BtfMaterial::write_set_block(int which) {
@@ -390,14 +422,14 @@ std::vector<std::string> BtfMaterial::uploaded() const {
     }
     const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
     if (s.method != BtfSetMethod::kCmf) {
-      out.push_back(fmt::format("{}: dry {} ({} {} B{}, {} mip levels, exact box filters)", data_.slot, s.path,
-                                s.method == BtfSetMethod::kRaw ? "uncompressed," : fmt::format("pca c = {},", s.components), g.bytes,
+      out.push_back(fmt::format("{}: dry {} ({} {} B in the file, {} B on the GPU{}, {} mip levels, exact box filters)", data_.slot, s.path,
+                                s.method == BtfSetMethod::kRaw ? "uncompressed," : fmt::format("pca c = {},", s.components), s.payload_bytes, g.bytes,
                                 gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels));
       continue;
     }
-    out.push_back(fmt::format("{}: {} {} ({} B{}, {} mip levels, rel. error of levels 1.. against the box-filtered BTF: triples {}, "
-                              "projected {}; projected from level {})",
-                              data_.slot, which == 0 ? "dry" : "wet", s.path, g.bytes,
+    out.push_back(fmt::format("{}: {} {} ({} B in the file, {} B on the GPU{}, {} mip levels, rel. error of levels 1.. against the "
+                              "box-filtered BTF: triples {}, projected {}; projected from level {})",
+                              data_.slot, which == 0 ? "dry" : "wet", s.path, s.payload_bytes, g.bytes,
                               gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels, errs, proj,
                               projection_ ? std::to_string(g.first_projected) : "none (off)"));
   }

@@ -71,7 +71,7 @@ class PhongMaterial final : public Material {
 struct BtfGpuSet {
   gl::Texture index, hmaps, uv, hcell, lookup, sky, skyh, water_coef, water_basis;  // hcell: unused (H is tabulated per pair)
   gl::Texture albedo, brdf;          // cmf: the projected levels' a, and the mean ABRDF with its sky row
-  uint64_t bytes = 0;
+  uint64_t bytes = 0;                // what its textures hold on the GPU, every level
   int levels = 1;                    // mip levels of index and water_coef
   int first_projected = 1;           // BtfPyramid::first_projected
   std::vector<double> level_errors;  // BtfPyramid::Level::rel_error by level
@@ -97,7 +97,7 @@ class BtfMaterial final : public Material {
   // Every combination of BTF bits a frame of this surface can draw (its sets, their blend, the
   // dry set's method), for compiling ahead.
   std::vector<uint32_t> reachable_bits() const;
-  // What is in GPU memory: "asphalt: dry roadlux:materials/asphalt-dry.btfc (12345 B)".
+  // What is in GPU memory: "asphalt: dry roadlux:materials/asphalt-dry.btfc (N B in the file, M B on the GPU, ...)".
   std::vector<std::string> uploaded() const;
   int slot() const { return slot_; }
   void set_filter(BtfFilter f) { filter_ = f; }

@@ -105,7 +105,7 @@ struct BtfSet {
   std::vector<uint16_t> raw;  // raw: the values as half floats, [texel][light][view][rgb]
   int components = 0;         // pca: the basis's components
   std::optional<btf::CompressedWater> water;
-  uint64_t payload_bytes = 0;   // what its textures hold
+  uint64_t payload_bytes = 0;   // the file's payload (its sections; raw: the values as half floats)
   BtfSet() = default;
   BtfSet(const BtfSet&) = delete;
   BtfSet& operator=(const BtfSet&) = delete;

@@ -105,7 +105,7 @@ class Renderer {
   // The BTF surfaces' projected coarse mip levels (btf_surface.hpp BtfPyramid; on unless set
   // off: then every level is a cluster triple). For measuring.
   void set_btf_projection(bool on);
-  // The BTF sets in GPU memory, one line each ("asphalt: dry PATH (BYTES B)").
+  // The BTF sets in GPU memory, one line each ("asphalt: dry PATH (N B in the file, M B on the GPU, ...)").
   std::vector<std::string> materials_uploaded() const;
   size_t tiles_drawn() const;  // road tiles in view in the last frame
 
