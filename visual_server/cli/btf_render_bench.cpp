@@ -390,6 +390,12 @@ int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, con
                     const std::string& flip_arg, bool quick, bool json) {
   namespace fs = std::filesystem;
   const char* who = "roadlux bench btf-render";
+  // A renderer a method is held at once (13 with their frame targets, and the uncompressed BTF
+  // twice): bound the frame before anything is made.
+  if (static_cast<int64_t>(w) * h > int64_t{2560} * 2048) {
+    fmt::print(stderr, "{}: --size {}x{}: the sweep holds 13 renderers at once; give at most 2560x2048 pixels (e.g. 1280x1024)\n", who, w, h);
+    return 2;
+  }
   std::error_code ec;
   const bool keep = !work_arg.empty();
   const fs::path work = keep ? fs::path(work_arg) : fs::temp_directory_path() / fmt::format("roadlux-btf-sweep-{}", ::getpid());
@@ -443,6 +449,15 @@ int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, con
     if (!make(out, {"btf", "compress", src, "--method", "pca", "--components", std::to_string(c)}, fmt::format("btf compress --method pca --components {}", c)))
       return 3;
     methods.push_back({"pca", c, out});
+  }
+  // The input's noise floor: the same material at spp 16 (another seed), uncompressed, held to
+  // the spp-4 reference like every row. A compressed row's error near it is partly noise.
+  if (!quick) {
+    const std::string src16 = (work / "asphalt-dry-64-spp16.btf").string();
+    if (!make(src16, {"btf", "synth", "--material", "asphalt-dry", "--size", "64", "--sampling", "ubo2003", "--spp", "16", "--seed", "2"},
+              "btf synth asphalt-dry at spp 16 for the input's noise floor (about 40 s)"))
+      return 3;
+    methods.push_back({"raw-spp16", 16, src16});
   }
   methods.push_back({"phong-textured", std::nullopt, src});
   methods.push_back({"phong", std::nullopt, ""});
@@ -621,7 +636,8 @@ int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, con
     const double values = 64.0 * 64 * 81 * 81 * 3;
     out_rows.push_back({{"view", r.view}, {"material", material}, {"method", r.method},
                         {"param", r.param ? nlohmann::json(*r.param) : nlohmann::json(nullptr)},
-                        {"param_name", r.method == "cmf" ? "k" : r.method == "pca" ? "c" : ""}, {"bytes", r.bytes},
+                        {"param_name", r.method == "cmf" ? "k" : r.method == "pca" ? "c" : r.method == "raw-spp16" ? "spp" : ""},
+                        {"bytes", r.bytes},
                         {"ratio_8bit", r.bytes ? nlohmann::json(values / static_cast<double>(r.bytes)) : nlohmann::json(nullptr)},
                         {"gpu_ms", r.road_ms}, {"frame_ms", r.frame_ms}, {"ratio_to_phong_textured", ratio_to(r, "phong-textured")},
                         {"rmse_cd_m2", r.rmse}, {"flip", r.flip ? nlohmann::json(*r.flip) : nlohmann::json(nullptr)},

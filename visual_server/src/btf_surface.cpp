@@ -231,19 +231,9 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
   };
   // Each pair's weight in the fits: 1 / its mean square over the texels, so that every pair
   // counts by its relative error rather than the few pairs of the stones' glints deciding k.
-  std::vector<double> wgt(M, 0.0);
-  std::vector<float> u(M), kid_mean(4 * M);
-  for (size_t x = 0; x < N; ++x) {
-    const uint16_t* id = &t.index[x * t.factors()];
-    for (int f = 0; f < 3; ++f) l0.index[x * 4 + f] = id[f];
-    const float k = t.texel_factor(x);
-    std::memcpy(&l0.index[x * 4 + 3], &k, sizeof k);
-    decode(x, u.data());
-    for (size_t j = 0; j < M; ++j) wgt[j] += static_cast<double>(u[j]) * u[j] / static_cast<double>(N);
-  }
-  for (double& g : wgt) g = g > 0 ? 1.0 / g : 0.0;
   // The projected representation: the material's mean ABRDF at every pair, and at the fit's
-  // pairs; each texel's a = its mean over the pairs / the BRDF's, per channel.
+  // pairs; each texel's a = its mean over the pairs / the BRDF's, per channel (formed in the
+  // same pass over the texels as the weights).
   out.brdf = btf_mean_abrdf(set);
   std::vector<double> bsub(M), bsum(3, 0.0);
   for (size_t i = 0; i < P; ++i)
@@ -252,13 +242,23 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
       bsum[c] += bsub[i * 3 + c];
     }
   l0.albedo.assign(N * 4, 0.0f);
+  std::vector<double> wgt(M, 0.0);
+  std::vector<float> u(M), kid_mean(4 * M);
   for (size_t x = 0; x < N; ++x) {
+    const uint16_t* id = &t.index[x * t.factors()];
+    for (int f = 0; f < 3; ++f) l0.index[x * 4 + f] = id[f];
+    const float k = t.texel_factor(x);
+    std::memcpy(&l0.index[x * 4 + 3], &k, sizeof k);
     decode(x, u.data());
     double s3[3] = {0, 0, 0};
-    for (size_t j = 0; j < M; ++j) s3[j % 3] += u[j];
-    for (int c = 0; c < 3; ++c) l0.albedo[x * 4 + c] = bsum[c] > 0 ? static_cast<float>(s3[c] / bsum[c]) : 0.0f;
+    for (size_t j = 0; j < M; ++j) {
+      wgt[j] += static_cast<double>(u[j]) * u[j] / static_cast<double>(N);
+      s3[j % 3] += u[j];
+    }
+    for (int c = 0; c < 3; ++c) l0.albedo[x * 4 + static_cast<size_t>(c)] = bsum[c] > 0 ? static_cast<float>(s3[c] / bsum[c]) : 0.0f;
     l0.albedo[x * 4 + 3] = 1.0f;
   }
+  for (double& g : wgt) g = g > 0 ? 1.0 / g : 0.0;
   const btf::CompressedWater* water = set.water ? &*set.water : nullptr;
   if (water) {
     l0.water.assign(N * 4, 0);
@@ -342,22 +342,31 @@ BtfPyramid build_btf_pyramid(const BtfSet& set, size_t pair_count) {
 }
 
 std::vector<float> btf_mean_abrdf(const BtfSet& set) {
+  // Grouped by the texels' (H, U) pairs, as the sky table is (whose 64 MiB bound, checked at
+  // load, bounds the rows): W_ju(v) = sum over the pair's texels of k V(v), then
+  // B(l, v) = sum_ju H_j(cell(l, v)) U_u(l) W_ju(v) / N. Rows x pairs instead of texels x pairs.
   const btf::CmfTables& t = set.tables;
   const size_t L = t.lights, V = t.views, R2 = static_cast<size_t>(t.R) * t.R;
-  std::vector<double> acc(L * V * 3, 0.0);
-  std::vector<float> uv(L * V * 3);
+  std::vector<uint32_t> row(t.kh * t.ku, kNoSkyRow);
+  std::vector<std::pair<uint32_t, uint32_t>> used;
+  std::vector<double> kv;  // [row][view][3]
   for (size_t x = 0; x < t.texels; ++x) {
     const float k = t.texel_factor(x);
     if (k == 0.0f) continue;
     const uint16_t* id = &t.index[x * t.factors()];
-    const uint8_t* h = &t.hmaps[id[0] * R2 * 3];
-    const uint8_t* u = &t.utab[id[1] * L * 3];
+    uint32_t& r = row[static_cast<size_t>(id[0]) * t.ku + id[1]];
+    if (r == kNoSkyRow) r = static_cast<uint32_t>(used.size()), used.push_back({id[0], id[1]}), kv.resize(used.size() * V * 3, 0.0);
     const uint8_t* w = &t.vtab[id[2] * V * 3];
+    for (size_t i = 0; i < V * 3; ++i) kv[r * V * 3 + i] += static_cast<double>(k) * w[i];
+  }
+  std::vector<double> acc(L * V * 3, 0.0);
+  for (size_t r = 0; r < used.size(); ++r) {
+    const uint8_t* h = &t.hmaps[used[r].first * R2 * 3];
+    const uint8_t* u = &t.utab[used[r].second * L * 3];
     for (size_t l = 0; l < L; ++l)
       for (size_t v = 0; v < V; ++v) {
         const uint8_t* hc = &h[static_cast<size_t>(t.hcell[l * V + v]) * 3];
-        for (size_t c = 0; c < 3; ++c)
-          acc[(l * V + v) * 3 + c] += static_cast<double>(k * (static_cast<float>(hc[c]) * u[l * 3 + c] * w[v * 3 + c]));
+        for (size_t c = 0; c < 3; ++c) acc[(l * V + v) * 3 + c] += static_cast<double>(hc[c]) * u[l * 3 + c] * kv[(r * V + v) * 3 + c];
       }
   }
   std::vector<float> out(L * V * 4, 0.0f);

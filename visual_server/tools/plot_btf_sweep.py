@@ -6,7 +6,8 @@ One column per view (day, night). Top: RMSE (cd/m2) of the road half of the fram
 uncompressed BTF's frame; middle: HDR-FLIP over the same pixels (left out when flip-evaluator is
 not installed); x: the road pass's GPU time per frame. Bottom: the RMSE with both at mip level 0
 (the compression alone, without the coarse levels) against the compressed file's bytes. One series per method (cmf over k, pca
-over c), single points for the Phong baselines; the reference's own time is a vertical line.
+over c), single points for the Phong baselines; the reference's own time is a vertical line and
+the input's noise floor (the uncompressed BTF at spp 16 against the spp-4 reference) a dashed one.
 """
 import json
 import sys
@@ -50,6 +51,10 @@ def main():
                     if p.get("param") is not None:
                         ax.annotate("%s=%s" % (p.get("param_name", ""), p["param"]), (p[xkey], max(p[key], 1e-6)), fontsize=7,
                                     xytext=(3, 3), textcoords="offset points")
+            noise = [r for r in vr if r["method"] == "raw-spp16" and r.get(key) is not None]
+            if noise:
+                ax.axhline(max(noise[0][key], 1e-6), color="tab:red", lw=0.8, ls="--",
+                           label="input noise (uncompressed at spp 16 vs 4)")
             if ref and xkey == "gpu_ms":
                 ax.axvline(ref[0]["gpu_ms"], color="k", lw=0.8, ls=":", label="uncompressed (%.0f ms)" % ref[0]["gpu_ms"])
             ax.set_yscale("log")

@@ -79,7 +79,7 @@ uint64_t texture_bytes(const gl::Texture& t) {
 
 uint64_t gpu_bytes(const BtfGpuSet& g) {
   uint64_t b = 0;
-  for (const gl::Texture* t : {&g.index, &g.hmaps, &g.uv, &g.hcell, &g.lookup, &g.sky, &g.skyh, &g.water_coef, &g.water_basis, &g.albedo, &g.brdf})
+  for (const gl::Texture* t : {&g.index, &g.hmaps, &g.uv, &g.lookup, &g.sky, &g.skyh, &g.water_coef, &g.water_basis, &g.albedo, &g.brdf})
     b += texture_bytes(*t);
   return b;
 }
@@ -339,8 +339,7 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
     b.btf_options = {{tiling_ ? 1.0f : 0.0f, phong_specular_, phong_shininess_, 0.0f}};
     b.btf_tile = {{static_cast<float>(1.0 / data_.tile_along_m), static_cast<float>(1.0 / data_.tile_across_m),
                    static_cast<float>(slot_ - 1), static_cast<float>(static_cast<int>(filter_))}};
-    glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
-    block_sent_ = false;  // the BTF frames rewrite theirs
+    send_block();
     return {};
   }
   const double w = wet_weight(in.wetness, data_.full_wet_film_mm);
@@ -371,12 +370,16 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
   } else {
     b.btf_water = {{0.0f, 1.333f, 0.0f, static_cast<float>(mix)}};
   }
-  if (!block_sent_ || std::memcmp(&sent_, &b, sizeof b) != 0) {
-    glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
-    sent_ = b;
-    block_sent_ = true;
-  }
+  send_block();
   return {};
+}
+
+// The block as prepared, uploaded only when it differs from the last one sent.
+void BtfMaterial::send_block() {
+  if (block_sent_ && std::memcmp(&sent_, &block_, sizeof block_) == 0) return;
+  glNamedBufferSubData(ubo_.id(), 0, sizeof block_, &block_);
+  sent_ = block_;
+  block_sent_ = true;
 }
 
 uint32_t BtfMaterial::method_bits() const {
@@ -402,9 +405,10 @@ void BtfMaterial::bind() const {
     if (!uploaded(which)) continue;
     const Gpu& g = *gpu_[which];
     const GLuint u = kSetUnit[which];
-    const GLuint ids[9] = {g.index.id(), g.hmaps.id(), g.uv.id(), g.hcell.id(), g.lookup.id(),
-                           g.sky.id(), g.skyh.id(), g.water_coef.id(), g.water_basis.id()};
-    for (GLuint k = 0; k < (which == 1 ? 9u : 7u); ++k) glBindTextureUnit(u + k, ids[k]);
+    // Unit u + 3 is free (it held the H cells before H was tabulated per sample pair).
+    const GLuint ids[9] = {g.index.id(), g.hmaps.id(), g.uv.id(), 0u, g.lookup.id(), g.sky.id(), g.skyh.id(), g.water_coef.id(), g.water_basis.id()};
+    for (GLuint k = 0; k < (which == 1 ? 9u : 7u); ++k)
+      if (k != 3) glBindTextureUnit(u + k, ids[k]);
     glBindTextureUnit(24 + 2 * static_cast<GLuint>(which), g.albedo.id());
     glBindTextureUnit(25 + 2 * static_cast<GLuint>(which), g.brdf.id());
   }

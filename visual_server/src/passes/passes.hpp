@@ -69,7 +69,7 @@ class PhongMaterial final : public Material {
 // A raw or pca dry set uses index (its values or coefficients), hmaps (its sky table or basis)
 // and, pca, uv (its sky table), bound at the same units.
 struct BtfGpuSet {
-  gl::Texture index, hmaps, uv, hcell, lookup, sky, skyh, water_coef, water_basis;  // hcell: unused (H is tabulated per pair)
+  gl::Texture index, hmaps, uv, lookup, sky, skyh, water_coef, water_basis;
   gl::Texture albedo, brdf;          // cmf: the projected levels' a, and the mean ABRDF with its sky row
   uint64_t bytes = 0;                // what its textures hold on the GPU, every level
   int levels = 1;                    // mip levels of index and water_coef
@@ -120,6 +120,7 @@ class BtfMaterial final : public Material {
   void upload_dense();  // a raw or pca dry set
   uint32_t method_bits() const;  // BTF_PCA or BTF_RAW for the dry set's method
   void write_set_block(int which);  // the set's dimensions and directions, once
+  void send_block();
   bool uploaded(int which) const { return gpu_[which] && gpu_[which]->index; }
   BtfSurfaceData data_;
   int slot_ = 0;
