@@ -450,11 +450,12 @@ int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, con
       return 3;
     methods.push_back({"pca", c, out});
   }
-  // The input's noise floor: the same material at spp 16 (another seed), uncompressed, held to
+  // The input's noise floor: the same material at spp 16 (the same seed: the same mesostructure;
+  // another seed makes another asphalt), uncompressed, held to
   // the spp-4 reference like every row. A compressed row's error near it is partly noise.
   if (!quick) {
     const std::string src16 = (work / "asphalt-dry-64-spp16.btf").string();
-    if (!make(src16, {"btf", "synth", "--material", "asphalt-dry", "--size", "64", "--sampling", "ubo2003", "--spp", "16", "--seed", "2"},
+    if (!make(src16, {"btf", "synth", "--material", "asphalt-dry", "--size", "64", "--sampling", "ubo2003", "--spp", "16", "--seed", "1"},
               "btf synth asphalt-dry at spp 16 for the input's noise floor (about 40 s)"))
       return 3;
     methods.push_back({"raw-spp16", 16, src16});
