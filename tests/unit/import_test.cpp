@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -42,8 +44,10 @@ struct Collected {
   }
 };
 
+// Per process: ctest runs the tests of this file in parallel processes, and three of them write
+// drive.csv (one removed it while another read it: CI failed once so).
 fs::path fresh(const std::string& name) {
-  const fs::path p = fs::path(::testing::TempDir()) / name;
+  const fs::path p = fs::path(::testing::TempDir()) / (std::to_string(::getpid()) + "-" + name);
   fs::remove(p);
   return p;
 }
