@@ -35,6 +35,8 @@ roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_ser
   shaders/btf.glsl
   shaders/surface_btf.vert
   shaders/surface_btf.frag
+  shaders/btf_factor.frag
+  shaders/btf_factor_lamp.glsl
   shaders/surface.vert
   shaders/surface.frag
   shaders/fullscreen.vert

@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "../support/gl_test_context.hpp"
+#include "../support/lamp_fixture.hpp"
 #include "roadlux/btf/btf_file.hpp"
 #include "roadlux/btf/compress.hpp"
 #include "roadlux/btf/half.hpp"
@@ -548,6 +549,7 @@ TEST(BtfGLTest, RawAndPcaDrySetsMatchTheCpuAtAndBetweenSampleDirections) {
     auto made = Renderer::create(96, 96, btf_scene(path, "", false));
     ASSERT_TRUE(made) << made.message();
     Renderer& r = **made;
+    r.set_btf_factor_scale(0);  // PCA decoded per sample pair, as btf::PcaDecoder does (the factored road: below)
     CpuTwin twin(path);
     const SunCase cases[] = {
         {sample(30, 60), sample(0, 0), "light and view on samples"},
@@ -606,6 +608,159 @@ TEST(BtfGLTest, RawAndPcaDrySetsMatchTheCpuAtAndBetweenSampleDirections) {
   }
 }
 
+
+// The factored PCA road (BTF_FACTORED, btf.glsl): L = sum_c a_c(x) Gamma_c with the angular
+// factors from a pass of their own. Under the sun and under the sky (directions the same over
+// the patch) every pixel equals the CPU's linear sum sum_pairs w_a w_b sum_c a_c e_c(l_a, v_b)
+// (clamped at 0 once, as the shader does) within kGpuVsCpu at every factor resolution (the
+// factors are then the same everywhere: what is tested is the arithmetic, the layers and the
+// groups), with 6 components (two groups of 4,
+// the second half empty). Level 0 with the nearest texel (BtfFilter::kNone), as the CPU reads it.
+TEST(BtfGLTest, FactoredPcaRoadEqualsTheLinearSumUnderSunAndSky) {
+  ROADLUX_REQUIRE_GL(ctx, 96, 96);
+  const std::string source = fs::path(make_btfc("asphalt-dry", 16, 8)).replace_extension(".btf").string();
+  const std::string path = make_compressed(source, btf::Method::kPca, 6);
+  const double tile = 0.04;
+  auto made = Renderer::create(96, 96, btf_scene(path, "", true));
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  r.set_btf_filter(BtfFilter::kNone);
+  CpuTwin twin(path);
+  const uint16_t* co = reinterpret_cast<const uint16_t*>(twin.c.section("coefficients")->bytes.data());
+  const uint16_t* ba = reinterpret_cast<const uint16_t*>(twin.c.section("basis")->bytes.data());
+  const size_t L = twin.c.lights.size(), V = twin.c.views.size();
+  auto linear = [&](size_t t, size_t l, size_t v) {
+    glm::dvec3 acc(0.0);
+    for (size_t c = 0; c < 6; ++c)
+      for (int ch = 0; ch < 3; ++ch)
+        acc[ch] += btf::half_to_float(co[t * 6 + c]) * btf::half_to_float(ba[(c * L * V + l * V + v) * 3 + ch]);
+    return acc;
+  };
+  const auto sample = [](double th, double ph) { return btf::Direction{th, ph}.vector(); };
+  const SunCase cases[] = {
+      {sample(30, 60), sample(0, 0), "light and view on samples"},
+      {sample(52, 250), sample(22, 41), "light and view between samples"},
+      {sample(75, 10), sample(68, 200), "both near the horizon"},
+  };
+  for (int scale : {1, 4}) {
+    r.set_btf_factor_scale(scale);
+    for (const SunCase& k : cases) {
+      const double E = 50000;
+      FrameInputs in = frame_inputs(patch_view(k.wo), sun_only(k.wi, E), r.scene(), 96, 96);
+      in.variant.bits &= ~uint32_t(kSkyAmbient);
+      const glm::dvec3 wi = to_surface(in.daylight.sun_direction_enu), wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
+      const auto wl = twin.weights(twin.lc, twin.c.lights, wi), wv = twin.weights(twin.vc, twin.c.views, wo);
+      const Compared got = compare_frame(r, in, tile, 16, E, [&](size_t t) {
+        glm::dvec3 acc(0.0);
+        for (int a = 0; a < wl.count; ++a)
+          for (int b = 0; b < wv.count; ++b) acc += double(wl.weight[a]) * double(wv.weight[b]) * linear(t, wl.index[a], wv.index[b]);
+        return glm::max(acc, 0.0) * E;  // clamped once, as the shader does
+      });
+      EXPECT_GT(got.pixels, 2000u) << k.what;
+      EXPECT_LT(got.worst_rel, kGpuVsCpu) << "scale " << scale << ", " << k.what;
+      EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"BTF", "BTF_PCA", "BTF_FACTORED"}));
+      std::printf("factored, 1/%d: %-36s %zu pixels, worst relative difference GPU vs CPU %.2e\n", scale, k.what, got.pixels, got.worst_rel);
+    }
+    Lighting sky;
+    sky.daylight.sun_direction_enu = {0, 0, -1};
+    sky.daylight.sky_illuminance_lx = 8000;
+    sky.daylight.horizontal_illuminance_lx = 8000;
+    const FrameInputs in = frame_inputs(patch_view(sample(45, 0)), sky, r.scene(), 96, 96);
+    const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
+    const std::vector<double> lw = sky_quadrature_weights(twin.c.lights);
+    const auto wv = twin.weights(twin.vc, twin.c.views, wo);
+    const Compared got = compare_frame(r, in, tile, 16, 8000, [&](size_t t) {
+      glm::dvec3 acc(0.0);
+      for (int b = 0; b < wv.count; ++b)
+        for (size_t l = 0; l < L; ++l) acc += double(wv.weight[b]) * lw[l] * linear(t, l, wv.index[b]);
+      return glm::max(acc, 0.0) * 8000.0;
+    });
+    EXPECT_GT(got.pixels, 2000u);
+    EXPECT_LT(got.worst_rel, kGpuVsCpu) << "scale " << scale << ", sky";
+    std::printf("factored, 1/%d: %-36s %zu pixels, worst relative difference GPU vs CPU %.2e\n", scale, "sky", got.pixels, got.worst_rel);
+  }
+  bool said = false;
+  for (const std::string& line : r.materials_uploaded()) said = said || line.find("factored") != std::string::npos;
+  EXPECT_TRUE(said) << "materials_uploaded says the set is drawn factored";
+}
+
+// The factors at reduced resolution, where they do vary: the driver's view of the road at
+// night under the shipped low beams, a PCA set of 1 component (its values never negative, so
+// PCA's clamp at 0 never acts and the per-pair decode is the same sum), level 0 only. Every road
+// pixel of the factored frame at 1/1, 1/4 and 1/8 against the per-pair decode: the beam's
+// cut-off and 1/d^2 stay per pixel, so what differs is the angular factors taken at the
+// factors' texel instead of the pixel and, at road edges, a neighbour texel's factors. (At
+// 320 x 256 with the scene's 45 deg the pixel is 4 times the driver's, and 1/4 gave a p99 of
+// 4.8 %: the test keeps the driver's pixel.)
+TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBeams) {
+  constexpr int kW = 320, kH = 256;
+  ROADLUX_REQUIRE_GL(ctx, kW, kH);
+  const std::string source = fs::path(make_btfc("asphalt-dry", 16, 8)).replace_extension(".btf").string();
+  const std::string path = make_compressed(source, btf::Method::kPca, 1);
+  // The driver's pixel of a 1280 x 1024 frame (45 deg over 1024 rows): 11.25 deg over 256,
+  // the eye pitched 4 deg down so that the view reaches from 6 m to the horizon.
+  SceneDescription scene = btf_scene(path, "", false);
+  scene.vertical_fov_rad = 11.25 * std::numbers::pi / 180.0;
+  auto made = Renderer::create(kW, kH, scene);
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  const VehicleLamps& lamps = roadlux::testing::shipped_lamps();
+  r.set_lamps(lamps);
+  r.set_btf_filter(BtfFilter::kNone);
+  View view;
+  view.world_from_vehicle = glm::dmat4(1.0);
+  view.world_from_vehicle[0] = glm::dvec4(road_t(), 0.0);
+  view.world_from_vehicle[1] = glm::dvec4(road_b(), 0.0);
+  view.world_from_vehicle[3] = glm::dvec4(20.0 * road_t() + 1.75 * road_b(), 1.0);
+  const double pitch = 4.0 * std::numbers::pi / 180.0;
+  view.vehicle_from_eye = glm::dmat3(glm::dvec3(std::cos(pitch), 0, -std::sin(pitch)), glm::dvec3(0, 1, 0),
+                                     glm::dvec3(std::sin(pitch), 0, std::cos(pitch)));
+  FrameInputs in = frame_inputs(view, Lighting{}, r.scene(), kW, kH);
+  std::vector<LampInput> lit;
+  for (const auto& l : lamps.ego().lamps)
+    if (l.id == 0 || l.id == 1) lit.push_back(lamp_input(lamps, lamps.ego(), l, view.world_from_vehicle, 0.0, 1.0));
+  ASSERT_EQ(lit.size(), 2u);
+  add_lamps(in, lit);
+  auto frame = [&](int scale) {
+    r.set_btf_factor_scale(scale);
+    auto done = r.render(in, true);
+    EXPECT_TRUE(done) << done.message();
+    return r.read_linear_rgb();
+  };
+  const std::vector<float> exact = frame(0);
+  EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"HEADLAMPS", "BTF", "BTF_PCA"}));
+  double brightest = 0;
+  for (size_t p = 0; p < exact.size(); p += 3) brightest = std::max(brightest, static_cast<double>(exact[p + 1]));
+  ASSERT_GT(brightest, 0.1) << "the low beams light the road";
+  for (int scale : {1, 4, 8}) {
+    const std::vector<float> got = frame(scale);
+    EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"HEADLAMPS", "BTF", "BTF_PCA", "BTF_FACTORED"}));
+    // Pixels lit above 1 % of the brightest (darker ones are the beam's edge and the far road,
+    // where a relative difference measures nothing).
+    std::vector<double> rel;
+    for (size_t p = 0; p < exact.size(); p += 3) {
+      const double want = exact[p + 1];
+      if (want < 0.01 * brightest) continue;
+      rel.push_back(std::abs(got[p + 1] - want) / want);
+    }
+    ASSERT_GT(rel.size(), 5000u);
+    std::sort(rel.begin(), rel.end());
+    const double median = rel[rel.size() / 2], p99 = rel[rel.size() * 99 / 100];
+    std::printf("factored at 1/%d against the per-pair decode under low beams: %zu pixels, median %.2e, p99 %.2e, worst %.2e\n", scale,
+                rel.size(), median, p99, rel.back());
+    if (scale == 1) {
+      EXPECT_LT(rel.back(), kGpuVsCpu);  // the same sum, regrouped
+    } else {
+      // The factors' texel is up to 0.09 deg (1/4) or 0.18 deg (1/8) of view from the pixel's
+      // centre against a sample spacing of about 15 deg: measured median 2.9e-4 / 6.4e-4, p99
+      // 9.2e-4 / 2.0e-3 (2026-12-14). The bounds keep 2.5 times that; a wrong layer, lamp,
+      // group or texel gives tens of %, and a factor left at the pixel's 4-pixel block's
+      // neighbour a few %.
+      EXPECT_LT(median, 1.5e-3) << "scale " << scale;
+      EXPECT_LT(p99, 5e-3) << "scale " << scale;
+    }
+  }
+}
 
 // No visible repetition: a top-down view of 4 x 4 tiles, one pixel a texel, is periodic at the
 // tile's period with plain tiling (autocorrelation near 1) and not with the random offsets.

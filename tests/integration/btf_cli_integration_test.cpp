@@ -242,7 +242,8 @@ TEST(BtfCliTest, CompressEvalDecodeSweepContract) {
 }
 
 // The contract of `roadlux bench btf-render --json`: rows of material, method, param, gpu_ms,
-// rmse_cd_m2 and flip for the uncompressed BTF, cmf, PCA and both Phong roads, day and night;
+// rmse_cd_m2 and flip for the uncompressed BTF, cmf, PCA (per sample pair and factored) and both
+// Phong roads, day and night;
 // the reference's own error 0, every compressed row's above it, and the night's Phong roads
 // further from the reference than any BTF row (by 50 times on the full run: docs/benchmarks.md).
 // HDR-FLIP where .venv-flip has flip-evaluator (scripts/setup.sh), else null with the reason.
@@ -256,7 +257,7 @@ TEST(BtfCliTest, BenchBtfRenderErrorAgainstFrameTimeContract) {
   std::istringstream lines(r.output);
   for (std::string line; std::getline(lines, line);)
     if (!line.empty() && line[0] == '{') rows.push_back(nlohmann::json::parse(line));
-  ASSERT_EQ(rows.size(), 14u) << r.output;  // 7 methods (--quick) x 2 views
+  ASSERT_EQ(rows.size(), 18u) << r.output;  // 9 methods (--quick) x 2 views
   std::map<std::string, double> rmse;
   for (const auto& row : rows) {
     for (const char* key : {"view", "material", "method", "param", "gpu_ms", "rmse_cd_m2", "flip", "rmse_level0_cd_m2", "bytes"})
@@ -273,8 +274,12 @@ TEST(BtfCliTest, BenchBtfRenderErrorAgainstFrameTimeContract) {
       EXPECT_GT(e, 0.0) << key;
       EXPECT_TRUE(std::isfinite(e)) << key;
     }
-    if (m == "cmf" || m == "pca") {
+    if (m == "cmf" || m == "pca" || m == "pca-factored") {
       EXPECT_GT(row.at("bytes").get<double>(), 1000.0) << key;
+    }
+    // The factored rows say so in the variant they drew; the per-pair ones do not.
+    if (m.rfind("pca", 0) == 0) {
+      EXPECT_EQ(row.at("variant").get<std::string>().find("BTF_FACTORED") != std::string::npos, m == "pca-factored") << key;
     }
     if (!row.at("flip").is_null()) {
       const double f = row.at("flip").get<double>();
@@ -288,9 +293,9 @@ TEST(BtfCliTest, BenchBtfRenderErrorAgainstFrameTimeContract) {
     }
   }
   const std::string night = "night, dry, low beams/";
-  for (const char* btf_row : {"cmf16", "cmf256", "pca1", "pca4"})
+  for (const char* btf_row : {"cmf16", "cmf256", "pca1", "pca4", "pca-factored1", "pca-factored4"})
     for (const char* phong : {"phong", "phong-textured"}) EXPECT_GT(rmse.at(night + phong), rmse.at(night + btf_row)) << phong << " vs " << btf_row;
   EXPECT_GT(fs::file_size(d / "report" / "btf-sweep.png"), 1000u);
   const auto doc = nlohmann::json::parse(roadlux::testing::read_text_file((d / "report" / "btf-sweep.json").string()));
-  EXPECT_EQ(doc.at("rows").size(), 14u);
+  EXPECT_EQ(doc.at("rows").size(), 18u);
 }

@@ -158,6 +158,11 @@ TEST(VariantTest, FilterDropsBitsWithoutTheirPrerequisites) {
   EXPECT_EQ(filter_variant({kBtf | kBtfPca | kBtfRaw}).bits, uint32_t(kBtf | kBtfPca));
   EXPECT_EQ(filter_variant({kBtf | kPhongTextured}).bits, uint32_t(kBtf));
   EXPECT_TRUE(is_valid_variant({kSkyAmbient | kPhongTextured}));
+  // The factored road is a way of drawing a PCA set, and of nothing else.
+  EXPECT_EQ(filter_variant({kBtf | kBtfFactored}).bits, uint32_t(kBtf));
+  EXPECT_EQ(filter_variant({kBtf | kBtfRaw | kBtfFactored}).bits, uint32_t(kBtf | kBtfRaw));
+  EXPECT_EQ(filter_variant({kBtfPca | kBtfFactored}).bits, 0u);
+  EXPECT_TRUE(is_valid_variant({kBtf | kBtfPca | kBtfFactored | kHeadlamps}));
   EXPECT_FALSE(is_valid_variant({1u << 30}));  // unknown bits are not a variant
 }
 
@@ -173,7 +178,7 @@ TEST(VariantTest, OneTableGivesNamesAndDefines) {
     seen |= b.bit;
     EXPECT_EQ(std::string(b.define), std::string("ROADLUX_") + b.name);
   }
-  EXPECT_EQ(variant_bits().size(), 11u);
+  EXPECT_EQ(variant_bits().size(), 12u);
 }
 
 TEST(FrameInputsTest, Cie146VeilKnownValues) {

@@ -390,10 +390,10 @@ int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, con
                     const std::string& flip_arg, bool quick, bool json) {
   namespace fs = std::filesystem;
   const char* who = "roadlux bench btf-render";
-  // A renderer a method is held at once (13 with their frame targets, and the uncompressed BTF
+  // A renderer a method is held at once (18 with their frame targets, and the uncompressed BTF
   // twice): bound the frame before anything is made.
   if (static_cast<int64_t>(w) * h > int64_t{2560} * 2048) {
-    fmt::print(stderr, "{}: --size {}x{}: the sweep holds 13 renderers at once; give at most 2560x2048 pixels (e.g. 1280x1024)\n", who, w, h);
+    fmt::print(stderr, "{}: --size {}x{}: the sweep holds 18 renderers at once; give at most 2560x2048 pixels (e.g. 1280x1024)\n", who, w, h);
     return 2;
   }
   std::error_code ec;
@@ -450,6 +450,9 @@ int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, con
       return 3;
     methods.push_back({"pca", c, out});
   }
+  // The same PCA files drawn factored (BTF_FACTORED: the angular factors at 1/4 resolution, the
+  // texel's coefficients filtered by the hardware); the rows above decode every sample pair.
+  for (int c : cs) methods.push_back({"pca-factored", c, (work / fmt::format("pca-c{}.btfc", c)).string()});
   // The input's noise floor: the same material at spp 16 (the same seed: the same mesostructure;
   // another seed makes another asphalt), uncompressed, held to
   // the spp-4 reference like every row. A compressed row's error near it is partly noise.
@@ -506,6 +509,7 @@ int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, con
     }
     (*r)->set_lamps(*lamps);
     if (m.method == "phong-textured") (*r)->set_btf_textured_phong(true);
+    (*r)->set_btf_factor_scale(m.method == "pca-factored" ? Renderer::kDefaultBtfFactorScale : 0);
     renderers.push_back(std::move(*r));
   }
   struct ViewCase {
@@ -520,7 +524,7 @@ int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, con
       row.view = views[v].name, row.method = methods[m].method, row.param = methods[m].param;
       if (row.method == "raw") {
         row.bytes = uint64_t{64} * 64 * 81 * 81 * 3;  // as 8-bit RGB; the GPU holds it as RGBA16F
-      } else if (row.method == "cmf" || row.method == "pca") {
+      } else if (row.method == "cmf" || row.method.rfind("pca", 0) == 0) {
         if (auto c = btf::read_btfc(methods[m].path)) row.bytes = btf::btfc_payload_bytes(*c);
       }
     }
@@ -637,7 +641,7 @@ int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, con
     const double values = 64.0 * 64 * 81 * 81 * 3;
     out_rows.push_back({{"view", r.view}, {"material", material}, {"method", r.method},
                         {"param", r.param ? nlohmann::json(*r.param) : nlohmann::json(nullptr)},
-                        {"param_name", r.method == "cmf" ? "k" : r.method == "pca" ? "c" : r.method == "raw-spp16" ? "spp" : ""},
+                        {"param_name", r.method == "cmf" ? "k" : r.method.rfind("pca", 0) == 0 ? "c" : r.method == "raw-spp16" ? "spp" : ""},
                         {"bytes", r.bytes},
                         {"ratio_8bit", r.bytes ? nlohmann::json(values / static_cast<double>(r.bytes)) : nlohmann::json(nullptr)},
                         {"gpu_ms", r.road_ms}, {"frame_ms", r.frame_ms}, {"ratio_to_phong_textured", ratio_to(r, "phong-textured")},

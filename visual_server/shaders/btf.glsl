@@ -11,6 +11,10 @@
 #if defined(ROADLUX_BTF) && (!defined(ROADLUX_BTF_WET) || defined(ROADLUX_BTF_BLEND))
 #define ROADLUX_BTF_DRY 1
 #endif
+// The dry set decoded per pixel and per light (every dry path but the factored one).
+#if defined(ROADLUX_BTF_DRY) && !defined(ROADLUX_BTF_FACTORED)
+#define ROADLUX_BTF_DRY_DECODED 1
+#endif
 
 // The random offset of tile instance t, in tiles (btf_surface.hpp btf_tile_offset: the same
 // hash in uint arithmetic, a whole number of texels of an n-texel tile).
@@ -208,3 +212,20 @@ float water_lobe(vec3 wi, vec3 wo, float alpha, float delta, float ior) {
   float lo = 0.5 * (-1.0 + sqrt(1.0 + a2 * dot(wo.xy, wo.xy) / max(wo.z * wo.z, 1e-12)));
   return water_fresnel(dot(wi, h), ior) * D / ((1.0 + li + lo) * 4.0 * wo.z);
 }
+
+#ifdef ROADLUX_BTF_FACTORED
+// The factored PCA road (BTF_FACTORED). PCA is linear in the texel's coefficients, so the road's
+// luminance is L(p) = sum_c a_c(x) Gamma_c(p): the texel's a_c (the only high-frequency part,
+// filtered by the hardware) against angular factors that do not depend on the texel,
+//   sun and sky: Gamma_c = sum_b w_b(wo) [E_sun sum_a w_a(sun) e_c(l_a, v_b) + E_sky S_c(v_b)],
+//   lamp s:      Gamma_c = E_s(p) sum_a sum_b w_a(l_s) w_b(wo) e_c(l_a, v_b),
+// and those vary only as the directions do (a sample spacing of about 15 deg against 0.04 deg a
+// pixel), so btf_factor.frag forms them at a reduced resolution, E_s(p) (the beam's cut-off)
+// excepted, which surface_btf.frag forms per pixel. This leaves out PCA's clamp at 0 of each
+// sample pair (its sky term never had it). Source 0 is the sun and sky (with their
+// illuminance), source 1 + i lamp i (without its E).
+//
+// Layout: layer 3 g + channel holds components 4g..4g+3 of one colour channel, in the basis
+// (RGBA32F at (view, light, layer)), the sky table (at (view, layer)) and Gamma (layer
+// 3 (groups s + g) + channel) alike, so one fetch serves 4 components.
+#endif

@@ -19,8 +19,14 @@ layout(binding = 9) uniform sampler2D btf0_rawsky;  // sum_l B w_l per texel and
 #elif defined(ROADLUX_BTF_PCA)
 // PCA over the whole BTF (btf::PcaDecoder): B = max(sum_c a_c(x) e_c(l, v), 0) per sample pair.
 layout(binding = 8) uniform sampler2DArray btf0_coef;   // a_c, 4 a layer
+// BTF_FACTORED binds units 9 and 10 in its own layout (btf.glsl: layer 3 g + channel, 4
+// components a texel).
 layout(binding = 9) uniform sampler2DArray btf0_basis;  // e_c at (view, light), layer c
 layout(binding = 10) uniform sampler2D btf0_pcasky;     // sum_l e_c(l, v) w_l at (view, c)
+#ifdef ROADLUX_BTF_FACTORED
+layout(binding = 11) uniform sampler2DArray btf0_factors;  // Gamma at 1/scale resolution (btf_factor.frag)
+layout(binding = 18) uniform sampler2D btf0_factor_depth;  // its depth: 0 where the road did not reach
+#endif
 #else
 layout(binding = 8) uniform usampler2D btf0_index;
 layout(binding = 9) uniform usampler2DArray btf0_hmaps;
@@ -191,6 +197,62 @@ vec3 dry_sky(DryPixel d) {
   }
   return acc * sky_E.rgb;
 }
+#ifdef ROADLUX_BTF_FACTORED
+// The dry set factored (btf.glsl BTF_FACTORED): the texel's coefficients a_c sampled by the
+// hardware (unit 8's sampler: the nearest texel of two levels, blended, as btf_footprint reads
+// them for every other path; or the filter btf_tile.w asks for) on the same tiles and offsets, against each source's Gamma from the factors' pass
+// (btf_options.w: its resolution divisor). Where that pass's texel has no road (a road edge, a
+// line thinner than its pixel) the first of its 4 neighbours that has is used, and with none
+// the dry set gives no light: there is no per-pixel fallback, because llvmpipe runs both sides
+// of a branch under a mask and a fallback would cost every pixel its full price (measured: the
+// factored road at 240 ms with a fallback never taken, 20 ms without).
+vec3 factored_dry(mat3 to_surface, vec2 st) {
+  int groups = (int(btf_dims[0].w + 0.5) + 3) / 4;
+  vec2 w = fract(st);
+  if (btf_options.x > 0.5) w = fract(w + btf_tile_offset(ivec2(floor(st)), ivec2(btf_dims[0].xy + 0.5)));
+  vec2 dx = dFdx(st), dy = dFdy(st);
+  ivec2 size = textureSize(btf0_factor_depth, 0);
+  ivec2 q = min(ivec2(gl_FragCoord.xy) / max(int(btf_options.w + 0.5), 1), size - 1);
+  bool found = texelFetch(btf0_factor_depth, q, 0).r > 0.0;
+  const ivec2 kNext[4] = ivec2[4](ivec2(1, 0), ivec2(-1, 0), ivec2(0, 1), ivec2(0, -1));
+  ivec2 at = q;
+  for (int k = 0; k < 4; ++k) {
+    ivec2 n = clamp(q + kNext[k], ivec2(0), size - 1);
+    bool road = texelFetch(btf0_factor_depth, n, 0).r > 0.0;
+    at = !found && road ? n : at;
+    found = found || road;
+  }
+  int sources = 1;
+#ifdef ROADLUX_HEADLAMPS
+  sources += int(lamp_count.x + 0.5);
+#endif
+  // Loops with uniform bounds (the group count, the lamps): llvmpipe leaves a loop when no
+  // lane is left, so these run as often as the set and the frame need (it runs both sides of a
+  // branch, and a constant bound with a guard ran all 4 groups' filtered fetches for every set:
+  // 55 ms against 41). No array is indexed by them (a lamp's E kept in one cost 140 ms at
+  // night): a lamp's E is formed again for each group, so once where c <= 4.
+  vec3 L = vec3(0.0);
+  for (int g = 0; g < groups; ++g) {
+    vec4 a = textureGrad(btf0_coef, vec3(w, float(g)), dx, dy);
+    for (int s = 0; s < sources; ++s) {
+      float E = 1.0;
+#ifdef ROADLUX_HEADLAMPS
+      if (s > 0) {
+        vec3 l;
+        E = lamp_E_perp(s - 1, v_eye_position, l);
+        E = (to_surface * l).z > 0.0 ? E : 0.0;
+      }
+#endif
+      int layer = 3 * (groups * s + g);
+      L += E * vec3(dot(a, texelFetch(btf0_factors, ivec3(at, layer), 0)), dot(a, texelFetch(btf0_factors, ivec3(at, layer + 1), 0)),
+                    dot(a, texelFetch(btf0_factors, ivec3(at, layer + 2), 0)));
+    }
+  }
+  // PCA's decoder clamps each sample pair at 0; this sum has no pairs to clamp, and where its
+  // components cancel (grazing light and view) it may fall below 0: clamped once, here.
+  return found ? max(L, vec3(0.0)) : vec3(0.0);
+}
+#endif
 #else
 #define DryPixel BtfPixel
 DryPixel dry_pixel(vec2 st, vec3 wo) { return btf_pixel(btf0_index, btf0_albedo, btf0_uv, btf0_lookup, 0, st, wo); }
@@ -237,7 +299,11 @@ void main() {
   float wet = 0.0;
 #endif
   vec3 L = vec3(0.0);
-#ifdef ROADLUX_BTF_DRY
+#if defined(ROADLUX_BTF_DRY) && defined(ROADLUX_BTF_FACTORED)
+  // The factored dry set: every source at once (it has no per-pixel decode to share).
+  L += (1.0 - wet) * factored_dry(to_surface, v_uv);
+#endif
+#ifdef ROADLUX_BTF_DRY_DECODED
   DryPixel P0 = dry_pixel(v_uv, wo);
 #endif
 #ifdef ROADLUX_BTF_WET
@@ -251,7 +317,7 @@ void main() {
   // turns only with the road: 0.6 deg between vertices on a 400 m arc).
   if (wi_sun.z > 0.0) {
     vec3 B = vec3(0.0);
-#ifdef ROADLUX_BTF_DRY
+#ifdef ROADLUX_BTF_DRY_DECODED
     B += (1.0 - wet) * dry_decode(P0, BtfDirs(v_sun_index[0], v_sun_weight[0]));
 #endif
 #ifdef ROADLUX_BTF_WET
@@ -262,7 +328,7 @@ void main() {
   }
 #ifdef ROADLUX_SKY_AMBIENT
   // The sky: one integral per light cluster; on water, its mirror image.
-#ifdef ROADLUX_BTF_DRY
+#ifdef ROADLUX_BTF_DRY_DECODED
   L += (1.0 - wet) * dry_sky(P0);
 #endif
 #ifdef ROADLUX_BTF_WET
@@ -279,7 +345,7 @@ void main() {
     vec3 wi = to_surface * l;
     if (wi.z <= 0.0 || E <= 0.0) continue;
     vec3 B = vec3(0.0);
-#ifdef ROADLUX_BTF_DRY
+#ifdef ROADLUX_BTF_DRY_DECODED
     B += (1.0 - wet) * dry_decode(P0, btf_weights(btf0_lookup, 0, 0, wi));
 #endif
 #ifdef ROADLUX_BTF_WET

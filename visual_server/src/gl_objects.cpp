@@ -11,6 +11,7 @@ void destroy(Kind kind, GLuint id) {
     case Kind::kProgram: glDeleteProgram(id); break;
     case Kind::kShader: glDeleteShader(id); break;
     case Kind::kQuery: glDeleteQueries(1, &id); break;
+    case Kind::kSampler: glDeleteSamplers(1, &id); break;
   }
 }
 

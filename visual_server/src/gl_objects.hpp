@@ -8,7 +8,7 @@
 
 namespace roadlux::visual_server::gl {
 
-enum class Kind { kBuffer, kTexture, kFramebuffer, kVertexArray, kProgram, kShader, kQuery };
+enum class Kind { kBuffer, kTexture, kFramebuffer, kVertexArray, kProgram, kShader, kQuery, kSampler };
 
 void destroy(Kind kind, GLuint id);
 
@@ -47,6 +47,7 @@ using VertexArray = Handle<Kind::kVertexArray>;
 using Program = Handle<Kind::kProgram>;
 using Shader = Handle<Kind::kShader>;
 using Query = Handle<Kind::kQuery>;
+using Sampler = Handle<Kind::kSampler>;
 
 Buffer make_buffer(GLsizeiptr bytes, const void* data, GLbitfield flags);
 Texture make_texture_2d(GLenum internal_format, int width, int height);

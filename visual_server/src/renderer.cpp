@@ -76,6 +76,7 @@ struct Renderer::Impl {
   bool btf_random_tiling = true;
   bool btf_textured_phong = false;
   bool btf_projection = true;
+  int btf_factor_scale = kDefaultBtfFactorScale;
   LampLights lights;
   RoadPass road;
   SkyPass sky;
@@ -144,8 +145,13 @@ struct Renderer::Impl {
       for (const ShaderSpec& spec : {phong.shaders(), SkyPass::kSkyShaders, SkyPass::kGroundShaders})
         if (auto p = programs.get(spec, v); !p) return p.error();
       for (const auto& m : surfaces)
-        for (uint32_t bits : m ? m->reachable_bits() : std::vector<uint32_t>{})
-          if (auto p = programs.get(BtfMaterial::kShaders, filter_variant(Variant{v.bits | bits})); !p) return p.error();
+        for (uint32_t bits : m ? m->reachable_bits() : std::vector<uint32_t>{}) {
+          const Variant bv = filter_variant(Variant{v.bits | bits});
+          if (auto p = programs.get(BtfMaterial::kShaders, bv); !p) return p.error();
+          if (bv.has(kBtfFactored))
+            for (const ShaderSpec* spec : {&RoadPass::kFactorShaders, &RoadPass::kLampFactorShaders})
+              if (auto p = programs.get(*spec, bv); !p) return p.error();
+        }
     }
     if (auto p = programs.get({{"fullscreen.vert"}, {"tonemap.frag"}}, Variant{}); !p) return p.error();
     if (auto p = programs.get(GlarePass::kShaders, Variant{}); !p) return p.error();
@@ -207,6 +213,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
     btf[static_cast<size_t>(slot)]->set_filter(m.btf_filter);
     btf[static_cast<size_t>(slot)]->set_random_tiling(m.btf_random_tiling);
     btf[static_cast<size_t>(slot)]->set_projection(m.btf_projection);
+    btf[static_cast<size_t>(slot)]->set_factor_scale(m.btf_factor_scale);
     btf[static_cast<size_t>(slot)]->set_textured_phong(m.btf_textured_phong, scene.materials[static_cast<size_t>(slot)].specular,
                                                       scene.materials[static_cast<size_t>(slot)].shininess);
     btf[static_cast<size_t>(slot)]->set_cache(cache.get());
@@ -223,7 +230,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
 const SceneDescription& Renderer::scene() const { return impl_->scene; }
 
 Variant Renderer::implemented_bits() {
-  return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare | kBtf | kBtfWet | kBtfBlend | kBtfPca | kBtfRaw | kPhongTextured};
+  return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare | kBtf | kBtfWet | kBtfBlend | kBtfPca | kBtfRaw | kPhongTextured | kBtfFactored};
 }
 
 void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }
@@ -350,6 +357,12 @@ void Renderer::set_btf_projection(bool on) {
   impl_->btf_projection = on;
   for (auto& b : impl_->btf)
     if (b) b->set_projection(on);
+}
+
+void Renderer::set_btf_factor_scale(int scale) {
+  impl_->btf_factor_scale = std::clamp(scale, 0, 16);
+  for (auto& b : impl_->btf)
+    if (b) b->set_factor_scale(impl_->btf_factor_scale);
 }
 
 void Renderer::set_btf_filter(BtfFilter f) {

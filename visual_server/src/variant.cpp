@@ -15,14 +15,16 @@ const std::vector<VariantBitInfo>& variant_bits() {
       {kBtfPca, "BTF_PCA", "ROADLUX_BTF_PCA"},
       {kBtfRaw, "BTF_RAW", "ROADLUX_BTF_RAW"},
       {kPhongTextured, "PHONG_TEXTURED", "ROADLUX_PHONG_TEXTURED"},
+      {kBtfFactored, "BTF_FACTORED", "ROADLUX_BTF_FACTORED"},
   };
   return kBits;
 }
 
 Variant filter_variant(Variant v) {
   if (!v.has(kFog) || !v.has(kHeadlamps)) v.bits &= ~uint32_t(kHeadlampAirlight);
-  if (!v.has(kBtf)) v.bits &= ~uint32_t(kBtfWet | kBtfBlend | kBtfPca | kBtfRaw);
+  if (!v.has(kBtf)) v.bits &= ~uint32_t(kBtfWet | kBtfBlend | kBtfPca | kBtfRaw | kBtfFactored);
   if (v.has(kBtfPca)) v.bits &= ~uint32_t(kBtfRaw);
+  if (!v.has(kBtfPca)) v.bits &= ~uint32_t(kBtfFactored);
   if (v.has(kBtf)) v.bits &= ~uint32_t(kPhongTextured);
   if (!v.has(kBtfWet)) v.bits &= ~uint32_t(kBtfBlend);
   uint32_t known = 0;

@@ -6,7 +6,7 @@ One column per view (day, night). Top: RMSE (cd/m2) of the road half of the fram
 uncompressed BTF's frame; middle: HDR-FLIP over the same pixels (left out when flip-evaluator is
 not installed); x: the road pass's GPU time per frame. Bottom: the RMSE with both at mip level 0
 (the compression alone, without the coarse levels) against the compressed file's bytes. One series per method (cmf over k, pca
-over c), single points for the Phong baselines; the reference's own time is a vertical line and
+over c, per sample pair and factored), single points for the Phong baselines; the reference's own time is a vertical line and
 the input's noise floor (the uncompressed BTF at spp 16 against the spp-4 reference) a dashed one.
 """
 import json
@@ -17,8 +17,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-STYLE = {"cmf": ("o-", "tab:blue"), "pca": ("s-", "tab:orange"), "phong": ("x", "tab:gray"),
-         "phong-textured": ("D", "tab:green")}
+STYLE = {"cmf": ("o-", "tab:blue"), "pca": ("s-", "tab:orange"), "pca-factored": ("^-", "tab:purple"),
+         "phong": ("x", "tab:gray"), "phong-textured": ("D", "tab:green")}
 
 
 def main():

@@ -79,7 +79,8 @@ uint64_t texture_bytes(const gl::Texture& t) {
 
 uint64_t gpu_bytes(const BtfGpuSet& g) {
   uint64_t b = 0;
-  for (const gl::Texture* t : {&g.index, &g.hmaps, &g.uv, &g.lookup, &g.sky, &g.skyh, &g.water_coef, &g.water_basis, &g.albedo, &g.brdf})
+  for (const gl::Texture* t : {&g.index, &g.hmaps, &g.uv, &g.lookup, &g.sky, &g.skyh, &g.water_coef, &g.water_basis, &g.albedo, &g.brdf,
+                               &g.factor_basis, &g.factor_sky})
     b += texture_bytes(*t);
   return b;
 }
@@ -273,16 +274,32 @@ void BtfMaterial::upload_dense() {
     }
   } else {
     const int k = s.components, layers = (k + 3) / 4;
-    g.index = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA32F, W, H, layers, levels);
+    g.index = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA16F, W, H, layers, levels);
     for (int l = 0; l < levels; ++l) {
       const std::vector<float> coef = btf_pca_coef_level(s, l);
       glTextureSubImage3D(g.index.id(), l, 0, 0, 0, std::max(1, W >> l), std::max(1, H >> l), layers, GL_RGBA, GL_FLOAT, coef.data());
     }
     // The basis: (view, light) texels, one layer a component; the sky's light per component.
+    const std::vector<float> basis = btf_pca_basis(s), sky = btf_pca_sky(s);
     g.hmaps = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA32F, V, L, k);
-    glTextureSubImage3D(g.hmaps.id(), 0, 0, 0, 0, V, L, k, GL_RGBA, GL_FLOAT, btf_pca_basis(s).data());
+    glTextureSubImage3D(g.hmaps.id(), 0, 0, 0, 0, V, L, k, GL_RGBA, GL_FLOAT, basis.data());
     g.uv = texture(GL_TEXTURE_2D, GL_RGBA32F, V, k);
-    put(g.uv, V, k, GL_RGBA, GL_FLOAT, btf_pca_sky(s));
+    put(g.uv, V, k, GL_RGBA, GL_FLOAT, sky);
+    // BTF_FACTORED's layout (btf.glsl): layer 3 g + channel holds components 4g..4g+3 of that
+    // channel; components past k are 0.
+    const size_t P = static_cast<size_t>(L) * V;
+    std::vector<float> fb(P * 3 * static_cast<size_t>(layers) * 4, 0.0f), fs(static_cast<size_t>(V) * 3 * layers * 4, 0.0f);
+    for (int c = 0; c < k; ++c)
+      for (int ch = 0; ch < 3; ++ch) {
+        const size_t layer = 3 * static_cast<size_t>(c / 4) + static_cast<size_t>(ch), lane = static_cast<size_t>(c % 4);
+        for (size_t p = 0; p < P; ++p) fb[(layer * P + p) * 4 + lane] = basis[(static_cast<size_t>(c) * P + p) * 4 + static_cast<size_t>(ch)];
+        for (int v = 0; v < V; ++v)
+          fs[(layer * V + static_cast<size_t>(v)) * 4 + lane] = sky[(static_cast<size_t>(c) * V + static_cast<size_t>(v)) * 4 + static_cast<size_t>(ch)];
+      }
+    g.factor_basis = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA32F, V, L, 3 * layers);
+    glTextureSubImage3D(g.factor_basis.id(), 0, 0, 0, 0, V, L, 3 * layers, GL_RGBA, GL_FLOAT, fb.data());
+    g.factor_sky = texture(GL_TEXTURE_2D, GL_RGBA32F, V, 3 * layers);
+    put(g.factor_sky, V, 3 * layers, GL_RGBA, GL_FLOAT, fs);
   }
   g.lookup = candidate_texture(s.file);
   g.bytes = gpu_bytes(g);
@@ -357,7 +374,7 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
   for (int which = 0; which < 2; ++which)
     if ((which == 0 ? dry : wet) && !uploaded(which)) upload(which);
   std140::BtfBlock& b = block_;
-  b.btf_options = {{tiling_ ? 1.0f : 0.0f, 0.0f, 0.0f, 0.0f}};
+  b.btf_options = {{tiling_ ? 1.0f : 0.0f, 0.0f, 0.0f, static_cast<float>(std::max(factor_scale_, 1))}};
   b.btf_tile = {{static_cast<float>(1.0 / data_.tile_along_m), static_cast<float>(1.0 / data_.tile_across_m),
                  static_cast<float>(slot_ - 1), static_cast<float>(static_cast<int>(filter_))}};
   if (wet && data_.wet->water) {
@@ -384,7 +401,12 @@ void BtfMaterial::send_block() {
 
 uint32_t BtfMaterial::method_bits() const {
   if (!data_.dry) return 0;
-  return data_.dry->method == BtfSetMethod::kPca ? uint32_t(kBtfPca) : data_.dry->method == BtfSetMethod::kRaw ? uint32_t(kBtfRaw) : 0u;
+  if (data_.dry->method == BtfSetMethod::kPca) return uint32_t(kBtfPca) | (factor_scale_ > 0 ? uint32_t(kBtfFactored) : 0u);
+  return data_.dry->method == BtfSetMethod::kRaw ? uint32_t(kBtfRaw) : 0u;
+}
+
+int BtfMaterial::factor_groups() const {
+  return data_.dry && data_.dry->method == BtfSetMethod::kPca ? (data_.dry->components + 3) / 4 : 0;
 }
 
 std::vector<uint32_t> BtfMaterial::reachable_bits() const {
@@ -398,15 +420,44 @@ std::vector<uint32_t> BtfMaterial::reachable_bits() const {
 void BtfMaterial::bind() const {
   glBindBufferBase(GL_UNIFORM_BUFFER, std140::BtfBlock::kBinding, ubo_.id());
   if (textured_phong_) {
+    glBindSampler(kSetUnit[0], 0);
     glBindTextureUnit(kSetUnit[0], albedo_.id());
     return;
+  }
+  // BTF_FACTORED reads the coefficients filtered (textureGrad); every other path reads unit 8
+  // with texelFetch or through its own texture's filter.
+  if (bits_.has(kBtfFactored)) {
+    if (!coef_sampler_) {
+      GLuint id = 0;
+      glCreateSamplers(1, &id);
+      glSamplerParameteri(id, GL_TEXTURE_WRAP_S, GL_REPEAT);
+      glSamplerParameteri(id, GL_TEXTURE_WRAP_T, GL_REPEAT);
+      coef_sampler_ = gl::Sampler(id);
+      sampler_filter_ = -1;
+    }
+    // The filter as the decoded paths have it (surface_btf.frag btf_footprint): the nearest
+    // texel of each of the two levels, blended (trilinear); the nearest level; level 0 only.
+    // Nearest within a level, as every other path and the uncompressed reference read it: the
+    // first version filtered bilinear, and the sweep then counted the filters' difference as
+    // error (FLIP 0.055 against 0.029 per pair at c = 16, by day).
+    const GLint min = filter_ == BtfFilter::kTrilinear ? GL_NEAREST_MIPMAP_LINEAR : filter_ == BtfFilter::kNearestLevel ? GL_NEAREST_MIPMAP_NEAREST : GL_NEAREST;
+    if (sampler_filter_ != static_cast<int>(filter_)) {  // only on change (llvmpipe keys its shaders by sampler state)
+      glSamplerParameteri(coef_sampler_.id(), GL_TEXTURE_MIN_FILTER, min);
+      glSamplerParameteri(coef_sampler_.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+      sampler_filter_ = static_cast<int>(filter_);
+    }
+    glBindSampler(kSetUnit[0], coef_sampler_.id());
+  } else {
+    glBindSampler(kSetUnit[0], 0);
   }
   for (int which = 0; which < 2; ++which) {
     if (!uploaded(which)) continue;
     const Gpu& g = *gpu_[which];
     const GLuint u = kSetUnit[which];
     // Unit u + 3 is free (it held the H cells before H was tabulated per sample pair).
-    const GLuint ids[9] = {g.index.id(), g.hmaps.id(), g.uv.id(), 0u, g.lookup.id(), g.sky.id(), g.skyh.id(), g.water_coef.id(), g.water_basis.id()};
+    const bool factored = which == 0 && bits_.has(kBtfFactored);
+    const GLuint ids[9] = {g.index.id(), factored ? g.factor_basis.id() : g.hmaps.id(), factored ? g.factor_sky.id() : g.uv.id(), 0u,
+                           g.lookup.id(), g.sky.id(), g.skyh.id(), g.water_coef.id(), g.water_basis.id()};
     for (GLuint k = 0; k < (which == 1 ? 9u : 7u); ++k)
       if (k != 3) glBindTextureUnit(u + k, ids[k]);
     glBindTextureUnit(24 + 2 * static_cast<GLuint>(which), g.albedo.id());
@@ -419,17 +470,22 @@ std::vector<std::string> BtfMaterial::uploaded() const {
   for (int which = 0; which < 2; ++which) {
     if (!uploaded(which)) continue;
     const Gpu& g = *gpu_[which];
-    std::string errs, proj;
-    for (size_t l = 1; l < g.level_errors.size(); ++l) {
-      errs += fmt::format("{}{:.3f}", l == 1 ? "" : " ", g.level_errors[l]);
-      proj += fmt::format("{}{:.3f}", l == 1 ? "" : " ", g.proj_errors[l]);
-    }
     const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
     if (s.method != BtfSetMethod::kCmf) {
-      out.push_back(fmt::format("{}: dry {} ({} {} B in the file, {} B on the GPU{}, {} mip levels, exact box filters)", data_.slot, s.path,
+      out.push_back(fmt::format("{}: dry {} ({} {} B in the file, {} B on the GPU{}, {} mip levels, exact box filters{})", data_.slot, s.path,
                                 s.method == BtfSetMethod::kRaw ? "uncompressed," : fmt::format("pca c = {},", s.components), s.payload_bytes, g.bytes,
-                                gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels));
+                                gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels,
+                                s.method == BtfSetMethod::kPca && factor_scale_ > 0
+                                    ? fmt::format(", factored: angular factors at 1/{} resolution", std::max(factor_scale_, 1))
+                                    : ""));
       continue;
+    }
+    // The cmf pyramid's errors by level (a dense set has none: its levels are exact, and it has
+    // no projected ones, whose list the first version read past the end of).
+    std::string errs, proj;
+    for (size_t l = 1; l < g.level_errors.size() && l < g.proj_errors.size(); ++l) {
+      errs += fmt::format("{}{:.3f}", l == 1 ? "" : " ", g.level_errors[l]);
+      proj += fmt::format("{}{:.3f}", l == 1 ? "" : " ", g.proj_errors[l]);
     }
     out.push_back(fmt::format("{}: {} {} ({} B in the file, {} B on the GPU{}, {} mip levels, rel. error of levels 1.. against the "
                               "box-filtered BTF: triples {}, projected {}; projected from level {})",

@@ -6,6 +6,7 @@
 // under the FOG variant (fog.glsl says why, with the measurement). Lights (headlamps) and
 // glare join this list with the night-lighting work, between sky and tone map.
 
+#include <algorithm>
 #include <map>
 #include <memory>
 #include <string>
@@ -47,6 +48,10 @@ class Material {
   virtual const ShaderSpec& shaders() const = 0;
   virtual Variant variant_bits() const = 0;  // bits the material adds (BTF, BTF_WET, ...)
   virtual void bind() const = 0;
+  // BTF_FACTORED: the resolution divisor of its angular factors' pass (0 or 1: no such pass)
+  // and its component groups (of 4).
+  virtual int factor_scale() const { return 0; }
+  virtual int factor_groups() const { return 0; }
 };
 
 // The Phong baseline: Lambert + normalised Blinn-Phong per scene material slot.
@@ -71,6 +76,7 @@ class PhongMaterial final : public Material {
 struct BtfGpuSet {
   gl::Texture index, hmaps, uv, lookup, sky, skyh, water_coef, water_basis;
   gl::Texture albedo, brdf;          // cmf: the projected levels' a, and the mean ABRDF with its sky row
+  gl::Texture factor_basis, factor_sky;  // pca: basis and sky table in BTF_FACTORED's layout (btf.glsl)
   uint64_t bytes = 0;                // what its textures hold on the GPU, every level
   int levels = 1;                    // mip levels of index and water_coef
   int first_projected = 1;           // BtfPyramid::first_projected
@@ -101,6 +107,11 @@ class BtfMaterial final : public Material {
   std::vector<std::string> uploaded() const;
   int slot() const { return slot_; }
   void set_filter(BtfFilter f) { filter_ = f; }
+  // A PCA dry set drawn factored (BTF_FACTORED) with its angular factors formed at 1/scale of
+  // the resolution (1: per pixel), or decoded per pixel as the CPU does (0).
+  void set_factor_scale(int scale) { factor_scale_ = scale; }
+  int factor_scale() const override { return (bits_.bits & kBtfFactored) ? std::max(factor_scale_, 1) : 0; }
+  int factor_groups() const override;
   void set_random_tiling(bool on) { tiling_ = on; }
   // The projected coarse levels (BtfPyramid::first_projected; on unless set off, for measuring).
   void set_projection(bool on);
@@ -134,6 +145,9 @@ class BtfMaterial final : public Material {
   bool tiling_ = true;
   bool textured_phong_ = false;
   bool projection_ = true;
+  int factor_scale_ = 0;
+  mutable gl::Sampler coef_sampler_;  // BTF_FACTORED (made at the first bind)
+  mutable int sampler_filter_ = -1;   // the filter it was last given: unit 8's filtering of the coefficients
   float phong_specular_ = 0, phong_shininess_ = 16;
   gl::Texture albedo_;  // PHONG_TEXTURED: RGBA16F, full mip chain, trilinear
   int albedo_w_ = 0, albedo_h_ = 0;
@@ -178,6 +192,7 @@ class RoadPass {
   size_t vertex_count() const { return vertex_count_; }
   size_t tile_count() const { return tiles_.size(); }
   size_t tiles_drawn() const { return tiles_drawn_; }
+  static const ShaderSpec kFactorShaders, kLampFactorShaders;  // BTF_FACTORED: the sun and sky's, a lamp's
 
  private:
   struct Tile {
@@ -193,6 +208,17 @@ class RoadPass {
   GLint ubo_stride_ = 256;
   size_t vertex_count_ = 0, tiles_drawn_ = 0;
   std::vector<unsigned char> staging_;
+  // BTF_FACTORED's angular factors at reduced resolution (btf_factor.frag): RGBA32F layers and
+  // the depth that says where the road reached.
+  struct FactorTarget {
+    int width = 0, height = 0, layers = 0;
+    gl::Texture color, depth;
+    gl::Framebuffer fbo;
+  } factors_;
+  // Material m's triangles of every tile in `draws` (tile, its Draw block slot).
+  void draw_tiles(const std::vector<std::pair<size_t, size_t>>& draws, int m) const;
+  Result<void> draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
+                            const std::vector<std::pair<size_t, size_t>>& draws, int m, const HdrTarget& target);
 };
 
 class SkyPass {

@@ -1,5 +1,8 @@
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+
+#include <fmt/format.h>
 
 #include <glm/mat4x4.hpp>
 
@@ -145,19 +148,97 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
     if (!any) continue;
     Variant v = ctx.variant;
     v.bits |= material.variant_bits().bits;
-    auto prog = ctx.programs.get(material.shaders(), filter_variant(v));
+    v = filter_variant(v);
+    if (material.factor_scale() >= 1 && v.has(kBtfFactored))
+      if (auto f = draw_factors(ctx, in, material, v, draws, m, target); !f) return f;
+    auto prog = ctx.programs.get(material.shaders(), v);
     if (!prog) return prog.error();
     glUseProgram(*prog);
     material.bind();
-    for (const auto& [t, slot] : draws) {
-      const Tile& tile = tiles_[t];
-      const GLsizei count = static_cast<GLsizei>(tile.material_first[m + 1] - tile.material_first[m]);
-      if (count == 0) continue;
-      glBindBufferRange(GL_UNIFORM_BUFFER, std140::DrawBlock::kBinding, draw_ubo_.id(),
-                        static_cast<GLintptr>(slot * static_cast<size_t>(ubo_stride_)), sizeof(std140::DrawBlock));
-      glDrawArrays(GL_TRIANGLES, tile.first + static_cast<GLint>(tile.material_first[m]), count);
-    }
+    draw_tiles(draws, m);
   }
+  return {};
+}
+
+void RoadPass::draw_tiles(const std::vector<std::pair<size_t, size_t>>& draws, int m) const {
+  for (const auto& [t, slot] : draws) {
+    const Tile& tile = tiles_[t];
+    const GLsizei count = static_cast<GLsizei>(tile.material_first[m + 1] - tile.material_first[m]);
+    if (count == 0) continue;
+    glBindBufferRange(GL_UNIFORM_BUFFER, std140::DrawBlock::kBinding, draw_ubo_.id(),
+                      static_cast<GLintptr>(slot * static_cast<size_t>(ubo_stride_)), sizeof(std140::DrawBlock));
+    glDrawArrays(GL_TRIANGLES, tile.first + static_cast<GLint>(tile.material_first[m]), count);
+  }
+}
+
+const ShaderSpec RoadPass::kFactorShaders = {{"btf.glsl", "surface_btf.vert"}, {"btf.glsl", "btf_factor.frag"}};
+const ShaderSpec RoadPass::kLampFactorShaders = {{"btf.glsl", "surface_btf.vert"}, {"btf.glsl", "btf_factor_lamp.glsl", "btf_factor.frag"}};
+
+// The angular factors of a BTF_FACTORED material (btf.glsl): its triangles drawn at 1/scale of
+// the target's resolution, once for each source and component group, each batch into its own
+// 3 layers; then the layers and the depth bound at units 11 and 18 for the full-resolution draw.
+Result<void> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
+                                    const std::vector<std::pair<size_t, size_t>>& draws, int m, const HdrTarget& target) {
+  const int scale = material.factor_scale(), groups = material.factor_groups();
+  const int sources = 1 + (v.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
+  const int w = (target.width + scale - 1) / scale, h = (target.height + scale - 1) / scale, layers = sources * 3 * groups;
+  FactorTarget& f = factors_;
+  glBindTextureUnit(11, 0);  // no feedback: the layers are written here and read by the road's draw
+  glBindTextureUnit(18, 0);
+  if (f.width != w || f.height != h || f.layers < layers) {
+    f = FactorTarget{};
+    f.width = w, f.height = h, f.layers = layers;
+    GLuint id = 0;
+    glCreateTextures(GL_TEXTURE_2D_ARRAY, 1, &id);
+    glTextureStorage3D(id, 1, GL_RGBA32F, w, h, layers);
+    f.color = gl::Texture(id);
+    glCreateTextures(GL_TEXTURE_2D, 1, &id);
+    glTextureStorage2D(id, 1, GL_DEPTH_COMPONENT32F, w, h);
+    f.depth = gl::Texture(id);
+    for (GLuint t : {f.color.id(), f.depth.id()}) {
+      glTextureParameteri(t, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      glTextureParameteri(t, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    }
+    f.fbo = gl::make_framebuffer();
+    glNamedFramebufferTexture(f.fbo.id(), GL_DEPTH_ATTACHMENT, f.depth.id(), 0);
+    const GLenum bufs[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+    glNamedFramebufferDrawBuffers(f.fbo.id(), 3, bufs);
+  }
+  auto sun_prog = ctx.programs.get(kFactorShaders, v);
+  if (!sun_prog) return sun_prog.error();
+  auto lamp_prog = sources > 1 ? ctx.programs.get(kLampFactorShaders, v) : sun_prog;
+  if (!lamp_prog) return lamp_prog.error();
+  material.bind();
+  glBindFramebuffer(GL_FRAMEBUFFER, f.fbo.id());
+  glViewport(0, 0, w, h);
+  const float far_depth = 0.0f;
+  for (int s = 0; s < sources; ++s)
+    for (int g = 0; g < groups; ++g) {
+      const GLuint prog = s == 0 ? *sun_prog : *lamp_prog;
+      glUseProgram(prog);
+      for (GLenum j = 0; j < 3; ++j)
+        glNamedFramebufferTextureLayer(f.fbo.id(), GL_COLOR_ATTACHMENT0 + j, f.color.id(), 0, 3 * (groups * s + g) + static_cast<GLint>(j));
+      if (glCheckNamedFramebufferStatus(f.fbo.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+        return make_error(fmt::format("the BTF factors' framebuffer ({}x{}, {} layers) is incomplete", w, h, layers));
+      glClearNamedFramebufferfv(f.fbo.id(), GL_DEPTH, 0, &far_depth);
+      glProgramUniform4i(prog, 0, s - 1, g, 0, 0);
+      // The triangles, then (at reduced resolution) their edges as lines: a strip thinner
+      // than a texel of this pass (a marking line far off) still leaves texels along it. At
+      // full resolution the triangles cover what the road's draw will.
+      glDepthFunc(GL_GREATER);
+      draw_tiles(draws, m);
+      if (scale > 1) {
+        glDepthFunc(GL_GEQUAL);
+        glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
+        draw_tiles(draws, m);
+        glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
+        glDepthFunc(GL_GREATER);
+      }
+    }
+  glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
+  glViewport(0, 0, target.width, target.height);
+  glBindTextureUnit(11, f.color.id());
+  glBindTextureUnit(18, f.depth.id());
   return {};
 }
 

@@ -88,6 +88,7 @@ class Renderer {
   std::vector<ProgramTiming> program_timings() const;
   // The benchmark references, timed like passes: a flat colour and one full-screen Phong pass.
   enum class Reference { kFlat, kFullscreenShading };
+  static constexpr int kDefaultBtfFactorScale = 4;
   Result<FrameTiming> render_reference(Reference which, bool finish = true);
   std::vector<PassTiming> reference_timings() const;
 
@@ -105,6 +106,10 @@ class Renderer {
   // The BTF surfaces' projected coarse mip levels (btf_surface.hpp BtfPyramid; on unless set
   // off: then every level is a cluster triple). For measuring.
   void set_btf_projection(bool on);
+  // PCA dry sets: drawn factored (BTF_FACTORED, btf.glsl) with their angular factors formed at
+  // 1/scale of the resolution (kDefaultBtfFactorScale unless set; 1 forms them per pixel), or,
+  // at 0, decoded per pixel and per sample pair as btf::PcaDecoder does (with its clamp at 0).
+  void set_btf_factor_scale(int scale);
   // The BTF sets in GPU memory, one line each ("asphalt: dry PATH (N B in the file, M B on the GPU, ...)").
   std::vector<std::string> materials_uploaded() const;
   size_t tiles_drawn() const;  // road tiles in view in the last frame
