@@ -762,6 +762,53 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
   }
 }
 
+// The factors' layers are bounded (RoadPass::kMaxFactorBytes, 64 MiB): 16 lamps and the sun
+// with 16 components (204 layers) at 720 x 576 would need 85 MB at 1/4, so the frame forms its
+// factors at 1/8 (21 MB) and draws exactly what the 1/8 setting draws.
+TEST(BtfGLTest, FactoredRoadBoundsItsFactorsByCoarserResolution) {
+  constexpr int kW = 720, kH = 576;
+  ROADLUX_REQUIRE_GL(ctx, kW, kH);
+  const std::string source = fs::path(make_btfc("asphalt-dry", 16, 8)).replace_extension(".btf").string();
+  auto made = Renderer::create(kW, kH, btf_scene(make_compressed(source, btf::Method::kPca, 16), "", false));
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  const VehicleLamps& lamps = roadlux::testing::shipped_lamps();
+  r.set_lamps(lamps);
+  View view;
+  view.world_from_vehicle = glm::dmat4(1.0);
+  view.world_from_vehicle[0] = glm::dvec4(road_t(), 0.0);
+  view.world_from_vehicle[1] = glm::dvec4(road_b(), 0.0);
+  view.world_from_vehicle[3] = glm::dvec4(20.0 * road_t() + 1.75 * road_b(), 1.0);
+  FrameInputs in = frame_inputs(view, Lighting{}, r.scene(), kW, kH);
+  std::vector<LampInput> lit;
+  for (int copy = 0; copy < 8; ++copy)
+    for (const auto& l : lamps.ego().lamps)
+      if (l.id == 0 || l.id == 1) lit.push_back(lamp_input(lamps, lamps.ego(), l, view.world_from_vehicle, 0.5 * copy, 1.0));
+  ASSERT_EQ(lit.size(), 16u);
+  add_lamps(in, lit);
+  auto frame = [&](int scale) {
+    r.set_btf_factor_scale(scale);
+    auto done = r.render(in, true);
+    EXPECT_TRUE(done) << done.message();
+    return r.read_linear_rgb();
+  };
+  const std::vector<float> bounded = frame(4), eighth = frame(8);
+  EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"HEADLAMPS", "BTF", "BTF_PCA", "BTF_FACTORED"}));
+  double lit_pixels = 0, worst = 0;
+  for (size_t p = 0; p < bounded.size(); ++p) {
+    lit_pixels += eighth[p] > 0.01f;
+    worst = std::max(worst, static_cast<double>(std::abs(bounded[p] - eighth[p])));
+  }
+  EXPECT_GT(lit_pixels, 10000.0) << "16 lamps light the road";
+  EXPECT_EQ(worst, 0.0) << "the bounded 1/4 frame is the 1/8 frame";
+  // And 1/4 itself is a different frame where the bound does not bite (2 lamps).
+  in.lamps.resize(2);
+  const std::vector<float> two_quarter = frame(4), two_eighth = frame(8);
+  double diff = 0;
+  for (size_t p = 0; p < two_quarter.size(); ++p) diff = std::max(diff, static_cast<double>(std::abs(two_quarter[p] - two_eighth[p])));
+  EXPECT_GT(diff, 0.0) << "with 2 lamps 1/4 is not coarsened";
+}
+
 // No visible repetition: a top-down view of 4 x 4 tiles, one pixel a texel, is periodic at the
 // tile's period with plain tiling (autocorrelation near 1) and not with the random offsets.
 TEST(BtfGLTest, RandomTileOffsetsRemoveThePeriod) {

@@ -24,7 +24,8 @@ layout(binding = 8) uniform sampler2DArray btf0_coef;   // a_c, 4 a layer
 layout(binding = 9) uniform sampler2DArray btf0_basis;  // e_c at (view, light), layer c
 layout(binding = 10) uniform sampler2D btf0_pcasky;     // sum_l e_c(l, v) w_l at (view, c)
 #ifdef ROADLUX_BTF_FACTORED
-layout(binding = 11) uniform sampler2DArray btf0_factors;  // Gamma at 1/scale resolution (btf_factor.frag)
+layout(binding = 11) uniform sampler2DArray btf0_factors;  // Gamma at 1/factor_scale resolution (btf_factor.frag)
+layout(location = 0) uniform int factor_scale;  // set by the road pass (RoadPass::draw_factors)
 layout(binding = 18) uniform sampler2D btf0_factor_depth;  // its depth: 0 where the road did not reach
 #endif
 #else
@@ -201,7 +202,7 @@ vec3 dry_sky(DryPixel d) {
 // The dry set factored (btf.glsl BTF_FACTORED): the texel's coefficients a_c sampled by the
 // hardware (unit 8's sampler: the nearest texel of two levels, blended, as btf_footprint reads
 // them for every other path; or the filter btf_tile.w asks for) on the same tiles and offsets, against each source's Gamma from the factors' pass
-// (btf_options.w: its resolution divisor). Where that pass's texel has no road (a road edge, a
+// (factor_scale: its resolution divisor, the road pass's). Where that pass's texel has no road (a road edge, a
 // line thinner than its pixel) the first of its 4 neighbours that has is used, and with none
 // the dry set gives no light: there is no per-pixel fallback, because llvmpipe runs both sides
 // of a branch under a mask and a fallback would cost every pixel its full price (measured: the
@@ -212,7 +213,7 @@ vec3 factored_dry(mat3 to_surface, vec2 st) {
   if (btf_options.x > 0.5) w = fract(w + btf_tile_offset(ivec2(floor(st)), ivec2(btf_dims[0].xy + 0.5)));
   vec2 dx = dFdx(st), dy = dFdy(st);
   ivec2 size = textureSize(btf0_factor_depth, 0);
-  ivec2 q = min(ivec2(gl_FragCoord.xy) / max(int(btf_options.w + 0.5), 1), size - 1);
+  ivec2 q = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), size - 1);
   bool found = texelFetch(btf0_factor_depth, q, 0).r > 0.0;
   const ivec2 kNext[4] = ivec2[4](ivec2(1, 0), ivec2(-1, 0), ivec2(0, 1), ivec2(0, -1));
   ivec2 at = q;

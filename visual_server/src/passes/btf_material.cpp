@@ -374,7 +374,7 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
   for (int which = 0; which < 2; ++which)
     if ((which == 0 ? dry : wet) && !uploaded(which)) upload(which);
   std140::BtfBlock& b = block_;
-  b.btf_options = {{tiling_ ? 1.0f : 0.0f, 0.0f, 0.0f, static_cast<float>(std::max(factor_scale_, 1))}};
+  b.btf_options = {{tiling_ ? 1.0f : 0.0f, 0.0f, 0.0f, 0.0f}};
   b.btf_tile = {{static_cast<float>(1.0 / data_.tile_along_m), static_cast<float>(1.0 / data_.tile_across_m),
                  static_cast<float>(slot_ - 1), static_cast<float>(static_cast<int>(filter_))}};
   if (wet && data_.wet->water) {

@@ -193,6 +193,8 @@ class RoadPass {
   size_t tile_count() const { return tiles_.size(); }
   size_t tiles_drawn() const { return tiles_drawn_; }
   static const ShaderSpec kFactorShaders, kLampFactorShaders;  // BTF_FACTORED: the sun and sky's, a lamp's
+  // The factors' layers at most (1280 x 1024 at 1/4: 17 sources x 4 groups need 267 MB).
+  static constexpr uint64_t kMaxFactorBytes = uint64_t{64} << 20;
 
  private:
   struct Tile {
@@ -217,7 +219,7 @@ class RoadPass {
   } factors_;
   // Material m's triangles of every tile in `draws` (tile, its Draw block slot).
   void draw_tiles(const std::vector<std::pair<size_t, size_t>>& draws, int m) const;
-  Result<void> draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
+  Result<int> draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
                             const std::vector<std::pair<size_t, size_t>>& draws, int m, const HdrTarget& target);
 };
 

@@ -149,11 +149,16 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
     Variant v = ctx.variant;
     v.bits |= material.variant_bits().bits;
     v = filter_variant(v);
-    if (material.factor_scale() >= 1 && v.has(kBtfFactored))
-      if (auto f = draw_factors(ctx, in, material, v, draws, m, target); !f) return f;
+    int factor_scale = 0;
+    if (material.factor_scale() >= 1 && v.has(kBtfFactored)) {
+      auto f = draw_factors(ctx, in, material, v, draws, m, target);
+      if (!f) return f.error();
+      factor_scale = *f;
+    }
     auto prog = ctx.programs.get(material.shaders(), v);
     if (!prog) return prog.error();
     glUseProgram(*prog);
+    if (factor_scale > 0) glProgramUniform1i(*prog, 0, factor_scale);  // surface_btf.frag factor_scale
     material.bind();
     draw_tiles(draws, m);
   }
@@ -177,11 +182,19 @@ const ShaderSpec RoadPass::kLampFactorShaders = {{"btf.glsl", "surface_btf.vert"
 // The angular factors of a BTF_FACTORED material (btf.glsl): its triangles drawn at 1/scale of
 // the target's resolution, once for each source and component group, each batch into its own
 // 3 layers; then the layers and the depth bound at units 11 and 18 for the full-resolution draw.
-Result<void> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
+// The layers are bounded (kMaxFactorBytes): a frame that would need more (many lamps, 16
+// components, a large frame) forms its factors at a coarser resolution, which it returns.
+Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
                                     const std::vector<std::pair<size_t, size_t>>& draws, int m, const HdrTarget& target) {
-  const int scale = material.factor_scale(), groups = material.factor_groups();
+  const int groups = material.factor_groups();
   const int sources = 1 + (v.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
-  const int w = (target.width + scale - 1) / scale, h = (target.height + scale - 1) / scale, layers = sources * 3 * groups;
+  const int layers = sources * 3 * groups;
+  int scale = material.factor_scale();
+  auto bytes = [&](int s) {
+    return uint64_t((target.width + s - 1) / s) * uint64_t((target.height + s - 1) / s) * 16u * static_cast<uint64_t>(layers);
+  };
+  while (bytes(scale) > kMaxFactorBytes && scale < 64) scale *= 2;
+  const int w = (target.width + scale - 1) / scale, h = (target.height + scale - 1) / scale;
   FactorTarget& f = factors_;
   glBindTextureUnit(11, 0);  // no feedback: the layers are written here and read by the road's draw
   glBindTextureUnit(18, 0);
@@ -239,7 +252,7 @@ Result<void> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& i
   glViewport(0, 0, target.width, target.height);
   glBindTextureUnit(11, f.color.id());
   glBindTextureUnit(18, f.depth.id());
-  return {};
+  return scale;
 }
 
 Result<void> RoadPass::draw_traffic(const PassContext& ctx, const FrameInputs& in, const Material& material, HdrTarget& target) {
