@@ -264,6 +264,23 @@ SunPatch sun_patch(Renderer& r, const CpuTwin& twin, const SunCase& k, double ti
   return out;
 }
 
+// The driver on the right lane at s = 20 m, looking along the road from the scene's default
+// eye point; and one frame of `r` with its PCA set's factors at 1/scale (0: per sample pair).
+View driver_view_at_20m() {
+  View view;
+  view.world_from_vehicle = glm::dmat4(1.0);
+  view.world_from_vehicle[0] = glm::dvec4(road_t(), 0.0);
+  view.world_from_vehicle[1] = glm::dvec4(road_b(), 0.0);
+  view.world_from_vehicle[3] = glm::dvec4(20.0 * road_t() + 1.75 * road_b(), 1.0);
+  return view;
+}
+std::vector<float> frame_at_factor_scale(Renderer& r, const FrameInputs& in, int scale) {
+  r.set_btf_factor_scale(scale);
+  auto done = r.render(in, true);
+  EXPECT_TRUE(done) << done.message();
+  return r.read_linear_rgb();
+}
+
 // The bound of every pixel against the CPU: both sides multiply the same bytes and float scales;
 // what differs is float rounding (about 1e-6 through a product of five factors and nine sums),
 // GLSL's exp and atan (a few ulp) and the weights' float arithmetic near a sample (a_i of 1e-4
@@ -707,11 +724,7 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
   const VehicleLamps& lamps = roadlux::testing::shipped_lamps();
   r.set_lamps(lamps);
   r.set_btf_filter(BtfFilter::kNone);
-  View view;
-  view.world_from_vehicle = glm::dmat4(1.0);
-  view.world_from_vehicle[0] = glm::dvec4(road_t(), 0.0);
-  view.world_from_vehicle[1] = glm::dvec4(road_b(), 0.0);
-  view.world_from_vehicle[3] = glm::dvec4(20.0 * road_t() + 1.75 * road_b(), 1.0);
+  View view = driver_view_at_20m();
   const double pitch = 4.0 * std::numbers::pi / 180.0;
   view.vehicle_from_eye = glm::dmat3(glm::dvec3(std::cos(pitch), 0, -std::sin(pitch)), glm::dvec3(0, 1, 0),
                                      glm::dvec3(std::sin(pitch), 0, std::cos(pitch)));
@@ -721,12 +734,7 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
     if (l.id == 0 || l.id == 1) lit.push_back(lamp_input(lamps, lamps.ego(), l, view.world_from_vehicle, 0.0, 1.0));
   ASSERT_EQ(lit.size(), 2u);
   add_lamps(in, lit);
-  auto frame = [&](int scale) {
-    r.set_btf_factor_scale(scale);
-    auto done = r.render(in, true);
-    EXPECT_TRUE(done) << done.message();
-    return r.read_linear_rgb();
-  };
+  auto frame = [&](int scale) { return frame_at_factor_scale(r, in, scale); };
   const std::vector<float> exact = frame(0);
   EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"HEADLAMPS", "BTF", "BTF_PCA"}));
   double brightest = 0;
@@ -774,11 +782,7 @@ TEST(BtfGLTest, FactoredRoadBoundsItsFactorsByCoarserResolution) {
   Renderer& r = **made;
   const VehicleLamps& lamps = roadlux::testing::shipped_lamps();
   r.set_lamps(lamps);
-  View view;
-  view.world_from_vehicle = glm::dmat4(1.0);
-  view.world_from_vehicle[0] = glm::dvec4(road_t(), 0.0);
-  view.world_from_vehicle[1] = glm::dvec4(road_b(), 0.0);
-  view.world_from_vehicle[3] = glm::dvec4(20.0 * road_t() + 1.75 * road_b(), 1.0);
+  View view = driver_view_at_20m();
   FrameInputs in = frame_inputs(view, Lighting{}, r.scene(), kW, kH);
   std::vector<LampInput> lit;
   for (int copy = 0; copy < 8; ++copy)
@@ -786,12 +790,7 @@ TEST(BtfGLTest, FactoredRoadBoundsItsFactorsByCoarserResolution) {
       if (l.id == 0 || l.id == 1) lit.push_back(lamp_input(lamps, lamps.ego(), l, view.world_from_vehicle, 0.5 * copy, 1.0));
   ASSERT_EQ(lit.size(), 16u);
   add_lamps(in, lit);
-  auto frame = [&](int scale) {
-    r.set_btf_factor_scale(scale);
-    auto done = r.render(in, true);
-    EXPECT_TRUE(done) << done.message();
-    return r.read_linear_rgb();
-  };
+  auto frame = [&](int scale) { return frame_at_factor_scale(r, in, scale); };
   const std::vector<float> bounded = frame(4), eighth = frame(8);
   EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"HEADLAMPS", "BTF", "BTF_PCA", "BTF_FACTORED"}));
   double lit_pixels = 0, worst = 0;

@@ -451,7 +451,7 @@ int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, con
     methods.push_back({"pca", c, out});
   }
   // The same PCA files drawn factored (BTF_FACTORED: the angular factors at 1/4 resolution, the
-  // texel's coefficients filtered by the hardware); the rows above decode every sample pair.
+  // texel's coefficients sampled by the hardware); the rows above decode every sample pair.
   for (int c : cs) methods.push_back({"pca-factored", c, (work / fmt::format("pca-c{}.btfc", c)).string()});
   // The input's noise floor: the same material at spp 16 (the same seed: the same mesostructure;
   // another seed makes another asphalt), uncompressed, held to

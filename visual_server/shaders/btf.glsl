@@ -213,10 +213,9 @@ float water_lobe(vec3 wi, vec3 wo, float alpha, float delta, float ior) {
   return water_fresnel(dot(wi, h), ior) * D / ((1.0 + li + lo) * 4.0 * wo.z);
 }
 
-#ifdef ROADLUX_BTF_FACTORED
 // The factored PCA road (BTF_FACTORED). PCA is linear in the texel's coefficients, so the road's
 // luminance is L(p) = sum_c a_c(x) Gamma_c(p): the texel's a_c (the only high-frequency part,
-// filtered by the hardware) against angular factors that do not depend on the texel,
+// sampled by the hardware) against angular factors that do not depend on the texel,
 //   sun and sky: Gamma_c = sum_b w_b(wo) [E_sun sum_a w_a(sun) e_c(l_a, v_b) + E_sky S_c(v_b)],
 //   lamp s:      Gamma_c = E_s(p) sum_a sum_b w_a(l_s) w_b(wo) e_c(l_a, v_b),
 // and those vary only as the directions do (a sample spacing of about 15 deg against 0.04 deg a
@@ -228,4 +227,3 @@ float water_lobe(vec3 wi, vec3 wo, float alpha, float delta, float ior) {
 // Layout: layer 3 g + channel holds components 4g..4g+3 of one colour channel, in the basis
 // (RGBA32F at (view, light, layer)), the sky table (at (view, layer)) and Gamma (layer
 // 3 (groups s + g) + channel) alike, so one fetch serves 4 components.
-#endif

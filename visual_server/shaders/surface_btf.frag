@@ -201,12 +201,13 @@ vec3 dry_sky(DryPixel d) {
 #ifdef ROADLUX_BTF_FACTORED
 // The dry set factored (btf.glsl BTF_FACTORED): the texel's coefficients a_c sampled by the
 // hardware (unit 8's sampler: the nearest texel of two levels, blended, as btf_footprint reads
-// them for every other path; or the filter btf_tile.w asks for) on the same tiles and offsets, against each source's Gamma from the factors' pass
-// (factor_scale: its resolution divisor, the road pass's). Where that pass's texel has no road (a road edge, a
-// line thinner than its pixel) the first of its 4 neighbours that has is used, and with none
-// the dry set gives no light: there is no per-pixel fallback, because llvmpipe runs both sides
-// of a branch under a mask and a fallback would cost every pixel its full price (measured: the
-// factored road at 240 ms with a fallback never taken, 20 ms without).
+// them for every other path; or the filter btf_tile.w asks for) on the same tiles and offsets,
+// against each source's Gamma from the factors' pass (factor_scale: its resolution divisor, set
+// by the road pass). Where that pass's texel has no road (a road edge, a line thinner than its
+// pixel) the first of its 4 neighbours that has is used, and with none the dry set gives no
+// light. There is no per-pixel fallback: llvmpipe runs both sides of a branch under a mask, and
+// a fallback never taken cost every pixel its full price (the factored road at 240 ms with one,
+// 55 ms without; docs/benchmarks.md).
 vec3 factored_dry(mat3 to_surface, vec2 st) {
   int groups = (int(btf_dims[0].w + 0.5) + 3) / 4;
   vec2 w = fract(st);

@@ -476,7 +476,7 @@ std::vector<std::string> BtfMaterial::uploaded() const {
                                 s.method == BtfSetMethod::kRaw ? "uncompressed," : fmt::format("pca c = {},", s.components), s.payload_bytes, g.bytes,
                                 gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels,
                                 s.method == BtfSetMethod::kPca && factor_scale_ > 0
-                                    ? fmt::format(", factored: angular factors at 1/{} resolution", std::max(factor_scale_, 1))
+                                    ? fmt::format(", factored: angular factors at 1/{} resolution, coarser where they would pass {} MiB", std::max(factor_scale_, 1), RoadPass::kMaxFactorBytes >> 20)
                                     : ""));
       continue;
     }

@@ -149,6 +149,7 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
     Variant v = ctx.variant;
     v.bits |= material.variant_bits().bits;
     v = filter_variant(v);
+    material.bind();  // texture units and blocks: the factors' pass reads them too
     int factor_scale = 0;
     if (material.factor_scale() >= 1 && v.has(kBtfFactored)) {
       auto f = draw_factors(ctx, in, material, v, draws, m, target);
@@ -159,7 +160,6 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
     if (!prog) return prog.error();
     glUseProgram(*prog);
     if (factor_scale > 0) glProgramUniform1i(*prog, 0, factor_scale);  // surface_btf.frag factor_scale
-    material.bind();
     draw_tiles(draws, m);
   }
   return {};
@@ -221,7 +221,6 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
   if (!sun_prog) return sun_prog.error();
   auto lamp_prog = sources > 1 ? ctx.programs.get(kLampFactorShaders, v) : sun_prog;
   if (!lamp_prog) return lamp_prog.error();
-  material.bind();
   glBindFramebuffer(GL_FRAMEBUFFER, f.fbo.id());
   glViewport(0, 0, w, h);
   const float far_depth = 0.0f;

@@ -26,7 +26,7 @@ enum VariantBit : uint32_t {
   // baseline the BTF's frame time is measured against (bench btf-render). Not with kBtf.
   kPhongTextured = 1u << 10,
   // The PCA dry set drawn factored (needs kBtfPca): L = sum_c a_c(x) Gamma_c, the texel's
-  // coefficients filtered by the hardware, the angular factors Gamma_c (texel-independent)
+  // coefficients sampled by the hardware, the angular factors Gamma_c (texel-independent)
   // formed at a reduced resolution by a pass of their own (btf_factor.frag).
   kBtfFactored = 1u << 11,
 };
