@@ -45,7 +45,12 @@ roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_ser
   shaders/clip_above_horizon.glsl
   shaders/clip_below_horizon.glsl
   shaders/fog.glsl
+  shaders/glare.glsl
   shaders/glare.frag
+  shaders/glare_near.vert
+  shaders/glare_near.frag
+  shaders/glare_composite.frag
+  shaders/ndc_remap.glsl
   shaders/glare_visibility.frag
   shaders/airlight_march.frag
   shaders/airlight_composite.frag

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -318,6 +319,55 @@ TEST(GlareGLTest, VeilAtTheViewCentreFollowsCie146) {
     EXPECT_NEAR(got, want, 0.01 * want) << "theta " << theta_deg << " deg";
     std::printf("veil at %g deg: rendered %.5g cd/m2, CIE 146 %.5g cd/m2\n", theta_deg, got, want);
   }
+}
+
+// The veil is drawn in two parts (glare.glsl): a far part at 1/4 resolution, added upsampled,
+// and each source's near part at full resolution over a rectangle. Every pixel of a 640 x 512
+// frame with three sources above the horizon (one near the corner, two 1.5 deg apart) must follow the CIE
+// equation's sum within 1 %: glare.glsl bounds the far part's interpolation error by 0.5 % at
+// the split angle (and less beyond). The sources' own pixels are left out (their image).
+TEST(GlareGLTest, GlareVeilSplitFollowsCie146OverTheWholeFrame) {
+  constexpr int w = 640, h = 512;
+  ROADLUX_REQUIRE_GL(ctx, w, h);
+  SceneDescription scene = black_scene();
+  auto made = Renderer::create(w, h, scene);
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  View driver;
+  Lighting night;
+  FrameInputs in = frame_inputs(driver, night, scene, w, h);
+  const std::array<std::array<int, 2>, 3> px = {{{20, 15}, {320, 200}, {354, 200}}};
+  const std::array<double, 3> e = {0.5, 2.0, 1.0};
+  std::vector<glm::dvec3> dirs;
+  for (size_t k = 0; k < px.size(); ++k) {
+    dirs.push_back(pixel_direction(in, px[k][0], px[k][1], w, h));
+    in.glare_sources.push_back(source_at(in, dirs.back(), 100.0, e[k]));
+  }
+  in.variant = filter_variant(Variant{in.variant.bits | kGlare});
+  ASSERT_TRUE(r.render(in, true));
+  const auto rgb = r.read_linear_rgb();
+  double worst = 0, sum = 0;
+  size_t n = 0;
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      bool source_pixel = false;
+      for (const auto& p : px) source_pixel |= p[0] == i && p[1] == j;
+      if (source_pixel) continue;
+      const glm::dvec3 d = pixel_direction(in, i, j, w, h);
+      double want = 0;
+      for (size_t k = 0; k < dirs.size(); ++k) {
+        const double theta = 2.0 * std::asin(std::min(0.5 * glm::length(d - dirs[k]), 1.0)) / kDeg;
+        want += e[k] * cie146_veil_per_lux(theta, scene.observer_age_years, scene.eye_pigmentation);
+      }
+      const size_t o = (static_cast<size_t>(j) * w + i) * 3;
+      const double got = luminance({rgb[o], rgb[o + 1], rgb[o + 2]});
+      const double rel = std::abs(got - want) / want;
+      worst = std::max(worst, rel);
+      sum += rel;
+      ++n;
+    }
+  std::printf("veil over %zu pixels: relative error mean %.2e, worst %.2e\n", n, sum / n, worst);
+  EXPECT_LT(worst, 0.01);
 }
 
 TEST(GlareGLTest, AnOccludedLampAddsNothing) {

@@ -6,11 +6,21 @@
 // With ROADLUX_CLIP_SIDE defined (+1 above the horizon, -1 below), the triangle is clipped at
 // the horizon (where the ray's z changes sign, also affine in v_ndc): the sky and the ground
 // each shade only their own pixels, with no branch between them.
+// With ROADLUX_NDC_REMAP defined (ndc_remap.glsl), the viewport's NDC p stands for the frame's
+// p * ndc_remap.xy + ndc_remap.zw: a reduced-resolution target with a margin (GlarePass).
+#ifdef ROADLUX_NDC_REMAP
+layout(location = 0) uniform vec4 ndc_remap;
+#endif
 out vec2 v_ndc;
 out vec3 v_ray;
 out vec3 v_origin;
 void main() {
-  vec2 p = vec2((gl_VertexID == 1) ? 3.0 : -1.0, (gl_VertexID == 2) ? 3.0 : -1.0);
+  vec2 vp = vec2((gl_VertexID == 1) ? 3.0 : -1.0, (gl_VertexID == 2) ? 3.0 : -1.0);
+#ifdef ROADLUX_NDC_REMAP
+  vec2 p = vp * ndc_remap.xy + ndc_remap.zw;
+#else
+  vec2 p = vp;
+#endif
   v_ndc = p;
   vec4 q = eyedir_from_clip * vec4(p, 1.0, 1.0);
   if (eye.z > 0.5) {
@@ -24,5 +34,5 @@ void main() {
 #ifdef ROADLUX_CLIP_SIDE
   gl_ClipDistance[0] = ROADLUX_CLIP_SIDE * v_ray.z;
 #endif
-  gl_Position = vec4(p, 0.0, 1.0);
+  gl_Position = vec4(vp, 0.0, 1.0);
 }

@@ -8,8 +8,8 @@ layout(location = 0) out vec4 out_unused;
 void main() {
   int i = int(gl_FragCoord.x);
   if (i >= int(glare_params.x + 0.5)) discard;
-  vec4 a = glare_sources[2 * i];
-  vec4 b = glare_sources[2 * i + 1];
+  vec4 a = glare_sources[3 * i];
+  vec4 b = glare_sources[3 * i + 1];
   float stored = texelFetch(scene_depth, ivec2(b.xy), 0).r;
   glare_visible_E[i] = stored > b.z * (1.0 + 1e-4) ? 0.0 : a.w;
   out_unused = vec4(0.0);

@@ -156,6 +156,8 @@ struct Renderer::Impl {
     if (auto p = programs.get({{"fullscreen.vert"}, {"tonemap.frag"}}, Variant{}); !p) return p.error();
     if (auto p = programs.get(GlarePass::kShaders, Variant{}); !p) return p.error();
     if (auto p = programs.get(GlarePass::kVisibilityShaders, Variant{}); !p) return p.error();
+    if (auto p = programs.get(GlarePass::kNearShaders, Variant{}); !p) return p.error();
+    if (auto p = programs.get(GlarePass::kComposite, Variant{}); !p) return p.error();
     if (auto p = programs.get(AirlightPass::kComposite, Variant{}); !p) return p.error();
     for (Variant v : reachable(s))
       if (v.has(kHeadlampAirlight)) {

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include <glm/geometric.hpp>
 
@@ -46,9 +47,13 @@ Result<void> SkyPass::draw(const PassContext& ctx, HdrTarget& target) {
   return r;
 }
 
-const ShaderSpec GlarePass::kShaders{{"fullscreen.vert"}, {"glare.frag"}};
+const ShaderSpec GlarePass::kShaders{{"ndc_remap.glsl", "fullscreen.vert"}, {"glare.glsl", "glare.frag"}};
+
+const ShaderSpec GlarePass::kNearShaders{{"glare_near.vert"}, {"glare.glsl", "glare_near.frag"}};
 
 const ShaderSpec GlarePass::kVisibilityShaders{{"fullscreen.vert"}, {"glare_visibility.frag"}};
+
+const ShaderSpec GlarePass::kComposite{{"fullscreen.vert"}, {"glare_composite.frag"}};
 
 GlarePass::GlarePass() {
   ubo_ = gl::make_buffer(sizeof(std140::GlareBlock), nullptr, GL_DYNAMIC_STORAGE_BIT);
@@ -62,7 +67,50 @@ void GlarePass::set_target(const HdrTarget& target) {
   scratch_ = gl::make_texture_2d(GL_R8, static_cast<int>(kMaxGlareSources), 1);
   scratch_fbo_ = gl::make_framebuffer();
   glNamedFramebufferTexture(scratch_fbo_.id(), GL_COLOR_ATTACHMENT0, scratch_.id(), 0);
+  // Texel i's centre lies at the frame's pixel coordinate d (i - 1) (d = kFarDownsample): one
+  // texel of margin a side, so no pixel reads past the outermost centres.
+  frame_width_ = target.width;
+  frame_height_ = target.height;
+  low_width_ = (target.width + kFarDownsample - 1) / kFarDownsample + 2;
+  low_height_ = (target.height + kFarDownsample - 1) / kFarDownsample + 2;
+  low_ = gl::make_texture_2d(GL_R32F, low_width_, low_height_);
+  glTextureParameteri(low_.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTextureParameteri(low_.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTextureParameteri(low_.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTextureParameteri(low_.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  low_fbo_ = gl::make_framebuffer();
+  glNamedFramebufferTexture(low_fbo_.id(), GL_COLOR_ATTACHMENT0, low_.id(), 0);
 }
+
+namespace {
+
+// The NDC rectangle that holds the cone of half-angle theta0 (rad) around the unit direction
+// dir from the eye: the bounding box of 32 points of its rim, projected, widened by 2 pixels
+// (the rim's chords fall short of the ellipse by cos(pi/32): under half a pixel for a cone 80
+// pixels wide). The whole screen when part of the cone lies behind the eye or the projection
+// is parallel.
+glm::vec4 near_rectangle(const Camera& camera, const glm::dvec3& dir, double theta0, int width, int height) {
+  const glm::vec4 screen{-1.0f, -1.0f, 1.0f, 1.0f};
+  if (camera.orthographic || theta0 >= 0.5 * std::numbers::pi) return screen;
+  const glm::dvec3 u = glm::normalize(std::abs(dir.z) < 0.9 ? glm::cross(dir, glm::dvec3(0, 0, 1)) : glm::cross(dir, glm::dvec3(1, 0, 0)));
+  const glm::dvec3 w = glm::cross(dir, u);
+  glm::dvec2 lo(1e300), hi(-1e300);
+  for (int k = 0; k < 32; ++k) {
+    const double phi = 2.0 * std::numbers::pi * k / 32;
+    const glm::dvec3 r = std::cos(theta0) * dir + std::sin(theta0) * (std::cos(phi) * u + std::sin(phi) * w);
+    const glm::dvec4 clip = camera.clip_from_eye * glm::dvec4(r, 1.0);
+    if (!(clip.w > 1e-9)) return screen;
+    const glm::dvec2 ndc = glm::dvec2(clip) / clip.w;
+    lo = glm::min(lo, ndc);
+    hi = glm::max(hi, ndc);
+  }
+  const glm::dvec2 margin(4.0 / width, 4.0 / height);
+  lo = glm::clamp(lo - margin, -1.0, 1.0);
+  hi = glm::clamp(hi + margin, -1.0, 1.0);
+  return {static_cast<float>(lo.x), static_cast<float>(lo.y), static_cast<float>(hi.x), static_cast<float>(hi.y)};
+}
+
+}  // namespace
 
 size_t GlarePass::upload(const FrameInputs& in, const scenarios::SceneDescription& scene, int width, int height) {
   sources_.clear();
@@ -71,11 +119,14 @@ size_t GlarePass::upload(const FrameInputs& in, const scenarios::SceneDescriptio
     if (g.in_view && g.e_eye_lx > 0) sources_.push_back(g);
   std::stable_sort(sources_.begin(), sources_.end(), [](const GlareSource& a, const GlareSource& b) { return a.e_eye_lx > b.e_eye_lx; });
   if (sources_.size() > kMaxGlareSources) sources_.resize(kMaxGlareSources);
-  std140::GlareBlock b{};
-  b.glare_params = {{static_cast<float>(sources_.size()), static_cast<float>(1.0 + std::pow(scene.observer_age_years / 62.5, 4.0)),
-                     static_cast<float>(scene.eye_pigmentation), 0.0f}};
   // A pixel's solid angle: (2 tan(fov/2) / height)^2 cos^3 of its angle off the axis (square pixels).
   const double pixel = 2.0 * std::tan(0.5 * in.camera.vertical_fov_rad) / height;
+  // The near part ends at 20 texels of the far part's resolution, at the view centre (off the
+  // axis a texel subtends less): glare.glsl says why.
+  const double theta0 = std::min(20.0 * kFarDownsample * std::atan(pixel), 0.5 * std::numbers::pi);
+  std140::GlareBlock b{};
+  b.glare_params = {{static_cast<float>(sources_.size()), static_cast<float>(1.0 + std::pow(scene.observer_age_years / 62.5, 4.0)),
+                     static_cast<float>(scene.eye_pigmentation), static_cast<float>(theta0 * 180.0 / std::numbers::pi)}};
   const glm::dvec3 axis = glm::dvec3(in.camera.world_from_eye[0]);
   for (size_t i = 0; i < sources_.size(); ++i) {
     const GlareSource& g = sources_[i];
@@ -88,10 +139,12 @@ size_t GlarePass::upload(const FrameInputs& in, const scenarios::SceneDescriptio
     const glm::dvec3 dir = rel / glm::length(rel);
     const double cos_off = std::max(glm::dot(dir, axis), 1e-3);
     const double omega = pixel * pixel * cos_off * cos_off * cos_off;
-    b.glare_sources[2 * i] = {{static_cast<float>(dir.x), static_cast<float>(dir.y), static_cast<float>(dir.z),
+    b.glare_sources[3 * i] = {{static_cast<float>(dir.x), static_cast<float>(dir.y), static_cast<float>(dir.z),
                                static_cast<float>(g.e_eye_lx)}};
-    b.glare_sources[2 * i + 1] = {{static_cast<float>(win.x), static_cast<float>(win.y), static_cast<float>(win.z),
+    b.glare_sources[3 * i + 1] = {{static_cast<float>(win.x), static_cast<float>(win.y), static_cast<float>(win.z),
                                    static_cast<float>(g.e_eye_lx / omega)}};
+    const glm::vec4 rect = near_rectangle(in.camera, dir, theta0, width, height);
+    b.glare_sources[3 * i + 2] = {{rect.x, rect.y, rect.z, rect.w}};
   }
   glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
   return sources_.size();
@@ -107,14 +160,47 @@ Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target) {
   glViewport(0, 0, static_cast<GLsizei>(sources_.size()), 1);
   glBindTextureUnit(6, target.depth.id());
   auto r = fullscreen(ctx, kVisibilityShaders.fragment, Variant{}, kVisibilityShaders.vertex);
+  if (!r) {
+    glViewport(0, 0, target.width, target.height);
+    return r;
+  }
+  glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+  // The veil's far part at reduced resolution.
+  glBindFramebuffer(GL_FRAMEBUFFER, low_fbo_.id());
+  glViewport(0, 0, low_width_, low_height_);
+  // The viewport's NDC p is the frame's q = s p + o (the texel centres of set_target), and the
+  // frame's q reads the texture at u = ((q - o) / s + 1) / 2.
+  constexpr double d = kFarDownsample;
+  const double sx = d * low_width_ / frame_width_, sy = d * low_height_ / frame_height_;
+  const double ox = d * (low_width_ - 2) / frame_width_ - 1.0, oy = d * (low_height_ - 2) / frame_height_ - 1.0;
+  auto far_prog = ctx.programs.get(kShaders, Variant{});
+  if (!far_prog) return far_prog.error();
+  glProgramUniform4f(*far_prog, 0, static_cast<float>(sx), static_cast<float>(sy), static_cast<float>(ox), static_cast<float>(oy));
+  r = fullscreen(ctx, kShaders.fragment, Variant{}, kShaders.vertex);
   glViewport(0, 0, target.width, target.height);
   if (!r) return r;
-  glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
-  // The veil and the lamps' images.
+  // Added upsampled, then each source's near part and image over its rectangle.
   glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
   glEnable(GL_BLEND);
   glBlendFunc(GL_ONE, GL_ONE);
-  r = fullscreen(ctx, kShaders.fragment, Variant{}, kShaders.vertex);
+  glBindTextureUnit(8, low_.id());
+  auto composite = ctx.programs.get(kComposite, Variant{});
+  if (!composite) r = composite.error();
+  if (r) {
+    glProgramUniform4f(*composite, 0, static_cast<float>(0.5 / sx), static_cast<float>(0.5 / sy),
+                       static_cast<float>(0.5 - 0.5 * ox / sx), static_cast<float>(0.5 - 0.5 * oy / sy));
+    r = fullscreen(ctx, kComposite.fragment, Variant{}, kComposite.vertex);
+  }
+  if (r) {
+    auto prog = ctx.programs.get(kNearShaders, Variant{});
+    if (!prog) {
+      r = prog.error();
+    } else {
+      glUseProgram(*prog);
+      glBindVertexArray(ctx.empty_vao);
+      glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, static_cast<GLsizei>(sources_.size()));
+    }
+  }
   glDisable(GL_BLEND);
   return r;
 }

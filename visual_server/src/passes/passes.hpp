@@ -241,15 +241,19 @@ class GlarePass {
   // Chooses and uploads the frame's sources; returns how many.
   size_t upload(const FrameInputs& in, const scenarios::SceneDescription& scene, int width, int height);
   Result<void> draw(const PassContext& ctx, const HdrTarget& target);
-  static const ShaderSpec kShaders, kVisibilityShaders;
+  // kShaders: the veil's far part at 1/kFarDownsample resolution; kNearShaders: each source's
+  // near part and image at full resolution; glare.glsl says how they split.
+  static const ShaderSpec kShaders, kNearShaders, kVisibilityShaders, kComposite;
+  static constexpr int kFarDownsample = 4;
   // The chosen sources of the last upload, in order (for the capture's side file).
   const std::vector<GlareSource>& sources() const { return sources_; }
   const std::vector<glm::dvec3>& window_positions() const { return window_; }  // pixel x, y (GL, bottom up), depth
 
  private:
-  gl::Framebuffer fbo_, scratch_fbo_;
-  gl::Texture scratch_;
+  gl::Framebuffer fbo_, scratch_fbo_, low_fbo_;
+  gl::Texture scratch_, low_;
   gl::Buffer ubo_, visible_;
+  int frame_width_ = 1, frame_height_ = 1, low_width_ = 1, low_height_ = 1;
   std::vector<GlareSource> sources_;
   std::vector<glm::dvec3> window_;
 };

@@ -1,0 +1,1 @@
+#define ROADLUX_NDC_REMAP
