@@ -394,7 +394,7 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
   double ref_ms = 0;
   const std::vector<float> ref = frame(1, 128, 1, &ref_ms);
   nlohmann::json marches = nlohmann::json::array();
-  for (int down : {2, 4, 8})
+  for (int down : {2, 4, 8, 16})
     for (int samples : {2, 4, 8, 12, 16, 32}) {
       double ms = 0;
       const auto img = frame(down, samples, 8, &ms);
@@ -408,7 +408,7 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
       }
       marches.push_back({{"downsample", down}, {"samples", samples}, {"pass_ms", ms}, {"median_rel", percentile(rel, 0.5)},
                          {"p95_rel", percentile(rel, 0.95)},
-                         {"in_use", down == Renderer::kDefaultAirlightDownsample && samples == Renderer::kDefaultAirlightSamples}});
+                         {"in_use", down == Renderer::default_airlight_downsample(h) && samples == Renderer::kDefaultAirlightSamples}});
     }
   const nlohmann::json out = {{"width", w}, {"height", h}, {"renderer", gl->description()},
                               {"table_geometries", geos.size()}, {"tables", tables},

@@ -184,7 +184,7 @@ Result<std::unique_ptr<Renderer>> Renderer::create(int width, int height, const 
   if (!hdr) return hdr.error();
   m.hdr = std::move(*hdr);
   m.glare.set_target(m.hdr);
-  m.airlight_pass.set_target(m.hdr, kDefaultAirlightDownsample);
+  m.airlight_pass.set_target(m.hdr, default_airlight_downsample(m.hdr.height));
   m.ldr_color = gl::make_texture_2d(GL_RGBA8, width, height);
   m.ldr_fbo = gl::make_framebuffer();
   glNamedFramebufferTexture(m.ldr_fbo.id(), GL_COLOR_ATTACHMENT0, m.ldr_color.id(), 0);

@@ -3,6 +3,7 @@
 // HDR float target in cd/m2 per linear Rec.709 channel; tone mapping only for display and PNG.
 // Needs a current GL 4.5 context.
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -53,8 +54,11 @@ class Renderer {
   // Samples a lamp in the ego beams' airlight march (HEADLAMP_AIRLIGHT), 1...256.
   static constexpr int kDefaultAirlightSamples = 32;
   void set_airlight_samples(int samples);
-  // The march runs at 1/factor of the resolution in each axis, 1...16.
-  static constexpr int kDefaultAirlightDownsample = 8;
+  // The march runs at 1/factor of the resolution in each axis, 1...16. By default the factor
+  // that leaves about kAirlightRows rows (the same angular resolution at every frame size):
+  // `roadlux bench fog` measured the error no larger at 80 x 64 than at 1/2 resolution.
+  static constexpr int kAirlightRows = 64;
+  static int default_airlight_downsample(int height) { return std::clamp(height / kAirlightRows, 1, 16); }
   void set_airlight_downsample(int factor);
 
   // Draws one frame into the HDR target; with finish = true waits for the GPU.
