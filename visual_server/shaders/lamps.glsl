@@ -13,7 +13,9 @@ layout(binding = 4) uniform sampler2DArray lamp_tables;  // cd
 // cd towards the unit direction d in the lamp frame (x forward, y left, z up); Type A angles.
 float lamp_intensity(vec3 d, int layer) {
   if (d.x < 0.0) return 0.0;  // nothing behind the lamp
-  vec2 a = vec2(asin(clamp(-d.y, -1.0, 1.0)), atan(d.z, d.x)) * kDegPerRad;
+  // V = atan2(z, x) taken as atan(z / x), x >= 0 here: no quadrant logic, 3 % of a night
+  // road pass on llvmpipe (x = 0 gives +-90 deg, or 0 when z = 0 too).
+  vec2 a = vec2(asin(clamp(-d.y, -1.0, 1.0)), atan(d.z / max(d.x, 1e-30))) * kDegPerRad;
   const vec2 core_lo = vec2(ROADLUX_LAMP_CORE_H0, ROADLUX_LAMP_CORE_V0), core_hi = vec2(ROADLUX_LAMP_CORE_H1, ROADLUX_LAMP_CORE_V1);
   const vec2 peri_lo = vec2(ROADLUX_LAMP_PERIPHERY_H0, ROADLUX_LAMP_PERIPHERY_V0);
   bool core = all(greaterThanEqual(a, core_lo)) && all(lessThanEqual(a, core_hi));
