@@ -1,13 +1,14 @@
 // Headlamps (HEADLAMPS variant): the intensity of each lamp from its photometry's float
-// tables, with the grids and the float bilinear of headlamps/lamp_table.hpp (four texelFetch,
-// no fixed-point filtering weights, which on GPUs carry 8 bits), so the CPU twin predicts
-// every value; the illuminance
+// tables, with the grids and the float bilinear of headlamps/lamp_table.hpp (the cell's four
+// nodes in one texelFetch, no fixed-point filtering weights, which on GPUs carry 8 bits), so
+// the CPU twin predicts every value; the illuminance
 // perpendicular to the ray E_perp = I / d^2, and in fog the extinction exp(-beta d) of the
 // lamp's leg (the eye's leg is apply_fog's).
 #ifdef ROADLUX_HEADLAMPS
-// One R32F layer per photometry holds both grids: the core in rows [0, core rows), the
-// periphery below it (LampLights packs them), so a lookup is one set of four fetches with no
-// branch between the grids (llvmpipe executes both sides of a divergent branch).
+// One RGBA32F layer per photometry holds both grids: the core in rows [0, core rows), the
+// periphery below it, each texel the four float nodes of the cell it starts (LampLights packs
+// them), so a lookup is one fetch with no branch between the grids (llvmpipe executes both
+// sides of a divergent branch).
 layout(binding = 4) uniform sampler2DArray lamp_tables;  // cd
 
 // cd towards the unit direction d in the lamp frame (x forward, y left, z up); Type A angles.
@@ -26,12 +27,9 @@ float lamp_intensity(vec3 d, int layer) {
   ivec2 i = min(ivec2(x), nodes - 2);
   vec2 f = x - vec2(i);
   i.y += row0;
-  float t00 = texelFetch(lamp_tables, ivec3(i, layer), 0).r;
-  float t10 = texelFetch(lamp_tables, ivec3(i.x + 1, i.y, layer), 0).r;
-  float t01 = texelFetch(lamp_tables, ivec3(i.x, i.y + 1, layer), 0).r;
-  float t11 = texelFetch(lamp_tables, ivec3(i + 1, layer), 0).r;
-  float bottom = t00 + (t10 - t00) * f.x;
-  float top = t01 + (t11 - t01) * f.x;
+  vec4 t = texelFetch(lamp_tables, ivec3(i, layer), 0);  // the cell's nodes (h, v), (h + 1, v), (h, v + 1), (h + 1, v + 1)
+  float bottom = t.x + (t.y - t.x) * f.x;
+  float top = t.z + (t.w - t.z) * f.x;
   return bottom + (top - bottom) * f.y;
 }
 

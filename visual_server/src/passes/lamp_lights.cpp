@@ -18,11 +18,27 @@ constexpr int kAtlasHeight = kLampTableCore.nv + kLampTablePeriphery.nv;
 gl::Texture make_array(int layers) {
   GLuint id = 0;
   glCreateTextures(GL_TEXTURE_2D_ARRAY, 1, &id);
-  glTextureStorage3D(id, 1, GL_R32F, kAtlasWidth, kAtlasHeight, std::max(layers, 1));
+  glTextureStorage3D(id, 1, GL_RGBA32F, kAtlasWidth, kAtlasHeight, std::max(layers, 1));
   // texelFetch only: no filtering, no mip levels.
   glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   return gl::Texture(id);
+}
+
+// Texel (h, v) of a grid holds the four nodes of the cell it starts, (h, v), (h + 1, v),
+// (h, v + 1), (h + 1, v + 1) (the last row and column repeat themselves), so that the shader's
+// bilinear lookup is one fetch instead of four: on llvmpipe the four fetches cost 2.9 ms a lamp
+// of a 1280x1024 night road pass, 40 % of the lamp. Writes rows [row0, row0 + nv) of `atlas`.
+void gather_cells(const std::vector<float>& grid, const headlamps::AngularGrid& g, int row0, std::vector<float>& atlas) {
+  for (int v = 0; v < g.nv; ++v)
+    for (int h = 0; h < g.nh; ++h) {
+      const int h1 = std::min(h + 1, g.nh - 1), v1 = std::min(v + 1, g.nv - 1);
+      float* t = &atlas[(static_cast<size_t>(row0 + v) * kAtlasWidth + h) * 4];
+      t[0] = grid[static_cast<size_t>(v) * g.nh + h];
+      t[1] = grid[static_cast<size_t>(v) * g.nh + h1];
+      t[2] = grid[static_cast<size_t>(v1) * g.nh + h];
+      t[3] = grid[static_cast<size_t>(v1) * g.nh + h1];
+    }
 }
 
 }  // namespace
@@ -36,13 +52,13 @@ void LampLights::set_lamps(const VehicleLamps& lamps) {
   const auto& ps = lamps.photometries();
   const int layers = static_cast<int>(ps.size());
   tables_ = make_array(layers);
+  std::vector<float> atlas(static_cast<size_t>(kAtlasWidth) * kAtlasHeight * 4, 0.0f);
   for (int i = 0; i < layers; ++i) {
     const headlamps::LampTable t = headlamps::sample_lamp_table(*ps[static_cast<size_t>(i)]);
-    const auto& c = kLampTableCore;
-    const auto& p = kLampTablePeriphery;
+    gather_cells(t.core, kLampTableCore, 0, atlas);
+    gather_cells(t.periphery, kLampTablePeriphery, kLampTableCore.nv, atlas);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
-    glTextureSubImage3D(tables_.id(), 0, 0, 0, i, c.nh, c.nv, 1, GL_RED, GL_FLOAT, t.core.data());
-    glTextureSubImage3D(tables_.id(), 0, 0, c.nv, i, p.nh, p.nv, 1, GL_RED, GL_FLOAT, t.periphery.data());
+    glTextureSubImage3D(tables_.id(), 0, 0, 0, i, kAtlasWidth, kAtlasHeight, 1, GL_RGBA, GL_FLOAT, atlas.data());
   }
   version_ = lamps.version();
 }
