@@ -480,6 +480,50 @@ TEST(BtfGLTest, WetAndBlendedFramesMatchTheCpuWithTheWaterLayer) {
   }
 }
 
+// The shipped scene's combination: a PCA dry set drawn factored (BTF_FACTORED, factors at full
+// resolution here) blended with the wet cmf set and its water layer. Every pixel against
+// (1 - w) dry + w wet of the CPU twins (the factored sum clamped at 0, as the shader has it).
+TEST(BtfGLTest, FactoredPcaDryBlendsWithTheWetCmfAsTheCpu) {
+  ROADLUX_REQUIRE_GL(ctx, 64, 64);
+  const std::string source = fs::path(make_btfc("asphalt-dry", 16, 8)).replace_extension(".btf").string();
+  const std::string dry = make_compressed(source, btf::Method::kPca, 4), wet = make_btfc("asphalt-wet", 16, 8);
+  auto made = Renderer::create(64, 64, btf_scene(dry, wet, false));
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  r.set_btf_factor_scale(1);
+  CpuTwin dry_twin(dry), wet_twin(wet);
+  auto water = btf::water_of(wet_twin.c);
+  ASSERT_TRUE(water && *water);
+  const btf::CompressedWater& w = **water;
+  const double E = 20000, film_mm = 0.5, rain = 4.0;
+  // The view 80 deg in azimuth from the sun's mirror direction, so that the dry set holds a
+  // good share of the light.
+  const glm::dvec3 wi_in = btf::Direction{40, 10}.vector(), wo_in = btf::Direction{42, 270}.vector();
+  FrameInputs in = frame_inputs(patch_view(wo_in), sun_only(wi_in, E), r.scene(), 64, 64);
+  in.wetness = {true, film_mm * 1e-3, rain};
+  const double weight = wet_weight(in.wetness, 1.0);
+  ASSERT_GT(weight, 0.1);
+  ASSERT_LT(weight, 0.9);
+  const glm::dvec3 wi = to_surface(in.daylight.sun_direction_enu);
+  const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
+  const double alpha = btf::water_alpha(rain, film_mm);
+  double dry_sum = 0, total_sum = 0;
+  const Compared got = compare_frame(r, in, 0.04, 16, E, [&](size_t t) {
+    const glm::dvec3 d = (1 - weight) * glm::max(dry_twin.value(t, wi, wo), glm::dvec3(0.0));
+    const glm::dvec3 total = d + weight * wet_total(wet_twin, w, t, wi, wo, alpha, kSunRadius);
+    dry_sum += luminance(d), total_sum += luminance(total);
+    return total * E;
+  });
+  EXPECT_GT(got.pixels, 1500u);
+  EXPECT_LT(got.worst_rel, kGpuVsCpu);
+  EXPECT_GT(dry_sum / total_sum, 0.3) << "the dry set's share of the light";
+  const auto names = variant_names(r.last_variant());
+  EXPECT_NE(std::find(names.begin(), names.end(), "BTF_BLEND"), names.end());
+  EXPECT_NE(std::find(names.begin(), names.end(), "BTF_FACTORED"), names.end());
+  std::printf("factored PCA dry blended with wet cmf (weight %.3f): worst relative difference %.2e over %zu pixels, dry share %.0f %%\n",
+              weight, got.worst_rel, got.pixels, 100 * dry_sum / total_sum);
+}
+
 // Leave out what the frame does not need: a dry frame uploads and decodes only the dry BTF, a
 // fully wet one only the wet; the wet frame differs from the dry one.
 TEST(BtfGLTest, EachFrameUploadsOnlyTheSetsItDraws) {

@@ -101,7 +101,8 @@ int bench_btf_render(int w, int h, int frames, const std::string& scene_arg, boo
     return 2;
   }
   Renderer* renderers[] = {phong_r->get(), textured_r->get(), btf_r->get()};
-  const char* method_names[] = {"phong", "phong-textured", "cmf"};
+  // "btf": the scene's own BTF sets, read as their files say (the variant column names how).
+  const char* method_names[] = {"phong", "phong-textured", "btf"};
   constexpr size_t kMethods = std::size(renderers);
   for (Renderer* r : renderers) r->set_lamps(*lamps);
   struct View {
@@ -155,7 +156,7 @@ int bench_btf_render(int w, int h, int frames, const std::string& scene_arg, boo
     for (size_t i = 0; i < rows.size(); ++i) {
       const Row& r = rows[i];
       fmt::print("{}\n", nlohmann::json{{"view", r.view}, {"material", "asphalt"}, {"method", r.method},
-                                        {"param", r.method == "cmf" ? nlohmann::json("shipped (k = 64)") : nlohmann::json(nullptr)},
+                                        {"param", r.method == "btf" ? nlohmann::json("the scene's sets") : nlohmann::json(nullptr)},
                                         {"variant", r.variant}, {"gpu_ms", r.road_ms}, {"frame_ms", r.frame_ms},
                                         {"ratio_to_phong_textured", r.road_ms / base(i)},
                                         // No uncompressed wet BTF to hold the frames to: the error rows are the sweep's.
