@@ -291,15 +291,22 @@ glm::dvec3 pixel_direction(const FrameInputs& in, int i, int j, int w, int h) {
   return glm::normalize(glm::dvec3(q) / q.w);
 }
 
+// A renderer of the black scene: everything it shows is glare.
+std::unique_ptr<Renderer> black_renderer(int w, int h) {
+  auto made = Renderer::create(w, h, black_scene());
+  EXPECT_TRUE(made) << made.message();
+  return made ? std::move(*made) : nullptr;
+}
+
 }  // namespace
 
 TEST(GlareGLTest, VeilAtTheViewCentreFollowsCie146) {
   constexpr int w = 160, h = 120;
   ROADLUX_REQUIRE_GL(ctx, w, h);
-  SceneDescription scene = black_scene();
-  auto made = Renderer::create(w, h, scene);
-  ASSERT_TRUE(made) << made.message();
-  Renderer& r = **made;
+  const SceneDescription scene = black_scene();
+  auto made = black_renderer(w, h);
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
   View driver;
   Lighting night;
   for (double theta_deg : {1.0, 5.0, 20.0}) {
@@ -329,10 +336,10 @@ TEST(GlareGLTest, VeilAtTheViewCentreFollowsCie146) {
 TEST(GlareGLTest, GlareVeilSplitFollowsCie146OverTheWholeFrame) {
   constexpr int w = 640, h = 512;
   ROADLUX_REQUIRE_GL(ctx, w, h);
-  SceneDescription scene = black_scene();
-  auto made = Renderer::create(w, h, scene);
-  ASSERT_TRUE(made) << made.message();
-  Renderer& r = **made;
+  const SceneDescription scene = black_scene();
+  auto made = black_renderer(w, h);
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
   View driver;
   Lighting night;
   FrameInputs in = frame_inputs(driver, night, scene, w, h);
@@ -373,10 +380,10 @@ TEST(GlareGLTest, GlareVeilSplitFollowsCie146OverTheWholeFrame) {
 TEST(GlareGLTest, AnOccludedLampAddsNothing) {
   constexpr int w = 160, h = 120;
   ROADLUX_REQUIRE_GL(ctx, w, h);
-  SceneDescription scene = black_scene();
-  auto made = Renderer::create(w, h, scene);
-  ASSERT_TRUE(made) << made.message();
-  Renderer& r = **made;
+  const SceneDescription scene = black_scene();
+  auto made = black_renderer(w, h);
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
   View driver;  // at the origin looking east, eye 1.2 m high
   Lighting night;
   auto peak = [&](bool occluded) {

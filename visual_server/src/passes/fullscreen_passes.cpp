@@ -24,6 +24,18 @@ Result<void> fullscreen(const PassContext& ctx, const std::vector<std::string>& 
   return {};
 }
 
+// A reduced-resolution R32F target (airlight, the glare veil's far part), read back bilinearly
+// and clamped at its edges, with its framebuffer.
+void make_low_target(int width, int height, gl::Texture& texture, gl::Framebuffer& fbo) {
+  texture = gl::make_texture_2d(GL_R32F, width, height);
+  glTextureParameteri(texture.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTextureParameteri(texture.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTextureParameteri(texture.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTextureParameteri(texture.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  fbo = gl::make_framebuffer();
+  glNamedFramebufferTexture(fbo.id(), GL_COLOR_ATTACHMENT0, texture.id(), 0);
+}
+
 }  // namespace
 
 const ShaderSpec SkyPass::kSkyShaders{{"clip_above_horizon.glsl", "fullscreen.vert"}, {"fog.glsl", "sky.frag"}};
@@ -73,13 +85,7 @@ void GlarePass::set_target(const HdrTarget& target) {
   frame_height_ = target.height;
   low_width_ = (target.width + kFarDownsample - 1) / kFarDownsample + 2;
   low_height_ = (target.height + kFarDownsample - 1) / kFarDownsample + 2;
-  low_ = gl::make_texture_2d(GL_R32F, low_width_, low_height_);
-  glTextureParameteri(low_.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glTextureParameteri(low_.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTextureParameteri(low_.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glTextureParameteri(low_.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-  low_fbo_ = gl::make_framebuffer();
-  glNamedFramebufferTexture(low_fbo_.id(), GL_COLOR_ATTACHMENT0, low_.id(), 0);
+  make_low_target(low_width_, low_height_, low_, low_fbo_);
 }
 
 namespace {
@@ -211,13 +217,7 @@ const ShaderSpec AirlightPass::kComposite{{"fullscreen.vert"}, {"airlight_compos
 void AirlightPass::set_target(const HdrTarget& target, int downsample) {
   width_ = std::max(1, (target.width + downsample - 1) / downsample);
   height_ = std::max(1, (target.height + downsample - 1) / downsample);
-  low_ = gl::make_texture_2d(GL_R32F, width_, height_);
-  glTextureParameteri(low_.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glTextureParameteri(low_.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glTextureParameteri(low_.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glTextureParameteri(low_.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-  low_fbo_ = gl::make_framebuffer();
-  glNamedFramebufferTexture(low_fbo_.id(), GL_COLOR_ATTACHMENT0, low_.id(), 0);
+  make_low_target(width_, height_, low_, low_fbo_);
   add_fbo_ = gl::make_framebuffer();
   glNamedFramebufferTexture(add_fbo_.id(), GL_COLOR_ATTACHMENT0, target.color.id(), 0);
 }
