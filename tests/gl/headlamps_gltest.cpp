@@ -330,9 +330,10 @@ TEST(GlareGLTest, VeilAtTheViewCentreFollowsCie146) {
 
 // The veil is drawn in two parts (glare.glsl): a far part at 1/4 resolution, added upsampled,
 // and each source's near part at full resolution over a rectangle. Every pixel of a 640 x 512
-// frame with three sources above the horizon (one near the corner, two 1.5 deg apart) must follow the CIE
-// equation's sum within 1 %: glare.glsl bounds the far part's interpolation error by 0.5 % at
-// the split angle (and less beyond). The sources' own pixels are left out (their image).
+// frame with three sources above the horizon (one near the corner, two 1.5 deg apart) must
+// follow the CIE equation's sum within 1 %: glare.glsl bounds the far part's interpolation
+// error by 0.5 % at the split angle (and less beyond). The sources' own pixels are left out
+// (their image).
 TEST(GlareGLTest, GlareVeilSplitFollowsCie146OverTheWholeFrame) {
   constexpr int w = 640, h = 512;
   ROADLUX_REQUIRE_GL(ctx, w, h);
