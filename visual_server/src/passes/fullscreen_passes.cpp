@@ -180,7 +180,10 @@ Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target) {
   const double sx = d * low_width_ / frame_width_, sy = d * low_height_ / frame_height_;
   const double ox = d * (low_width_ - 2) / frame_width_ - 1.0, oy = d * (low_height_ - 2) / frame_height_ - 1.0;
   auto far_prog = ctx.programs.get(kShaders, Variant{});
-  if (!far_prog) return far_prog.error();
+  if (!far_prog) {
+    glViewport(0, 0, target.width, target.height);
+    return far_prog.error();
+  }
   glProgramUniform4f(*far_prog, 0, static_cast<float>(sx), static_cast<float>(sy), static_cast<float>(ox), static_cast<float>(oy));
   r = fullscreen(ctx, kShaders.fragment, Variant{}, kShaders.vertex);
   glViewport(0, 0, target.width, target.height);
