@@ -230,7 +230,8 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
       glUseProgram(prog);
       for (GLenum j = 0; j < 3; ++j)
         glNamedFramebufferTextureLayer(f.fbo.id(), GL_COLOR_ATTACHMENT0 + j, f.color.id(), 0, 3 * (groups * s + g) + static_cast<GLint>(j));
-      if (glCheckNamedFramebufferStatus(f.fbo.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      // Every batch attaches layers of the same texture: checked once a frame, on the first.
+      if (s == 0 && g == 0 && glCheckNamedFramebufferStatus(f.fbo.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
         return make_error(fmt::format("the BTF factors' framebuffer ({}x{}, {} layers) is incomplete", w, h, layers));
       glClearNamedFramebufferfv(f.fbo.id(), GL_DEPTH, 0, &far_depth);
       glProgramUniform4i(prog, 0, s - 1, g, 0, 0);

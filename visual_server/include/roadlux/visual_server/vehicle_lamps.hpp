@@ -20,7 +20,8 @@
 
 namespace roadlux::visual_server {
 
-// Distinct photometries the GPU holds at once (3.6 MB of float tables each).
+// Distinct photometries the GPU holds at once (3.6 MB of float tables each; 30 MB on the GPU,
+// where each texel holds the four nodes of its cell: at most 240 MB for all 8).
 inline constexpr size_t kMaxPhotometries = 8;
 
 // Where an uploaded lamp sits on the vehicle (UploadPhotometry.vehicle_from_lamp).
