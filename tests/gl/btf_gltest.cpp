@@ -761,6 +761,9 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
   // The driver's pixel of a 1280 x 1024 frame (45 deg over 1024 rows): 11.25 deg over 256,
   // the eye pitched 4 deg down so that the view reaches from 6 m to the horizon.
   SceneDescription scene = btf_scene(path, "", false);
+  // The shoulders share the lanes' file, so one factors' pass serves both (RoadPass::draw), and
+  // their strips, a few pixels wide far off, need the outline band's texels.
+  scene.materials[kShoulder].btf.dry = path;
   scene.vertical_fov_rad = 11.25 * std::numbers::pi / 180.0;
   auto made = Renderer::create(kW, kH, scene);
   ASSERT_TRUE(made) << made.message();
@@ -804,12 +807,15 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
       EXPECT_LT(rel.back(), kGpuVsCpu);  // the same sum, regrouped
     } else {
       // The factors' texel is up to 0.09 deg (1/4) or 0.18 deg (1/8) of view from the pixel's
-      // centre against a sample spacing of about 15 deg: measured median 2.9e-4 / 6.4e-4, p99
-      // 9.2e-4 / 2.0e-3 (2026-12-14). The bounds keep 2.5 times that; a wrong layer, lamp,
-      // group or texel gives tens of %, and a factor left at the pixel's 4-pixel block's
-      // neighbour a few %.
+      // centre against a sample spacing of about 15 deg: measured median 3.0e-4 / 6.6e-4, p99
+      // 9.7e-4 / 2.1e-3, worst 2.7e-3 / 4.5e-3 (2026-12-14, lanes and shoulders). The bounds
+      // keep 2.5 times that; a wrong layer, lamp, group or texel gives tens of %, a factor left
+      // at the pixel's block's neighbour a few %, and a texel the factors' pass did not write
+      // (an outline band too narrow: it was, at 45 deg edges, in a first version) a black pixel,
+      // a difference of 1.
       EXPECT_LT(median, 1.5e-3) << "scale " << scale;
       EXPECT_LT(p99, 5e-3) << "scale " << scale;
+      EXPECT_LT(rel.back(), 1.2e-2) << "scale " << scale;
     }
   }
 }

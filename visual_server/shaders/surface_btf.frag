@@ -26,7 +26,6 @@ layout(binding = 10) uniform sampler2D btf0_pcasky;     // sum_l e_c(l, v) w_l a
 #ifdef ROADLUX_BTF_FACTORED
 layout(binding = 11) uniform sampler2DArray btf0_factors;  // Gamma at 1/factor_scale resolution (btf_factor.frag)
 layout(location = 0) uniform int factor_scale;  // set by the road pass (RoadPass::draw_factors)
-layout(binding = 18) uniform sampler2D btf0_factor_depth;  // its depth: 0 where the road did not reach
 #endif
 #else
 layout(binding = 8) uniform usampler2D btf0_index;
@@ -203,27 +202,17 @@ vec3 dry_sky(DryPixel d) {
 // hardware (unit 8's sampler: the nearest texel of two levels, blended, as btf_footprint reads
 // them for every other path; or the filter btf_tile.w asks for) on the same tiles and offsets,
 // against each source's Gamma from the factors' pass (factor_scale: its resolution divisor, set
-// by the road pass). Where that pass's texel has no road (a road edge, a line thinner than its
-// pixel) the first of its 4 neighbours that has is used, and with none the dry set gives no
-// light. There is no per-pixel fallback: llvmpipe runs both sides of a branch under a mask, and
-// a fallback never taken cost every pixel its full price (the factored road at 240 ms with one,
-// 55 ms without; docs/benchmarks.md).
+// by the road pass), read at the pixel's texel of that pass. There is no per-pixel fallback:
+// llvmpipe runs both sides of a branch under a mask, and a fallback never taken cost every pixel
+// its full price (the factored road at 240 ms with one, 55 ms without; docs/benchmarks.md).
 vec3 factored_dry(mat3 to_surface, vec2 st) {
   int groups = (int(btf_dims[0].w + 0.5) + 3) / 4;
   vec2 w = fract(st);
   if (btf_options.x > 0.5) w = fract(w + btf_tile_offset(ivec2(floor(st)), ivec2(btf_dims[0].xy + 0.5)));
   vec2 dx = dFdx(st), dy = dFdy(st);
-  ivec2 size = textureSize(btf0_factor_depth, 0);
-  ivec2 q = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), size - 1);
-  bool found = texelFetch(btf0_factor_depth, q, 0).r > 0.0;
-  const ivec2 kNext[4] = ivec2[4](ivec2(1, 0), ivec2(-1, 0), ivec2(0, 1), ivec2(0, -1));
-  ivec2 at = q;
-  for (int k = 0; k < 4; ++k) {
-    ivec2 n = clamp(q + kNext[k], ivec2(0), size - 1);
-    bool road = texelFetch(btf0_factor_depth, n, 0).r > 0.0;
-    at = !found && road ? n : at;
-    found = found || road;
-  }
+  // The pixel's texel of the factors' pass: one the road reached (RoadPass::draw_factors
+  // draws the outline one texel wider), so no search and no test.
+  ivec2 at = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), textureSize(btf0_factors, 0).xy - 1);
   int sources = 1;
 #ifdef ROADLUX_HEADLAMPS
   sources += int(lamp_count.x + 0.5);
@@ -252,7 +241,7 @@ vec3 factored_dry(mat3 to_surface, vec2 st) {
   }
   // PCA's decoder clamps each sample pair at 0; this sum has no pairs to clamp, and where its
   // components cancel (grazing light and view) it may fall below 0: clamped once, here.
-  return found ? max(L, vec3(0.0)) : vec3(0.0);
+  return max(L, vec3(0.0));
 }
 #endif
 #else

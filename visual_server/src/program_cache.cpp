@@ -53,8 +53,9 @@ Result<GLuint> ProgramCache::get(const ShaderSpec& spec, Variant variant) {
   const auto key = std::make_tuple(spec.vertex, spec.fragment, variant.bits);
   if (auto it = programs_.find(key); it != programs_.end()) return it->second.id();
   const auto t0 = std::chrono::steady_clock::now();
-  // Vertex shaders read no variant bits: one compile serves every variant.
-  auto vs = shader(GL_VERTEX_SHADER, spec.vertex, Variant{});
+  // Both stages see the variant's bits (surface_btf.vert forms the sun's weights only for the
+  // sets its fragment shader decodes); a vertex shader compiled once serves its variant.
+  auto vs = shader(GL_VERTEX_SHADER, spec.vertex, variant);
   if (!vs) return vs.error();
   auto fs = shader(GL_FRAGMENT_SHADER, spec.fragment, variant);
   if (!fs) return fs.error();

@@ -149,7 +149,8 @@ struct Renderer::Impl {
           const Variant bv = filter_variant(Variant{v.bits | bits});
           if (auto p = programs.get(BtfMaterial::kShaders, bv); !p) return p.error();
           if (bv.has(kBtfFactored))
-            for (const ShaderSpec* spec : {&RoadPass::kFactorShaders, &RoadPass::kLampFactorShaders})
+            for (const ShaderSpec* spec : {&RoadPass::kFactorShaders, &RoadPass::kLampFactorShaders, &RoadPass::kFactorOutlineShaders,
+                                           &RoadPass::kLampFactorOutlineShaders})
               if (auto p = programs.get(*spec, bv); !p) return p.error();
         }
     }

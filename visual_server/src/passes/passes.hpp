@@ -7,8 +7,10 @@
 // glare join this list with the night-lighting work, between sky and tone map.
 
 #include <algorithm>
+#include <array>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,6 +54,9 @@ class Material {
   // and its component groups (of 4).
   virtual int factor_scale() const { return 0; }
   virtual int factor_groups() const { return 0; }
+  // What its factors are formed from (the dry set; null: no factors): materials with the same
+  // source and variant share one factors' pass.
+  virtual const void* factor_source() const { return nullptr; }
 };
 
 // The Phong baseline: Lambert + normalised Blinn-Phong per scene material slot.
@@ -112,6 +117,7 @@ class BtfMaterial final : public Material {
   void set_factor_scale(int scale) { factor_scale_ = scale; }
   int factor_scale() const override { return (bits_.bits & kBtfFactored) ? std::max(factor_scale_, 1) : 0; }
   int factor_groups() const override;
+  const void* factor_source() const override { return factor_scale() > 0 ? gpu_[0].get() : nullptr; }
   void set_random_tiling(bool on) { tiling_ = on; }
   // The projected coarse levels (BtfPyramid::first_projected; on unless set off, for measuring).
   void set_projection(bool on);
@@ -193,6 +199,7 @@ class RoadPass {
   size_t tile_count() const { return tiles_.size(); }
   size_t tiles_drawn() const { return tiles_drawn_; }
   static const ShaderSpec kFactorShaders, kLampFactorShaders;  // BTF_FACTORED: the sun and sky's, a lamp's
+  static const ShaderSpec kFactorOutlineShaders, kLampFactorOutlineShaders;  // the same at the outline band
   // The factors' layers at most (1280 x 1024 at 1/4: 17 sources x 4 groups need 267 MB).
   static constexpr uint64_t kMaxFactorBytes = uint64_t{64} << 20;
 
@@ -204,14 +211,14 @@ class RoadPass {
     std::array<uint32_t, scenarios::kMaterialCount + 1> material_first{};  // relative to first
   };
   std::vector<Tile> tiles_;
-  gl::Buffer vbo_, draw_ubo_, traffic_vbo_, zero_draw_ubo_;
+  gl::Buffer vbo_, outline_ibo_, draw_ubo_, traffic_vbo_, zero_draw_ubo_;
   size_t traffic_capacity_ = 0;
-  gl::VertexArray vao_, traffic_vao_;
+  gl::VertexArray vao_, traffic_vao_, outline_vao_;
   GLint ubo_stride_ = 256;
   size_t vertex_count_ = 0, tiles_drawn_ = 0;
   std::vector<unsigned char> staging_;
   // BTF_FACTORED's angular factors at reduced resolution (btf_factor.frag): RGBA32F layers and
-  // the depth that says where the road reached.
+  // the depth of the road's triangles.
   struct FactorTarget {
     int width = 0, height = 0, layers = 0;
     gl::Texture color, depth;
@@ -219,8 +226,23 @@ class RoadPass {
   } factors_;
   // Material m's triangles of every tile in `draws` (tile, its Draw block slot).
   void draw_tiles(const std::vector<std::pair<size_t, size_t>>& draws, int m) const;
+  // The outline of the materials in a mask (bit m: material m), by tile: the edges that only
+  // one of their triangles has, for the factors' outline band (surface_btf.vert
+  // ROADLUX_FACTOR_OUTLINE). Made on first use and kept until the mesh changes.
+  struct Outline {
+    gl::Buffer edges;  // 2 vertex indices an edge
+    std::vector<std::pair<uint32_t, uint32_t>> per_tile;  // first edge, count
+  };
+  const Outline& outline(uint32_t mask);
+  void draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& draws, const Outline& o) const;
+  // The factors of the materials in mask (sharing material's set and v), for the first of them.
   Result<int> draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
-                            const std::vector<std::pair<size_t, size_t>>& draws, int m, const HdrTarget& target);
+                           const std::vector<std::pair<size_t, size_t>>& draws, uint32_t mask, const HdrTarget& target);
+  std::vector<std::array<float, 3>> positions_;  // the vertices' (for outlines)
+  std::map<uint32_t, Outline> outlines_;
+  size_t outline_quads_ = 0;  // quads outline_ibo_ holds
+  std::optional<std::pair<const void*, uint32_t>> factors_for_;  // what the bound factors were drawn for (source, variant)
+  int factors_scale_ = 0;
 };
 
 class SkyPass {

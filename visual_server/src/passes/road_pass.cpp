@@ -1,6 +1,8 @@
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
+#include <map>
 
 #include <fmt/format.h>
 
@@ -81,8 +83,13 @@ void append_box(std::vector<scenarios::RoadVertex>& out, const glm::dmat4& eye_f
 
 }  // namespace
 
+// The outline band reads scenarios::RoadVertex as 11 floats (surface_btf.vert road_vertex).
+static_assert(sizeof(scenarios::RoadVertex) == 11 * sizeof(float) && offsetof(scenarios::RoadVertex, position) == 0 &&
+              offsetof(scenarios::RoadVertex, surface) == 7 * sizeof(float) && offsetof(scenarios::RoadVertex, tangent) == 9 * sizeof(float));
+
 RoadPass::RoadPass() {
   vao_ = road_vertex_array();
+  outline_vao_ = gl::make_vertex_array();
   traffic_vao_ = road_vertex_array();
   const std140::DrawBlock zero{};
   zero_draw_ubo_ = gl::make_buffer(sizeof zero, &zero, 0);
@@ -101,6 +108,10 @@ void RoadPass::set_mesh(const scenarios::RoadMesh& mesh) {
     all.insert(all.end(), t.vertices.begin(), t.vertices.end());
   }
   vertex_count_ = all.size();
+  positions_.clear();
+  positions_.reserve(all.size());
+  for (const scenarios::RoadVertex& v : all) positions_.push_back({v.position[0], v.position[1], v.position[2]});
+  outlines_.clear();
   vbo_ = gl::make_buffer(static_cast<GLsizeiptr>(std::max<size_t>(all.size(), 1) * sizeof(scenarios::RoadVertex)),
                          all.empty() ? nullptr : all.data(), 0);
   glVertexArrayVertexBuffer(vao_.id(), 0, vbo_.id(), 0, sizeof(scenarios::RoadVertex));
@@ -141,6 +152,7 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
   glDepthMask(GL_TRUE);
   glBindVertexArray(vao_.id());
   // One material at a time: its program and bindings, then its range of every tile in view.
+  factors_for_.reset();
   for (int m = 0; m < scenarios::kMaterialCount; ++m) {
     const Material& material = *materials[static_cast<size_t>(m)];
     bool any = false;
@@ -152,9 +164,24 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
     material.bind();  // texture units and blocks: the factors' pass reads them too
     int factor_scale = 0;
     if (material.factor_scale() >= 1 && v.has(kBtfFactored)) {
-      auto f = draw_factors(ctx, in, material, v, draws, m, target);
-      if (!f) return f.error();
-      factor_scale = *f;
+      // The factors depend on the set, the view and the road's heading, not on the surface: the
+      // materials of this variant that share this one's set (lanes and shoulders, say) share
+      // one factors' pass, drawn for the first of them.
+      if (factors_for_ && factors_for_->first == material.factor_source() && factors_for_->second == v.bits) {
+        factor_scale = factors_scale_;
+      } else {
+        uint32_t mask = 0;
+        for (int n = m; n < scenarios::kMaterialCount; ++n) {
+          const Material& other = *materials[static_cast<size_t>(n)];
+          Variant w = ctx.variant;
+          w.bits |= other.variant_bits().bits;
+          if (other.factor_source() == material.factor_source() && filter_variant(w).bits == v.bits) mask |= 1u << n;
+        }
+        auto f = draw_factors(ctx, in, material, v, draws, mask, target);
+        if (!f) return f.error();
+        factor_scale = factors_scale_ = *f;
+        factors_for_ = std::pair{material.factor_source(), v.bits};
+      }
     }
     auto prog = ctx.programs.get(material.shaders(), v);
     if (!prog) return prog.error();
@@ -176,16 +203,86 @@ void RoadPass::draw_tiles(const std::vector<std::pair<size_t, size_t>>& draws, i
   }
 }
 
-const ShaderSpec RoadPass::kFactorShaders = {{"btf.glsl", "surface_btf.vert"}, {"btf.glsl", "btf_factor.frag"}};
-const ShaderSpec RoadPass::kLampFactorShaders = {{"btf.glsl", "surface_btf.vert"}, {"btf.glsl", "btf_factor_lamp.glsl", "btf_factor.frag"}};
+const ShaderSpec RoadPass::kFactorShaders = {{"btf.glsl", "btf_factor_sun.glsl", "surface_btf.vert"}, {"btf.glsl", "btf_factor.frag"}};
+const ShaderSpec RoadPass::kLampFactorShaders = {{"btf.glsl", "btf_factor_lamp.glsl", "surface_btf.vert"},
+                                                 {"btf.glsl", "btf_factor_lamp.glsl", "btf_factor.frag"}};
+const ShaderSpec RoadPass::kFactorOutlineShaders = {{"btf.glsl", "btf_factor_sun.glsl", "btf_factor_outline.glsl", "surface_btf.vert"},
+                                                    {"btf.glsl", "btf_factor.frag"}};
+const ShaderSpec RoadPass::kLampFactorOutlineShaders = {{"btf.glsl", "btf_factor_lamp.glsl", "btf_factor_outline.glsl", "surface_btf.vert"},
+                                                        {"btf.glsl", "btf_factor_lamp.glsl", "btf_factor.frag"}};
+
+const RoadPass::Outline& RoadPass::outline(uint32_t mask) {
+  if (auto it = outlines_.find(mask); it != outlines_.end()) return it->second;
+  // The edges of one triangle only among the materials' ranges of each tile (vertices are not
+  // shared, so edges are matched by their ends' positions), 2 vertex indices an edge.
+  Outline o;
+  std::vector<uint32_t> edges;
+  using End = std::array<float, 3>;
+  for (const Tile& tile : tiles_) {
+    const uint32_t first = static_cast<uint32_t>(edges.size() / 2);
+    std::map<std::pair<End, End>, std::pair<int, std::array<uint32_t, 2>>> seen;
+    for (int m = 0; m < scenarios::kMaterialCount; ++m) {
+      if (!(mask >> m & 1u)) continue;
+      for (uint32_t i = tile.material_first[m]; i + 2 < tile.material_first[m + 1]; i += 3)
+        for (uint32_t k = 0; k < 3; ++k) {
+          const uint32_t e0 = static_cast<uint32_t>(tile.first) + i + k, e1 = static_cast<uint32_t>(tile.first) + i + (k + 1) % 3;
+          const End& a = positions_[e0];
+          const End& c = positions_[e1];
+          auto& slot = seen[a < c ? std::pair{a, c} : std::pair{c, a}];
+          slot.first += 1;
+          slot.second = {e0, e1};
+        }
+    }
+    for (const auto& [key, use] : seen)
+      if (use.first == 1) edges.insert(edges.end(), use.second.begin(), use.second.end());
+    o.per_tile.emplace_back(first, static_cast<uint32_t>(edges.size() / 2) - first);
+  }
+  o.edges = gl::make_buffer(static_cast<GLsizeiptr>(std::max<size_t>(edges.size(), 2) * sizeof(uint32_t)), edges.empty() ? nullptr : edges.data(), 0);
+  // The band's quads as indexed triangles (0 1 2, 0 2 3 from 4 e) for the largest tile: each
+  // corner is shaded once, not once a triangle.
+  size_t most = 0;
+  for (const auto& [first, count] : o.per_tile) most = std::max<size_t>(most, count);
+  if (most > outline_quads_) {
+    std::vector<uint32_t> quads;
+    quads.reserve(6 * most);
+    for (uint32_t e = 0; e < most; ++e)
+      for (uint32_t k : {0u, 1u, 2u, 0u, 2u, 3u}) quads.push_back(4 * e + k);
+    outline_ibo_ = gl::make_buffer(static_cast<GLsizeiptr>(quads.size() * sizeof(uint32_t)), quads.data(), 0);
+    glVertexArrayElementBuffer(outline_vao_.id(), outline_ibo_.id());
+    outline_quads_ = most;
+  }
+  return outlines_.emplace(mask, std::move(o)).first->second;
+}
+
+void RoadPass::draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& draws, const Outline& o) const {
+  for (const auto& [t, slot] : draws) {
+    const auto [first, count] = o.per_tile[t];
+    if (count == 0) continue;
+    glBindBufferRange(GL_UNIFORM_BUFFER, std140::DrawBlock::kBinding, draw_ubo_.id(),
+                      static_cast<GLintptr>(slot * static_cast<size_t>(ubo_stride_)), sizeof(std140::DrawBlock));
+    glDrawElementsBaseVertex(GL_TRIANGLES, 6 * static_cast<GLsizei>(count), GL_UNSIGNED_INT, nullptr, 4 * static_cast<GLint>(first));
+  }
+}
 
 // The angular factors of a BTF_FACTORED material (btf.glsl): its triangles drawn at 1/scale of
 // the target's resolution, once for each source and component group, each batch into its own
-// 3 layers; then the layers and the depth bound at units 11 and 18 for the full-resolution draw.
+// 3 layers; then the layers bound at unit 11 for the full-resolution draw.
+//
+// At reduced resolution the triangles' outline is drawn again as a band that reaches 0.75
+// texels beyond it (surface_btf.vert ROADLUX_FACTOR_OUTLINE). At 1/s a pixel's centre lies
+// within 1/2 - 1/(2s) texels of its texel's centre along each axis, so within 0.71: where that
+// centre is off the road, the band holds it. So every texel that a road pixel reads is one
+// the pass wrote, and the road's draw reads it with no test (surface_btf.frag factored_dry);
+// a strip thinner than a texel (a shoulder far off) as well. The band holds the outline's own
+// values, at most 0.75 texels from the centre: 0.26 deg of view at 1/8 of 1280x1024, against
+// samples 15 deg apart. (It replaced a search of the 4 neighbours per pixel, 4 to 5 ms of the
+// 1280x1024 day frame, and the edges drawn through glPolygonMode(GL_LINE), 3 to 5 ms by day
+// and 23 ms at night on llvmpipe's slow path for unfilled primitives; docs/benchmarks.md.)
+//
 // The layers are bounded (kMaxFactorBytes): a frame that would need more (many lamps, 16
 // components, a large frame) forms its factors at a coarser resolution, which it returns.
 Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
-                                    const std::vector<std::pair<size_t, size_t>>& draws, int m, const HdrTarget& target) {
+                                    const std::vector<std::pair<size_t, size_t>>& draws, uint32_t mask, const HdrTarget& target) {
   const int groups = material.factor_groups();
   const int sources = 1 + (v.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
   const int layers = sources * 3 * groups;
@@ -197,7 +294,6 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
   const int w = (target.width + scale - 1) / scale, h = (target.height + scale - 1) / scale;
   FactorTarget& f = factors_;
   glBindTextureUnit(11, 0);  // no feedback: the layers are written here and read by the road's draw
-  glBindTextureUnit(18, 0);
   if (f.width != w || f.height != h || f.layers < layers) {
     f = FactorTarget{};
     f.width = w, f.height = h, f.layers = layers;
@@ -221,6 +317,13 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
   if (!sun_prog) return sun_prog.error();
   auto lamp_prog = sources > 1 ? ctx.programs.get(kLampFactorShaders, v) : sun_prog;
   if (!lamp_prog) return lamp_prog.error();
+  auto sun_outline = ctx.programs.get(kFactorOutlineShaders, v);
+  if (!sun_outline) return sun_outline.error();
+  auto lamp_outline = sources > 1 ? ctx.programs.get(kLampFactorOutlineShaders, v) : sun_outline;
+  if (!lamp_outline) return lamp_outline.error();
+  const Outline& band = outline(mask);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, vbo_.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, band.edges.id());
   glBindFramebuffer(GL_FRAMEBUFFER, f.fbo.id());
   glViewport(0, 0, w, h);
   const float far_depth = 0.0f;
@@ -235,23 +338,23 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
         return make_error(fmt::format("the BTF factors' framebuffer ({}x{}, {} layers) is incomplete", w, h, layers));
       glClearNamedFramebufferfv(f.fbo.id(), GL_DEPTH, 0, &far_depth);
       glProgramUniform4i(prog, 0, s - 1, g, 0, 0);
-      // The triangles, then (at reduced resolution) their edges as lines: a strip thinner
-      // than a texel of this pass (a marking line far off) still leaves texels along it. At
-      // full resolution the triangles cover what the road's draw will.
       glDepthFunc(GL_GREATER);
-      draw_tiles(draws, m);
+      for (int m = 0; m < scenarios::kMaterialCount; ++m)
+        if (mask >> m & 1u) draw_tiles(draws, m);
       if (scale > 1) {
-        glDepthFunc(GL_GEQUAL);
-        glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
-        draw_tiles(draws, m);
-        glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
-        glDepthFunc(GL_GREATER);
+        // The outline band: no vertex attributes, it pulls the road's vertices.
+        const GLuint outline = s == 0 ? *sun_outline : *lamp_outline;
+        glUseProgram(outline);
+        glProgramUniform4i(outline, 0, s - 1, g, 0, 0);
+        glProgramUniform2f(outline, 1, static_cast<float>(w), static_cast<float>(h));
+        glBindVertexArray(outline_vao_.id());
+        draw_tile_outline(draws, band);
+        glBindVertexArray(vao_.id());
       }
     }
   glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
   glViewport(0, 0, target.width, target.height);
   glBindTextureUnit(11, f.color.id());
-  glBindTextureUnit(18, f.depth.id());
   return scale;
 }
 

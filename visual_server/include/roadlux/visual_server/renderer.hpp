@@ -92,7 +92,7 @@ class Renderer {
   std::vector<ProgramTiming> program_timings() const;
   // The benchmark references, timed like passes: a flat colour and one full-screen Phong pass.
   enum class Reference { kFlat, kFullscreenShading };
-  static constexpr int kDefaultBtfFactorScale = 4;
+  static constexpr int kDefaultBtfFactorScale = 8;
   Result<FrameTiming> render_reference(Reference which, bool finish = true);
   std::vector<PassTiming> reference_timings() const;
 
