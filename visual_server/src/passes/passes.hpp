@@ -238,7 +238,7 @@ class RoadPass {
   // The factors of the materials in mask (sharing material's set and v), for the first of them.
   Result<int> draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
                            const std::vector<std::pair<size_t, size_t>>& draws, uint32_t mask, const HdrTarget& target);
-  std::vector<std::array<float, 3>> positions_;  // the vertices' (for outlines)
+  std::vector<scenarios::RoadVertex> vertices_;  // the vertex buffer's copy (for outlines)
   std::map<uint32_t, Outline> outlines_;
   size_t outline_quads_ = 0;  // quads outline_ibo_ holds
   std::optional<std::pair<const void*, uint32_t>> factors_for_;  // what the bound factors were drawn for (source, variant)

@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include <glm/geometric.hpp>
 #include <glm/mat4x4.hpp>
 
 #include "../uniform_blocks.hpp"
@@ -108,9 +109,7 @@ void RoadPass::set_mesh(const scenarios::RoadMesh& mesh) {
     all.insert(all.end(), t.vertices.begin(), t.vertices.end());
   }
   vertex_count_ = all.size();
-  positions_.clear();
-  positions_.reserve(all.size());
-  for (const scenarios::RoadVertex& v : all) positions_.push_back({v.position[0], v.position[1], v.position[2]});
+  vertices_ = all;
   outlines_.clear();
   vbo_ = gl::make_buffer(static_cast<GLsizeiptr>(std::max<size_t>(all.size(), 1) * sizeof(scenarios::RoadVertex)),
                          all.empty() ? nullptr : all.data(), 0);
@@ -211,13 +210,37 @@ const ShaderSpec RoadPass::kFactorOutlineShaders = {{"btf.glsl", "btf_factor_sun
 const ShaderSpec RoadPass::kLampFactorOutlineShaders = {{"btf.glsl", "btf_factor_lamp.glsl", "btf_factor_outline.glsl", "surface_btf.vert"},
                                                         {"btf.glsl", "btf_factor_lamp.glsl", "btf_factor.frag"}};
 
+namespace {
+
+using End = std::array<float, 3>;
+End end_of(const scenarios::RoadVertex& v) { return {v.position[0], v.position[1], v.position[2]}; }
+
+// Whether the edges a-b and b-c make one straight edge a-c along which the band's outputs stay
+// affine: the same direction, the same heading, and b's surface coordinates where a-c puts them.
+bool merges(const scenarios::RoadVertex& a, const scenarios::RoadVertex& b, const scenarios::RoadVertex& c) {
+  const glm::dvec3 pa(a.position[0], a.position[1], a.position[2]), pb(b.position[0], b.position[1], b.position[2]),
+      pc(c.position[0], c.position[1], c.position[2]);
+  const glm::dvec3 ab = pb - pa, bc = pc - pb;
+  const double lab = glm::length(ab), lbc = glm::length(bc);
+  if (lab <= 0 || lbc <= 0 || glm::dot(ab, bc) <= 0 || glm::length(glm::cross(ab, bc)) > 1e-6 * lab * lbc) return false;
+  for (int i = 0; i < 2; ++i)
+    if (a.tangent[i] != c.tangent[i] || a.tangent[i] != b.tangent[i]) return false;
+  const double t = lab / (lab + lbc);
+  for (int i = 0; i < 2; ++i)
+    if (std::abs(a.surface[i] + t * (c.surface[i] - a.surface[i]) - b.surface[i]) > 1e-4) return false;
+  return true;
+}
+
+}  // namespace
+
 const RoadPass::Outline& RoadPass::outline(uint32_t mask) {
   if (auto it = outlines_.find(mask); it != outlines_.end()) return it->second;
   // The edges of one triangle only among the materials' ranges of each tile (vertices are not
-  // shared, so edges are matched by their ends' positions), 2 vertex indices an edge.
+  // shared, so edges are matched by their ends' positions), 2 vertex indices an edge. Then the
+  // runs of them that make one straight edge are merged: a straight road is cut across at every
+  // dash and tile boundary, and the band's vertices cost as much as its texels.
   Outline o;
   std::vector<uint32_t> edges;
-  using End = std::array<float, 3>;
   for (const Tile& tile : tiles_) {
     const uint32_t first = static_cast<uint32_t>(edges.size() / 2);
     std::map<std::pair<End, End>, std::pair<int, std::array<uint32_t, 2>>> seen;
@@ -226,15 +249,44 @@ const RoadPass::Outline& RoadPass::outline(uint32_t mask) {
       for (uint32_t i = tile.material_first[m]; i + 2 < tile.material_first[m + 1]; i += 3)
         for (uint32_t k = 0; k < 3; ++k) {
           const uint32_t e0 = static_cast<uint32_t>(tile.first) + i + k, e1 = static_cast<uint32_t>(tile.first) + i + (k + 1) % 3;
-          const End& a = positions_[e0];
-          const End& c = positions_[e1];
+          const End a = end_of(vertices_[e0]), c = end_of(vertices_[e1]);
           auto& slot = seen[a < c ? std::pair{a, c} : std::pair{c, a}];
           slot.first += 1;
           slot.second = {e0, e1};
         }
     }
+    std::vector<std::array<uint32_t, 2>> outline;
     for (const auto& [key, use] : seen)
-      if (use.first == 1) edges.insert(edges.end(), use.second.begin(), use.second.end());
+      if (use.first == 1) outline.push_back(use.second);
+    std::map<End, std::vector<size_t>> at;  // the outline edges at each end
+    for (size_t i = 0; i < outline.size(); ++i)
+      for (uint32_t v : outline[i]) at[end_of(vertices_[v])].push_back(i);
+    std::vector<bool> done(outline.size(), false);
+    for (size_t i = 0; i < outline.size(); ++i) {
+      if (done[i]) continue;
+      done[i] = true;
+      std::array<uint32_t, 2> run = outline[i];
+      // Extend the run at its end `side` (0: backwards from its start, 1: forwards) while
+      // exactly one other outline edge meets it there and the two merge.
+      for (int side : {1, 0}) {
+        for (;;) {
+          const std::vector<size_t>& here = at[end_of(vertices_[run[side]])];
+          if (here.size() != 2) break;
+          const size_t j = here[0] == i || done[here[0]] ? here[1] : here[0];
+          if (done[j]) break;
+          const uint32_t shared = run[side];
+          const End s_end = end_of(vertices_[shared]);
+          const uint32_t far = end_of(vertices_[outline[j][0]]) == s_end ? outline[j][1] : outline[j][0];
+          const uint32_t other = run[1 - side];
+          const bool ok = side == 1 ? merges(vertices_[other], vertices_[shared], vertices_[far])
+                                    : merges(vertices_[far], vertices_[shared], vertices_[other]);
+          if (!ok) break;
+          done[j] = true;
+          run[side] = far;
+        }
+      }
+      edges.insert(edges.end(), run.begin(), run.end());
+    }
     o.per_tile.emplace_back(first, static_cast<uint32_t>(edges.size() / 2) - first);
   }
   o.edges = gl::make_buffer(static_cast<GLsizeiptr>(std::max<size_t>(edges.size(), 2) * sizeof(uint32_t)), edges.empty() ? nullptr : edges.data(), 0);
