@@ -24,8 +24,13 @@ layout(binding = 8) uniform sampler2DArray btf0_coef;   // a_c, 4 a layer
 layout(binding = 9) uniform sampler2DArray btf0_basis;  // e_c at (view, light), layer c
 layout(binding = 10) uniform sampler2D btf0_pcasky;     // sum_l e_c(l, v) w_l at (view, c)
 #ifdef ROADLUX_BTF_FACTORED
-layout(binding = 11) uniform sampler2DArray btf0_factors;  // Gamma at 1/factor_scale resolution (btf_factor.frag)
-layout(location = 0) uniform int factor_scale;  // set by the road pass (RoadPass::draw_factors)
+// Gamma at 1/factor_scale of the resolution (btf_factor.frag), copied from its layers into a
+// buffer, texel (x, y) of layer l at (l h + y) w + x for the layers' size (w, h) = factor_size:
+// on llvmpipe 3 buffer loads cost 2 ms less a 1280x1024 frame than 3 texel fetches. Both set by
+// the road pass (RoadPass::draw_factors).
+layout(std430, binding = 4) readonly buffer BtfFactors { vec4 btf0_factors[]; };
+layout(location = 0) uniform int factor_scale;
+layout(location = 1) uniform ivec2 factor_size;
 #endif
 #else
 layout(binding = 8) uniform usampler2D btf0_index;
@@ -212,7 +217,8 @@ vec3 factored_dry(mat3 to_surface, vec2 st) {
   vec2 dx = dFdx(st), dy = dFdy(st);
   // The pixel's texel of the factors' pass: one the road reached (RoadPass::draw_factors
   // draws the outline one texel wider), so no search and no test.
-  ivec2 at = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), textureSize(btf0_factors, 0).xy - 1);
+  ivec2 at = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
+  int plane = factor_size.x * factor_size.y, texel = at.y * factor_size.x + at.x;
   int sources = 1;
 #ifdef ROADLUX_HEADLAMPS
   sources += int(lamp_count.x + 0.5);
@@ -235,8 +241,8 @@ vec3 factored_dry(mat3 to_surface, vec2 st) {
       }
 #endif
       int layer = 3 * (groups * s + g);
-      L += E * vec3(dot(a, texelFetch(btf0_factors, ivec3(at, layer), 0)), dot(a, texelFetch(btf0_factors, ivec3(at, layer + 1), 0)),
-                    dot(a, texelFetch(btf0_factors, ivec3(at, layer + 2), 0)));
+      int i = layer * plane + texel;
+      L += E * vec3(dot(a, btf0_factors[i]), dot(a, btf0_factors[i + plane]), dot(a, btf0_factors[i + 2 * plane]));
     }
   }
   // PCA's decoder clamps each sample pair at 0; this sum has no pairs to clamp, and where its

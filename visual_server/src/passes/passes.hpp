@@ -223,6 +223,8 @@ class RoadPass {
     int width = 0, height = 0, layers = 0;
     gl::Texture color, depth;
     gl::Framebuffer fbo;
+    gl::Buffer copy;  // the layers as the road's draw reads them (surface_btf.frag btf0_factors)
+    uint64_t copy_bytes = 0;
   } factors_;
   // Material m's triangles of every tile in `draws` (tile, its Draw block slot).
   void draw_tiles(const std::vector<std::pair<size_t, size_t>>& draws, int m) const;

@@ -185,7 +185,10 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
     auto prog = ctx.programs.get(material.shaders(), v);
     if (!prog) return prog.error();
     glUseProgram(*prog);
-    if (factor_scale > 0) glProgramUniform1i(*prog, 0, factor_scale);  // surface_btf.frag factor_scale
+    if (factor_scale > 0) {  // surface_btf.frag factor_scale, factor_size
+      glProgramUniform1i(*prog, 0, factor_scale);
+      glProgramUniform2i(*prog, 1, factors_.width, factors_.height);
+    }
     draw_tiles(draws, m);
   }
   return {};
@@ -318,7 +321,7 @@ void RoadPass::draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& d
 
 // The angular factors of a BTF_FACTORED material (btf.glsl): its triangles drawn at 1/scale of
 // the target's resolution, once for each source and component group, each batch into its own
-// 3 layers; then the layers bound at unit 11 for the full-resolution draw.
+// 3 layers; then the layers copied into a buffer for the full-resolution draw (binding 4).
 //
 // At reduced resolution the triangles' outline is drawn again as a band that reaches 0.75
 // texels beyond it (surface_btf.vert ROADLUX_FACTOR_OUTLINE). At 1/s a pixel's centre lies
@@ -345,7 +348,6 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
   while (bytes(scale) > kMaxFactorBytes && scale < 64) scale *= 2;
   const int w = (target.width + scale - 1) / scale, h = (target.height + scale - 1) / scale;
   FactorTarget& f = factors_;
-  glBindTextureUnit(11, 0);  // no feedback: the layers are written here and read by the road's draw
   if (f.width != w || f.height != h || f.layers < layers) {
     f = FactorTarget{};
     f.width = w, f.height = h, f.layers = layers;
@@ -404,9 +406,20 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
         glBindVertexArray(vao_.id());
       }
     }
+  // The layers into the buffer the road's draw reads (surface_btf.frag btf0_factors): a copy in
+  // GPU memory, ordered after the draws above like any GL command.
+  const uint64_t copy = bytes(scale);
+  if (f.copy_bytes < copy) {
+    f.copy = gl::make_buffer(static_cast<GLsizeiptr>(copy), nullptr, 0);
+    f.copy_bytes = copy;
+  }
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, f.copy.id());
+  glPixelStorei(GL_PACK_ALIGNMENT, 4);
+  glGetTextureSubImage(f.color.id(), 0, 0, 0, 0, w, h, layers, GL_RGBA, GL_FLOAT, static_cast<GLsizei>(copy), nullptr);
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+  glBindBufferRange(GL_SHADER_STORAGE_BUFFER, 4, f.copy.id(), 0, static_cast<GLsizeiptr>(copy));
   glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
   glViewport(0, 0, target.width, target.height);
-  glBindTextureUnit(11, f.color.id());
   return scale;
 }
 
