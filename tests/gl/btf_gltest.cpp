@@ -818,6 +818,21 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
       EXPECT_LT(rel.back(), 1.2e-2) << "scale " << scale;
     }
   }
+  // Mip-mapped (trilinear, the default): the factored road reads the coefficients at the same
+  // two texels and weight as the per-pair decode (btf_footprint), every level's offset in its
+  // buffer included, so at 1/1 the sums again agree to float rounding.
+  r.set_btf_filter(BtfFilter::kTrilinear);
+  const std::vector<float> exact_mip = frame(0), factored_mip = frame(1);
+  double worst_mip = 0;
+  size_t counted = 0;
+  for (size_t p = 1; p < exact_mip.size(); p += 3) {
+    if (exact_mip[p] < 0.01 * brightest) continue;
+    worst_mip = std::max(worst_mip, std::abs(static_cast<double>(factored_mip[p]) - exact_mip[p]) / exact_mip[p]);
+    ++counted;
+  }
+  std::printf("factored at 1/1, trilinear, against the per-pair decode: %zu pixels, worst %.2e\n", counted, worst_mip);
+  ASSERT_GT(counted, 5000u);
+  EXPECT_LT(worst_mip, kGpuVsCpu);
 }
 
 // The factors' layers are bounded (RoadPass::kMaxFactorBytes, 64 MiB): 16 lamps and the sun

@@ -31,6 +31,19 @@ layout(binding = 10) uniform sampler2D btf0_pcasky;     // sum_l e_c(l, v) w_l a
 layout(std430, binding = 4) readonly buffer BtfFactors { vec4 btf0_factors[]; };
 layout(location = 0) uniform int factor_scale;
 layout(location = 1) uniform ivec2 factor_size;
+// The coefficients' halves (BtfMaterial::upload_dense): level l's texel (x, y) of group g at
+// coef_level[l] + (g h_l + y) w_l + x, 4 halves a texel. Read as buffer loads at btf_footprint's
+// two texels, as every other path reads its texels: a filtered fetch of the texture cost 1-2 ms
+// more of a 1280x1024 frame on llvmpipe.
+layout(std430, binding = 5) readonly buffer BtfCoef {
+  uint coef_level[16];
+  uvec2 coef[];
+} btf0_coef_buffer;
+vec4 factored_coef(ivec3 x, int g) {
+  ivec2 n = max(ivec2(btf_dims[0].xy + 0.5) >> x.z, ivec2(1));
+  uvec2 q = btf0_coef_buffer.coef[btf0_coef_buffer.coef_level[x.z] + uint((g * n.y + x.y) * n.x + x.x)];
+  return vec4(unpackHalf2x16(q.x), unpackHalf2x16(q.y));
+}
 #endif
 #else
 layout(binding = 8) uniform usampler2D btf0_index;
@@ -203,18 +216,15 @@ vec3 dry_sky(DryPixel d) {
   return acc * sky_E.rgb;
 }
 #ifdef ROADLUX_BTF_FACTORED
-// The dry set factored (btf.glsl BTF_FACTORED): the texel's coefficients a_c sampled by the
-// hardware (unit 8's sampler: the nearest texel of two levels, blended, as btf_footprint reads
-// them for every other path; or the filter btf_tile.w asks for) on the same tiles and offsets,
-// against each source's Gamma from the factors' pass (factor_scale: its resolution divisor, set
+// The dry set factored (btf.glsl BTF_FACTORED): the coefficients a_c of btf_footprint's two
+// texels (the nearest of two levels, blended; or the filter btf_tile.w asks for), as every other
+// path reads its texels, against each source's Gamma from the factors' pass (factor_scale: its resolution divisor, set
 // by the road pass), read at the pixel's texel of that pass. There is no per-pixel fallback:
 // llvmpipe runs both sides of a branch under a mask, and a fallback never taken cost every pixel
 // its full price (the factored road at 240 ms with one, 55 ms without; docs/benchmarks.md).
 vec3 factored_dry(mat3 to_surface, vec2 st) {
   int groups = (int(btf_dims[0].w + 0.5) + 3) / 4;
-  vec2 w = fract(st);
-  if (btf_options.x > 0.5) w = fract(w + btf_tile_offset(ivec2(floor(st)), ivec2(btf_dims[0].xy + 0.5)));
-  vec2 dx = dFdx(st), dy = dFdy(st);
+  BtfFootprint fp = btf_footprint(0, st);
   // The pixel's texel of the factors' pass: one the road reached (RoadPass::draw_factors
   // draws the outline one texel wider), so no search and no test.
   ivec2 at = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
@@ -230,7 +240,7 @@ vec3 factored_dry(mat3 to_surface, vec2 st) {
   // night): a lamp's E is formed again for each group, so once where c <= 4.
   vec3 L = vec3(0.0);
   for (int g = 0; g < groups; ++g) {
-    vec4 a = textureGrad(btf0_coef, vec3(w, float(g)), dx, dy);
+    vec4 a = mix(factored_coef(fp.xa, g), factored_coef(fp.xb, g), fp.f);
     for (int s = 0; s < sources; ++s) {
       float E = 1.0;
 #ifdef ROADLUX_HEADLAMPS

@@ -82,6 +82,11 @@ uint64_t gpu_bytes(const BtfGpuSet& g) {
   for (const gl::Texture* t : {&g.index, &g.hmaps, &g.uv, &g.lookup, &g.sky, &g.skyh, &g.water_coef, &g.water_basis, &g.albedo, &g.brdf,
                                &g.factor_basis, &g.factor_sky})
     b += texture_bytes(*t);
+  if (g.coef_buffer) {
+    GLint64 size = 0;
+    glGetNamedBufferParameteri64v(g.coef_buffer.id(), GL_BUFFER_SIZE, &size);
+    b += static_cast<uint64_t>(size);
+  }
   return b;
 }
 
@@ -90,6 +95,11 @@ constexpr int kSkyRowsPerLayer = 4096;
 
 // Texture units of set 0 (dry) and set 1 (wet): btf.glsl / surface_btf.frag.
 constexpr GLuint kSetUnit[2] = {8, 15};
+
+// The PCA coefficients' buffer (surface_btf.frag btf0_coef_buffer): its head's level offsets
+// and binding.
+constexpr int kCoefLevels = 16;
+constexpr GLuint kCoefBinding = 5;
 
 }  // namespace
 
@@ -279,6 +289,28 @@ void BtfMaterial::upload_dense() {
       const std::vector<float> coef = btf_pca_coef_level(s, l);
       glTextureSubImage3D(g.index.id(), l, 0, 0, 0, std::max(1, W >> l), std::max(1, H >> l), layers, GL_RGBA, GL_FLOAT, coef.data());
     }
+    // The same halves as a buffer for BTF_FACTORED (surface_btf.frag btf0_coef_buffer): a head
+    // of kCoefLevels level offsets (in texels of 4 halves), then each level's layers, rows and
+    // texels; read back from the texture, so its bits are the texture's.
+    std::vector<uint32_t> head(kCoefLevels, 0);
+    uint64_t texels = 0;
+    for (int l = 0; l < levels && l < kCoefLevels; ++l) {
+      head[static_cast<size_t>(l)] = static_cast<uint32_t>(texels);
+      texels += uint64_t(std::max(1, W >> l)) * uint64_t(std::max(1, H >> l)) * uint64_t(layers);
+    }
+    const uint64_t head_bytes = kCoefLevels * sizeof(uint32_t);
+    g.coef_buffer = gl::make_buffer(static_cast<GLsizeiptr>(head_bytes + texels * 8), nullptr, GL_DYNAMIC_STORAGE_BIT);
+    glNamedBufferSubData(g.coef_buffer.id(), 0, static_cast<GLsizeiptr>(head_bytes), head.data());
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, g.coef_buffer.id());
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    for (int l = 0; l < levels && l < kCoefLevels; ++l) {
+      const int n = std::max(1, W >> l), m = std::max(1, H >> l);
+      const uint64_t at = head_bytes + uint64_t{head[static_cast<size_t>(l)]} * 8;
+      glGetTextureSubImage(g.index.id(), l, 0, 0, 0, n, m, layers, GL_RGBA, GL_HALF_FLOAT, static_cast<GLsizei>(uint64_t(n) * m * layers * 8),
+                           reinterpret_cast<void*>(static_cast<uintptr_t>(at)));
+    }
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+    glPixelStorei(GL_PACK_ALIGNMENT, 4);
     // The basis: (view, light) texels, one layer a component; the sky's light per component.
     const std::vector<float> basis = btf_pca_basis(s), sky = btf_pca_sky(s);
     g.hmaps = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA32F, V, L, k);
@@ -424,32 +456,10 @@ void BtfMaterial::bind() const {
     glBindTextureUnit(kSetUnit[0], albedo_.id());
     return;
   }
-  // BTF_FACTORED reads the coefficients filtered (textureGrad); every other path reads unit 8
-  // with texelFetch or through its own texture's filter.
-  if (bits_.has(kBtfFactored)) {
-    if (!coef_sampler_) {
-      GLuint id = 0;
-      glCreateSamplers(1, &id);
-      glSamplerParameteri(id, GL_TEXTURE_WRAP_S, GL_REPEAT);
-      glSamplerParameteri(id, GL_TEXTURE_WRAP_T, GL_REPEAT);
-      coef_sampler_ = gl::Sampler(id);
-      sampler_filter_ = -1;
-    }
-    // The filter as the decoded paths have it (surface_btf.frag btf_footprint): the nearest
-    // texel of each of the two levels, blended (trilinear); the nearest level; level 0 only.
-    // Nearest within a level, as every other path and the uncompressed reference read it: the
-    // first version filtered bilinear, and the sweep then counted the filters' difference as
-    // error (FLIP 0.055 against 0.029 per pair at c = 16, by day).
-    const GLint min = filter_ == BtfFilter::kTrilinear ? GL_NEAREST_MIPMAP_LINEAR : filter_ == BtfFilter::kNearestLevel ? GL_NEAREST_MIPMAP_NEAREST : GL_NEAREST;
-    if (sampler_filter_ != static_cast<int>(filter_)) {  // only on change (llvmpipe keys its shaders by sampler state)
-      glSamplerParameteri(coef_sampler_.id(), GL_TEXTURE_MIN_FILTER, min);
-      glSamplerParameteri(coef_sampler_.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-      sampler_filter_ = static_cast<int>(filter_);
-    }
-    glBindSampler(kSetUnit[0], coef_sampler_.id());
-  } else {
-    glBindSampler(kSetUnit[0], 0);
-  }
+  // BTF_FACTORED reads the coefficients from their buffer; every other path reads unit 8 with
+  // texelFetch.
+  glBindSampler(kSetUnit[0], 0);
+  if (bits_.has(kBtfFactored) && uploaded(0) && gpu_[0]->coef_buffer) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kCoefBinding, gpu_[0]->coef_buffer.id());
   for (int which = 0; which < 2; ++which) {
     if (!uploaded(which)) continue;
     const Gpu& g = *gpu_[which];

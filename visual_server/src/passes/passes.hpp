@@ -82,6 +82,7 @@ struct BtfGpuSet {
   gl::Texture index, hmaps, uv, lookup, sky, skyh, water_coef, water_basis;
   gl::Texture albedo, brdf;          // cmf: the projected levels' a, and the mean ABRDF with its sky row
   gl::Texture factor_basis, factor_sky;  // pca: basis and sky table in BTF_FACTORED's layout (btf.glsl)
+  gl::Buffer coef_buffer;                // pca: the coefficients' halves for BTF_FACTORED (surface_btf.frag btf0_coef_buffer)
   uint64_t bytes = 0;                // what its textures hold on the GPU, every level
   int levels = 1;                    // mip levels of index and water_coef
   int first_projected = 1;           // BtfPyramid::first_projected
@@ -152,8 +153,6 @@ class BtfMaterial final : public Material {
   bool textured_phong_ = false;
   bool projection_ = true;
   int factor_scale_ = 0;
-  mutable gl::Sampler coef_sampler_;  // BTF_FACTORED (made at the first bind)
-  mutable int sampler_filter_ = -1;   // the filter it was last given: unit 8's filtering of the coefficients
   float phong_specular_ = 0, phong_shininess_ = 16;
   gl::Texture albedo_;  // PHONG_TEXTURED: RGBA16F, full mip chain, trilinear
   int albedo_w_ = 0, albedo_h_ = 0;
