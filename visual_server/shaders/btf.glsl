@@ -83,7 +83,7 @@ BtfDirs btf_weights(usampler2DArray lookup, int set, int row, vec3 d) {
 // One set's tables. index: RGBA32UI per texel: H, U, V cluster and, as float bits, the texel's
 // factor k = s h_scale u_scale v_scale / 255^3 (formed on the CPU with the CPU decoder's float
 // arithmetic, so one fetch gives the texel: four fetches and an exp cost 40 ms a 1280x1024 frame
-// on llvmpipe); hpairs: RGBA8UI, H_j at every sample pair, (view, light, layer j); uv: RGBA8UI, rows [0, ku)
+// on llvmpipe); btf_hpairs (below): H_j at every sample pair; uv: RGBA8UI, rows [0, ku)
 // the U clusters over the light samples, rows [ku, ku + kv) the V clusters over the view
 // samples.
 // A texel of a level from first_projected up (btf_proj) is projected instead: a(x) times the
@@ -126,9 +126,18 @@ BtfView btf_view(usampler2D uv, int set, BtfTexel t, BtfDirs V) {
   return r;
 }
 
+// A cmf set's H at every sample pair (BtfMaterial::upload): H_j at (view v, light l) is
+// h[(j lights + l) views + v], its 3 bytes from the low one up. A buffer, not a texture: on
+// llvmpipe a buffer load costs less than a texel fetch, and a pixel reads 9 a light and level
+// (the wet night view 257 -> 191 ms). set: a constant at every call, so one block is read.
+layout(std430, binding = 6) readonly buffer BtfHPairs {
+  int views, lights, pad0, pad1;
+  uint h[];
+} btf_hpairs[2];
+
 // B(x, wi, wo) in 1/sr between the samples: sum over the light and view weights of the decoded
 // sample pairs, each k H(cell of the pair) U(light) V(view).
-vec3 btf_decode(usampler2DArray hpairs, usampler2D uv, sampler2D brdf, BtfTexel t, BtfDirs L, BtfView V) {
+vec3 btf_decode(int set, usampler2D uv, sampler2D brdf, BtfTexel t, BtfDirs L, BtfView V) {
   vec3 acc = vec3(0.0);
   if (t.proj) {
     if (dot(t.a, vec3(1.0)) <= 0.0) return acc;
@@ -144,7 +153,8 @@ vec3 btf_decode(usampler2DArray hpairs, usampler2D uv, sampler2D brdf, BtfTexel 
     vec3 U = vec3(texelFetch(uv, ivec2(L.index[a], int(t.id.y)), 0).rgb);
     vec3 HV = vec3(0.0);
     for (int b = 0; b < 3; ++b) {
-      HV += V.dirs.weight[b] * vec3(texelFetch(hpairs, ivec3(V.dirs.index[b], L.index[a], int(t.id.x)), 0).rgb) * V.f[b];
+      uint h = btf_hpairs[set].h[(int(t.id.x) * btf_hpairs[set].lights + L.index[a]) * btf_hpairs[set].views + V.dirs.index[b]];
+      HV += V.dirs.weight[b] * vec3(float(h & 255u), float((h >> 8) & 255u), float((h >> 16) & 255u)) * V.f[b];
     }
     acc += L.weight[a] * U * HV;
   }

@@ -47,7 +47,6 @@ vec4 factored_coef(ivec3 x, int g) {
 #endif
 #else
 layout(binding = 8) uniform usampler2D btf0_index;
-layout(binding = 9) uniform usampler2DArray btf0_hmaps;
 layout(binding = 10) uniform usampler2D btf0_uv;
 layout(binding = 13) uniform usampler2D btf0_sky;
 layout(binding = 14) uniform sampler2DArray btf0_skyh;
@@ -58,7 +57,6 @@ layout(binding = 12) uniform usampler2DArray btf0_lookup;
 #endif
 #ifdef ROADLUX_BTF_WET
 layout(binding = 15) uniform usampler2D btf1_index;
-layout(binding = 16) uniform usampler2DArray btf1_hmaps;
 layout(binding = 17) uniform usampler2D btf1_uv;
 layout(binding = 19) uniform usampler2DArray btf1_lookup;
 layout(binding = 20) uniform usampler2D btf1_sky;
@@ -122,9 +120,9 @@ BtfPixel btf_pixel(usampler2D index, sampler2D albedo, usampler2D uv, usampler2D
   return p;
 }
 
-vec3 btf_decode_pixel(usampler2DArray hpairs, usampler2D uv, sampler2D brdf, BtfPixel p, BtfDirs L) {
-  vec3 B = btf_decode(hpairs, uv, brdf, p.a, L, p.va);
-  if (p.f > 0.0) B += btf_decode(hpairs, uv, brdf, p.b, L, p.vb);
+vec3 btf_decode_pixel(int set, usampler2D uv, sampler2D brdf, BtfPixel p, BtfDirs L) {
+  vec3 B = btf_decode(set, uv, brdf, p.a, L, p.va);
+  if (p.f > 0.0) B += btf_decode(set, uv, brdf, p.b, L, p.vb);
   return B;
 }
 
@@ -263,7 +261,7 @@ vec3 factored_dry(mat3 to_surface, vec2 st) {
 #else
 #define DryPixel BtfPixel
 DryPixel dry_pixel(vec2 st, vec3 wo) { return btf_pixel(btf0_index, btf0_albedo, btf0_uv, btf0_lookup, 0, st, wo); }
-vec3 dry_decode(DryPixel d, BtfDirs L) { return btf_decode_pixel(btf0_hmaps, btf0_uv, btf0_brdf, d, L); }
+vec3 dry_decode(DryPixel d, BtfDirs L) { return btf_decode_pixel(0, btf0_uv, btf0_brdf, d, L); }
 vec3 dry_sky(DryPixel d) { return btf_sky_pixel(btf0_sky, btf0_skyh, btf0_brdf, d); }
 #endif
 #endif
@@ -328,7 +326,7 @@ void main() {
     B += (1.0 - wet) * dry_decode(P0, BtfDirs(v_sun_index[0], v_sun_weight[0]));
 #endif
 #ifdef ROADLUX_BTF_WET
-    B += wet * (btf_decode_pixel(btf1_hmaps, btf1_uv, btf1_brdf, P1, BtfDirs(v_sun_index[1], v_sun_weight[1])) +
+    B += wet * (btf_decode_pixel(1, btf1_uv, btf1_brdf, P1, BtfDirs(v_sun_index[1], v_sun_weight[1])) +
                 vec3(W * water_lobe(wi_sun, wo, alpha, kSunRadiusRad, ior)));
 #endif
     L += B * sun_E.rgb;
@@ -357,7 +355,7 @@ void main() {
 #endif
 #ifdef ROADLUX_BTF_WET
     float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * i].xyz - v_eye_position), 1e-3);
-    B += wet * (btf_decode_pixel(btf1_hmaps, btf1_uv, btf1_brdf, P1, btf_weights(btf1_lookup, 1, 0, wi)) +
+    B += wet * (btf_decode_pixel(1, btf1_uv, btf1_brdf, P1, btf_weights(btf1_lookup, 1, 0, wi)) +
                 vec3(W * water_lobe(wi, wo, alpha, lamp_radius, ior)));
 #endif
     L += B * E;

@@ -82,11 +82,12 @@ uint64_t gpu_bytes(const BtfGpuSet& g) {
   for (const gl::Texture* t : {&g.index, &g.hmaps, &g.uv, &g.lookup, &g.sky, &g.skyh, &g.water_coef, &g.water_basis, &g.albedo, &g.brdf,
                                &g.factor_basis, &g.factor_sky})
     b += texture_bytes(*t);
-  if (g.coef_buffer) {
-    GLint64 size = 0;
-    glGetNamedBufferParameteri64v(g.coef_buffer.id(), GL_BUFFER_SIZE, &size);
-    b += static_cast<uint64_t>(size);
-  }
+  for (const gl::Buffer* buf : {&g.coef_buffer, &g.hpairs})
+    if (*buf) {
+      GLint64 size = 0;
+      glGetNamedBufferParameteri64v(buf->id(), GL_BUFFER_SIZE, &size);
+      b += static_cast<uint64_t>(size);
+    }
   return b;
 }
 
@@ -100,6 +101,8 @@ constexpr GLuint kSetUnit[2] = {8, 15};
 // and binding.
 constexpr int kCoefLevels = 16;
 constexpr GLuint kCoefBinding = 5;
+// A cmf set's H at every sample pair (btf.glsl btf_hpairs): set 0 and set 1.
+constexpr GLuint kHPairsBinding = 6;
 
 }  // namespace
 
@@ -209,8 +212,13 @@ void BtfMaterial::upload(int which) {
     for (size_t j = 0; j < t.kh; ++j)
       for (size_t p = 0; p < static_cast<size_t>(L) * V; ++p)
         for (size_t c = 0; c < 3; ++c) hp[(j * L * V + p) * 4 + c] = t.hmaps[(j * static_cast<size_t>(cells) + static_cast<size_t>(t.hcell[p])) * 3 + c];
-    g.hmaps = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA8UI, V, L, static_cast<int>(t.kh));
-    glTextureSubImage3D(g.hmaps.id(), 0, 0, 0, 0, V, L, static_cast<int>(t.kh), GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, hp.data());
+    // As a buffer (btf.glsl BtfHPairs: its head the view and light counts, then the bytes, 4 a
+    // pair): on llvmpipe a buffer load costs less than a texel fetch, and a pixel reads 9 of
+    // these a light and level.
+    const uint32_t head[4] = {static_cast<uint32_t>(V), static_cast<uint32_t>(L), 0u, 0u};
+    g.hpairs = gl::make_buffer(static_cast<GLsizeiptr>(sizeof head + hp.size()), nullptr, GL_DYNAMIC_STORAGE_BIT);
+    glNamedBufferSubData(g.hpairs.id(), 0, sizeof head, head);
+    glNamedBufferSubData(g.hpairs.id(), sizeof head, static_cast<GLsizeiptr>(hp.size()), hp.data());
   }
   // U rows then V rows, each as wide as the wider sampling.
   const int uvw = std::max(L, V), uvh = static_cast<int>(t.ku + t.kv);
@@ -460,6 +468,8 @@ void BtfMaterial::bind() const {
   // texelFetch.
   glBindSampler(kSetUnit[0], 0);
   if (bits_.has(kBtfFactored) && uploaded(0) && gpu_[0]->coef_buffer) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kCoefBinding, gpu_[0]->coef_buffer.id());
+  for (int which = 0; which < 2; ++which)  // a cmf set's H at every pair (btf.glsl btf_hpairs[which])
+    if (uploaded(which) && gpu_[which]->hpairs) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kHPairsBinding + static_cast<GLuint>(which), gpu_[which]->hpairs.id());
   for (int which = 0; which < 2; ++which) {
     if (!uploaded(which)) continue;
     const Gpu& g = *gpu_[which];
