@@ -83,7 +83,7 @@ BtfDirs btf_weights(usampler2DArray lookup, int set, int row, vec3 d) {
 // One set's tables. index: RGBA32UI per texel: H, U, V cluster and, as float bits, the texel's
 // factor k = s h_scale u_scale v_scale / 255^3 (formed on the CPU with the CPU decoder's float
 // arithmetic, so one fetch gives the texel: four fetches and an exp cost 40 ms a 1280x1024 frame
-// on llvmpipe); btf_hpairs (below): H_j at every sample pair; uv: RGBA8UI, rows [0, ku)
+// on llvmpipe); btf_hpairs (below): H_j at every sample pair; btf_uvtab (below): rows [0, ku)
 // the U clusters over the light samples, rows [ku, ku + kv) the V clusters over the view
 // samples.
 // A texel of a level from first_projected up (btf_proj) is projected instead: a(x) times the
@@ -113,16 +113,28 @@ BtfTexel btf_texel(usampler2D index, sampler2D albedo, int set, ivec3 texel) {
   return t;
 }
 
+// A cmf set's U and V tables (BtfMaterial::upload): rows [0, ku) the U clusters over the light
+// samples, rows [ku, ku + kv) the V clusters over the view samples, width entries a row, 3
+// bytes an entry from the low one up; a buffer for the reason btf_hpairs is.
+layout(std430, binding = 8) readonly buffer BtfUV {
+  int width, pad0, pad1, pad2;
+  uint e[];
+} btf_uvtab[2];
+vec3 btf_uv_entry(int set, int row, int x) {
+  uint q = btf_uvtab[set].e[row * btf_uvtab[set].width + x];
+  return vec3(float(q & 255u), float((q >> 8) & 255u), float((q >> 16) & 255u));
+}
+
 // The V factor's bytes at the 3 view samples (shared by every light of the pixel).
 struct BtfView {
   BtfDirs dirs;
   vec3 f[3];
 };
-BtfView btf_view(usampler2D uv, int set, BtfTexel t, BtfDirs V) {
+BtfView btf_view(int set, BtfTexel t, BtfDirs V) {
   BtfView r;
   r.dirs = V;
   int row = int(btf_dims[set].w + 0.5) + int(t.id.z);
-  for (int b = 0; b < 3; ++b) r.f[b] = t.proj ? vec3(0.0) : vec3(texelFetch(uv, ivec2(V.index[b], row), 0).rgb);
+  for (int b = 0; b < 3; ++b) r.f[b] = t.proj ? vec3(0.0) : btf_uv_entry(set, row, V.index[b]);
   return r;
 }
 
@@ -135,9 +147,10 @@ layout(std430, binding = 6) readonly buffer BtfHPairs {
   uint h[];
 } btf_hpairs[2];
 
+
 // B(x, wi, wo) in 1/sr between the samples: sum over the light and view weights of the decoded
 // sample pairs, each k H(cell of the pair) U(light) V(view).
-vec3 btf_decode(int set, usampler2D uv, sampler2D brdf, BtfTexel t, BtfDirs L, BtfView V) {
+vec3 btf_decode(int set, sampler2D brdf, BtfTexel t, BtfDirs L, BtfView V) {
   vec3 acc = vec3(0.0);
   if (t.proj) {
     if (dot(t.a, vec3(1.0)) <= 0.0) return acc;
@@ -150,7 +163,7 @@ vec3 btf_decode(int set, usampler2D uv, sampler2D brdf, BtfTexel t, BtfDirs L, B
   }
   for (int a = 0; a < 3; ++a) {
     if (L.weight[a] <= 0.0) continue;
-    vec3 U = vec3(texelFetch(uv, ivec2(L.index[a], int(t.id.y)), 0).rgb);
+    vec3 U = btf_uv_entry(set, int(t.id.y), L.index[a]);
     vec3 HV = vec3(0.0);
     for (int b = 0; b < 3; ++b) {
       uint h = btf_hpairs[set].h[(int(t.id.x) * btf_hpairs[set].lights + L.index[a]) * btf_hpairs[set].views + V.dirs.index[b]];

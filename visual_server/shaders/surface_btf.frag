@@ -47,7 +47,6 @@ vec4 factored_coef(ivec3 x, int g) {
 #endif
 #else
 layout(binding = 8) uniform usampler2D btf0_index;
-layout(binding = 10) uniform usampler2D btf0_uv;
 layout(binding = 13) uniform usampler2D btf0_sky;
 layout(binding = 14) uniform sampler2DArray btf0_skyh;
 layout(binding = 24) uniform sampler2D btf0_albedo;
@@ -57,7 +56,6 @@ layout(binding = 12) uniform usampler2DArray btf0_lookup;
 #endif
 #ifdef ROADLUX_BTF_WET
 layout(binding = 15) uniform usampler2D btf1_index;
-layout(binding = 17) uniform usampler2D btf1_uv;
 layout(binding = 19) uniform usampler2DArray btf1_lookup;
 layout(binding = 20) uniform usampler2D btf1_sky;
 layout(binding = 21) uniform sampler2DArray btf1_skyh;
@@ -104,7 +102,7 @@ struct BtfPixel {
   BtfView va, vb;
 };
 
-BtfPixel btf_pixel(usampler2D index, sampler2D albedo, usampler2D uv, usampler2DArray lookup, int set, vec2 st, vec3 wo) {
+BtfPixel btf_pixel(usampler2D index, sampler2D albedo, usampler2DArray lookup, int set, vec2 st, vec3 wo) {
   BtfFootprint fp = btf_footprint(set, st);
   BtfPixel p;
   p.xa = fp.xa, p.xb = fp.xb, p.f = fp.f;
@@ -115,14 +113,14 @@ BtfPixel btf_pixel(usampler2D index, sampler2D albedo, usampler2D uv, usampler2D
   p.a.a *= 1.0 - p.f;
   p.b.a *= p.f;
   BtfDirs V = btf_weights(lookup, set, 1, wo);
-  p.va = btf_view(uv, set, p.a, V);
-  p.vb = btf_view(uv, set, p.b, V);
+  p.va = btf_view(set, p.a, V);
+  p.vb = btf_view(set, p.b, V);
   return p;
 }
 
-vec3 btf_decode_pixel(int set, usampler2D uv, sampler2D brdf, BtfPixel p, BtfDirs L) {
-  vec3 B = btf_decode(set, uv, brdf, p.a, L, p.va);
-  if (p.f > 0.0) B += btf_decode(set, uv, brdf, p.b, L, p.vb);
+vec3 btf_decode_pixel(int set, sampler2D brdf, BtfPixel p, BtfDirs L) {
+  vec3 B = btf_decode(set, brdf, p.a, L, p.va);
+  if (p.f > 0.0) B += btf_decode(set, brdf, p.b, L, p.vb);
   return B;
 }
 
@@ -260,8 +258,8 @@ vec3 factored_dry(mat3 to_surface, vec2 st) {
 #endif
 #else
 #define DryPixel BtfPixel
-DryPixel dry_pixel(vec2 st, vec3 wo) { return btf_pixel(btf0_index, btf0_albedo, btf0_uv, btf0_lookup, 0, st, wo); }
-vec3 dry_decode(DryPixel d, BtfDirs L) { return btf_decode_pixel(0, btf0_uv, btf0_brdf, d, L); }
+DryPixel dry_pixel(vec2 st, vec3 wo) { return btf_pixel(btf0_index, btf0_albedo, btf0_lookup, 0, st, wo); }
+vec3 dry_decode(DryPixel d, BtfDirs L) { return btf_decode_pixel(0, btf0_brdf, d, L); }
 vec3 dry_sky(DryPixel d) { return btf_sky_pixel(btf0_sky, btf0_skyh, btf0_brdf, d); }
 #endif
 #endif
@@ -312,7 +310,7 @@ void main() {
   DryPixel P0 = dry_pixel(v_uv, wo);
 #endif
 #ifdef ROADLUX_BTF_WET
-  BtfPixel P1 = btf_pixel(btf1_index, btf1_albedo, btf1_uv, btf1_lookup, 1, v_uv, wo);
+  BtfPixel P1 = btf_pixel(btf1_index, btf1_albedo, btf1_lookup, 1, v_uv, wo);
   float W = btf_water.x > 0.5 ? (1.0 - P1.f) * btf_water_visibility(btf1_water_coef, btf1_water_basis, P1.xa, P1.va.dirs) +
                                     P1.f * btf_water_visibility(btf1_water_coef, btf1_water_basis, P1.xb, P1.va.dirs)
                               : 0.0;
@@ -326,7 +324,7 @@ void main() {
     B += (1.0 - wet) * dry_decode(P0, BtfDirs(v_sun_index[0], v_sun_weight[0]));
 #endif
 #ifdef ROADLUX_BTF_WET
-    B += wet * (btf_decode_pixel(1, btf1_uv, btf1_brdf, P1, BtfDirs(v_sun_index[1], v_sun_weight[1])) +
+    B += wet * (btf_decode_pixel(1, btf1_brdf, P1, BtfDirs(v_sun_index[1], v_sun_weight[1])) +
                 vec3(W * water_lobe(wi_sun, wo, alpha, kSunRadiusRad, ior)));
 #endif
     L += B * sun_E.rgb;
@@ -355,7 +353,7 @@ void main() {
 #endif
 #ifdef ROADLUX_BTF_WET
     float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * i].xyz - v_eye_position), 1e-3);
-    B += wet * (btf_decode_pixel(1, btf1_uv, btf1_brdf, P1, btf_weights(btf1_lookup, 1, 0, wi)) +
+    B += wet * (btf_decode_pixel(1, btf1_brdf, P1, btf_weights(btf1_lookup, 1, 0, wi)) +
                 vec3(W * water_lobe(wi, wo, alpha, lamp_radius, ior)));
 #endif
     L += B * E;

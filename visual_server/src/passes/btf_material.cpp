@@ -82,7 +82,7 @@ uint64_t gpu_bytes(const BtfGpuSet& g) {
   for (const gl::Texture* t : {&g.index, &g.hmaps, &g.uv, &g.lookup, &g.sky, &g.skyh, &g.water_coef, &g.water_basis, &g.albedo, &g.brdf,
                                &g.factor_basis, &g.factor_sky})
     b += texture_bytes(*t);
-  for (const gl::Buffer* buf : {&g.coef_buffer, &g.hpairs})
+  for (const gl::Buffer* buf : {&g.coef_buffer, &g.hpairs, &g.uv_buffer})
     if (*buf) {
       GLint64 size = 0;
       glGetNamedBufferParameteri64v(buf->id(), GL_BUFFER_SIZE, &size);
@@ -103,6 +103,8 @@ constexpr int kCoefLevels = 16;
 constexpr GLuint kCoefBinding = 5;
 // A cmf set's H at every sample pair (btf.glsl btf_hpairs): set 0 and set 1.
 constexpr GLuint kHPairsBinding = 6;
+// Its U and V tables (btf.glsl btf_uvtab): set 0 and set 1.
+constexpr GLuint kUVBinding = 8;
 
 }  // namespace
 
@@ -119,6 +121,14 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &size);
   if (units < 28)
     return make_error(fmt::format("materials.{}.btf: the BTF shader binds texture units up to 27, this GL has {}", d.slot, units));
+  // Its buffers: bindings 4..9 (the factors, the coefficients, H and the U/V tables of both sets).
+  GLint bindings = 0, blocks = 0;
+  glGetIntegerv(GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS, &bindings);
+  glGetIntegerv(GL_MAX_FRAGMENT_SHADER_STORAGE_BLOCKS, &blocks);
+  if (bindings < 10 || blocks < 6)
+    return make_error(fmt::format("materials.{}.btf: the BTF shader reads 6 storage buffers at bindings up to 9, this GL has {} bindings and {} "
+                                  "fragment shader blocks",
+                                  d.slot, bindings, blocks));
   GLint layers = 0;
   glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &layers);
   for (const BtfSet* s : {d.dry.get(), d.wet.get()}) {
@@ -229,8 +239,11 @@ void BtfMaterial::upload(int which) {
   for (size_t k = 0; k < t.kv; ++k)
     for (int v = 0; v < V; ++v)
       for (int c = 0; c < 3; ++c) uv[((t.ku + k) * uvw + v) * 4 + c] = t.vtab[(k * t.views + v) * 3 + c];
-  g.uv = texture(GL_TEXTURE_2D, GL_RGBA8UI, uvw, uvh);
-  put(g.uv, uvw, uvh, GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, uv);
+  // As a buffer (btf.glsl BtfUV: its head the row width, then the bytes, 4 an entry).
+  const uint32_t uv_head[4] = {static_cast<uint32_t>(uvw), 0u, 0u, 0u};
+  g.uv_buffer = gl::make_buffer(static_cast<GLsizeiptr>(sizeof uv_head + uv.size()), nullptr, GL_DYNAMIC_STORAGE_BIT);
+  glNamedBufferSubData(g.uv_buffer.id(), 0, sizeof uv_head, uv_head);
+  glNamedBufferSubData(g.uv_buffer.id(), sizeof uv_head, static_cast<GLsizeiptr>(uv.size()), uv.data());
   g.lookup = candidate_texture(s.file);
   // The sky's tables, per unit sky illuminance (btf_surface.hpp): fixed for the material.
   // The sky's table (btf_surface.hpp btf_sky_table): sky = each (H, U) pair's row, R32UI at
@@ -468,8 +481,11 @@ void BtfMaterial::bind() const {
   // texelFetch.
   glBindSampler(kSetUnit[0], 0);
   if (bits_.has(kBtfFactored) && uploaded(0) && gpu_[0]->coef_buffer) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kCoefBinding, gpu_[0]->coef_buffer.id());
-  for (int which = 0; which < 2; ++which)  // a cmf set's H at every pair (btf.glsl btf_hpairs[which])
-    if (uploaded(which) && gpu_[which]->hpairs) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kHPairsBinding + static_cast<GLuint>(which), gpu_[which]->hpairs.id());
+  for (int which = 0; which < 2; ++which) {  // a cmf set's H at every pair and U, V tables (btf.glsl btf_hpairs, btf_uvtab)
+    if (!uploaded(which)) continue;
+    if (gpu_[which]->hpairs) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kHPairsBinding + static_cast<GLuint>(which), gpu_[which]->hpairs.id());
+    if (gpu_[which]->uv_buffer) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kUVBinding + static_cast<GLuint>(which), gpu_[which]->uv_buffer.id());
+  }
   for (int which = 0; which < 2; ++which) {
     if (!uploaded(which)) continue;
     const Gpu& g = *gpu_[which];

@@ -84,6 +84,7 @@ struct BtfGpuSet {
   gl::Texture factor_basis, factor_sky;  // pca: basis and sky table in BTF_FACTORED's layout (btf.glsl)
   gl::Buffer coef_buffer;                // pca: the coefficients' halves for BTF_FACTORED (surface_btf.frag btf0_coef_buffer)
   gl::Buffer hpairs;                     // cmf: H at every sample pair (btf.glsl btf_hpairs)
+  gl::Buffer uv_buffer;                  // cmf: the U and V tables (btf.glsl btf_uvtab)
   uint64_t bytes = 0;                // what its textures hold on the GPU, every level
   int levels = 1;                    // mip levels of index and water_coef
   int first_projected = 1;           // BtfPyramid::first_projected
