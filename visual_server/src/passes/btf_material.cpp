@@ -121,14 +121,16 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &size);
   if (units < 28)
     return make_error(fmt::format("materials.{}.btf: the BTF shader binds texture units up to 27, this GL has {}", d.slot, units));
-  // Its buffers: bindings 4..9 (the factors, the coefficients, H and the U/V tables of both sets).
-  GLint bindings = 0, blocks = 0;
+  // Its buffers: bindings 4..9 (the factors, the coefficients, H and the U/V tables of both
+  // sets); the factored road's outline band reads 2 in its vertex shader (bindings 1, 2).
+  GLint bindings = 0, blocks = 0, vertex_blocks = 0;
   glGetIntegerv(GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS, &bindings);
   glGetIntegerv(GL_MAX_FRAGMENT_SHADER_STORAGE_BLOCKS, &blocks);
-  if (bindings < 10 || blocks < 6)
-    return make_error(fmt::format("materials.{}.btf: the BTF shader reads 6 storage buffers at bindings up to 9, this GL has {} bindings and {} "
-                                  "fragment shader blocks",
-                                  d.slot, bindings, blocks));
+  glGetIntegerv(GL_MAX_VERTEX_SHADER_STORAGE_BLOCKS, &vertex_blocks);
+  if (bindings < 10 || blocks < 6 || vertex_blocks < 2)
+    return make_error(fmt::format("materials.{}.btf: the BTF shaders read storage buffers at bindings up to 9, 6 in a fragment shader and 2 in a "
+                                  "vertex shader; this GL has {} bindings, {} fragment and {} vertex shader blocks",
+                                  d.slot, bindings, blocks, vertex_blocks));
   GLint layers = 0;
   glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &layers);
   for (const BtfSet* s : {d.dry.get(), d.wet.get()}) {
