@@ -213,16 +213,17 @@ vec3 dry_sky(DryPixel d) {
 }
 #ifdef ROADLUX_BTF_FACTORED
 // The dry set factored (btf.glsl BTF_FACTORED): the coefficients a_c of btf_footprint's two
-// texels (the nearest of two levels, blended; or the filter btf_tile.w asks for), as every other
-// path reads its texels, against each source's Gamma from the factors' pass (factor_scale: its resolution divisor, set
-// by the road pass), read at the pixel's texel of that pass. There is no per-pixel fallback:
+// texels (the nearest of two levels, blended; or the filter btf_tile.w asks for), as every
+// other path reads its texels, against each source's Gamma from the factors' pass
+// (factor_scale: its resolution divisor, set by the road pass), read at the pixel's texel of
+// that pass. There is no per-pixel fallback:
 // llvmpipe runs both sides of a branch under a mask, and a fallback never taken cost every pixel
 // its full price (the factored road at 240 ms with one, 55 ms without; docs/benchmarks.md).
 vec3 factored_dry(mat3 to_surface, vec2 st) {
   int groups = (int(btf_dims[0].w + 0.5) + 3) / 4;
   BtfFootprint fp = btf_footprint(0, st);
-  // The pixel's texel of the factors' pass: one the road reached (RoadPass::draw_factors
-  // draws the outline one texel wider), so no search and no test.
+  // The pixel's texel of the factors' pass: one that pass wrote (RoadPass::draw_factors draws
+  // an outline band 0.75 texels wide a side), so no search and no test.
   ivec2 at = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
   int plane = factor_size.x * factor_size.y, texel = at.y * factor_size.x + at.x;
   int sources = 1;

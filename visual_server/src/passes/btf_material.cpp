@@ -3,6 +3,7 @@
 // weight).
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 
@@ -32,6 +33,14 @@ template <class T>
 void put(const gl::Texture& t, int w, int h, GLenum format, GLenum type, const std::vector<T>& data) {
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   glTextureSubImage2D(t.id(), 0, 0, 0, w, h, format, type, data.data());
+}
+
+// A storage buffer of a head of 4 uints, then `bytes` of data (null: written later).
+gl::Buffer headed_buffer(const std::array<uint32_t, 4>& head, const void* data, size_t bytes) {
+  gl::Buffer b = gl::make_buffer(static_cast<GLsizeiptr>(sizeof head + bytes), nullptr, GL_DYNAMIC_STORAGE_BIT);
+  glNamedBufferSubData(b.id(), 0, sizeof head, head.data());
+  if (data && bytes) glNamedBufferSubData(b.id(), sizeof head, static_cast<GLsizeiptr>(bytes), data);
+  return b;
 }
 
 // Direction candidates, 8 a cell in two RGBA layers: layers 0-1 lights, 2-3 views.
@@ -132,9 +141,22 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
                                   "vertex shader; this GL has {} bindings, {} fragment and {} vertex shader blocks",
                                   d.slot, bindings, blocks, vertex_blocks));
   GLint layers = 0;
+  GLint64 block = 0;
   glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &layers);
+  glGetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &block);
   for (const BtfSet* s : {d.dry.get(), d.wet.get()}) {
     if (!s) continue;
+    if (s->method == BtfSetMethod::kPca) {
+      // The coefficients' buffer: kCoefLevels level offsets in its head, and its size.
+      const int levels = btf_dense_levels(*s);
+      uint64_t bytes = kCoefLevels * 4;
+      for (int l = 0; l < levels; ++l)
+        bytes += uint64_t(std::max(1, s->file.width >> l)) * uint64_t(std::max(1, s->file.height >> l)) * uint64_t((s->components + 3) / 4) * 8;
+      if (levels > kCoefLevels || bytes > static_cast<uint64_t>(block))
+        return make_error(fmt::format("materials.{}.btf: {}: its coefficients take {} mip levels and {} bytes, the BTF shader reads at most {} "
+                                      "levels and this GL a storage buffer of {} bytes",
+                                      d.slot, s->path, levels, bytes, kCoefLevels, block));
+    }
     if (s->method != BtfSetMethod::kCmf) {
       const size_t L = s->file.lights.size(), V = s->file.views.size();
       const size_t tall = s->method == BtfSetMethod::kRaw ? V * static_cast<size_t>(s->file.height) : std::max(L, static_cast<size_t>(s->file.height));
@@ -149,6 +171,12 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
                                     static_cast<size_t>(t.R) * t.R, t.lights, t.views, t.kh, t.ku + t.kv, size_t{4096}});
     if (t.kh > static_cast<size_t>(layers))
       return make_error(fmt::format("materials.{}.btf: {}: {} H clusters, this GL allows {} texture layers", d.slot, s->path, t.kh, layers));
+    // H at every sample pair, 4 bytes a pair and cluster, in one storage buffer (btf.glsl btf_hpairs).
+    const uint64_t hpair_bytes = 16 + uint64_t{t.kh} * t.lights * t.views * 4;
+    if (hpair_bytes > static_cast<uint64_t>(block))
+      return make_error(fmt::format("materials.{}.btf: {}: H at every sample pair takes {} bytes ({} clusters, {} x {} directions), this GL "
+                                    "allows a storage buffer of {}",
+                                    d.slot, s->path, hpair_bytes, t.kh, t.lights, t.views, block));
     // The sky table's layers: at most one row per texel.
     if ((t.texels + 4095) / 4096 > static_cast<size_t>(layers))
       return make_error(fmt::format("materials.{}.btf: {}: its sky table needs {} layers, this GL allows {}", d.slot, s->path,
@@ -227,10 +255,7 @@ void BtfMaterial::upload(int which) {
     // As a buffer (btf.glsl BtfHPairs: its head the view and light counts, then the bytes, 4 a
     // pair): on llvmpipe a buffer load costs less than a texel fetch, and a pixel reads 9 of
     // these a light and level.
-    const uint32_t head[4] = {static_cast<uint32_t>(V), static_cast<uint32_t>(L), 0u, 0u};
-    g.hpairs = gl::make_buffer(static_cast<GLsizeiptr>(sizeof head + hp.size()), nullptr, GL_DYNAMIC_STORAGE_BIT);
-    glNamedBufferSubData(g.hpairs.id(), 0, sizeof head, head);
-    glNamedBufferSubData(g.hpairs.id(), sizeof head, static_cast<GLsizeiptr>(hp.size()), hp.data());
+    g.hpairs = headed_buffer({static_cast<uint32_t>(V), static_cast<uint32_t>(L), 0u, 0u}, hp.data(), hp.size());
   }
   // U rows then V rows, each as wide as the wider sampling.
   const int uvw = std::max(L, V), uvh = static_cast<int>(t.ku + t.kv);
@@ -242,10 +267,7 @@ void BtfMaterial::upload(int which) {
     for (int v = 0; v < V; ++v)
       for (int c = 0; c < 3; ++c) uv[((t.ku + k) * uvw + v) * 4 + c] = t.vtab[(k * t.views + v) * 3 + c];
   // As a buffer (btf.glsl BtfUV: its head the row width, then the bytes, 4 an entry).
-  const uint32_t uv_head[4] = {static_cast<uint32_t>(uvw), 0u, 0u, 0u};
-  g.uv_buffer = gl::make_buffer(static_cast<GLsizeiptr>(sizeof uv_head + uv.size()), nullptr, GL_DYNAMIC_STORAGE_BIT);
-  glNamedBufferSubData(g.uv_buffer.id(), 0, sizeof uv_head, uv_head);
-  glNamedBufferSubData(g.uv_buffer.id(), sizeof uv_head, static_cast<GLsizeiptr>(uv.size()), uv.data());
+  g.uv_buffer = headed_buffer({static_cast<uint32_t>(uvw), 0u, 0u, 0u}, uv.data(), uv.size());
   g.lookup = candidate_texture(s.file);
   // The sky's tables, per unit sky illuminance (btf_surface.hpp): fixed for the material.
   // The sky's table (btf_surface.hpp btf_sky_table): sky = each (H, U) pair's row, R32UI at

@@ -85,7 +85,7 @@ struct BtfGpuSet {
   gl::Buffer coef_buffer;                // pca: the coefficients' halves for BTF_FACTORED (surface_btf.frag btf0_coef_buffer)
   gl::Buffer hpairs;                     // cmf: H at every sample pair (btf.glsl btf_hpairs)
   gl::Buffer uv_buffer;                  // cmf: the U and V tables (btf.glsl btf_uvtab)
-  uint64_t bytes = 0;                // what its textures hold on the GPU, every level
+  uint64_t bytes = 0;                // what its textures (every level) and buffers hold on the GPU
   int levels = 1;                    // mip levels of index and water_coef
   int first_projected = 1;           // BtfPyramid::first_projected
   std::vector<double> level_errors;  // BtfPyramid::Level::rel_error by level
@@ -246,6 +246,7 @@ class RoadPass {
   size_t outline_quads_ = 0;  // quads outline_ibo_ holds
   std::optional<std::pair<const void*, uint32_t>> factors_for_;  // what the bound factors were drawn for (source, variant)
   int factors_scale_ = 0;
+  uint64_t factor_bytes_ = kMaxFactorBytes;  // the layers' bound: kMaxFactorBytes or the GL's largest storage buffer
 };
 
 class SkyPass {

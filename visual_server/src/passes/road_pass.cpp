@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstring>
@@ -97,6 +98,9 @@ RoadPass::RoadPass() {
   GLint align = 256;
   glGetIntegerv(GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT, &align);
   ubo_stride_ = static_cast<GLint>((sizeof(std140::DrawBlock) + align - 1) / align * align);
+  GLint64 block = 0;
+  glGetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &block);
+  factor_bytes_ = std::min<uint64_t>(kMaxFactorBytes, static_cast<uint64_t>(std::max<GLint64>(block, 0)));
 }
 
 void RoadPass::set_mesh(const scenarios::RoadMesh& mesh) {
@@ -334,8 +338,9 @@ void RoadPass::draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& d
 // 1280x1024 day frame, and the edges drawn through glPolygonMode(GL_LINE), 3 to 5 ms by day
 // and 23 ms at night on llvmpipe's slow path for unfilled primitives; docs/benchmarks.md.)
 //
-// The layers are bounded (kMaxFactorBytes): a frame that would need more (many lamps, 16
-// components, a large frame) forms its factors at a coarser resolution, which it returns.
+// The layers are bounded (kMaxFactorBytes, and the largest storage buffer the GL reads: they
+// are copied into one): a frame that would need more (many lamps, 16 components, a large
+// frame) forms its factors at a coarser resolution, which it returns.
 Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
                                     const std::vector<std::pair<size_t, size_t>>& draws, uint32_t mask, const HdrTarget& target) {
   const int groups = material.factor_groups();
@@ -345,7 +350,7 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
   auto bytes = [&](int s) {
     return uint64_t((target.width + s - 1) / s) * uint64_t((target.height + s - 1) / s) * 16u * static_cast<uint64_t>(layers);
   };
-  while (bytes(scale) > kMaxFactorBytes && scale < 64) scale *= 2;
+  while (bytes(scale) > factor_bytes_ && scale < 64) scale *= 2;
   const int w = (target.width + scale - 1) / scale, h = (target.height + scale - 1) / scale;
   FactorTarget& f = factors_;
   if (f.width != w || f.height != h || f.layers < layers) {
