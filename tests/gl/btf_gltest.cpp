@@ -765,12 +765,23 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
   // their strips, a few pixels wide far off, need the outline band's texels.
   scene.materials[kShoulder].btf.dry = path;
   scene.vertical_fov_rad = 11.25 * std::numbers::pi / 180.0;
+  // The same scene with marking paint as another PCA set: a second factors' pass in the frame
+  // (the same target, after the lanes' draw has read it) over the markings' own cover, which
+  // spans the road between the edge lines.
+  SceneDescription marked = scene;
+  const std::string paint = fs::path(make_btfc("marking-paint", 16, 8)).replace_extension(".btf").string();
+  marked.materials[kMarking].btf.dry = make_compressed(paint, btf::Method::kPca, 1);
   auto made = Renderer::create(kW, kH, scene);
   ASSERT_TRUE(made) << made.message();
+  auto made_marked = Renderer::create(kW, kH, marked);
+  ASSERT_TRUE(made_marked) << made_marked.message();
   Renderer& r = **made;
+  Renderer& rm = **made_marked;
   const VehicleLamps& lamps = roadlux::testing::shipped_lamps();
-  r.set_lamps(lamps);
-  r.set_btf_filter(BtfFilter::kNone);
+  for (Renderer* x : {&r, &rm}) {
+    x->set_lamps(lamps);
+    x->set_btf_filter(BtfFilter::kNone);
+  }
   View view = driver_view_at_20m();
   const double pitch = 4.0 * std::numbers::pi / 180.0;
   view.vehicle_from_eye = glm::dmat3(glm::dvec3(std::cos(pitch), 0, -std::sin(pitch)), glm::dvec3(0, 1, 0),
@@ -784,27 +795,51 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
   auto frame = [&](int scale) { return frame_at_factor_scale(r, in, scale); };
   const std::vector<float> exact = frame(0);
   EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"HEADLAMPS", "BTF", "BTF_PCA"}));
+  const std::vector<float> exact_marked = frame_at_factor_scale(rm, in, 0);
   double brightest = 0;
   for (size_t p = 0; p < exact.size(); p += 3) brightest = std::max(brightest, static_cast<double>(exact[p + 1]));
   ASSERT_GT(brightest, 0.1) << "the low beams light the road";
+  // The markings' pixels: where the marked scene's decode differs from the Phong markings'.
+  std::vector<bool> marking(exact.size() / 3, false);
+  size_t markings = 0;
+  for (size_t p = 1; p < exact.size(); p += 3)
+    if (exact_marked[p] != exact[p] && exact_marked[p] >= 0.01 * brightest) marking[p / 3] = true, ++markings;
+  ASSERT_GT(markings, 500u) << "the beams light the markings";
+  // Median, p99 and worst of got against want over the pixels `use` keeps and lit above 1 % of
+  // the brightest asphalt (darker ones are the beam's edge and the far road, where a relative
+  // difference measures nothing).
+  struct Stats {
+    size_t pixels = 0;
+    double median = 0, p99 = 0, worst = 0;
+  };
+  auto stats = [&](const std::vector<float>& got, const std::vector<float>& want, auto use) {
+    std::vector<double> rel;
+    for (size_t p = 1; p < want.size(); p += 3)
+      if (use(p / 3) && want[p] >= 0.01 * brightest) rel.push_back(std::abs(got[p] - want[p]) / want[p]);
+    Stats s;
+    s.pixels = rel.size();
+    if (rel.empty()) return s;
+    std::sort(rel.begin(), rel.end());
+    s.median = rel[rel.size() / 2], s.p99 = rel[rel.size() * 99 / 100], s.worst = rel.back();
+    return s;
+  };
   for (int scale : {1, 4, 8}) {
     const std::vector<float> got = frame(scale);
     EXPECT_EQ(variant_names(r.last_variant()), (std::vector<std::string>{"HEADLAMPS", "BTF", "BTF_PCA", "BTF_FACTORED"}));
-    // Pixels lit above 1 % of the brightest (darker ones are the beam's edge and the far road,
-    // where a relative difference measures nothing).
-    std::vector<double> rel;
-    for (size_t p = 0; p < exact.size(); p += 3) {
-      const double want = exact[p + 1];
-      if (want < 0.01 * brightest) continue;
-      rel.push_back(std::abs(got[p + 1] - want) / want);
-    }
-    ASSERT_GT(rel.size(), 5000u);
-    std::sort(rel.begin(), rel.end());
-    const double median = rel[rel.size() / 2], p99 = rel[rel.size() * 99 / 100];
+    const Stats a = stats(got, exact, [](size_t) { return true; });
     std::printf("factored at 1/%d against the per-pair decode under low beams: %zu pixels, median %.2e, p99 %.2e, worst %.2e\n", scale,
-                rel.size(), median, p99, rel.back());
+                a.pixels, a.median, a.p99, a.worst);
+    ASSERT_GT(a.pixels, 5000u);
+    const std::vector<float> got_marked = frame_at_factor_scale(rm, in, scale);
+    const Stats m = stats(got_marked, exact_marked, [&](size_t p) { return marking[p]; });
+    const Stats rest = stats(got_marked, got, [&](size_t p) { return !marking[p]; });
+    std::printf("  the markings (a second set): %zu pixels, median %.2e, p99 %.2e, worst %.2e; the rest against the first frame: worst %.2e\n",
+                m.pixels, m.median, m.p99, m.worst, rest.worst);
+    // The lanes and shoulders are drawn before the markings' factors: the same pixels.
+    EXPECT_EQ(rest.worst, 0.0) << "scale " << scale;
     if (scale == 1) {
-      EXPECT_LT(rel.back(), kGpuVsCpu);  // the same sum, regrouped
+      EXPECT_LT(a.worst, kGpuVsCpu);  // the same sum, regrouped
+      EXPECT_LT(m.worst, kGpuVsCpu);
     } else {
       // The factors' texel is up to 0.09 deg (1/4) or 0.18 deg (1/8) of view from the pixel's
       // centre against a sample spacing of about 15 deg: measured median 3.0e-4 / 6.6e-4, p99
@@ -813,9 +848,20 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
       // at the pixel's block's neighbour a few %, and a texel the factors' pass did not write
       // (an outline band too narrow: it was, at 45 deg edges, in a first version) a black pixel,
       // a difference of 1.
-      EXPECT_LT(median, 1.5e-3) << "scale " << scale;
-      EXPECT_LT(p99, 5e-3) << "scale " << scale;
-      EXPECT_LT(rel.back(), 1.2e-2) << "scale " << scale;
+      EXPECT_LT(a.median, 1.5e-3) << "scale " << scale;
+      EXPECT_LT(a.p99, 5e-3) << "scale " << scale;
+      EXPECT_LT(a.worst, 1.2e-2) << "scale " << scale;
+      // The markings' factors are steeper: the beads retroreflect, so the sample pairs nearest
+      // light = view (the lamps 0.6 m below the eye: 5 deg apart at 6 m) are far above their
+      // neighbours, and the same shift of direction weighs more (up to 1 % a pixel near the
+      // car). Measured (2026-12-14) median 1.8e-3 / 5.4e-3, p99 1.8e-2 / 4.5e-2, worst 2.4e-2 /
+      // 5.2e-2 at 1/4 / 1/8, against a compression error of the shipped PCA marking paint of
+      // 0.72 (rel_rmse against spp 16); the bounds keep 2.5 times that, and still fail on a
+      // texel not written (a difference of 1) or the lanes' factors read for the markings'.
+      const double k = scale == 4 ? 1.0 : 2.5;
+      EXPECT_LT(m.median, k * 5e-3) << "scale " << scale;
+      EXPECT_LT(m.p99, k * 5e-2) << "scale " << scale;
+      EXPECT_LT(m.worst, k * 6e-2) << "scale " << scale;
     }
   }
   // Mip-mapped (trilinear, the default): the factored road reads the coefficients at the same

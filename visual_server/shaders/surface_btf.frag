@@ -31,6 +31,7 @@ layout(binding = 10) uniform sampler2D btf0_pcasky;     // sum_l e_c(l, v) w_l a
 layout(std430, binding = 4) readonly buffer BtfFactors { vec4 btf0_factors[]; };
 layout(location = 0) uniform int factor_scale;
 layout(location = 1) uniform ivec2 factor_size;
+layout(location = 2) uniform int factor_base;  // this set's first layer (every set of the frame shares the buffer)
 // The coefficients' halves (BtfMaterial::upload_dense): level l's texel (x, y) of group g at
 // coef_level[l] + (g h_l + y) w_l + x, 4 halves a texel. Read as buffer loads at btf_footprint's
 // two texels, as every other path reads its texels: a filtered fetch of the texture cost 1-2 ms
@@ -247,7 +248,7 @@ vec3 factored_dry(mat3 to_surface, vec2 st) {
         E = (to_surface * l).z > 0.0 ? E : 0.0;
       }
 #endif
-      int layer = 3 * (groups * s + g);
+      int layer = factor_base + 3 * (groups * s + g);
       int i = layer * plane + texel;
       L += E * vec3(dot(a, btf0_factors[i]), dot(a, btf0_factors[i + plane]), dot(a, btf0_factors[i + 2 * plane]));
     }

@@ -229,23 +229,38 @@ class RoadPass {
   } factors_;
   // Material m's triangles of every tile in `draws` (tile, its Draw block slot).
   void draw_tiles(const std::vector<std::pair<size_t, size_t>>& draws, int m) const;
-  // The outline of the materials in a mask (bit m: material m), by tile: the edges that only
-  // one of their triangles has, for the factors' outline band (surface_btf.vert
-  // ROADLUX_FACTOR_OUTLINE). Made on first use and kept until the mesh changes.
-  struct Outline {
-    gl::Buffer edges;  // 2 vertex indices an edge
+  // What the factors' pass draws for the materials in a mask (bit m: material m), by tile: their
+  // cover, one quad a sample interval for each lateral run of the masked materials in it, gaps
+  // under 1 m filled (the markings' holes in the lanes: the factors do not depend on the
+  // material), and
+  // the cover's outline, its edges that only one of its triangles has, merged along straight
+  // runs, for the outline band (surface_btf.vert ROADLUX_FACTOR_OUTLINE). Made on first use and
+  // kept until the mesh changes.
+  struct Cover {
+    gl::Buffer vbo;       // the cover's triangles, scenarios::RoadVertex
+    gl::VertexArray vao;  // reads vbo as the road's vertex array reads the road
+    std::vector<std::pair<GLint, GLsizei>> triangles;  // per tile: first vertex, count
+    gl::Buffer edges;     // 2 indices into vbo an edge
     std::vector<std::pair<uint32_t, uint32_t>> per_tile;  // first edge, count
+    size_t vertex_count = 0, edge_count = 0;
   };
-  const Outline& outline(uint32_t mask);
-  void draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& draws, const Outline& o) const;
-  // The factors of the materials in mask (sharing material's set and v), for the first of them.
-  Result<int> draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
-                           const std::vector<std::pair<size_t, size_t>>& draws, uint32_t mask, const HdrTarget& target);
-  std::vector<scenarios::RoadVertex> vertices_;  // the vertex buffer's copy (for outlines)
-  std::map<uint32_t, Outline> outlines_;
+  const Cover& cover(uint32_t mask);
+  void draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& draws, const Cover& c) const;
+  // A factored set of the frame: the first material that reads it (its set and variant), the
+  // materials that share it (bit m: material m), and its first layer in the factors' target.
+  struct FactorSet {
+    const Material* material;
+    Variant variant;
+    uint32_t mask;
+    int base_layer;
+  };
+  // Every set's factors, into one target and one buffer (binding 4); sets base_layer. Returns
+  // the resolution divisor used.
+  Result<int> draw_factors(const PassContext& ctx, const FrameInputs& in, std::vector<FactorSet>& sets,
+                           const std::vector<std::pair<size_t, size_t>>& draws, const HdrTarget& target);
+  std::vector<scenarios::RoadVertex> vertices_;  // the vertex buffer's copy (for covers)
+  std::map<uint32_t, Cover> covers_;
   size_t outline_quads_ = 0;  // quads outline_ibo_ holds
-  std::optional<std::pair<const void*, uint32_t>> factors_for_;  // what the bound factors were drawn for (source, variant)
-  int factors_scale_ = 0;
   uint64_t factor_bytes_ = kMaxFactorBytes;  // the layers' bound: kMaxFactorBytes or the GL's largest storage buffer
 };
 

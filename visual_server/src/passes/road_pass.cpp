@@ -114,7 +114,7 @@ void RoadPass::set_mesh(const scenarios::RoadMesh& mesh) {
   }
   vertex_count_ = all.size();
   vertices_ = all;
-  outlines_.clear();
+  covers_.clear();
   vbo_ = gl::make_buffer(static_cast<GLsizeiptr>(std::max<size_t>(all.size(), 1) * sizeof(scenarios::RoadVertex)),
                          all.empty() ? nullptr : all.data(), 0);
   glVertexArrayVertexBuffer(vao_.id(), 0, vbo_.id(), 0, sizeof(scenarios::RoadVertex));
@@ -150,48 +150,55 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
   tiles_drawn_ = draws.size();
   if (draws.empty()) return {};
   glNamedBufferSubData(draw_ubo_.id(), 0, static_cast<GLsizeiptr>(draws.size() * static_cast<size_t>(ubo_stride_)), staging_.data());
+  // The materials in view, their variants, and the factored sets among them. The factors depend
+  // on the set, the view and the road's heading, not on the surface: the materials of one
+  // variant that share a set (lanes and shoulders, say) share one factors' pass. Every set's
+  // pass is drawn before any material, into its own layers of one target copied once into one
+  // buffer: on llvmpipe the copy waits for what was drawn before it, and a set's pass between
+  // two materials' draws (the lanes', then the markings') cost the frame more than it drew.
+  std::array<bool, scenarios::kMaterialCount> present{};
+  std::array<Variant, scenarios::kMaterialCount> variant{};
+  std::array<int, scenarios::kMaterialCount> set_of{};
+  set_of.fill(-1);
+  std::vector<FactorSet> sets;
+  for (int m = 0; m < scenarios::kMaterialCount; ++m) {
+    const Material& material = *materials[static_cast<size_t>(m)];
+    for (const auto& [t, slot] : draws) present[m] = present[m] || tiles_[t].material_first[m + 1] > tiles_[t].material_first[m];
+    if (!present[m]) continue;
+    Variant v = ctx.variant;
+    v.bits |= material.variant_bits().bits;
+    variant[m] = v = filter_variant(v);
+    if (material.factor_scale() < 1 || !v.has(kBtfFactored)) continue;
+    for (size_t k = 0; k < sets.size() && set_of[m] < 0; ++k)
+      if (sets[k].material->factor_source() == material.factor_source() && sets[k].variant.bits == v.bits) set_of[m] = static_cast<int>(k);
+    if (set_of[m] < 0) {
+      set_of[m] = static_cast<int>(sets.size());
+      sets.push_back({&material, v, 0u, 0});
+    }
+    sets[static_cast<size_t>(set_of[m])].mask |= 1u << m;
+  }
+  int factor_scale = 0;
+  if (!sets.empty()) {
+    auto f = draw_factors(ctx, in, sets, draws, target);
+    if (!f) return f.error();
+    factor_scale = *f;
+  }
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_GREATER);  // reversed-Z: greater is nearer
   glDepthMask(GL_TRUE);
   glBindVertexArray(vao_.id());
   // One material at a time: its program and bindings, then its range of every tile in view.
-  factors_for_.reset();
   for (int m = 0; m < scenarios::kMaterialCount; ++m) {
+    if (!present[m]) continue;
     const Material& material = *materials[static_cast<size_t>(m)];
-    bool any = false;
-    for (const auto& [t, slot] : draws) any = any || tiles_[t].material_first[m + 1] > tiles_[t].material_first[m];
-    if (!any) continue;
-    Variant v = ctx.variant;
-    v.bits |= material.variant_bits().bits;
-    v = filter_variant(v);
-    material.bind();  // texture units and blocks: the factors' pass reads them too
-    int factor_scale = 0;
-    if (material.factor_scale() >= 1 && v.has(kBtfFactored)) {
-      // The factors depend on the set, the view and the road's heading, not on the surface: the
-      // materials of this variant that share this one's set (lanes and shoulders, say) share
-      // one factors' pass, drawn for the first of them.
-      if (factors_for_ && factors_for_->first == material.factor_source() && factors_for_->second == v.bits) {
-        factor_scale = factors_scale_;
-      } else {
-        uint32_t mask = 0;
-        for (int n = m; n < scenarios::kMaterialCount; ++n) {
-          const Material& other = *materials[static_cast<size_t>(n)];
-          Variant w = ctx.variant;
-          w.bits |= other.variant_bits().bits;
-          if (other.factor_source() == material.factor_source() && filter_variant(w).bits == v.bits) mask |= 1u << n;
-        }
-        auto f = draw_factors(ctx, in, material, v, draws, mask, target);
-        if (!f) return f.error();
-        factor_scale = factors_scale_ = *f;
-        factors_for_ = std::pair{material.factor_source(), v.bits};
-      }
-    }
-    auto prog = ctx.programs.get(material.shaders(), v);
+    material.bind();
+    auto prog = ctx.programs.get(material.shaders(), variant[m]);
     if (!prog) return prog.error();
     glUseProgram(*prog);
-    if (factor_scale > 0) {  // surface_btf.frag factor_scale, factor_size
+    if (set_of[m] >= 0) {  // surface_btf.frag factor_scale, factor_size, factor_base
       glProgramUniform1i(*prog, 0, factor_scale);
       glProgramUniform2i(*prog, 1, factors_.width, factors_.height);
+      glProgramUniform1i(*prog, 2, sets[static_cast<size_t>(set_of[m])].base_layer);
     }
     draw_tiles(draws, m);
   }
@@ -240,34 +247,80 @@ bool merges(const scenarios::RoadVertex& a, const scenarios::RoadVertex& b, cons
 
 }  // namespace
 
-const RoadPass::Outline& RoadPass::outline(uint32_t mask) {
-  if (auto it = outlines_.find(mask); it != outlines_.end()) return it->second;
-  // The edges of one triangle only among the materials' ranges of each tile (vertices are not
-  // shared, so edges are matched by their ends' positions), 2 vertex indices an edge. Then the
-  // runs of them that make one straight edge are merged: a straight road is cut across at every
-  // dash and tile boundary, and the band's vertices cost as much as its texels.
-  Outline o;
+const RoadPass::Cover& RoadPass::cover(uint32_t mask) {
+  if (auto it = covers_.find(mask); it != covers_.end()) return it->second;
+  Cover c;
+  std::vector<scenarios::RoadVertex> verts;
   std::vector<uint32_t> edges;
   for (const Tile& tile : tiles_) {
-    const uint32_t first = static_cast<uint32_t>(edges.size() / 2);
-    std::map<std::pair<End, End>, std::pair<int, std::array<uint32_t, 2>>> seen;
+    // The cover's quads. The mesh is cut across at every sample (build_road_mesh), so each
+    // masked triangle spans one interval [s0, s1] of arc length and one band of lateral offsets.
+    // Per interval, the bands are merged into runs across gaps narrower than kFillM (the lane
+    // lines in the lanes: their texels cost less than the edges around them would), and each
+    // run is one quad from its masked vertices of least lateral offset to those of greatest,
+    // at both ends. The markings' lines, 3.5 m apart, stay apart.
+    constexpr float kFillM = 1.0f;
+    struct Interval {
+      std::vector<const scenarios::RoadVertex*> vertices;
+      std::vector<std::pair<float, float>> bands;  // lateral offsets, m
+    };
+    std::map<std::pair<float, float>, Interval> spans;
     for (int m = 0; m < scenarios::kMaterialCount; ++m) {
       if (!(mask >> m & 1u)) continue;
-      for (uint32_t i = tile.material_first[m]; i + 2 < tile.material_first[m + 1]; i += 3)
-        for (uint32_t k = 0; k < 3; ++k) {
-          const uint32_t e0 = static_cast<uint32_t>(tile.first) + i + k, e1 = static_cast<uint32_t>(tile.first) + i + (k + 1) % 3;
-          const End a = end_of(vertices_[e0]), c = end_of(vertices_[e1]);
-          auto& slot = seen[a < c ? std::pair{a, c} : std::pair{c, a}];
-          slot.first += 1;
-          slot.second = {e0, e1};
-        }
+      for (uint32_t i = tile.material_first[m]; i + 2 < tile.material_first[m + 1]; i += 3) {
+        const scenarios::RoadVertex* t = &vertices_[static_cast<size_t>(tile.first) + i];
+        const float s0 = std::min({t[0].surface[0], t[1].surface[0], t[2].surface[0]});
+        const float s1 = std::max({t[0].surface[0], t[1].surface[0], t[2].surface[0]});
+        if (!(s1 > s0)) continue;  // no area along the road
+        Interval& span = spans[{s0, s1}];
+        span.bands.emplace_back(std::min({t[0].surface[1], t[1].surface[1], t[2].surface[1]}),
+                                std::max({t[0].surface[1], t[1].surface[1], t[2].surface[1]}));
+        for (int k = 0; k < 3; ++k) span.vertices.push_back(&t[k]);
+      }
     }
+    const size_t first = verts.size();
+    for (auto& [key, span] : spans) {
+      std::sort(span.bands.begin(), span.bands.end());
+      std::vector<std::pair<float, float>> runs;
+      for (const auto& b : span.bands) {
+        if (!runs.empty() && b.first - runs.back().second <= kFillM) runs.back().second = std::max(runs.back().second, b.second);
+        else runs.push_back(b);
+      }
+      for (const auto& [lo, hi] : runs) {
+        const scenarios::RoadVertex *least[2] = {nullptr, nullptr}, *most[2] = {nullptr, nullptr};
+        for (const scenarios::RoadVertex* v : span.vertices) {
+          if (v->surface[1] < lo || v->surface[1] > hi) continue;
+          const int end = v->surface[0] == key.first ? 0 : 1;
+          if (!least[end] || v->surface[1] < least[end]->surface[1]) least[end] = v;
+          if (!most[end] || v->surface[1] > most[end]->surface[1]) most[end] = v;
+        }
+        if (!least[0] || !least[1] || !most[0] || !most[1]) continue;
+        // As build_road_mesh winds a band: counter-clockwise seen from above.
+        for (const scenarios::RoadVertex* v : {least[0], least[1], most[1], least[0], most[1], most[0]}) verts.push_back(*v);
+      }
+    }
+    c.triangles.emplace_back(static_cast<GLint>(first), static_cast<GLsizei>(verts.size() - first));
+
+    // The outline: the cover's edges that only one of its triangles has (its quads share their
+    // ends' positions exactly: the mesh computed them once). Then the runs of them that make
+    // one straight edge are merged: a straight road is cut across at every dash and at tile
+    // boundaries, and the band's vertices cost as much as its texels.
+    const uint32_t first_edge = static_cast<uint32_t>(edges.size() / 2);
+    std::map<std::pair<End, End>, std::pair<int, std::array<uint32_t, 2>>> seen;
+    for (uint32_t i = static_cast<uint32_t>(first); i + 2 < verts.size(); i += 3)
+      for (uint32_t k = 0; k < 3; ++k) {
+        const uint32_t e0 = i + k, e1 = i + (k + 1) % 3;
+        const End a = end_of(verts[e0]), b = end_of(verts[e1]);
+        auto& slot = seen[a < b ? std::pair{a, b} : std::pair{b, a}];
+        slot.first += 1;
+        slot.second = {e0, e1};
+      }
     std::vector<std::array<uint32_t, 2>> outline;
     for (const auto& [key, use] : seen)
       if (use.first == 1) outline.push_back(use.second);
     std::map<End, std::vector<size_t>> at;  // the outline edges at each end
     for (size_t i = 0; i < outline.size(); ++i)
-      for (uint32_t v : outline[i]) at[end_of(vertices_[v])].push_back(i);
+      for (uint32_t v : outline[i]) at[end_of(verts[v])].push_back(i);
     std::vector<bool> done(outline.size(), false);
     for (size_t i = 0; i < outline.size(); ++i) {
       if (done[i]) continue;
@@ -277,16 +330,15 @@ const RoadPass::Outline& RoadPass::outline(uint32_t mask) {
       // exactly one other outline edge meets it there and the two merge.
       for (int side : {1, 0}) {
         for (;;) {
-          const std::vector<size_t>& here = at[end_of(vertices_[run[side]])];
+          const std::vector<size_t>& here = at[end_of(verts[run[side]])];
           if (here.size() != 2) break;
           const size_t j = here[0] == i || done[here[0]] ? here[1] : here[0];
           if (done[j]) break;
           const uint32_t shared = run[side];
-          const End s_end = end_of(vertices_[shared]);
-          const uint32_t far = end_of(vertices_[outline[j][0]]) == s_end ? outline[j][1] : outline[j][0];
+          const End s_end = end_of(verts[shared]);
+          const uint32_t far = end_of(verts[outline[j][0]]) == s_end ? outline[j][1] : outline[j][0];
           const uint32_t other = run[1 - side];
-          const bool ok = side == 1 ? merges(vertices_[other], vertices_[shared], vertices_[far])
-                                    : merges(vertices_[far], vertices_[shared], vertices_[other]);
+          const bool ok = side == 1 ? merges(verts[other], verts[shared], verts[far]) : merges(verts[far], verts[shared], verts[other]);
           if (!ok) break;
           done[j] = true;
           run[side] = far;
@@ -294,13 +346,19 @@ const RoadPass::Outline& RoadPass::outline(uint32_t mask) {
       }
       edges.insert(edges.end(), run.begin(), run.end());
     }
-    o.per_tile.emplace_back(first, static_cast<uint32_t>(edges.size() / 2) - first);
+    c.per_tile.emplace_back(first_edge, static_cast<uint32_t>(edges.size() / 2) - first_edge);
   }
-  o.edges = gl::make_buffer(static_cast<GLsizeiptr>(std::max<size_t>(edges.size(), 2) * sizeof(uint32_t)), edges.empty() ? nullptr : edges.data(), 0);
+  c.vertex_count = verts.size();
+  c.edge_count = edges.size() / 2;
+  c.vbo = gl::make_buffer(static_cast<GLsizeiptr>(std::max<size_t>(verts.size(), 1) * sizeof(scenarios::RoadVertex)),
+                          verts.empty() ? nullptr : verts.data(), 0);
+  c.vao = road_vertex_array();
+  glVertexArrayVertexBuffer(c.vao.id(), 0, c.vbo.id(), 0, sizeof(scenarios::RoadVertex));
+  c.edges = gl::make_buffer(static_cast<GLsizeiptr>(std::max<size_t>(edges.size(), 2) * sizeof(uint32_t)), edges.empty() ? nullptr : edges.data(), 0);
   // The band's quads as indexed triangles (0 1 2, 0 2 3 from 4 e) for the largest tile: each
   // corner is shaded once, not once a triangle.
   size_t most = 0;
-  for (const auto& [first, count] : o.per_tile) most = std::max<size_t>(most, count);
+  for (const auto& [first, count] : c.per_tile) most = std::max<size_t>(most, count);
   if (most > outline_quads_) {
     std::vector<uint32_t> quads;
     quads.reserve(6 * most);
@@ -310,12 +368,12 @@ const RoadPass::Outline& RoadPass::outline(uint32_t mask) {
     glVertexArrayElementBuffer(outline_vao_.id(), outline_ibo_.id());
     outline_quads_ = most;
   }
-  return outlines_.emplace(mask, std::move(o)).first->second;
+  return covers_.emplace(mask, std::move(c)).first->second;
 }
 
-void RoadPass::draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& draws, const Outline& o) const {
+void RoadPass::draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& draws, const Cover& c) const {
   for (const auto& [t, slot] : draws) {
-    const auto [first, count] = o.per_tile[t];
+    const auto [first, count] = c.per_tile[t];
     if (count == 0) continue;
     glBindBufferRange(GL_UNIFORM_BUFFER, std140::DrawBlock::kBinding, draw_ubo_.id(),
                       static_cast<GLintptr>(slot * static_cast<size_t>(ubo_stride_)), sizeof(std140::DrawBlock));
@@ -323,11 +381,13 @@ void RoadPass::draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& d
   }
 }
 
-// The angular factors of a BTF_FACTORED material (btf.glsl): its triangles drawn at 1/scale of
-// the target's resolution, once for each source and component group, each batch into its own
-// 3 layers; then the layers copied into a buffer for the full-resolution draw (binding 4).
+// The angular factors of a BTF_FACTORED material (btf.glsl): the cover of its triangles (cover():
+// one quad a sample interval across the masked materials, 5 times fewer vertices than their
+// triangles on the shipped road) drawn at 1/scale of the target's resolution, once for each
+// source and component group, each batch into its own 3 layers; then the layers copied into a
+// buffer for the full-resolution draw (binding 4).
 //
-// At reduced resolution the triangles' outline is drawn again as a band that reaches 0.75
+// At reduced resolution the cover's outline is drawn again as a band that reaches 0.75
 // texels beyond it (surface_btf.vert ROADLUX_FACTOR_OUTLINE). At 1/s a pixel's centre lies
 // within 1/2 - 1/(2s) texels of its texel's centre along each axis, so within 0.71: where that
 // centre is off the road, the band holds it. So every texel that a road pixel reads is one
@@ -341,12 +401,16 @@ void RoadPass::draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& d
 // The layers are bounded (kMaxFactorBytes, and the largest storage buffer the GL reads: they
 // are copied into one): a frame that would need more (many lamps, 16 components, a large
 // frame) forms its factors at a coarser resolution, which it returns.
-Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in, const Material& material, Variant v,
-                                    const std::vector<std::pair<size_t, size_t>>& draws, uint32_t mask, const HdrTarget& target) {
-  const int groups = material.factor_groups();
-  const int sources = 1 + (v.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
-  const int layers = sources * 3 * groups;
-  int scale = material.factor_scale();
+Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in, std::vector<FactorSet>& sets,
+                                    const std::vector<std::pair<size_t, size_t>>& draws, const HdrTarget& target) {
+  // Each set's layers: sources x 3 x groups, from its base layer.
+  int layers = 0, scale = 1;
+  for (FactorSet& set : sets) {
+    const int sources = 1 + (set.variant.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
+    set.base_layer = layers;
+    layers += sources * 3 * set.material->factor_groups();
+    scale = std::max(scale, set.material->factor_scale());
+  }
   auto bytes = [&](int s) {
     return uint64_t((target.width + s - 1) / s) * uint64_t((target.height + s - 1) / s) * 16u * static_cast<uint64_t>(layers);
   };
@@ -372,46 +436,64 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
     const GLenum bufs[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
     glNamedFramebufferDrawBuffers(f.fbo.id(), 3, bufs);
   }
-  auto sun_prog = ctx.programs.get(kFactorShaders, v);
-  if (!sun_prog) return sun_prog.error();
-  auto lamp_prog = sources > 1 ? ctx.programs.get(kLampFactorShaders, v) : sun_prog;
-  if (!lamp_prog) return lamp_prog.error();
-  auto sun_outline = ctx.programs.get(kFactorOutlineShaders, v);
-  if (!sun_outline) return sun_outline.error();
-  auto lamp_outline = sources > 1 ? ctx.programs.get(kLampFactorOutlineShaders, v) : sun_outline;
-  if (!lamp_outline) return lamp_outline.error();
-  const Outline& band = outline(mask);
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, vbo_.id());
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, band.edges.id());
   glBindFramebuffer(GL_FRAMEBUFFER, f.fbo.id());
   glViewport(0, 0, w, h);
+  glEnable(GL_DEPTH_TEST);
+  glDepthMask(GL_TRUE);
+  glDepthFunc(GL_GREATER);
   const float far_depth = 0.0f;
-  for (int s = 0; s < sources; ++s)
-    for (int g = 0; g < groups; ++g) {
-      const GLuint prog = s == 0 ? *sun_prog : *lamp_prog;
-      glUseProgram(prog);
-      for (GLenum j = 0; j < 3; ++j)
-        glNamedFramebufferTextureLayer(f.fbo.id(), GL_COLOR_ATTACHMENT0 + j, f.color.id(), 0, 3 * (groups * s + g) + static_cast<GLint>(j));
-      // Every batch attaches layers of the same texture: checked once a frame, on the first.
-      if (s == 0 && g == 0 && glCheckNamedFramebufferStatus(f.fbo.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
-        return make_error(fmt::format("the BTF factors' framebuffer ({}x{}, {} layers) is incomplete", w, h, layers));
-      glClearNamedFramebufferfv(f.fbo.id(), GL_DEPTH, 0, &far_depth);
-      glProgramUniform4i(prog, 0, s - 1, g, 0, 0);
-      glDepthFunc(GL_GREATER);
-      for (int m = 0; m < scenarios::kMaterialCount; ++m)
-        if (mask >> m & 1u) draw_tiles(draws, m);
-      if (scale > 1) {
-        // The outline band: no vertex attributes, it pulls the road's vertices.
-        const GLuint outline = s == 0 ? *sun_outline : *lamp_outline;
-        glUseProgram(outline);
-        glProgramUniform4i(outline, 0, s - 1, g, 0, 0);
-        glProgramUniform2f(outline, 1, static_cast<float>(w), static_cast<float>(h));
-        glBindVertexArray(outline_vao_.id());
-        draw_tile_outline(draws, band);
-        glBindVertexArray(vao_.id());
+  bool checked = false;
+  for (const FactorSet& set : sets) {
+    const Material& material = *set.material;
+    const Variant v = set.variant;
+    const int groups = material.factor_groups();
+    const int sources = 1 + (v.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
+    material.bind();  // its basis, sky table and candidate maps
+    auto sun_prog = ctx.programs.get(kFactorShaders, v);
+    if (!sun_prog) return sun_prog.error();
+    auto lamp_prog = sources > 1 ? ctx.programs.get(kLampFactorShaders, v) : sun_prog;
+    if (!lamp_prog) return lamp_prog.error();
+    auto sun_outline = ctx.programs.get(kFactorOutlineShaders, v);
+    if (!sun_outline) return sun_outline.error();
+    auto lamp_outline = sources > 1 ? ctx.programs.get(kLampFactorOutlineShaders, v) : sun_outline;
+    if (!lamp_outline) return lamp_outline.error();
+    const Cover& band = cover(set.mask);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, band.vbo.id());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, band.edges.id());
+    for (int s = 0; s < sources; ++s)
+      for (int g = 0; g < groups; ++g) {
+        const GLuint prog = s == 0 ? *sun_prog : *lamp_prog;
+        glUseProgram(prog);
+        for (GLenum j = 0; j < 3; ++j)
+          glNamedFramebufferTextureLayer(f.fbo.id(), GL_COLOR_ATTACHMENT0 + j, f.color.id(), 0,
+                                         set.base_layer + 3 * (groups * s + g) + static_cast<GLint>(j));
+        // Every batch attaches layers of the same texture: checked once a frame, on the first.
+        if (!checked && glCheckNamedFramebufferStatus(f.fbo.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+          return make_error(fmt::format("the BTF factors' framebuffer ({}x{}, {} layers) is incomplete", w, h, layers));
+        checked = true;
+        glClearNamedFramebufferfv(f.fbo.id(), GL_DEPTH, 0, &far_depth);
+        glProgramUniform4i(prog, 0, s - 1, g, 0, 0);
+        glBindVertexArray(band.vao.id());
+        for (const auto& [t, slot] : draws) {
+          const auto [first, count] = band.triangles[t];
+          if (count == 0) continue;
+          glBindBufferRange(GL_UNIFORM_BUFFER, std140::DrawBlock::kBinding, draw_ubo_.id(),
+                            static_cast<GLintptr>(slot * static_cast<size_t>(ubo_stride_)), sizeof(std140::DrawBlock));
+          glDrawArrays(GL_TRIANGLES, first, count);
+        }
+        if (scale > 1) {
+          // The outline band: no vertex attributes, it pulls the cover's vertices.
+          const GLuint outline = s == 0 ? *sun_outline : *lamp_outline;
+          glUseProgram(outline);
+          glProgramUniform4i(outline, 0, s - 1, g, 0, 0);
+          glProgramUniform2f(outline, 1, static_cast<float>(w), static_cast<float>(h));
+          glBindVertexArray(outline_vao_.id());
+          draw_tile_outline(draws, band);
+        }
       }
-    }
-  // The layers into the buffer the road's draw reads (surface_btf.frag btf0_factors): a copy in
+  }
+  glBindVertexArray(vao_.id());  // the road's own draws follow
+  // The layers into the buffer the road's draws read (surface_btf.frag btf0_factors): a copy in
   // GPU memory, ordered after the draws above like any GL command.
   const uint64_t copy = bytes(scale);
   if (f.copy_bytes < copy) {
