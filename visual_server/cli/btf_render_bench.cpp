@@ -65,7 +65,10 @@ struct Row {
   double road_ms = 0, frame_ms = 0;
 };
 
-int bench_btf_render(int w, int h, int frames, const std::string& scene_arg, bool json) {
+// The views of --variants, by the names --views takes.
+constexpr const char* kViewKeys[] = {"day", "dusk-wet", "dusk-blend", "night", "night-wet"};
+
+int bench_btf_render(int w, int h, int frames, int rounds, const std::string& scene_arg, const std::vector<std::string>& only, bool json) {
   std::string scene_path = scene_arg;
   if (scene_path.empty()) {
     auto found = support::find_resource("scenes/btf-country-road.json");
@@ -108,19 +111,24 @@ int bench_btf_render(int w, int h, int frames, const std::string& scene_arg, boo
   struct View {
     const char* name;
     v1::FrameState state;
-  } views[] = {
+  };
+  const View all_views[] = {
       {"day, dry", view_state(200, 35, false, 0, false)},
       {"dusk, wet 2 mm", view_state(280, 4, true, 2.0, false)},
       {"dusk, wet 0.5 mm (blend)", view_state(280, 4, true, 0.5, false)},
       {"night, dry, low beams", view_state(280, -12, false, 0, true)},
       {"night, wet 2 mm, low beams", view_state(280, -12, true, 2.0, true)},
   };
+  static_assert(std::size(all_views) == std::size(kViewKeys));
+  std::vector<View> views;
+  for (size_t i = 0; i < std::size(all_views); ++i)
+    if (only.empty() || std::find(only.begin(), only.end(), kViewKeys[i]) != only.end()) views.push_back(all_views[i]);
   // The road pass alone (glFinish around it) and the whole frame, interleaved in rounds so that
   // the machine's noise falls on every row alike. The textured Phong baseline draws the BTF
   // surfaces' albedo maps (dry: it has no wet form).
   std::vector<Row> rows;
   std::vector<std::vector<double>> road(kMethods * std::size(views)), frame(kMethods * std::size(views));
-  for (int round = 0; round < 3; ++round)
+  for (int round = 0; round < rounds; ++round)
     for (size_t v = 0; v < std::size(views); ++v)
       for (size_t which = 0; which < kMethods; ++which) {
         Renderer& r = *renderers[which];
@@ -138,7 +146,7 @@ int bench_btf_render(int w, int h, int frames, const std::string& scene_arg, boo
         }
         for (const PassTiming& p : r.pass_timings())
           if (p.name == "road") road[kMethods * v + which].push_back(p.gpu_ms);
-        if (round == 2) {
+        if (round == rounds - 1) {
           Row row;
           row.view = views[v].name;
           row.method = method_names[which];
@@ -166,8 +174,8 @@ int bench_btf_render(int w, int h, int frames, const std::string& scene_arg, boo
     }
     return 0;
   }
-  fmt::print("BTF road against the Phong baselines, {}x{}, {} frames a row and round, 3 rounds, {}; road pass by glFinish:\n", w, h, frames,
-             (*gl)->description());
+  fmt::print("BTF road against the Phong baselines, {}x{}, {} frames a row and round, {} rounds, {}; road pass by glFinish:\n", w, h, frames,
+             rounds, (*gl)->description());
   fmt::print("  {:<28} {:<15} {:>10} {:>10} {:>11}  {}\n", "view", "road", "road ms", "frame ms", "x textured", "variant");
   for (size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
@@ -694,6 +702,8 @@ void add_btf_render_bench(CLI::App& bench) {
   auto mip = std::make_shared<bool>(false);
   auto tiling = std::make_shared<bool>(false);
   auto variants = std::make_shared<bool>(false);
+  auto only_views = std::make_shared<std::vector<std::string>>();
+  auto rounds = std::make_shared<int>(3);
   auto quick = std::make_shared<bool>(false);
   auto work = std::make_shared<std::string>();
   auto report = std::make_shared<std::string>();
@@ -714,6 +724,14 @@ void add_btf_render_bench(CLI::App& bench) {
   auto* quick_opt = b->add_flag("--quick", *quick, "Fewer points: cmf k = 16, 256 and PCA c = 1, 4");
   auto* variants_opt = b->add_flag("--variants", *variants,
                                    "Instead: the shipped BTF road's frame time, dry, wet and blended, against the Phong baselines of the same views");
+  auto* views_opt = b->add_option("--views", *only_views, "With --variants: only these views (day, dusk-wet, dusk-blend, night, night-wet)")
+                        ->delimiter(',')
+                        ->check(CLI::IsMember(std::vector<std::string>(std::begin(kViewKeys), std::end(kViewKeys))));
+  views_opt->needs(variants_opt);
+  b->add_option("--rounds", *rounds, "With --variants: rounds over every row, interleaved so that the machine's noise falls on all alike (the median is reported)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000))
+      ->needs(variants_opt);
   auto* mip_opt = b->add_flag("--mip", *mip,
               "Instead: mip-mapping's RMSE and flicker under sub-pixel jitter against a supersampled reference (level 0 only, "
               "nearest level, trilinear)");
@@ -741,7 +759,7 @@ void add_btf_render_bench(CLI::App& bench) {
     }
     const int rc = *tiling     ? bench_btf_tiling(path, json)
                    : *mip      ? bench_btf_mip(w, h, path, json)
-                   : *variants ? bench_btf_render(w, h, *frames, path, json)
+                   : *variants ? bench_btf_render(w, h, *frames, *rounds, path, *only_views, json)
                                : bench_btf_sweep(w, h, *frames, path, *work, *report, *flip_python, *quick, json);
     if (rc) throw CLI::RuntimeError(rc);
   });
