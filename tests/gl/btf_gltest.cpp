@@ -765,9 +765,8 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
   // their strips, a few pixels wide far off, need the outline band's texels.
   scene.materials[kShoulder].btf.dry = path;
   scene.vertical_fov_rad = 11.25 * std::numbers::pi / 180.0;
-  // The same scene with marking paint as another PCA set: a second factors' pass in the frame
-  // (the same target, after the lanes' draw has read it) over the markings' own cover, which
-  // spans the road between the edge lines.
+  // The same scene with marking paint as another PCA set: a second set's factors in the frame,
+  // in their own layers of the same target, over the same cover (all the factored materials').
   SceneDescription marked = scene;
   const std::string paint = fs::path(make_btfc("marking-paint", 16, 8)).replace_extension(".btf").string();
   marked.materials[kMarking].btf.dry = make_compressed(paint, btf::Method::kPca, 1);
@@ -835,7 +834,7 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
     const Stats rest = stats(got_marked, got, [&](size_t p) { return !marking[p]; });
     std::printf("  the markings (a second set): %zu pixels, median %.2e, p99 %.2e, worst %.2e; the rest against the first frame: worst %.2e\n",
                 m.pixels, m.median, m.p99, m.worst, rest.worst);
-    // The lanes and shoulders are drawn before the markings' factors: the same pixels.
+    // The lanes and shoulders read their own layers: the same pixels as without the markings.
     EXPECT_EQ(rest.worst, 0.0) << "scale " << scale;
     if (scale == 1) {
       EXPECT_LT(a.worst, kGpuVsCpu);  // the same sum, regrouped
@@ -853,15 +852,16 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
       EXPECT_LT(a.worst, 1.2e-2) << "scale " << scale;
       // The markings' factors are steeper: the beads retroreflect, so the sample pairs nearest
       // light = view (the lamps 0.6 m below the eye: 5 deg apart at 6 m) are far above their
-      // neighbours, and the same shift of direction weighs more (up to 1 % a pixel near the
-      // car). Measured (2026-12-14) median 1.8e-3 / 5.4e-3, p99 1.8e-2 / 4.5e-2, worst 2.4e-2 /
-      // 5.2e-2 at 1/4 / 1/8, against a compression error of the shipped PCA marking paint of
-      // 0.72 (rel_rmse against spp 16); the bounds keep 2.5 times that, and still fail on a
-      // texel not written (a difference of 1) or the lanes' factors read for the markings'.
-      const double k = scale == 4 ? 1.0 : 2.5;
-      EXPECT_LT(m.median, k * 5e-3) << "scale " << scale;
-      EXPECT_LT(m.p99, k * 5e-2) << "scale " << scale;
-      EXPECT_LT(m.worst, k * 6e-2) << "scale " << scale;
+      // neighbours, and the same shift of direction weighs more. Measured (2026-12-14) median
+      // 1.3e-3 / 2.8e-3, p99 6.8e-3 / 1.5e-2, worst 7.5e-3 / 3.0e-2 at 1/4 / 1/8 (with a cover
+      // of the markings' strips alone, mostly the band's edge values: 5.7e-3, 4.5e-2 and 5.2e-2
+      // at 1/8), against a compression error of the shipped PCA marking paint of 0.72 (rel_rmse
+      // against spp 16). The bounds keep 2.5 times that; a texel not written gives 1, the
+      // lanes' factors read for the markings' 0.71.
+      const double bound_median = scale == 4 ? 3.5e-3 : 7e-3, bound_p99 = scale == 4 ? 1.7e-2 : 4e-2, bound_worst = scale == 4 ? 2e-2 : 7.5e-2;
+      EXPECT_LT(m.median, bound_median) << "scale " << scale;
+      EXPECT_LT(m.p99, bound_p99) << "scale " << scale;
+      EXPECT_LT(m.worst, bound_worst) << "scale " << scale;
     }
   }
   // Mip-mapped (trilinear, the default): the factored road reads the coefficients at the same

@@ -381,11 +381,12 @@ void RoadPass::draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& d
   }
 }
 
-// The angular factors of a BTF_FACTORED material (btf.glsl): the cover of its triangles (cover():
-// one quad a sample interval across the masked materials, 5 times fewer vertices than their
-// triangles on the shipped road) drawn at 1/scale of the target's resolution, once for each
-// source and component group, each batch into its own 3 layers; then the layers copied into a
-// buffer for the full-resolution draw (binding 4).
+// The angular factors of every BTF_FACTORED set in view (btf.glsl): the cover of all their
+// materials' triangles (cover(): one quad a sample interval and lateral run; on the shipped
+// road 2 028 vertices and 431 outline edges against the 14 196 vertices of those materials'
+// triangles) drawn at 1/scale of the target's resolution, once for each set, source and
+// component group, each batch into its own 3 layers; then all the layers copied into one
+// buffer for the full-resolution draws (binding 4), which read their set's from its base layer.
 //
 // At reduced resolution the cover's outline is drawn again as a band that reaches 0.75
 // texels beyond it (surface_btf.vert ROADLUX_FACTOR_OUTLINE). At 1/s a pixel's centre lies
@@ -442,6 +443,15 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
   glDepthMask(GL_TRUE);
   glDepthFunc(GL_GREATER);
   const float far_depth = 0.0f;
+  // One cover for every set: that of all their materials (the lanes, shoulders and markings of
+  // the shipped road: one run an interval), so a set of thin strips (the markings: 2.5 times
+  // the lanes' outline edges, dashes' ends included) costs no band of its own: the band's
+  // vertices cost more than the texels between the strips (3 ms of the 1280x1024 day frame).
+  uint32_t all = 0;
+  for (const FactorSet& set : sets) all |= set.mask;
+  const Cover& band = cover(all);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, band.vbo.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, band.edges.id());
   bool checked = false;
   for (const FactorSet& set : sets) {
     const Material& material = *set.material;
@@ -457,9 +467,6 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
     if (!sun_outline) return sun_outline.error();
     auto lamp_outline = sources > 1 ? ctx.programs.get(kLampFactorOutlineShaders, v) : sun_outline;
     if (!lamp_outline) return lamp_outline.error();
-    const Cover& band = cover(set.mask);
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, band.vbo.id());
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, band.edges.id());
     for (int s = 0; s < sources; ++s)
       for (int g = 0; g < groups; ++g) {
         const GLuint prog = s == 0 ? *sun_prog : *lamp_prog;
