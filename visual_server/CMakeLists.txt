@@ -38,6 +38,7 @@ roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_ser
   shaders/btf_factor.frag
   shaders/btf_factor_lamp.glsl
   shaders/btf_factor_outline.glsl
+  shaders/btf_factor_pair.glsl
   shaders/btf_factor_sun.glsl
   shaders/surface.vert
   shaders/surface.frag

@@ -154,12 +154,20 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
           rows.push_back(row);
         }
       }
+  // Each row against the textured Phong road of the same view (the target's baseline): the
+  // median over rounds of the two in the same round, a few seconds apart, so that a slow spell
+  // of the machine falls on both (the ratio of the medians took 1.16 and 1.90 in two runs of
+  // the same build on a noisy day).
+  std::vector<double> ratio(rows.size(), 0.0);
   for (size_t i = 0; i < rows.size(); ++i) {
     rows[i].road_ms = median(road[i]);
     rows[i].frame_ms = median(frame[i]);
+    const std::vector<double>& b = road[i - i % kMethods + 1];
+    std::vector<double> per_round;
+    for (size_t k = 0; k < road[i].size() && k < b.size(); ++k) per_round.push_back(road[i][k] / std::max(b[k], 1e-9));
+    ratio[i] = median(per_round);
   }
-  // Each row against the textured Phong road of the same view (the target's baseline).
-  auto base = [&](size_t i) { return std::max(rows[i - i % kMethods + 1].road_ms, 1e-9); };
+  auto base = [&](size_t i) { return rows[i].road_ms / std::max(ratio[i], 1e-12); };
   if (json) {
     for (size_t i = 0; i < rows.size(); ++i) {
       const Row& r = rows[i];
@@ -177,6 +185,7 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
   fmt::print("BTF road against the Phong baselines, {}x{}, {} frames a row and round, {} rounds, {}; road pass by glFinish:\n", w, h, frames,
              rounds, (*gl)->description());
   fmt::print("  {:<28} {:<15} {:>10} {:>10} {:>11}  {}\n", "view", "road", "road ms", "frame ms", "x textured", "variant");
+  fmt::print("  (road ms, frame ms: medians over rounds; x textured: the median over rounds of the road pass against the textured Phong one of the same round)\n");
   for (size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
     fmt::print("  {:<28} {:<15} {:>10.2f} {:>10.2f} {:>11.2f}  {}\n", r.view, r.method, r.road_ms, r.frame_ms, r.road_ms / base(i), r.variant);

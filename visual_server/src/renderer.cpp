@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <string_view>
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -141,6 +142,13 @@ struct Renderer::Impl {
   using BtfMaterials = std::array<std::unique_ptr<BtfMaterial>, scenarios::kMaterialCount>;
 
   Result<void> compile_ahead(const SceneDescription& s, const BtfMaterials& surfaces) {
+    // The pair programs (RoadPass::draw_factors) where two surfaces' dry files may be factored.
+    std::vector<std::string> factored_files;
+    for (const auto& m : surfaces)
+      if (m)
+        for (uint32_t bits : m->reachable_bits())
+          if ((bits & kBtfFactored) && std::find(factored_files.begin(), factored_files.end(), m->dry_path()) == factored_files.end())
+            factored_files.push_back(m->dry_path());
     for (Variant v : reachable(s)) {
       for (const ShaderSpec& spec : {phong.shaders(), SkyPass::kSkyShaders, SkyPass::kGroundShaders})
         if (auto p = programs.get(spec, v); !p) return p.error();
@@ -151,6 +159,10 @@ struct Renderer::Impl {
           if (bv.has(kBtfFactored))
             for (const ShaderSpec* spec : {&RoadPass::kFactorShaders, &RoadPass::kLampFactorShaders, &RoadPass::kFactorOutlineShaders,
                                            &RoadPass::kLampFactorOutlineShaders})
+              if (auto p = programs.get(*spec, bv); !p) return p.error();
+          if (bv.has(kBtfFactored) && factored_files.size() > 1)
+            for (const ShaderSpec* spec : {&RoadPass::kPairFactorShaders, &RoadPass::kPairLampFactorShaders, &RoadPass::kPairFactorOutlineShaders,
+                                           &RoadPass::kPairLampFactorOutlineShaders})
               if (auto p = programs.get(*spec, bv); !p) return p.error();
         }
     }

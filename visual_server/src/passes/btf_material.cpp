@@ -482,6 +482,22 @@ uint32_t BtfMaterial::method_bits() const {
   return data_.dry->method == BtfSetMethod::kRaw ? uint32_t(kBtfRaw) : 0u;
 }
 
+std::array<GLuint, 2> BtfMaterial::factor_tables() const {
+  if (factor_scale() <= 0 || !uploaded(0)) return {0u, 0u};
+  return {gpu_[0]->factor_basis.id(), gpu_[0]->factor_sky.id()};
+}
+
+bool BtfMaterial::same_factor_directions(const Material& other) const {
+  const auto* o = dynamic_cast<const BtfMaterial*>(&other);
+  if (!o || !data_.dry || !o->data_.dry) return false;
+  auto same = [](const std::vector<btf::Direction>& a, const std::vector<btf::Direction>& b) {
+    return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](const btf::Direction& x, const btf::Direction& y) {
+             return x.theta_deg == y.theta_deg && x.phi_deg == y.phi_deg;
+           });
+  };
+  return same(data_.dry->file.lights, o->data_.dry->file.lights) && same(data_.dry->file.views, o->data_.dry->file.views);
+}
+
 int BtfMaterial::factor_groups() const {
   return data_.dry && data_.dry->method == BtfSetMethod::kPca ? (data_.dry->components + 3) / 4 : 0;
 }

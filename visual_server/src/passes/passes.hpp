@@ -57,6 +57,12 @@ class Material {
   // What its factors are formed from (the dry set; null: no factors): materials with the same
   // source and variant share one factors' pass.
   virtual const void* factor_source() const { return nullptr; }
+  // BTF_FACTORED: the set's basis and sky table (btf.glsl's layout), for a factors' batch that
+  // forms two sets at once (btf_factor_pair.glsl binds the second's at units 28 and 29).
+  virtual std::array<GLuint, 2> factor_tables() const { return {0u, 0u}; }
+  // Whether this set and other's sample the same directions, so that one batch's interpolation
+  // weights serve both.
+  virtual bool same_factor_directions(const Material& /*other*/) const { return false; }
 };
 
 // The Phong baseline: Lambert + normalised Blinn-Phong per scene material slot.
@@ -121,6 +127,8 @@ class BtfMaterial final : public Material {
   int factor_scale() const override { return (bits_.bits & kBtfFactored) ? std::max(factor_scale_, 1) : 0; }
   int factor_groups() const override;
   const void* factor_source() const override { return factor_scale() > 0 ? gpu_[0].get() : nullptr; }
+  std::array<GLuint, 2> factor_tables() const override;
+  bool same_factor_directions(const Material& other) const override;
   void set_random_tiling(bool on) { tiling_ = on; }
   // The projected coarse levels (BtfPyramid::first_projected; on unless set off, for measuring).
   void set_projection(bool on);
@@ -132,6 +140,7 @@ class BtfMaterial final : public Material {
   // Where sets already uploaded for another surface of the scene are found (may be null).
   void set_cache(BtfGpuCache* cache) { cache_ = cache; }
   double tile_along_m() const { return data_.tile_along_m; }
+  const std::string& dry_path() const { static const std::string none; return data_.dry ? data_.dry->path : none; }
   static const ShaderSpec kShaders;
 
  private:
@@ -201,6 +210,8 @@ class RoadPass {
   size_t tiles_drawn() const { return tiles_drawn_; }
   static const ShaderSpec kFactorShaders, kLampFactorShaders;  // BTF_FACTORED: the sun and sky's, a lamp's
   static const ShaderSpec kFactorOutlineShaders, kLampFactorOutlineShaders;  // the same at the outline band
+  // The same four forming two sets of the same directions and group count at once (6 layers).
+  static const ShaderSpec kPairFactorShaders, kPairLampFactorShaders, kPairFactorOutlineShaders, kPairLampFactorOutlineShaders;
   // The factors' layers at most (1280 x 1024 at 1/4: 17 sources x 4 groups need 267 MB).
   static constexpr uint64_t kMaxFactorBytes = uint64_t{64} << 20;
 

@@ -223,6 +223,14 @@ const ShaderSpec RoadPass::kFactorOutlineShaders = {{"btf.glsl", "btf_factor_sun
                                                     {"btf.glsl", "btf_factor.frag"}};
 const ShaderSpec RoadPass::kLampFactorOutlineShaders = {{"btf.glsl", "btf_factor_lamp.glsl", "btf_factor_outline.glsl", "surface_btf.vert"},
                                                         {"btf.glsl", "btf_factor_lamp.glsl", "btf_factor.frag"}};
+const ShaderSpec RoadPass::kPairFactorShaders = {{"btf.glsl", "btf_factor_sun.glsl", "surface_btf.vert"},
+                                                 {"btf.glsl", "btf_factor_pair.glsl", "btf_factor.frag"}};
+const ShaderSpec RoadPass::kPairLampFactorShaders = {{"btf.glsl", "btf_factor_lamp.glsl", "surface_btf.vert"},
+                                                     {"btf.glsl", "btf_factor_lamp.glsl", "btf_factor_pair.glsl", "btf_factor.frag"}};
+const ShaderSpec RoadPass::kPairFactorOutlineShaders = {{"btf.glsl", "btf_factor_sun.glsl", "btf_factor_outline.glsl", "surface_btf.vert"},
+                                                        {"btf.glsl", "btf_factor_pair.glsl", "btf_factor.frag"}};
+const ShaderSpec RoadPass::kPairLampFactorOutlineShaders = {{"btf.glsl", "btf_factor_lamp.glsl", "btf_factor_outline.glsl", "surface_btf.vert"},
+                                                            {"btf.glsl", "btf_factor_lamp.glsl", "btf_factor_pair.glsl", "btf_factor.frag"}};
 
 namespace {
 
@@ -452,28 +460,55 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
   const Cover& band = cover(all);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, band.vbo.id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, band.edges.id());
+  // The batches: two sets of the same directions, group count and variant at once (the pair
+  // programs, 6 layers: one batch's vertices and interpolation weights serve both), else one.
+  std::vector<std::pair<size_t, int>> batches;  // set, its partner or -1
+  std::vector<bool> taken(sets.size(), false);
+  for (size_t i = 0; i < sets.size(); ++i) {
+    if (taken[i]) continue;
+    taken[i] = true;
+    int partner = -1;
+    for (size_t j = i + 1; j < sets.size() && partner < 0; ++j)
+      if (!taken[j] && sets[j].variant.bits == sets[i].variant.bits &&
+          sets[j].material->factor_groups() == sets[i].material->factor_groups() &&
+          sets[i].material->same_factor_directions(*sets[j].material))
+        partner = static_cast<int>(j), taken[j] = true;
+    batches.emplace_back(i, partner);
+  }
   bool checked = false;
-  for (const FactorSet& set : sets) {
+  for (const auto& [first, partner] : batches) {
+    const FactorSet& set = sets[first];
+    const FactorSet* pair = partner >= 0 ? &sets[static_cast<size_t>(partner)] : nullptr;
     const Material& material = *set.material;
     const Variant v = set.variant;
     const int groups = material.factor_groups();
     const int sources = 1 + (v.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
     material.bind();  // its basis, sky table and candidate maps
-    auto sun_prog = ctx.programs.get(kFactorShaders, v);
+    if (pair) {  // btf_factor_pair.glsl: the second set's basis and sky table
+      const std::array<GLuint, 2> tables = pair->material->factor_tables();
+      glBindTextureUnit(28, tables[0]);
+      glBindTextureUnit(29, tables[1]);
+    }
+    auto sun_prog = ctx.programs.get(pair ? kPairFactorShaders : kFactorShaders, v);
     if (!sun_prog) return sun_prog.error();
-    auto lamp_prog = sources > 1 ? ctx.programs.get(kLampFactorShaders, v) : sun_prog;
+    auto lamp_prog = sources > 1 ? ctx.programs.get(pair ? kPairLampFactorShaders : kLampFactorShaders, v) : sun_prog;
     if (!lamp_prog) return lamp_prog.error();
-    auto sun_outline = ctx.programs.get(kFactorOutlineShaders, v);
+    auto sun_outline = ctx.programs.get(pair ? kPairFactorOutlineShaders : kFactorOutlineShaders, v);
     if (!sun_outline) return sun_outline.error();
-    auto lamp_outline = sources > 1 ? ctx.programs.get(kLampFactorOutlineShaders, v) : sun_outline;
+    auto lamp_outline = sources > 1 ? ctx.programs.get(pair ? kPairLampFactorOutlineShaders : kLampFactorOutlineShaders, v) : sun_outline;
     if (!lamp_outline) return lamp_outline.error();
+    const GLenum bufs[6] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
+                            GL_COLOR_ATTACHMENT3, GL_COLOR_ATTACHMENT4, GL_COLOR_ATTACHMENT5};
+    glNamedFramebufferDrawBuffers(f.fbo.id(), pair ? 6 : 3, bufs);
     for (int s = 0; s < sources; ++s)
       for (int g = 0; g < groups; ++g) {
         const GLuint prog = s == 0 ? *sun_prog : *lamp_prog;
         glUseProgram(prog);
-        for (GLenum j = 0; j < 3; ++j)
-          glNamedFramebufferTextureLayer(f.fbo.id(), GL_COLOR_ATTACHMENT0 + j, f.color.id(), 0,
-                                         set.base_layer + 3 * (groups * s + g) + static_cast<GLint>(j));
+        for (GLint j = 0; j < (pair ? 6 : 3); ++j) {
+          const FactorSet& into = j < 3 ? set : *pair;
+          glNamedFramebufferTextureLayer(f.fbo.id(), GL_COLOR_ATTACHMENT0 + static_cast<GLenum>(j), f.color.id(), 0,
+                                         into.base_layer + 3 * (groups * s + g) + j % 3);
+        }
         // Every batch attaches layers of the same texture: checked once a frame, on the first.
         if (!checked && glCheckNamedFramebufferStatus(f.fbo.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
           return make_error(fmt::format("the BTF factors' framebuffer ({}x{}, {} layers) is incomplete", w, h, layers));
@@ -482,11 +517,11 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
         glProgramUniform4i(prog, 0, s - 1, g, 0, 0);
         glBindVertexArray(band.vao.id());
         for (const auto& [t, slot] : draws) {
-          const auto [first, count] = band.triangles[t];
+          const auto [tri_first, count] = band.triangles[t];
           if (count == 0) continue;
           glBindBufferRange(GL_UNIFORM_BUFFER, std140::DrawBlock::kBinding, draw_ubo_.id(),
                             static_cast<GLintptr>(slot * static_cast<size_t>(ubo_stride_)), sizeof(std140::DrawBlock));
-          glDrawArrays(GL_TRIANGLES, first, count);
+          glDrawArrays(GL_TRIANGLES, tri_first, count);
         }
         if (scale > 1) {
           // The outline band: no vertex attributes, it pulls the cover's vertices.
