@@ -812,6 +812,11 @@ TEST(ServerIntegrationTest, BtfRoadDryWetAndBlendedThroughTheContract) {
   EXPECT_FALSE(has(strings(stats, "variant"), "BTF_WET"));
   EXPECT_TRUE(has(strings(stats, "materials_uploaded"), "asphalt: dry")) << stats.dump();
   EXPECT_FALSE(has(strings(stats, "materials_uploaded"), "wet")) << "a dry frame uploads no wet BTF: " << stats.dump();
+  // The shipped markings are the PCA marking paint, drawn factored like the asphalt.
+  bool markings_factored = false;
+  for (const std::string& line : strings(stats, "materials_uploaded"))
+    markings_factored = markings_factored || (line.rfind("marking: dry roadlux:materials/marking-paint-pca.btfc", 0) == 0 && line.find("factored") != std::string::npos);
+  EXPECT_TRUE(markings_factored) << stats.dump();
   send(2, {"--wet", "--film-mm", "2"});
   const auto wet = capture(2, "wet.exr");
   stats = server.stats();
