@@ -3,7 +3,8 @@
 # a virtual acquisition (btf synth) of each material, compressed with the seed paper's cmf (and
 # dry asphalt and marking paint also with PCA, which the shipped scene draws factored:
 # BTF_FACTORED), and a provenance file that records the commands, the sizes and each file's
-# error against a converged acquisition (btf eval --reference). About 8 minutes on 2 cores.
+# error against a converged acquisition (btf eval --reference). About 10 minutes on 2 cores
+# (11 min 46 s on 2026-12-14).
 #   scripts/make_road_materials.sh [BUILD_DIR]      (default: build)
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
