@@ -10,7 +10,6 @@
 #include <array>
 #include <map>
 #include <memory>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -253,20 +252,20 @@ class RoadPass {
     std::vector<std::pair<GLint, GLsizei>> triangles;  // per tile: first vertex, count
     gl::Buffer edges;     // 2 indices into vbo an edge
     std::vector<std::pair<uint32_t, uint32_t>> per_tile;  // first edge, count
-    size_t vertex_count = 0, edge_count = 0;
   };
   const Cover& cover(uint32_t mask);
   void draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& draws, const Cover& c) const;
   // A factored set of the frame: the first material that reads it (its set and variant), the
-  // materials that share it (bit m: material m), and its first layer in the factors' target.
+  // materials that share it (bit m: material m), its first layer in the factors' target and
+  // its sources (the sun with the sky, then each lamp).
   struct FactorSet {
     const Material* material;
     Variant variant;
     uint32_t mask;
-    int base_layer;
+    int base_layer, sources;
   };
-  // Every set's factors, into one target and one buffer (binding 4); sets base_layer. Returns
-  // the resolution divisor used.
+  // Every set's factors, into one target and one buffer (binding 4); sets base_layer and
+  // sources. Returns the resolution divisor used.
   Result<int> draw_factors(const PassContext& ctx, const FrameInputs& in, std::vector<FactorSet>& sets,
                            const std::vector<std::pair<size_t, size_t>>& draws, const HdrTarget& target);
   std::vector<scenarios::RoadVertex> vertices_;  // the vertex buffer's copy (for covers)

@@ -173,7 +173,7 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
       if (sets[k].material->factor_source() == material.factor_source() && sets[k].variant.bits == v.bits) set_of[m] = static_cast<int>(k);
     if (set_of[m] < 0) {
       set_of[m] = static_cast<int>(sets.size());
-      sets.push_back({&material, v, 0u, 0});
+      sets.push_back({&material, v, 0u, 0, 0});
     }
     sets[static_cast<size_t>(set_of[m])].mask |= 1u << m;
   }
@@ -356,8 +356,6 @@ const RoadPass::Cover& RoadPass::cover(uint32_t mask) {
     }
     c.per_tile.emplace_back(first_edge, static_cast<uint32_t>(edges.size() / 2) - first_edge);
   }
-  c.vertex_count = verts.size();
-  c.edge_count = edges.size() / 2;
   c.vbo = gl::make_buffer(static_cast<GLsizeiptr>(std::max<size_t>(verts.size(), 1) * sizeof(scenarios::RoadVertex)),
                           verts.empty() ? nullptr : verts.data(), 0);
   c.vao = road_vertex_array();
@@ -412,18 +410,23 @@ void RoadPass::draw_tile_outline(const std::vector<std::pair<size_t, size_t>>& d
 // frame) forms its factors at a coarser resolution, which it returns.
 Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in, std::vector<FactorSet>& sets,
                                     const std::vector<std::pair<size_t, size_t>>& draws, const HdrTarget& target) {
-  // Each set's layers: sources x 3 x groups, from its base layer.
+  // Each set's layers: sources x 3 x groups, from its base layer. The sources are the sun with
+  // the sky and the lamps the Lamps block holds (LampLights::upload_frame: at most kMaxLitLamps),
+  // as surface_btf.frag counts them.
   int layers = 0, scale = 1;
   for (FactorSet& set : sets) {
-    const int sources = 1 + (set.variant.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
+    set.sources = 1 + (set.variant.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
     set.base_layer = layers;
-    layers += sources * 3 * set.material->factor_groups();
+    layers += set.sources * 3 * set.material->factor_groups();
     scale = std::max(scale, set.material->factor_scale());
   }
   auto bytes = [&](int s) {
     return uint64_t((target.width + s - 1) / s) * uint64_t((target.height + s - 1) / s) * 16u * static_cast<uint64_t>(layers);
   };
-  while (bytes(scale) > factor_bytes_ && scale < 64) scale *= 2;
+  // Coarser until the layers fit, down to one texel (at most 5 sets x 17 sources x 12 layers of
+  // 16 bytes: 16 KB), so no frame size allocates past the bound (the shipped scene at 16384 x
+  // 16384 with 16 lamps needs 1/128).
+  while (bytes(scale) > factor_bytes_ && (scale < target.width || scale < target.height)) scale *= 2;
   const int w = (target.width + scale - 1) / scale, h = (target.height + scale - 1) / scale;
   FactorTarget& f = factors_;
   if (f.width != w || f.height != h || f.layers < layers) {
@@ -462,6 +465,7 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, band.edges.id());
   // The batches: two sets of the same directions, group count and variant at once (the pair
   // programs, 6 layers: one batch's vertices and interpolation weights serve both), else one.
+  // Two is the most: a set takes 3 draw buffers, and GL 4.5 promises 8.
   std::vector<std::pair<size_t, int>> batches;  // set, its partner or -1
   std::vector<bool> taken(sets.size(), false);
   for (size_t i = 0; i < sets.size(); ++i) {
@@ -481,8 +485,7 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
     const FactorSet* pair = partner >= 0 ? &sets[static_cast<size_t>(partner)] : nullptr;
     const Material& material = *set.material;
     const Variant v = set.variant;
-    const int groups = material.factor_groups();
-    const int sources = 1 + (v.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
+    const int groups = material.factor_groups(), sources = set.sources;
     material.bind();  // its basis, sky table and candidate maps
     if (pair) {  // btf_factor_pair.glsl: the second set's basis and sky table
       const std::array<GLuint, 2> tables = pair->material->factor_tables();
