@@ -524,6 +524,77 @@ TEST(BtfGLTest, FactoredPcaDryBlendsWithTheWetCmfAsTheCpu) {
               weight, got.worst_rel, got.pixels, 100 * dry_sum / total_sum);
 }
 
+// A PCA wet set (BTF_WET_FACTORED): the factored sum over the sample pairs of its own
+// coefficients and basis, clamped once as the shader clamps it, plus the water layer per pixel
+// (interpolated visibility and btf::water_lobe_closed_form); alone (a full film) and blended
+// with a factored PCA dry set, factors at 1/1 and 1/4 (the patch's view is parallel, so the
+// factors are the same at every pixel and 1/4 must give the same frame). Every pixel against
+// the CPU, near the sun's mirror direction, where the water layer holds most of the light.
+TEST(BtfGLTest, FactoredPcaWetMatchesTheCpuWithTheWaterLayer) {
+  ROADLUX_REQUIRE_GL(ctx, 64, 64);
+  const std::string dry_source = fs::path(make_btfc("asphalt-dry", 16, 8)).replace_extension(".btf").string();
+  const std::string wet_source = fs::path(make_btfc("asphalt-wet", 16, 8)).replace_extension(".btf").string();
+  const std::string dry = make_compressed(dry_source, btf::Method::kPca, 4), wet = make_compressed(wet_source, btf::Method::kPca, 4);
+  auto made = Renderer::create(64, 64, btf_scene(dry, wet, false));
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  CpuTwin dry_twin(dry), wet_twin(wet);
+  auto water = btf::water_of(wet_twin.c);
+  ASSERT_TRUE(water && *water) << "the PCA wet .btfc carries the source's water layer";
+  const btf::CompressedWater& w = **water;
+  // The twins' linear sums at the interpolated directions (k = 4 components), clamped once.
+  auto linear = [](const CpuTwin& twin, size_t t, const glm::dvec3& wi, const glm::dvec3& wo) {
+    const uint16_t* co = reinterpret_cast<const uint16_t*>(twin.c.section("coefficients")->bytes.data());
+    const uint16_t* ba = reinterpret_cast<const uint16_t*>(twin.c.section("basis")->bytes.data());
+    const size_t L = twin.c.lights.size(), V = twin.c.views.size();
+    const auto wl = twin.weights(twin.lc, twin.c.lights, wi), wv = twin.weights(twin.vc, twin.c.views, wo);
+    glm::dvec3 acc(0.0);
+    for (int a = 0; a < wl.count; ++a)
+      for (int b = 0; b < wv.count; ++b)
+        for (size_t c = 0; c < 4; ++c)
+          for (int ch = 0; ch < 3; ++ch)
+            acc[ch] += double(wl.weight[a]) * double(wv.weight[b]) * btf::half_to_float(co[t * 4 + c]) *
+                       btf::half_to_float(ba[(c * L * V + static_cast<size_t>(wl.index[a]) * V + static_cast<size_t>(wv.index[b])) * 3 + ch]);
+    return glm::max(acc, 0.0);
+  };
+  const double E = 20000;
+  struct Case {
+    double film_mm, rain;
+    std::vector<std::string> variant;
+  } cases[] = {
+      {2.0, 10.0, {"BTF", "BTF_WET", "BTF_WET_FACTORED"}},                                             // the wet set alone
+      {0.5, 4.0, {"BTF", "BTF_WET", "BTF_BLEND", "BTF_PCA", "BTF_FACTORED", "BTF_WET_FACTORED"}},  // both, factored
+  };
+  for (int scale : {1, 4}) {
+    r.set_btf_factor_scale(scale);
+    for (const Case& k : cases) {
+      const glm::dvec3 wi_in = btf::Direction{40, 10}.vector(), wo_in = btf::Direction{42, 191}.vector();
+      FrameInputs in = frame_inputs(patch_view(wo_in), sun_only(wi_in, E), r.scene(), 64, 64);
+      in.wetness = {true, k.film_mm * 1e-3, k.rain};
+      const double weight = wet_weight(in.wetness, 1.0);
+      const glm::dvec3 wi = to_surface(in.daylight.sun_direction_enu);
+      const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
+      const double lobe = btf::water_lobe_closed_form(wi, wo, btf::WaterLobe{w.params.ior, kSunRadius, btf::water_alpha(k.rain, k.film_mm)});
+      double water_sum = 0, total_sum = 0;
+      const Compared got = compare_frame(r, in, 0.04, 16, E, [&](size_t t) {
+        const glm::dvec3 layer(wet_twin.water(w, t, wo) * lobe);
+        const glm::dvec3 total = (1 - weight) * linear(dry_twin, t, wi, wo) + weight * (linear(wet_twin, t, wi, wo) + layer);
+        water_sum += weight * luminance(layer), total_sum += luminance(total);
+        return total * E;
+      });
+      EXPECT_GT(got.pixels, 1500u);
+      EXPECT_LT(got.worst_rel, kGpuVsCpu) << "scale " << scale << ", film " << k.film_mm << " mm";
+      EXPECT_GT(water_sum / total_sum, 0.5) << "the view is in the water's lobe";
+      EXPECT_EQ(variant_names(r.last_variant()), k.variant);
+      std::printf("factored PCA wet at 1/%d, film %.1f mm (weight %.3f): worst relative difference %.2e over %zu pixels, water's share %.0f %%\n",
+                  scale, k.film_mm, weight, got.worst_rel, got.pixels, 100 * water_sum / total_sum);
+    }
+  }
+  bool said = false;
+  for (const std::string& line : r.materials_uploaded()) said = said || (line.find("wet") != std::string::npos && line.find("factored") != std::string::npos);
+  EXPECT_TRUE(said) << "materials_uploaded says the wet set is drawn factored";
+}
+
 // Leave out what the frame does not need: a dry frame uploads and decodes only the dry BTF, a
 // fully wet one only the wet; the wet frame differs from the dry one.
 TEST(BtfGLTest, EachFrameUploadsOnlyTheSetsItDraws) {
@@ -580,13 +651,13 @@ TEST(BtfGLTest, UnusableBtfFilesAreRefusedWithTheKey) {
   };
   refused(btf_scene(wet, "", false), "materials.asphalt.btf.dry");               // a water layer named dry
   refused(btf_scene(tmp("missing.btfc").string(), "", false), "missing.btfc");  // no such file
-  // The wet role decodes cmf only (its water layer goes with it); pca and raw are for the dry
-  // role, and local PCA for none.
+  // The wet role decodes a compressed BTF (cmf or pca; its water layer goes with it); raw is for
+  // the dry role, and local PCA for none.
   const std::string source = fs::path(dry).replace_extension(".btf").string();  // make_btfc's source
-  const std::string pca = make_compressed(source, btf::Method::kPca, 2), lpca = make_compressed(source, btf::Method::kLpca, 2);
-  refused(btf_scene(dry, pca, false), "decodes cmf");
-  refused(btf_scene(lpca, "", false), "decodes cmf");
-  refused(btf_scene(dry, source, false), "the wet role decodes cmf");
+  const std::string lpca = make_compressed(source, btf::Method::kLpca, 2);
+  refused(btf_scene(lpca, "", false), "decodes cmf or pca");
+  refused(btf_scene(dry, lpca, false), "decodes cmf or pca");
+  refused(btf_scene(dry, source, false), "the wet role decodes a compressed BTF");
   refused(btf_scene(make_compressed(source, btf::Method::kPca, 17), "", false), "1 to 16");
   // An uncompressed BTF must be square with a power-of-two side (its mip levels).
   auto odd = btf::read_btf(source);
@@ -770,14 +841,22 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
   SceneDescription marked = scene;
   const std::string paint = fs::path(make_btfc("marking-paint", 16, 8)).replace_extension(".btf").string();
   marked.materials[kMarking].btf.dry = make_compressed(paint, btf::Method::kPca, 1);
+  // And with the same file as the wet set too (a PCA wet set without a water layer: W = 0):
+  // a fully wet frame draws it factored from the wet set's tables (BTF_WET_FACTORED), a
+  // blended one both sets, each from its own layers, mixed; either is the dry frame.
+  SceneDescription wetted = scene;
+  wetted.materials[kAsphalt].btf.wet = wetted.materials[kShoulder].btf.wet = path;
   auto made = Renderer::create(kW, kH, scene);
   ASSERT_TRUE(made) << made.message();
   auto made_marked = Renderer::create(kW, kH, marked);
   ASSERT_TRUE(made_marked) << made_marked.message();
+  auto made_wet = Renderer::create(kW, kH, wetted);
+  ASSERT_TRUE(made_wet) << made_wet.message();
   Renderer& r = **made;
   Renderer& rm = **made_marked;
+  Renderer& rw = **made_wet;
   const VehicleLamps& lamps = roadlux::testing::shipped_lamps();
-  for (Renderer* x : {&r, &rm}) {
+  for (Renderer* x : {&r, &rm, &rw}) {
     x->set_lamps(lamps);
     x->set_btf_filter(BtfFilter::kNone);
   }
@@ -836,6 +915,20 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
                 m.pixels, m.median, m.p99, m.worst, rest.worst);
     // The lanes and shoulders read their own layers: the same pixels as without the markings.
     EXPECT_EQ(rest.worst, 0.0) << "scale " << scale;
+    for (double film_mm : {2.0, 0.5}) {
+      FrameInputs wet_in = in;
+      wet_in.wetness = {true, film_mm * 1e-3, 0.0};
+      const std::vector<float> got_wet = frame_at_factor_scale(rw, wet_in, scale);
+      const auto names = variant_names(rw.last_variant());
+      EXPECT_NE(std::find(names.begin(), names.end(), "BTF_WET_FACTORED"), names.end());
+      EXPECT_EQ(std::find(names.begin(), names.end(), "BTF_BLEND") != names.end(), film_mm < 1.0);
+      // The same sums from other layers and programs: float rounding apart (the blend's two
+      // weights), and 1e-5 is a hundredth of what a wrong lamp, group or layer would change.
+      const Stats ws = stats(got_wet, got, [](size_t) { return true; });
+      std::printf("  the same file as the wet set, film %.1f mm: %zu pixels, worst against the dry frame %.2e\n", film_mm, ws.pixels, ws.worst);
+      EXPECT_GT(ws.pixels, 5000u);
+      EXPECT_LT(ws.worst, 1e-5) << "scale " << scale << ", film " << film_mm << " mm";
+    }
     if (scale == 1) {
       EXPECT_LT(a.worst, kGpuVsCpu);  // the same sum, regrouped
       EXPECT_LT(m.worst, kGpuVsCpu);

@@ -163,6 +163,11 @@ TEST(VariantTest, FilterDropsBitsWithoutTheirPrerequisites) {
   EXPECT_EQ(filter_variant({kBtf | kBtfRaw | kBtfFactored}).bits, uint32_t(kBtf | kBtfRaw));
   EXPECT_EQ(filter_variant({kBtfPca | kBtfFactored}).bits, 0u);
   EXPECT_TRUE(is_valid_variant({kBtf | kBtfPca | kBtfFactored | kHeadlamps}));
+  // The factored wet set needs the wet set, and not the dry set's method.
+  EXPECT_EQ(filter_variant({kBtf | kBtfWetFactored}).bits, uint32_t(kBtf));
+  EXPECT_EQ(filter_variant({kBtfWet | kBtfWetFactored}).bits, 0u);
+  EXPECT_TRUE(is_valid_variant({kBtf | kBtfWet | kBtfWetFactored}));
+  EXPECT_TRUE(is_valid_variant({kBtf | kBtfWet | kBtfBlend | kBtfWetFactored}));
   EXPECT_FALSE(is_valid_variant({1u << 30}));  // unknown bits are not a variant
 }
 
@@ -178,7 +183,7 @@ TEST(VariantTest, OneTableGivesNamesAndDefines) {
     seen |= b.bit;
     EXPECT_EQ(std::string(b.define), std::string("ROADLUX_") + b.name);
   }
-  EXPECT_EQ(variant_bits().size(), 12u);
+  EXPECT_EQ(variant_bits().size(), 13u);
 }
 
 TEST(FrameInputsTest, Cie146VeilKnownValues) {

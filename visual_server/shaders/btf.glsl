@@ -6,7 +6,7 @@
 //
 // Two texture sets: 0 the dry BTF (units 8..14), 1 the wet one (units 15..23, with its water
 // layer). BTF alone draws set 0; BTF_WET set 1; BTF_WET + BTF_BLEND both, mixed by the wet
-// weight. Every table is an integer or float texture read with texelFetch: no filtering, so the
+// weight. A PCA set is drawn factored (BTF_FACTORED dry, BTF_WET_FACTORED wet). Every table is an integer or float texture read with texelFetch: no filtering, so the
 // shader sees the bytes the CPU decoder multiplies.
 #if defined(ROADLUX_BTF) && (!defined(ROADLUX_BTF_WET) || defined(ROADLUX_BTF_BLEND))
 #define ROADLUX_BTF_DRY 1
@@ -14,6 +14,17 @@
 // The dry set decoded per pixel and per light (every dry path but the factored one).
 #if defined(ROADLUX_BTF_DRY) && !defined(ROADLUX_BTF_FACTORED)
 #define ROADLUX_BTF_DRY_DECODED 1
+#endif
+// The wet set decoded per pixel (cmf; a PCA wet set is drawn factored: BTF_WET_FACTORED).
+#if defined(ROADLUX_BTF_WET) && !defined(ROADLUX_BTF_WET_FACTORED)
+#define ROADLUX_BTF_WET_DECODED 1
+#endif
+// The set a factors' pass forms (btf_factor.frag, RoadPass::factor_variant): the dry one, or
+// the wet one in the wet set's own pass, whose variant has BTF_WET_FACTORED and no dry set.
+#if defined(ROADLUX_BTF_WET_FACTORED) && !defined(ROADLUX_BTF_DRY)
+#define ROADLUX_FACTOR_SET 1
+#else
+#define ROADLUX_FACTOR_SET 0
 #endif
 
 // The random offset of tile instance t, in tiles (btf_surface.hpp btf_tile_offset: the same

@@ -10,9 +10,17 @@ in vec2 v_tangent;
 flat in ivec3 v_sun_index[2];
 flat in vec3 v_sun_weight[2];
 
-layout(binding = 9) uniform sampler2DArray btf0_basis;  // the factored layout (btf.glsl)
-layout(binding = 10) uniform sampler2D btf0_pcasky;
-layout(binding = 12) uniform usampler2DArray btf0_lookup;
+// The set's basis in the factored layout (btf.glsl), sky table and candidate maps: the dry
+// set's units, or the wet set's (ROADLUX_FACTOR_SET 1: BtfMaterial::bind).
+#if ROADLUX_FACTOR_SET == 1
+layout(binding = 16) uniform sampler2DArray btf_factor_basis;
+layout(binding = 17) uniform sampler2D btf_factor_pcasky;
+layout(binding = 19) uniform usampler2DArray btf_factor_lookup;
+#else
+layout(binding = 9) uniform sampler2DArray btf_factor_basis;
+layout(binding = 10) uniform sampler2D btf_factor_pcasky;
+layout(binding = 12) uniform usampler2DArray btf_factor_lookup;
+#endif
 #ifdef ROADLUX_FACTOR_PAIR
 // A second set of the same directions and group count (btf_factor_pair.glsl), into layers 3-5
 // of the batch: one batch's vertices and interpolation weights serve both.
@@ -53,18 +61,18 @@ void main() {
   vec3 v = towards_viewer(v_eye_position);
   vec2 tc = normalize(v_tangent);
   mat3 to_surface = transpose(mat3(vec3(tc, 0.0), vec3(-tc.y, tc.x, 0.0), vec3(0.0, 0.0, 1.0)));
-  BtfDirs V = btf_weights(btf0_lookup, 0, 1, to_surface * v);
+  BtfDirs V = btf_weights(btf_factor_lookup, ROADLUX_FACTOR_SET, 1, to_surface * v);
   int g = factor_batch.y;
 #ifdef ROADLUX_FACTOR_LAMP
   vec3 wi = to_surface * normalize(lamp_data[4 * factor_batch.x].xyz - v_eye_position);
-  BtfDirs L = btf_weights(btf0_lookup, 0, 0, wi);
+  BtfDirs L = btf_weights(btf_factor_lookup, ROADLUX_FACTOR_SET, 0, wi);
   vec3 E = wi.z > 0.0 ? vec3(1.0) : vec3(0.0);
 #else
-  BtfDirs L = BtfDirs(v_sun_index[0], v_sun_weight[0]);
+  BtfDirs L = BtfDirs(v_sun_index[ROADLUX_FACTOR_SET], v_sun_weight[ROADLUX_FACTOR_SET]);
   vec3 E = (to_surface * sun_dir.xyz).z > 0.0 ? sun_E.rgb : vec3(0.0);
 #endif
   vec4 G[3];
-  factors(btf0_basis, btf0_pcasky, L, V, E, g, G);
+  factors(btf_factor_basis, btf_factor_pcasky, L, V, E, g, G);
   for (int ch = 0; ch < 3; ++ch) out_factor[ch] = G[ch];
 #ifdef ROADLUX_FACTOR_PAIR
   factors(btf_pair_basis, btf_pair_pcasky, L, V, E, g, G);

@@ -11,6 +11,48 @@ layout(location = 0) out vec4 out_luminance;  // cd/m2 per linear Rec.709 channe
 // The sun's angular radius (the water lobe's source), rad.
 const float kSunRadiusRad = 0.004653;
 
+#if defined(ROADLUX_BTF_FACTORED) || defined(ROADLUX_BTF_WET_FACTORED)
+// Gamma at 1/factor_scale of the resolution (btf_factor.frag), copied from its layers into a
+// buffer, texel (x, y) of layer l at (l h + y) w + x for the layers' size (w, h) = factor_size:
+// on llvmpipe 3 buffer loads cost 2 ms less a 1280x1024 frame than 3 texel fetches. Set by the
+// road pass (RoadPass::draw_factors); every factored set of the frame shares the buffer, each
+// from its first layer.
+layout(std430, binding = 4) readonly buffer BtfFactors { vec4 btf_factors[]; };
+layout(location = 0) uniform int factor_scale;
+layout(location = 1) uniform ivec2 factor_size;
+layout(location = 2) uniform int factor_base;      // the dry set's first layer
+layout(location = 3) uniform int factor_base_wet;  // the wet set's
+// The coefficients' halves (BtfMaterial::upload_dense): level l's texel (x, y) of group g at
+// coef_level[l] + (g h_l + y) w_l + x, 4 halves a texel. Read as buffer loads at btf_footprint's
+// two texels, as every other path reads its texels: a filtered fetch of the texture cost 1-2 ms
+// more of a 1280x1024 frame on llvmpipe. The dry set's at binding 5, the wet set's at 10.
+#ifdef ROADLUX_BTF_FACTORED
+layout(std430, binding = 5) readonly buffer BtfCoef {
+  uint coef_level[16];
+  uvec2 coef[];
+} btf0_coef_buffer;
+#endif
+#ifdef ROADLUX_BTF_WET_FACTORED
+layout(std430, binding = 10) readonly buffer BtfCoefWet {
+  uint coef_level[16];
+  uvec2 coef[];
+} btf1_coef_buffer;
+#endif
+// set: a constant at every call, so each call reads one buffer.
+vec4 factored_coef(int set, ivec3 x, int g) {
+  ivec2 n = max(ivec2(btf_dims[set].xy + 0.5) >> x.z, ivec2(1));
+  uint at = uint((g * n.y + x.y) * n.x + x.x);
+  uvec2 q = uvec2(0u);
+#ifdef ROADLUX_BTF_FACTORED
+  if (set == 0) q = btf0_coef_buffer.coef[btf0_coef_buffer.coef_level[x.z] + at];
+#endif
+#ifdef ROADLUX_BTF_WET_FACTORED
+  if (set == 1) q = btf1_coef_buffer.coef[btf1_coef_buffer.coef_level[x.z] + at];
+#endif
+  return vec4(unpackHalf2x16(q.x), unpackHalf2x16(q.y));
+}
+#endif
+
 #ifdef ROADLUX_BTF_DRY
 #if defined(ROADLUX_BTF_RAW)
 // The uncompressed dry BTF (btf_raw_level): layer = light sample, row = view sample * h + y.
@@ -23,29 +65,6 @@ layout(binding = 8) uniform sampler2DArray btf0_coef;   // a_c, 4 a layer
 // components a texel).
 layout(binding = 9) uniform sampler2DArray btf0_basis;  // e_c at (view, light), layer c
 layout(binding = 10) uniform sampler2D btf0_pcasky;     // sum_l e_c(l, v) w_l at (view, c)
-#ifdef ROADLUX_BTF_FACTORED
-// Gamma at 1/factor_scale of the resolution (btf_factor.frag), copied from its layers into a
-// buffer, texel (x, y) of layer l at (l h + y) w + x for the layers' size (w, h) = factor_size:
-// on llvmpipe 3 buffer loads cost 2 ms less a 1280x1024 frame than 3 texel fetches. Both set by
-// the road pass (RoadPass::draw_factors).
-layout(std430, binding = 4) readonly buffer BtfFactors { vec4 btf0_factors[]; };
-layout(location = 0) uniform int factor_scale;
-layout(location = 1) uniform ivec2 factor_size;
-layout(location = 2) uniform int factor_base;  // this set's first layer (every set of the frame shares the buffer)
-// The coefficients' halves (BtfMaterial::upload_dense): level l's texel (x, y) of group g at
-// coef_level[l] + (g h_l + y) w_l + x, 4 halves a texel. Read as buffer loads at btf_footprint's
-// two texels, as every other path reads its texels: a filtered fetch of the texture cost 1-2 ms
-// more of a 1280x1024 frame on llvmpipe.
-layout(std430, binding = 5) readonly buffer BtfCoef {
-  uint coef_level[16];
-  uvec2 coef[];
-} btf0_coef_buffer;
-vec4 factored_coef(ivec3 x, int g) {
-  ivec2 n = max(ivec2(btf_dims[0].xy + 0.5) >> x.z, ivec2(1));
-  uvec2 q = btf0_coef_buffer.coef[btf0_coef_buffer.coef_level[x.z] + uint((g * n.y + x.y) * n.x + x.x)];
-  return vec4(unpackHalf2x16(q.x), unpackHalf2x16(q.y));
-}
-#endif
 #else
 layout(binding = 8) uniform usampler2D btf0_index;
 layout(binding = 13) uniform usampler2D btf0_sky;
@@ -56,12 +75,14 @@ layout(binding = 25) uniform sampler2D btf0_brdf;
 layout(binding = 12) uniform usampler2DArray btf0_lookup;
 #endif
 #ifdef ROADLUX_BTF_WET
-layout(binding = 15) uniform usampler2D btf1_index;
 layout(binding = 19) uniform usampler2DArray btf1_lookup;
-layout(binding = 20) uniform usampler2D btf1_sky;
-layout(binding = 21) uniform sampler2DArray btf1_skyh;
 layout(binding = 22) uniform usampler2D btf1_water_coef;
 layout(binding = 23) uniform sampler2D btf1_water_basis;
+#endif
+#ifdef ROADLUX_BTF_WET_DECODED
+layout(binding = 15) uniform usampler2D btf1_index;
+layout(binding = 20) uniform usampler2D btf1_sky;
+layout(binding = 21) uniform sampler2DArray btf1_skyh;
 layout(binding = 26) uniform sampler2D btf1_albedo;
 layout(binding = 27) uniform sampler2D btf1_brdf;
 #endif
@@ -212,17 +233,25 @@ vec3 dry_sky(DryPixel d) {
   }
   return acc * sky_E.rgb;
 }
-#ifdef ROADLUX_BTF_FACTORED
-// The dry set factored (btf.glsl BTF_FACTORED): the coefficients a_c of btf_footprint's two
-// texels (the nearest of two levels, blended; or the filter btf_tile.w asks for), as every
-// other path reads its texels, against each source's Gamma from the factors' pass
-// (factor_scale: its resolution divisor, set by the road pass), read at the pixel's texel of
-// that pass. There is no per-pixel fallback:
-// llvmpipe runs both sides of a branch under a mask, and a fallback never taken cost every pixel
-// its full price (the factored road at 240 ms with one, 55 ms without; docs/benchmarks.md).
-vec3 factored_dry(mat3 to_surface, vec2 st) {
-  int groups = (int(btf_dims[0].w + 0.5) + 3) / 4;
-  BtfFootprint fp = btf_footprint(0, st);
+#else
+#define DryPixel BtfPixel
+DryPixel dry_pixel(vec2 st, vec3 wo) { return btf_pixel(btf0_index, btf0_albedo, btf0_lookup, 0, st, wo); }
+vec3 dry_decode(DryPixel d, BtfDirs L) { return btf_decode_pixel(0, btf0_brdf, d, L); }
+vec3 dry_sky(DryPixel d) { return btf_sky_pixel(btf0_sky, btf0_skyh, btf0_brdf, d); }
+#endif
+#endif
+
+#if defined(ROADLUX_BTF_FACTORED) || defined(ROADLUX_BTF_WET_FACTORED)
+// A PCA set drawn factored (btf.glsl BTF_FACTORED, BTF_WET_FACTORED): the coefficients a_c of
+// the footprint's two texels (the nearest of two levels, blended; or the filter btf_tile.w asks
+// for), as every other path reads its texels, against each source's Gamma from the factors'
+// pass (factor_scale: its resolution divisor, set by the road pass) from the set's first layer
+// `base`, read at the pixel's texel of that pass. There is no per-pixel fallback: llvmpipe runs
+// both sides of a branch under a mask, and a fallback never taken cost every pixel its full
+// price (the factored road at 240 ms with one, 55 ms without; docs/benchmarks.md). set: 0 dry,
+// 1 wet, a constant at each call.
+vec3 factored(int set, int base, mat3 to_surface, BtfFootprint fp) {
+  int groups = (int(btf_dims[set].w + 0.5) + 3) / 4;
   // The pixel's texel of the factors' pass: one that pass wrote (RoadPass::draw_factors draws
   // an outline band 0.75 texels wide a side), so no search and no test.
   ivec2 at = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
@@ -238,7 +267,7 @@ vec3 factored_dry(mat3 to_surface, vec2 st) {
   // night): a lamp's E is formed again for each group, so once where c <= 4.
   vec3 L = vec3(0.0);
   for (int g = 0; g < groups; ++g) {
-    vec4 a = mix(factored_coef(fp.xa, g), factored_coef(fp.xb, g), fp.f);
+    vec4 a = mix(factored_coef(set, fp.xa, g), factored_coef(set, fp.xb, g), fp.f);
     for (int s = 0; s < sources; ++s) {
       float E = 1.0;
 #ifdef ROADLUX_HEADLAMPS
@@ -248,22 +277,15 @@ vec3 factored_dry(mat3 to_surface, vec2 st) {
         E = (to_surface * l).z > 0.0 ? E : 0.0;
       }
 #endif
-      int layer = factor_base + 3 * (groups * s + g);
+      int layer = base + 3 * (groups * s + g);
       int i = layer * plane + texel;
-      L += E * vec3(dot(a, btf0_factors[i]), dot(a, btf0_factors[i + plane]), dot(a, btf0_factors[i + 2 * plane]));
+      L += E * vec3(dot(a, btf_factors[i]), dot(a, btf_factors[i + plane]), dot(a, btf_factors[i + 2 * plane]));
     }
   }
   // PCA's decoder clamps each sample pair at 0; this sum has no pairs to clamp, and where its
   // components cancel (grazing light and view) it may fall below 0: clamped once, here.
   return max(L, vec3(0.0));
 }
-#endif
-#else
-#define DryPixel BtfPixel
-DryPixel dry_pixel(vec2 st, vec3 wo) { return btf_pixel(btf0_index, btf0_albedo, btf0_lookup, 0, st, wo); }
-vec3 dry_decode(DryPixel d, BtfDirs L) { return btf_decode_pixel(0, btf0_brdf, d, L); }
-vec3 dry_sky(DryPixel d) { return btf_sky_pixel(btf0_sky, btf0_skyh, btf0_brdf, d); }
-#endif
 #endif
 
 #ifdef ROADLUX_PHONG_TEXTURED
@@ -306,15 +328,28 @@ void main() {
   vec3 L = vec3(0.0);
 #if defined(ROADLUX_BTF_DRY) && defined(ROADLUX_BTF_FACTORED)
   // The factored dry set: every source at once (it has no per-pixel decode to share).
-  L += (1.0 - wet) * factored_dry(to_surface, v_uv);
+  L += (1.0 - wet) * factored(0, factor_base, to_surface, btf_footprint(0, v_uv));
 #endif
 #ifdef ROADLUX_BTF_DRY_DECODED
   DryPixel P0 = dry_pixel(v_uv, wo);
 #endif
 #ifdef ROADLUX_BTF_WET
+  // The wet set's footprint and view weights: the water layer's (and the cmf decode's).
+#ifdef ROADLUX_BTF_WET_DECODED
   BtfPixel P1 = btf_pixel(btf1_index, btf1_albedo, btf1_lookup, 1, v_uv, wo);
-  float W = btf_water.x > 0.5 ? (1.0 - P1.f) * btf_water_visibility(btf1_water_coef, btf1_water_basis, P1.xa, P1.va.dirs) +
-                                    P1.f * btf_water_visibility(btf1_water_coef, btf1_water_basis, P1.xb, P1.va.dirs)
+  ivec3 xa1 = P1.xa, xb1 = P1.xb;
+  float f1 = P1.f;
+  BtfDirs V1 = P1.va.dirs;
+#else
+  BtfFootprint F1 = btf_footprint(1, v_uv);
+  ivec3 xa1 = F1.xa, xb1 = F1.xb;
+  float f1 = F1.f;
+  BtfDirs V1 = btf_weights(btf1_lookup, 1, 1, wo);
+  // The factored wet set, as the dry one; the water layer's reflection below, per pixel.
+  L += wet * factored(1, factor_base_wet, to_surface, F1);
+#endif
+  float W = btf_water.x > 0.5 ? (1.0 - f1) * btf_water_visibility(btf1_water_coef, btf1_water_basis, xa1, V1) +
+                                    f1 * btf_water_visibility(btf1_water_coef, btf1_water_basis, xb1, V1)
                               : 0.0;
   float alpha = btf_water.z, ior = btf_water.y;
 #endif
@@ -325,9 +360,11 @@ void main() {
 #ifdef ROADLUX_BTF_DRY_DECODED
     B += (1.0 - wet) * dry_decode(P0, BtfDirs(v_sun_index[0], v_sun_weight[0]));
 #endif
+#ifdef ROADLUX_BTF_WET_DECODED
+    B += wet * btf_decode_pixel(1, btf1_brdf, P1, BtfDirs(v_sun_index[1], v_sun_weight[1]));
+#endif
 #ifdef ROADLUX_BTF_WET
-    B += wet * (btf_decode_pixel(1, btf1_brdf, P1, BtfDirs(v_sun_index[1], v_sun_weight[1])) +
-                vec3(W * water_lobe(wi_sun, wo, alpha, kSunRadiusRad, ior)));
+    B += vec3(wet * W * water_lobe(wi_sun, wo, alpha, kSunRadiusRad, ior));
 #endif
     L += B * sun_E.rgb;
   }
@@ -336,13 +373,16 @@ void main() {
 #ifdef ROADLUX_BTF_DRY_DECODED
   L += (1.0 - wet) * dry_sky(P0);
 #endif
+#ifdef ROADLUX_BTF_WET_DECODED
+  L += wet * btf_sky_pixel(btf1_sky, btf1_skyh, btf1_brdf, P1);
+#endif
 #ifdef ROADLUX_BTF_WET
-  L += wet * (btf_sky_pixel(btf1_sky, btf1_skyh, btf1_brdf, P1) +
-              W * water_fresnel(wo.z, ior) * sky_luminance(vec3(0.0, 0.0, wo.z)));
+  L += wet * W * water_fresnel(wo.z, ior) * sky_luminance(vec3(0.0, 0.0, wo.z));
 #endif
 #endif
-#ifdef ROADLUX_HEADLAMPS
-  // Every lamp: B I / d^2 (lamp_E_perp, with the lamp leg's extinction in fog).
+#if defined(ROADLUX_HEADLAMPS) && (defined(ROADLUX_BTF_DRY_DECODED) || defined(ROADLUX_BTF_WET))
+  // Every lamp: B I / d^2 (lamp_E_perp, with the lamp leg's extinction in fog), for what is not
+  // factored and the water layer.
   int count = int(lamp_count.x + 0.5);
   for (int i = 0; i < count; ++i) {
     vec3 l;
@@ -353,10 +393,12 @@ void main() {
 #ifdef ROADLUX_BTF_DRY_DECODED
     B += (1.0 - wet) * dry_decode(P0, btf_weights(btf0_lookup, 0, 0, wi));
 #endif
+#ifdef ROADLUX_BTF_WET_DECODED
+    B += wet * btf_decode_pixel(1, btf1_brdf, P1, btf_weights(btf1_lookup, 1, 0, wi));
+#endif
 #ifdef ROADLUX_BTF_WET
     float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * i].xyz - v_eye_position), 1e-3);
-    B += wet * (btf_decode_pixel(1, btf1_brdf, P1, btf_weights(btf1_lookup, 1, 0, wi)) +
-                vec3(W * water_lobe(wi, wo, alpha, lamp_radius, ior)));
+    B += vec3(wet * W * water_lobe(wi, wo, alpha, lamp_radius, ior));
 #endif
     L += B * E;
   }

@@ -28,8 +28,8 @@ void emit(vec3 position, vec2 surface, vec2 tangent) {
   // The sun's interpolation weights: its direction in the surface frame is the same all over a
   // straight road, so they are formed here, once a vertex, not once a pixel (45 ms a 1280x1024
   // frame on llvmpipe). Only for a set that the fragment shader decodes under the sun: the dry
-  // set decoded per pixel or in the sun's factors (btf_factor_sun.glsl), the wet set. The
-  // factored road's own draw, a lamp's factors and PHONG_TEXTURED read none: a weight is 2 ms
+  // set decoded per pixel or in the sun's factors (btf_factor_sun.glsl), the wet set decoded
+  // per pixel or in its sun's factors. The factored road's own draw, a lamp's factors and PHONG_TEXTURED read none: a weight is 2 ms
   // of the factors' pass at 1/4 of 1280x1024, where vertices cost as much as texels.
   vec2 tc = normalize(tangent);
   vec3 wi = vec3(dot(sun_dir.xy, tc), dot(sun_dir.xy, vec2(-tc.y, tc.x)), sun_dir.z);
@@ -39,7 +39,8 @@ void emit(vec3 position, vec2 surface, vec2 tangent) {
   BtfDirs s0 = btf_weights(btf0_lookup, 0, 0, wi);
   v_sun_index[0] = s0.index, v_sun_weight[0] = s0.weight;
 #endif
-#if defined(ROADLUX_BTF_WET) && !defined(ROADLUX_FACTOR_SUN) && !defined(ROADLUX_FACTOR_LAMP)
+#if (defined(ROADLUX_BTF_WET_DECODED) && !defined(ROADLUX_FACTOR_SUN) && !defined(ROADLUX_FACTOR_LAMP)) || \
+    (defined(ROADLUX_FACTOR_SUN) && ROADLUX_FACTOR_SET == 1)
   BtfDirs s1 = btf_weights(btf1_lookup, 1, 0, wi);
   v_sun_index[1] = s1.index, v_sun_weight[1] = s1.weight;
 #endif

@@ -1,6 +1,7 @@
 #include "roadlux/visual_server/btf_surface.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <filesystem>
 #include <cmath>
@@ -496,6 +497,26 @@ std::vector<float> btf_pca_coef_level(const BtfSet& set, int level) {
   return out;
 }
 
+std::vector<uint8_t> btf_dense_water_level(const BtfSet& set, int level) {
+  const int W = set.file.width, H = set.file.height, w = std::max(1, W >> level), h = std::max(1, H >> level);
+  std::vector<uint8_t> out(static_cast<size_t>(w) * h * 4, 0);
+  if (!set.water) return out;
+  const btf::CompressedWater& cw = *set.water;
+  const size_t rank = static_cast<size_t>(std::min(cw.rank, kMaxBtfWaterRank));
+  std::array<uint32_t, 4> acc{};
+  each_block(
+      W, H, level,
+      [&](size_t t) {
+        for (size_t r = 0; r < rank; ++r) acc[r] += cw.coef[t * static_cast<size_t>(cw.rank) + r];
+      },
+      [&](int x, int y, double inv) {
+        for (size_t r = 0; r < rank; ++r)
+          out[(static_cast<size_t>(y) * w + static_cast<size_t>(x)) * 4 + r] = static_cast<uint8_t>(std::min(255.0, std::floor(acc[r] * inv + 0.5)));
+        acc.fill(0);
+      });
+  return out;
+}
+
 std::vector<float> btf_pca_basis(const BtfSet& set) {
   const size_t k = static_cast<size_t>(set.components), L = set.file.lights.size(), V = set.file.views.size();
   const uint16_t* b = pca_section(set, "basis");
@@ -552,7 +573,7 @@ namespace {
 // header before its values are read, then held as half floats.
 Result<std::unique_ptr<BtfSet>> load_raw_set(const std::string& file, const std::string& path, const std::string& key, bool wet) {
   if (wet)
-    return make_error(fmt::format("{}: {} is an uncompressed BTF; the wet role decodes cmf with its water layer (btf compress --method cmf)",
+    return make_error(fmt::format("{}: {} is an uncompressed BTF; the wet role decodes a compressed BTF with its water layer (btf compress --method cmf|pca)",
                                   key, file));
   auto reader = btf::BtfReader::open(file);
   if (!reader) return make_error(fmt::format("{}: {}", key, reader.message()));
@@ -613,7 +634,19 @@ Result<std::unique_ptr<BtfSet>> load_set(const std::string& path, const std::str
   if (f.lights.size() > static_cast<size_t>(kMaxBtfSamples) || f.views.size() > static_cast<size_t>(kMaxBtfSamples))
     return make_error(fmt::format("{}: {}: {} light and {} view samples; the renderer takes at most {} each (UBO2003 has 81, UBO2014 151)",
                                   key, file, f.lights.size(), f.views.size(), kMaxBtfSamples));
-  if (f.method == btf::Method::kPca && !wet) {
+  // The water layer: a wet set's, of either method.
+  auto water = [&](BtfSet& into) -> Result<void> {
+    auto w = btf::water_of(f);
+    if (!w) return make_error(fmt::format("{}: {}: {}", key, file, w.message()));
+    if (*w && !wet)
+      return make_error(fmt::format("{}: {} has a water layer; a dry material has none: name it as the wet one", key, file));
+    if (*w && (*w)->rank > kMaxBtfWaterRank)
+      return make_error(fmt::format("{}: {}: water rank {}, the shader takes at most {} (btf compress --water-rank)", key, file,
+                                    (*w)->rank, kMaxBtfWaterRank));
+    into.water = std::move(*w);
+    return {};
+  };
+  if (f.method == btf::Method::kPca) {
     auto dec = btf::Decoder::create(f);  // checks the sections' sizes
     if (!dec) return make_error(fmt::format("{}: {}: {}", key, file, dec.message()));
     const auto* basis = f.section("basis");
@@ -621,16 +654,15 @@ Result<std::unique_ptr<BtfSet>> load_set(const std::string& path, const std::str
     if (k < 1 || k > kMaxBtfPcaComponents || basis->type != "f16" || f.section("coefficients")->type != "f16")
       return make_error(fmt::format("{}: {}: pca with {} components; the renderer takes 1 to {} half-float components", key, file, k,
                                     kMaxBtfPcaComponents));
-    if (f.section("water_mean"))
-      return make_error(fmt::format("{}: {} has a water layer; a dry material has none: name it as the wet one", key, file));
+    if (auto w = water(*set); !w) return w.error();
     set->method = BtfSetMethod::kPca;
     set->components = k;
     set->payload_bytes = btf::btfc_payload_bytes(f);
     return set;
   }
   if (f.method != btf::Method::kCmf)
-    return make_error(fmt::format("{}: {} is {}; the renderer decodes cmf (btf compress --method cmf){}", key, file, btf::method_name(f.method),
-                                  wet ? "" : ", and on the dry role, for measuring, pca or an uncompressed .btf"));
+    return make_error(fmt::format("{}: {} is {}; the renderer decodes cmf or pca (btf compress --method cmf|pca){}", key, file,
+                                  btf::method_name(f.method), wet ? "" : ", and on the dry role, for measuring, an uncompressed .btf"));
   auto t = btf::cmf_tables(f);
   if (!t) return make_error(fmt::format("{}: {}: {}", key, file, t.message()));
   if (t->hd)
@@ -641,14 +673,7 @@ Result<std::unique_ptr<BtfSet>> load_set(const std::string& path, const std::str
                                   "(compress it with fewer clusters)", key, file, bytes / (16 * t->views), bytes >> 20,
                                   kMaxBtfSkyTableBytes >> 20));
   set->tables = std::move(*t);
-  auto w = btf::water_of(f);
-  if (!w) return make_error(fmt::format("{}: {}: {}", key, file, w.message()));
-  if (*w && !wet)
-    return make_error(fmt::format("{}: {} has a water layer; a dry material has none: name it as the wet one", key, file));
-  if (*w && (*w)->rank > kMaxBtfWaterRank)
-    return make_error(fmt::format("{}: {}: water rank {}, the shader takes at most {} (btf compress --water-rank)", key, file,
-                                  (*w)->rank, kMaxBtfWaterRank));
-  set->water = std::move(*w);
+  if (auto w = water(*set); !w) return w.error();
   set->payload_bytes = btf::btfc_payload_bytes(f);
   return set;
 }

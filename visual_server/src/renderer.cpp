@@ -142,13 +142,12 @@ struct Renderer::Impl {
   using BtfMaterials = std::array<std::unique_ptr<BtfMaterial>, scenarios::kMaterialCount>;
 
   Result<void> compile_ahead(const SceneDescription& s, const BtfMaterials& surfaces) {
-    // The pair programs (RoadPass::draw_factors) where two surfaces' dry files may be factored.
+    // The pair programs (RoadPass::draw_factors) where two of the surfaces' files may be factored.
     std::vector<std::string> factored_files;
     for (const auto& m : surfaces)
       if (m)
-        for (uint32_t bits : m->reachable_bits())
-          if ((bits & kBtfFactored) && std::find(factored_files.begin(), factored_files.end(), m->dry_path()) == factored_files.end())
-            factored_files.push_back(m->dry_path());
+        for (const std::string& path : m->factored_paths())
+          if (std::find(factored_files.begin(), factored_files.end(), path) == factored_files.end()) factored_files.push_back(path);
     for (Variant v : reachable(s)) {
       for (const ShaderSpec& spec : {phong.shaders(), SkyPass::kSkyShaders, SkyPass::kGroundShaders})
         if (auto p = programs.get(spec, v); !p) return p.error();
@@ -156,14 +155,18 @@ struct Renderer::Impl {
         for (uint32_t bits : m ? m->reachable_bits() : std::vector<uint32_t>{}) {
           const Variant bv = filter_variant(Variant{v.bits | bits});
           if (auto p = programs.get(BtfMaterial::kShaders, bv); !p) return p.error();
-          if (bv.has(kBtfFactored))
+          // Each factored set's batches (RoadPass::factor_variant: the wet set's own variant).
+          for (int which = 0; which < 2; ++which) {
+            if (!bv.has(which == 0 ? kBtfFactored : kBtfWetFactored)) continue;
+            const Variant fv = RoadPass::factor_variant(bv, which);
             for (const ShaderSpec* spec : {&RoadPass::kFactorShaders, &RoadPass::kLampFactorShaders, &RoadPass::kFactorOutlineShaders,
                                            &RoadPass::kLampFactorOutlineShaders})
-              if (auto p = programs.get(*spec, bv); !p) return p.error();
-          if (bv.has(kBtfFactored) && factored_files.size() > 1)
-            for (const ShaderSpec* spec : {&RoadPass::kPairFactorShaders, &RoadPass::kPairLampFactorShaders, &RoadPass::kPairFactorOutlineShaders,
-                                           &RoadPass::kPairLampFactorOutlineShaders})
-              if (auto p = programs.get(*spec, bv); !p) return p.error();
+              if (auto p = programs.get(*spec, fv); !p) return p.error();
+            if (factored_files.size() > 1)
+              for (const ShaderSpec* spec : {&RoadPass::kPairFactorShaders, &RoadPass::kPairLampFactorShaders, &RoadPass::kPairFactorOutlineShaders,
+                                             &RoadPass::kPairLampFactorOutlineShaders})
+                if (auto p = programs.get(*spec, fv); !p) return p.error();
+          }
         }
     }
     if (auto p = programs.get({{"fullscreen.vert"}, {"tonemap.frag"}}, Variant{}); !p) return p.error();
@@ -245,7 +248,7 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
 const SceneDescription& Renderer::scene() const { return impl_->scene; }
 
 Variant Renderer::implemented_bits() {
-  return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare | kBtf | kBtfWet | kBtfBlend | kBtfPca | kBtfRaw | kPhongTextured | kBtfFactored};
+  return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare | kBtf | kBtfWet | kBtfBlend | kBtfPca | kBtfRaw | kPhongTextured | kBtfFactored | kBtfWetFactored};
 }
 
 void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }

@@ -16,6 +16,7 @@ const std::vector<VariantBitInfo>& variant_bits() {
       {kBtfRaw, "BTF_RAW", "ROADLUX_BTF_RAW"},
       {kPhongTextured, "PHONG_TEXTURED", "ROADLUX_PHONG_TEXTURED"},
       {kBtfFactored, "BTF_FACTORED", "ROADLUX_BTF_FACTORED"},
+      {kBtfWetFactored, "BTF_WET_FACTORED", "ROADLUX_BTF_WET_FACTORED"},
   };
   return kBits;
 }
@@ -26,7 +27,7 @@ Variant filter_variant(Variant v) {
   if (v.has(kBtfPca)) v.bits &= ~uint32_t(kBtfRaw);
   if (!v.has(kBtfPca)) v.bits &= ~uint32_t(kBtfFactored);
   if (v.has(kBtf)) v.bits &= ~uint32_t(kPhongTextured);
-  if (!v.has(kBtfWet)) v.bits &= ~uint32_t(kBtfBlend);
+  if (!v.has(kBtfWet)) v.bits &= ~uint32_t(kBtfBlend | kBtfWetFactored);
   uint32_t known = 0;
   for (const auto& b : variant_bits()) known |= b.bit;
   v.bits &= known;

@@ -109,7 +109,7 @@ constexpr GLuint kSetUnit[2] = {8, 15};
 // The PCA coefficients' buffer (surface_btf.frag btf0_coef_buffer): its head's level offsets
 // and binding.
 constexpr int kCoefLevels = 16;
-constexpr GLuint kCoefBinding = 5;
+constexpr GLuint kCoefBinding = 5, kWetCoefBinding = 10;
 // A cmf set's H at every sample pair (btf.glsl btf_hpairs): set 0 and set 1.
 constexpr GLuint kHPairsBinding = 6;
 // Its U and V tables (btf.glsl btf_uvtab): set 0 and set 1.
@@ -130,14 +130,15 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &size);
   if (units < 28)
     return make_error(fmt::format("materials.{}.btf: the BTF shader binds texture units up to 27, this GL has {}", d.slot, units));
-  // Its buffers: bindings 4..9 (the factors, the coefficients, H and the U/V tables of both
-  // sets); the factored road's outline band reads 2 in its vertex shader (bindings 1, 2).
+  // Its buffers: bindings 4..10 (the factors, the coefficients of both sets, H and the U/V
+  // tables of both sets); the factored road's outline band reads 2 in its vertex shader
+  // (bindings 1, 2).
   GLint bindings = 0, blocks = 0, vertex_blocks = 0;
   glGetIntegerv(GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS, &bindings);
   glGetIntegerv(GL_MAX_FRAGMENT_SHADER_STORAGE_BLOCKS, &blocks);
   glGetIntegerv(GL_MAX_VERTEX_SHADER_STORAGE_BLOCKS, &vertex_blocks);
-  if (bindings < 10 || blocks < 6 || vertex_blocks < 2)
-    return make_error(fmt::format("materials.{}.btf: the BTF shaders read storage buffers at bindings up to 9, 6 in a fragment shader and 2 in a "
+  if (bindings < 11 || blocks < 6 || vertex_blocks < 2)
+    return make_error(fmt::format("materials.{}.btf: the BTF shaders read storage buffers at bindings up to 10, 6 in a fragment shader and 2 in a "
                                   "vertex shader; this GL has {} bindings, {} fragment and {} vertex shader blocks",
                                   d.slot, bindings, blocks, vertex_blocks));
   GLint layers = 0;
@@ -199,7 +200,7 @@ void BtfMaterial::upload(int which) {
   gpu_[which] = std::make_shared<Gpu>();
   if (cache_) (*cache_)[key] = gpu_[which];
   if (s.method != BtfSetMethod::kCmf) {
-    upload_dense();
+    upload_dense(which);
     write_set_block(which);
     return;
   }
@@ -306,11 +307,12 @@ void BtfMaterial::upload(int which) {
   write_set_block(which);
 }
 
-// A raw or pca dry set (btf.glsl, BTF_RAW and BTF_PCA): its levels built on the CPU as exact box
-// filters (btf_surface.hpp), each uploaded as it is made.
-void BtfMaterial::upload_dense() {
-  const BtfSet& s = *data_.dry;
-  Gpu& g = *gpu_[0];
+// A raw or pca dry set (btf.glsl, BTF_RAW and BTF_PCA) or a pca wet one (BTF_WET_FACTORED, with
+// its water layer): its levels built on the CPU as exact box filters (btf_surface.hpp), each
+// uploaded as it is made.
+void BtfMaterial::upload_dense(int which) {
+  const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
+  Gpu& g = *gpu_[which];
   const int W = s.file.width, H = s.file.height, L = static_cast<int>(s.file.lights.size()), V = static_cast<int>(s.file.views.size());
   const int levels = btf_dense_levels(s);
   g.levels = levels;
@@ -378,6 +380,23 @@ void BtfMaterial::upload_dense() {
     g.factor_sky = texture(GL_TEXTURE_2D, GL_RGBA32F, V, 3 * layers);
     put(g.factor_sky, V, 3 * layers, GL_RGBA, GL_FLOAT, fs);
   }
+  if (which == 1) {
+    // The water layer at the coefficients' levels (or a rank-0 stand-in, never read: btf_water.x = 0).
+    const btf::CompressedWater* w = s.water ? &*s.water : nullptr;
+    const int rank = w ? w->rank : 0;
+    g.water_coef = texture(GL_TEXTURE_2D, GL_RGBA8UI, W, H, 1, levels);
+    for (int l = 0; l < levels; ++l) {
+      const std::vector<uint8_t> coef = btf_dense_water_level(s, l);
+      glTextureSubImage2D(g.water_coef.id(), l, 0, 0, std::max(1, W >> l), std::max(1, H >> l), GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, coef.data());
+    }
+    std::vector<float> basis(static_cast<size_t>(V) * (1 + rank), 0.0f);
+    if (w) {
+      std::copy(w->mean.begin(), w->mean.end(), basis.begin());
+      std::copy(w->basis.begin(), w->basis.end(), basis.begin() + V);
+    }
+    g.water_basis = texture(GL_TEXTURE_2D, GL_R32F, V, 1 + rank);
+    put(g.water_basis, V, 1 + rank, GL_RED, GL_FLOAT, basis);
+  }
   g.lookup = candidate_texture(s.file);
   g.bytes = gpu_bytes(g);
 }
@@ -443,7 +462,7 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
   double mix = !dry ? 1.0 : !wet ? 0.0 : w;
   bits_ = Variant{kBtf};
   if (dry) bits_.bits |= method_bits();
-  if (wet) bits_.bits |= kBtfWet;
+  if (wet) bits_.bits |= kBtfWet | wet_method_bits();
   if (dry && wet) bits_.bits |= kBtfBlend;
   // The sets' dimensions and sample directions were written into the block once, at upload; a
   // frame sets what changes (wet weight, water roughness, filter, tiling) and uploads the block
@@ -482,31 +501,61 @@ uint32_t BtfMaterial::method_bits() const {
   return data_.dry->method == BtfSetMethod::kRaw ? uint32_t(kBtfRaw) : 0u;
 }
 
-std::array<GLuint, 2> BtfMaterial::factor_tables() const {
-  if (factor_scale() <= 0 || !uploaded(0)) return {0u, 0u};
-  return {gpu_[0]->factor_basis.id(), gpu_[0]->factor_sky.id()};
+uint32_t BtfMaterial::wet_method_bits() const {
+  return data_.wet && data_.wet->method == BtfSetMethod::kPca ? uint32_t(kBtfWetFactored) : 0u;
 }
 
-bool BtfMaterial::same_factor_directions(const Material& other) const {
+std::vector<int> BtfMaterial::factored_sets() const {
+  std::vector<int> out;
+  if (bits_.has(kBtfFactored)) out.push_back(0);
+  if (bits_.has(kBtfWetFactored)) out.push_back(1);
+  return out;
+}
+
+const BtfSet* BtfMaterial::factored_set(int which) const {
+  const BtfSet* s = which == 0 ? data_.dry.get() : which == 1 ? data_.wet.get() : nullptr;
+  return s && s->method == BtfSetMethod::kPca ? s : nullptr;
+}
+
+const void* BtfMaterial::factor_source(int which) const {
+  return factor_scale() > 0 && factored_set(which) ? gpu_[which].get() : nullptr;
+}
+
+std::array<GLuint, 2> BtfMaterial::factor_tables(int which) const {
+  if (factor_scale() <= 0 || !factored_set(which) || !uploaded(which)) return {0u, 0u};
+  return {gpu_[which]->factor_basis.id(), gpu_[which]->factor_sky.id()};
+}
+
+bool BtfMaterial::same_factor_directions(int which, const Material& other, int other_which) const {
   const auto* o = dynamic_cast<const BtfMaterial*>(&other);
-  if (!o || !data_.dry || !o->data_.dry) return false;
-  auto same = [](const std::vector<btf::Direction>& a, const std::vector<btf::Direction>& b) {
-    return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](const btf::Direction& x, const btf::Direction& y) {
-             return x.theta_deg == y.theta_deg && x.phi_deg == y.phi_deg;
+  const BtfSet* a = factored_set(which);
+  const BtfSet* b = o ? o->factored_set(other_which) : nullptr;
+  if (!a || !b) return false;
+  auto same = [](const std::vector<btf::Direction>& x, const std::vector<btf::Direction>& y) {
+    return x.size() == y.size() && std::equal(x.begin(), x.end(), y.begin(), [](const btf::Direction& p, const btf::Direction& q) {
+             return p.theta_deg == q.theta_deg && p.phi_deg == q.phi_deg;
            });
   };
-  return same(data_.dry->file.lights, o->data_.dry->file.lights) && same(data_.dry->file.views, o->data_.dry->file.views);
+  return same(a->file.lights, b->file.lights) && same(a->file.views, b->file.views);
 }
 
-int BtfMaterial::factor_groups() const {
-  return data_.dry && data_.dry->method == BtfSetMethod::kPca ? (data_.dry->components + 3) / 4 : 0;
+int BtfMaterial::factor_groups(int which) const {
+  const BtfSet* s = factored_set(which);
+  return s ? (s->components + 3) / 4 : 0;
 }
 
 std::vector<uint32_t> BtfMaterial::reachable_bits() const {
   std::vector<uint32_t> out;
   if (data_.dry) out.push_back(kBtf | method_bits());
-  if (data_.wet) out.push_back(kBtf | kBtfWet);
-  if (data_.dry && data_.wet) out.push_back(kBtf | kBtfWet | kBtfBlend | method_bits());
+  if (data_.wet) out.push_back(kBtf | kBtfWet | wet_method_bits());
+  if (data_.dry && data_.wet) out.push_back(kBtf | kBtfWet | kBtfBlend | method_bits() | wet_method_bits());
+  return out;
+}
+
+std::vector<std::string> BtfMaterial::factored_paths() const {
+  std::vector<std::string> out;
+  if (method_bits() & kBtfFactored) out.push_back(data_.dry->path);
+  if (wet_method_bits()) out.push_back(data_.wet->path);
   return out;
 }
 
@@ -517,10 +566,12 @@ void BtfMaterial::bind() const {
     glBindTextureUnit(kSetUnit[0], albedo_.id());
     return;
   }
-  // BTF_FACTORED reads the coefficients from their buffer; every other path reads unit 8 with
-  // texelFetch.
+  // BTF_FACTORED and BTF_WET_FACTORED read the coefficients from their buffers; every other
+  // path reads unit 8 with texelFetch.
   glBindSampler(kSetUnit[0], 0);
   if (bits_.has(kBtfFactored) && uploaded(0) && gpu_[0]->coef_buffer) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kCoefBinding, gpu_[0]->coef_buffer.id());
+  if (bits_.has(kBtfWetFactored) && uploaded(1) && gpu_[1]->coef_buffer)
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kWetCoefBinding, gpu_[1]->coef_buffer.id());
   for (int which = 0; which < 2; ++which) {  // a cmf set's H at every pair and U, V tables (btf.glsl btf_hpairs, btf_uvtab)
     if (!uploaded(which)) continue;
     if (gpu_[which]->hpairs) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kHPairsBinding + static_cast<GLuint>(which), gpu_[which]->hpairs.id());
@@ -531,7 +582,7 @@ void BtfMaterial::bind() const {
     const Gpu& g = *gpu_[which];
     const GLuint u = kSetUnit[which];
     // Unit u + 3 is free (it held the H cells before H was tabulated per sample pair).
-    const bool factored = which == 0 && bits_.has(kBtfFactored);
+    const bool factored = bits_.has(which == 0 ? kBtfFactored : kBtfWetFactored);
     const GLuint ids[9] = {g.index.id(), factored ? g.factor_basis.id() : g.hmaps.id(), factored ? g.factor_sky.id() : g.uv.id(), 0u,
                            g.lookup.id(), g.sky.id(), g.skyh.id(), g.water_coef.id(), g.water_basis.id()};
     for (GLuint k = 0; k < (which == 1 ? 9u : 7u); ++k)
@@ -548,10 +599,11 @@ std::vector<std::string> BtfMaterial::uploaded() const {
     const Gpu& g = *gpu_[which];
     const BtfSet& s = which == 0 ? *data_.dry : *data_.wet;
     if (s.method != BtfSetMethod::kCmf) {
-      out.push_back(fmt::format("{}: dry {} ({} {} B in the file, {} B on the GPU{}, {} mip levels, exact box filters{})", data_.slot, s.path,
+      out.push_back(fmt::format("{}: {} {} ({} {} B in the file, {} B on the GPU{}, {} mip levels, exact box filters{})", data_.slot,
+                                which == 0 ? "dry" : "wet", s.path,
                                 s.method == BtfSetMethod::kRaw ? "uncompressed," : fmt::format("pca c = {},", s.components), s.payload_bytes, g.bytes,
                                 gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels,
-                                s.method == BtfSetMethod::kPca && factor_scale_ > 0
+                                s.method == BtfSetMethod::kPca && (factor_scale_ > 0 || which == 1)
                                     ? fmt::format(", factored: angular factors at 1/{} resolution, coarser where they would pass {} MiB", std::max(factor_scale_, 1), RoadPass::kMaxFactorBytes >> 20)
                                     : ""));
       continue;

@@ -49,19 +49,20 @@ class Material {
   virtual const ShaderSpec& shaders() const = 0;
   virtual Variant variant_bits() const = 0;  // bits the material adds (BTF, BTF_WET, ...)
   virtual void bind() const = 0;
-  // BTF_FACTORED: the resolution divisor of its angular factors' pass (0 or 1: no such pass)
-  // and its component groups (of 4).
+  // BTF_FACTORED, BTF_WET_FACTORED: the resolution divisor of its angular factors' pass (0 or
+  // 1: no such pass), and the sets the frame draws factored (0 dry, 1 wet).
   virtual int factor_scale() const { return 0; }
-  virtual int factor_groups() const { return 0; }
-  // What its factors are formed from (the dry set; null: no factors): materials with the same
-  // source and variant share one factors' pass.
-  virtual const void* factor_source() const { return nullptr; }
-  // BTF_FACTORED: the set's basis and sky table (btf.glsl's layout), for a factors' batch that
-  // forms two sets at once (btf_factor_pair.glsl binds the second's at units 28 and 29).
-  virtual std::array<GLuint, 2> factor_tables() const { return {0u, 0u}; }
-  // Whether this set and other's sample the same directions, so that one batch's interpolation
-  // weights serve both.
-  virtual bool same_factor_directions(const Material& /*other*/) const { return false; }
+  virtual std::vector<int> factored_sets() const { return {}; }
+  // Set `which`'s component groups (of 4), and what its factors are formed from (null: no
+  // factors): materials with the same source and variant share one factors' pass.
+  virtual int factor_groups(int /*which*/) const { return 0; }
+  virtual const void* factor_source(int /*which*/) const { return nullptr; }
+  // The set's basis and sky table (btf.glsl's layout), for a factors' batch that forms two sets
+  // at once (btf_factor_pair.glsl binds the second's at units 28 and 29).
+  virtual std::array<GLuint, 2> factor_tables(int /*which*/) const { return {0u, 0u}; }
+  // Whether this set and other's set sample the same directions, so that one batch's
+  // interpolation weights serve both.
+  virtual bool same_factor_directions(int /*which*/, const Material& /*other*/, int /*other_which*/) const { return false; }
 };
 
 // The Phong baseline: Lambert + normalised Blinn-Phong per scene material slot.
@@ -121,13 +122,19 @@ class BtfMaterial final : public Material {
   int slot() const { return slot_; }
   void set_filter(BtfFilter f) { filter_ = f; }
   // A PCA dry set drawn factored (BTF_FACTORED) with its angular factors formed at 1/scale of
-  // the resolution (1: per pixel), or decoded per pixel as the CPU does (0).
+  // the resolution (1: per pixel), or decoded per pixel as the CPU does (0). A PCA wet set is
+  // always factored (BTF_WET_FACTORED), at 1/scale or, with 0, per pixel.
   void set_factor_scale(int scale) { factor_scale_ = scale; }
-  int factor_scale() const override { return (bits_.bits & kBtfFactored) ? std::max(factor_scale_, 1) : 0; }
-  int factor_groups() const override;
-  const void* factor_source() const override { return factor_scale() > 0 ? gpu_[0].get() : nullptr; }
-  std::array<GLuint, 2> factor_tables() const override;
-  bool same_factor_directions(const Material& other) const override;
+  int factor_scale() const override {
+    return (bits_.bits & (kBtfFactored | kBtfWetFactored)) ? std::max(factor_scale_, 1) : 0;
+  }
+  std::vector<int> factored_sets() const override;
+  int factor_groups(int which) const override;
+  const void* factor_source(int which) const override;
+  std::array<GLuint, 2> factor_tables(int which) const override;
+  bool same_factor_directions(int which, const Material& other, int other_which) const override;
+  // The files it may draw factored (the pair programs are compiled ahead where there are two).
+  std::vector<std::string> factored_paths() const;
   void set_random_tiling(bool on) { tiling_ = on; }
   // The projected coarse levels (BtfPyramid::first_projected; on unless set off, for measuring).
   void set_projection(bool on);
@@ -139,14 +146,15 @@ class BtfMaterial final : public Material {
   // Where sets already uploaded for another surface of the scene are found (may be null).
   void set_cache(BtfGpuCache* cache) { cache_ = cache; }
   double tile_along_m() const { return data_.tile_along_m; }
-  const std::string& dry_path() const { static const std::string none; return data_.dry ? data_.dry->path : none; }
   static const ShaderSpec kShaders;
 
  private:
   using Gpu = BtfGpuSet;
   void upload(int which);
-  void upload_dense();  // a raw or pca dry set
+  void upload_dense(int which);  // a raw or pca dry set, a pca wet one
   uint32_t method_bits() const;  // BTF_PCA or BTF_RAW for the dry set's method
+  uint32_t wet_method_bits() const;  // BTF_WET_FACTORED for a pca wet set
+  const BtfSet* factored_set(int which) const;  // the set if it is pca
   void write_set_block(int which);  // the set's dimensions and directions, once
   void send_block();
   bool uploaded(int which) const { return gpu_[which] && gpu_[which]->index; }
@@ -211,6 +219,10 @@ class RoadPass {
   static const ShaderSpec kFactorOutlineShaders, kLampFactorOutlineShaders;  // the same at the outline band
   // The same four forming two sets of the same directions and group count at once (6 layers).
   static const ShaderSpec kPairFactorShaders, kPairLampFactorShaders, kPairFactorOutlineShaders, kPairLampFactorOutlineShaders;
+  // The variant a factors' batch of set `which` (0 dry, 1 wet) of a material drawn with v is
+  // compiled with: v itself for the dry set; for the wet one v without the dry set's bits, so
+  // that btf_factor.frag reads the wet set's tables (btf.glsl ROADLUX_FACTOR_SET).
+  static Variant factor_variant(Variant v, int which);
   // The factors' layers at most (1280 x 1024 at 1/4: 17 sources x 4 groups need 267 MB).
   static constexpr uint64_t kMaxFactorBytes = uint64_t{64} << 20;
 
@@ -234,7 +246,7 @@ class RoadPass {
     int width = 0, height = 0, layers = 0;
     gl::Texture color, depth;
     gl::Framebuffer fbo;
-    gl::Buffer copy;  // the layers as the road's draw reads them (surface_btf.frag btf0_factors)
+    gl::Buffer copy;  // the layers as the road's draw reads them (surface_btf.frag btf_factors)
     uint64_t copy_bytes = 0;
   } factors_;
   // Material m's triangles of every tile in `draws` (tile, its Draw block slot).
@@ -260,7 +272,8 @@ class RoadPass {
   // its sources (the sun with the sky, then each lamp).
   struct FactorSet {
     const Material* material;
-    Variant variant;
+    int which;        // the material's set: 0 dry, 1 wet
+    Variant variant;  // the batch's (factor_variant)
     uint32_t mask;
     int base_layer, sources;
   };

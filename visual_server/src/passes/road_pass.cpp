@@ -158,8 +158,8 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
   // two materials' draws (the lanes', then the markings') cost the frame more than it drew.
   std::array<bool, scenarios::kMaterialCount> present{};
   std::array<Variant, scenarios::kMaterialCount> variant{};
-  std::array<int, scenarios::kMaterialCount> set_of{};
-  set_of.fill(-1);
+  std::array<std::array<int, 2>, scenarios::kMaterialCount> set_of{};  // by material and set (dry, wet)
+  for (auto& s : set_of) s.fill(-1);
   std::vector<FactorSet> sets;
   for (int m = 0; m < scenarios::kMaterialCount; ++m) {
     const Material& material = *materials[static_cast<size_t>(m)];
@@ -168,14 +168,19 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
     Variant v = ctx.variant;
     v.bits |= material.variant_bits().bits;
     variant[m] = v = filter_variant(v);
-    if (material.factor_scale() < 1 || !v.has(kBtfFactored)) continue;
-    for (size_t k = 0; k < sets.size() && set_of[m] < 0; ++k)
-      if (sets[k].material->factor_source() == material.factor_source() && sets[k].variant.bits == v.bits) set_of[m] = static_cast<int>(k);
-    if (set_of[m] < 0) {
-      set_of[m] = static_cast<int>(sets.size());
-      sets.push_back({&material, v, 0u, 0, 0});
+    if (material.factor_scale() < 1 || !(v.has(kBtfFactored) || v.has(kBtfWetFactored))) continue;
+    for (int which : material.factored_sets()) {
+      const Variant bv = factor_variant(v, which);
+      int& at = set_of[static_cast<size_t>(m)][static_cast<size_t>(which)];
+      for (size_t k = 0; k < sets.size() && at < 0; ++k)
+        if (sets[k].material->factor_source(sets[k].which) == material.factor_source(which) && sets[k].variant.bits == bv.bits)
+          at = static_cast<int>(k);
+      if (at < 0) {
+        at = static_cast<int>(sets.size());
+        sets.push_back({&material, which, bv, 0u, 0, 0});
+      }
+      sets[static_cast<size_t>(at)].mask |= 1u << m;
     }
-    sets[static_cast<size_t>(set_of[m])].mask |= 1u << m;
   }
   int factor_scale = 0;
   if (!sets.empty()) {
@@ -195,14 +200,23 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
     auto prog = ctx.programs.get(material.shaders(), variant[m]);
     if (!prog) return prog.error();
     glUseProgram(*prog);
-    if (set_of[m] >= 0) {  // surface_btf.frag factor_scale, factor_size, factor_base
+    const auto& mine = set_of[static_cast<size_t>(m)];
+    if (mine[0] >= 0 || mine[1] >= 0) {  // surface_btf.frag factor_scale, factor_size, factor_base, factor_base_wet
       glProgramUniform1i(*prog, 0, factor_scale);
       glProgramUniform2i(*prog, 1, factors_.width, factors_.height);
-      glProgramUniform1i(*prog, 2, sets[static_cast<size_t>(set_of[m])].base_layer);
+      for (int which = 0; which < 2; ++which)
+        if (mine[static_cast<size_t>(which)] >= 0)
+          glProgramUniform1i(*prog, 2 + which, sets[static_cast<size_t>(mine[static_cast<size_t>(which)])].base_layer);
     }
     draw_tiles(draws, m);
   }
   return {};
+}
+
+Variant RoadPass::factor_variant(Variant v, int which) {
+  if (which == 0) return v;
+  v.bits &= ~uint32_t(kBtfBlend | kBtfPca | kBtfRaw | kBtfFactored);
+  return filter_variant(v);
 }
 
 void RoadPass::draw_tiles(const std::vector<std::pair<size_t, size_t>>& draws, int m) const {
@@ -417,7 +431,7 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
   for (FactorSet& set : sets) {
     set.sources = 1 + (set.variant.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
     set.base_layer = layers;
-    layers += set.sources * 3 * set.material->factor_groups();
+    layers += set.sources * 3 * set.material->factor_groups(set.which);
     scale = std::max(scale, set.material->factor_scale());
   }
   auto bytes = [&](int s) {
@@ -463,9 +477,11 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
   const Cover& band = cover(all);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, band.vbo.id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, band.edges.id());
-  // The batches: two sets of the same directions, group count and variant at once (the pair
-  // programs, 6 layers: one batch's vertices and interpolation weights serve both), else one.
-  // Two is the most: a set takes 3 draw buffers, and GL 4.5 promises 8.
+  // The batches: two sets of the same directions, group count and sources at once (the pair
+  // programs, 6 layers: one batch's vertices and interpolation weights serve both; the first
+  // set's variant says which tables they are read from), else one. Two is the most: a set
+  // takes 3 draw buffers, and GL 4.5 promises 8.
+  constexpr uint32_t kSetBits = kBtfWet | kBtfBlend | kBtfPca | kBtfRaw | kBtfFactored | kBtfWetFactored;
   std::vector<std::pair<size_t, int>> batches;  // set, its partner or -1
   std::vector<bool> taken(sets.size(), false);
   for (size_t i = 0; i < sets.size(); ++i) {
@@ -473,9 +489,9 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
     taken[i] = true;
     int partner = -1;
     for (size_t j = i + 1; j < sets.size() && partner < 0; ++j)
-      if (!taken[j] && sets[j].variant.bits == sets[i].variant.bits &&
-          sets[j].material->factor_groups() == sets[i].material->factor_groups() &&
-          sets[i].material->same_factor_directions(*sets[j].material))
+      if (!taken[j] && ((sets[j].variant.bits ^ sets[i].variant.bits) & ~kSetBits) == 0 &&
+          sets[j].material->factor_groups(sets[j].which) == sets[i].material->factor_groups(sets[i].which) &&
+          sets[i].material->same_factor_directions(sets[i].which, *sets[j].material, sets[j].which))
         partner = static_cast<int>(j), taken[j] = true;
     batches.emplace_back(i, partner);
   }
@@ -485,10 +501,10 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
     const FactorSet* pair = partner >= 0 ? &sets[static_cast<size_t>(partner)] : nullptr;
     const Material& material = *set.material;
     const Variant v = set.variant;
-    const int groups = material.factor_groups(), sources = set.sources;
+    const int groups = material.factor_groups(set.which), sources = set.sources;
     material.bind();  // its basis, sky table and candidate maps
     if (pair) {  // btf_factor_pair.glsl: the second set's basis and sky table
-      const std::array<GLuint, 2> tables = pair->material->factor_tables();
+      const std::array<GLuint, 2> tables = pair->material->factor_tables(pair->which);
       glBindTextureUnit(28, tables[0]);
       glBindTextureUnit(29, tables[1]);
     }
@@ -538,7 +554,7 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
       }
   }
   glBindVertexArray(vao_.id());  // the road's own draws follow
-  // The layers into the buffer the road's draws read (surface_btf.frag btf0_factors): a copy in
+  // The layers into the buffer the road's draws read (surface_btf.frag btf_factors): a copy in
   // GPU memory, ordered after the draws above like any GL command.
   const uint64_t copy = bytes(scale);
   if (f.copy_bytes < copy) {

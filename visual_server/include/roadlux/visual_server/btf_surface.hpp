@@ -88,10 +88,11 @@ double wet_weight(const Wetness& w, double full_wet_film_mm);
 // the radius of a headlamp's exit face.
 inline constexpr double kLampExitRadiusM = 0.04;
 
-// How the shader reads a set. cmf is the renderer's material; the other two are measurement
-// paths for the dry role (bench btf-render's error against frame time): the uncompressed BTF
-// itself (a .btf, every sample pair a texel of an RGBA16F array) and PCA over the whole BTF
-// (a .btfc of btf compress --method pca, at most kMaxBtfPcaComponents components).
+// How the shader reads a set. cmf is the seed paper's material; PCA over the whole BTF (a .btfc
+// of btf compress --method pca, at most kMaxBtfPcaComponents components) is drawn factored
+// (BTF_FACTORED, BTF_WET_FACTORED: the shipped scene's road), or, dry, per sample pair; the
+// uncompressed BTF (a .btf, every sample pair a texel of an RGBA16F array) is a measurement
+// path for the dry role (bench btf-render's error against frame time).
 enum class BtfSetMethod { kCmf, kPca, kRaw };
 const char* btf_set_method_name(BtfSetMethod m);  // "cmf", "pca", "raw"
 
@@ -111,9 +112,9 @@ struct BtfSet {
   BtfSet& operator=(const BtfSet&) = delete;
 };
 // A surface's dry and wet sets, checked for the renderer: cmf without a D factor (the shader
-// multiplies H U V), a water layer of rank <= 4 on the wet set only, at most kMaxBtfSamples
-// samples, the same tile size for both (the scene's tile_m, else the files' provenance
-// tile_size_m). The dry set may instead be raw (a .btf) or pca: the measurement paths.
+// multiplies H U V) or pca, a water layer of rank <= 4 on the wet set only, at most
+// kMaxBtfSamples samples, the same tile size for both (the scene's tile_m, else the files'
+// provenance tile_size_m). The dry set may also be raw (a .btf): a measurement path.
 struct BtfSurfaceData {
   std::string slot;  // "asphalt", ...
   std::unique_ptr<BtfSet> dry, wet;
@@ -205,6 +206,10 @@ std::vector<float> btf_pca_coef_level(const BtfSet& set, int level);
 // component, sum_l basis_c(l, v) w_l, RGBA32F [component][view][4].
 std::vector<float> btf_pca_basis(const BtfSet& set);
 std::vector<float> btf_pca_sky(const BtfSet& set);
+// A dense wet set's water codes at level `level` (RGBA8UI [y][x][4], ranks past the layer's 0):
+// each the mean of level 0's codes over the level's block, rounded to the nearest (W is linear
+// in the codes, so the level's W is the block's mean W within half a code step).
+std::vector<uint8_t> btf_dense_water_level(const BtfSet& set, int level);
 
 // The textured Phong baseline's albedo map of a set: rho(x) = pi B(x, l_n, v_n) per channel,
 // l_n and v_n the light and view samples nearest the normal (rho for a Lambertian BTF: B = rho

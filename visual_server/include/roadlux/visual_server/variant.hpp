@@ -29,6 +29,9 @@ enum VariantBit : uint32_t {
   // coefficients sampled by the hardware, the angular factors Gamma_c (texel-independent)
   // formed at a reduced resolution by a pass of their own (btf_factor.frag).
   kBtfFactored = 1u << 11,
+  // The PCA wet set drawn factored as the dry one is (needs kBtfWet; a PCA wet set has no other
+  // path), its water layer per pixel.
+  kBtfWetFactored = 1u << 12,
 };
 
 struct Variant {
