@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
 # Makes the shipped BTF road materials (visual_server/materials/*.btfc) with roadlux itself:
 # a virtual acquisition (btf synth) of each material, compressed with the seed paper's cmf (and
-# dry asphalt and marking paint also with PCA, which the shipped scene draws factored:
-# BTF_FACTORED), and a provenance file that records the commands, the sizes and each file's
+# each also with PCA, which the shipped scene draws factored: BTF_FACTORED, BTF_WET_FACTORED), and a provenance file that records the commands, the sizes and each file's
 # error against a converged acquisition (btf eval --reference). About 10 minutes on 2 cores
 # (11 min 46 s on 2026-12-14).
 #   scripts/make_road_materials.sh [BUILD_DIR]      (default: build)
@@ -19,7 +18,7 @@ trap 'rm -rf "$work"' EXIT
 # Each method of one acquisition: cmf:K writes NAME.btfc, pca:C writes NAME-pca.btfc.
 materials=(
   "asphalt-dry asphalt-dry 128 4 cmf:64 pca:4"
-  "asphalt-wet asphalt-wet 128 4 cmf:64"
+  "asphalt-wet asphalt-wet 128 4 cmf:64 pca:4"
   "marking-paint marking-paint 64 4 cmf:64 pca:4"
 )
 prov="$out/PROVENANCE.md"
@@ -29,7 +28,7 @@ tmp_prov="$work/PROVENANCE.md"
   echo
   echo "Made by \`scripts/make_road_materials.sh\` with $("$roadlux" --version 2>/dev/null || echo '(version unknown)') on $(date -u +%Y-%m-%d)."
   echo "Each is a \`btf synth\` acquisition (UBO2003 sampling, 81 x 81 directions) compressed with"
-  echo "\`btf compress --method cmf\` (and dry asphalt and marking paint with \`--method pca\` too: the shipped scene's dry road and markings);"
+  echo "\`btf compress --method cmf\` (and with \`--method pca\` too: the shipped scene's road and markings, drawn factored);"
   echo "its error is against the same material at spp 16 (\`btf eval --reference\`)."
   echo
   echo "| file | command | bytes | ratio | rel_rmse vs spp 16 | noise floor (rel) |"

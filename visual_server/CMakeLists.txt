@@ -87,4 +87,4 @@ install(TARGETS roadlux RUNTIME DESTINATION bin)
 roadlux_add_resources(DESTINATION plots FILES tools/plot_fog.py tools/plot_btf_sweep.py tools/flip_eval.py)
 # The shipped BTF road materials (scripts/make_road_materials.sh; provenance in materials/PROVENANCE.md).
 roadlux_add_resources(DESTINATION materials FILES materials/asphalt-dry.btfc materials/asphalt-dry-pca.btfc materials/asphalt-wet.btfc
-  materials/marking-paint.btfc materials/marking-paint-pca.btfc)
+  materials/asphalt-wet-pca.btfc materials/marking-paint.btfc materials/marking-paint-pca.btfc)

@@ -823,6 +823,12 @@ TEST(ServerIntegrationTest, BtfRoadDryWetAndBlendedThroughTheContract) {
   EXPECT_TRUE(has(strings(stats, "variant"), "BTF_WET"));
   EXPECT_FALSE(has(strings(stats, "variant"), "BTF_BLEND")) << "a 2 mm film is past full_wet_film_mm: the wet BTF alone";
   EXPECT_TRUE(has(strings(stats, "materials_uploaded"), "asphalt: wet")) << stats.dump();
+  // The shipped wet asphalt is PCA too, drawn factored, with its water layer per pixel.
+  EXPECT_TRUE(has(strings(stats, "variant"), "BTF_WET_FACTORED")) << stats.dump();
+  bool wet_factored = false;
+  for (const std::string& line : strings(stats, "materials_uploaded"))
+    wet_factored = wet_factored || (line.rfind("asphalt: wet roadlux:materials/asphalt-wet-pca.btfc", 0) == 0 && line.find("factored") != std::string::npos);
+  EXPECT_TRUE(wet_factored) << stats.dump();
   // The road (lower middle) differs; the sky (top) does not.
   const double road_dry = mean_y(dry, 0.3, 0.7, 0.75, 0.95), road_wet = mean_y(wet, 0.3, 0.7, 0.75, 0.95);
   EXPECT_GT(std::abs(road_wet - road_dry), 0.05 * road_dry) << road_wet << " vs " << road_dry;
