@@ -525,23 +525,41 @@ TEST(BtfGLTest, FactoredPcaDryBlendsWithTheWetCmfAsTheCpu) {
 }
 
 // A PCA wet set (BTF_WET_FACTORED): the factored sum over the sample pairs of its own
-// coefficients and basis, clamped once as the shader clamps it, plus the water layer per pixel
-// (interpolated visibility and btf::water_lobe_closed_form); alone (a full film) and blended
-// with a factored PCA dry set, factors at 1/1 and 1/4 (the patch's view is parallel, so the
-// factors are the same at every pixel and 1/4 must give the same frame). Every pixel against
-// the CPU, near the sun's mirror direction, where the water layer holds most of the light.
+// coefficients and basis, clamped once as the shader clamps it, plus the water layer: its
+// visibility from the view terms of the factors' pass (the mean and components interpolated
+// between the view samples, then clamped once), times btf::water_lobe_closed_form per pixel
+// under the sun, and the sky's mirror image F(cos theta_o) L_sky(theta_o); alone (a full film)
+// and blended with a factored PCA dry set, factors at 1/1 and 1/4 (the patch's view is parallel,
+// so the factors are the same at every pixel and 1/4 must give the same frame). Every pixel
+// against the CPU, near the sun's mirror direction, where the water layer holds most of the
+// light, and under the sky alone.
 TEST(BtfGLTest, FactoredPcaWetMatchesTheCpuWithTheWaterLayer) {
   ROADLUX_REQUIRE_GL(ctx, 64, 64);
   const std::string dry_source = fs::path(make_btfc("asphalt-dry", 16, 8)).replace_extension(".btf").string();
   const std::string wet_source = fs::path(make_btfc("asphalt-wet", 16, 8)).replace_extension(".btf").string();
   const std::string dry = make_compressed(dry_source, btf::Method::kPca, 4), wet = make_compressed(wet_source, btf::Method::kPca, 4);
-  auto made = Renderer::create(64, 64, btf_scene(dry, wet, false));
+  auto made = Renderer::create(64, 64, btf_scene(dry, wet, true));
   ASSERT_TRUE(made) << made.message();
   Renderer& r = **made;
   CpuTwin dry_twin(dry), wet_twin(wet);
   auto water = btf::water_of(wet_twin.c);
   ASSERT_TRUE(water && *water) << "the PCA wet .btfc carries the source's water layer";
   const btf::CompressedWater& w = **water;
+  ASSERT_GE(w.rank, 1);
+  // W at a texel: the components' sum interpolated over the view samples, clamped once.
+  auto visibility = [&](size_t t, const glm::dvec3& wo) {
+    const auto wv = wet_twin.weights(wet_twin.vc, wet_twin.c.views, wo);
+    double x = 0;
+    for (int b = 0; b < wv.count; ++b) {
+      const size_t v = wv.index[b];
+      double u = w.mean[v];
+      for (int q = 0; q < w.rank; ++q)
+        u += (double(w.coef_range[2 * q]) + double(w.coef_range[2 * q + 1]) * w.coef[t * static_cast<size_t>(w.rank) + static_cast<size_t>(q)]) *
+             w.basis[static_cast<size_t>(q) * w.views + v];
+      x += wv.weight[b] * u;
+    }
+    return std::clamp(x, 0.0, 1.0);
+  };
   // The twins' linear sums at the interpolated directions (k = 4 components), clamped once.
   auto linear = [](const CpuTwin& twin, size_t t, const glm::dvec3& wi, const glm::dvec3& wo) {
     const uint16_t* co = reinterpret_cast<const uint16_t*>(twin.c.section("coefficients")->bytes.data());
@@ -570,6 +588,7 @@ TEST(BtfGLTest, FactoredPcaWetMatchesTheCpuWithTheWaterLayer) {
     for (const Case& k : cases) {
       const glm::dvec3 wi_in = btf::Direction{40, 10}.vector(), wo_in = btf::Direction{42, 191}.vector();
       FrameInputs in = frame_inputs(patch_view(wo_in), sun_only(wi_in, E), r.scene(), 64, 64);
+      in.variant.bits &= ~uint32_t(kSkyAmbient);
       in.wetness = {true, k.film_mm * 1e-3, k.rain};
       const double weight = wet_weight(in.wetness, 1.0);
       const glm::dvec3 wi = to_surface(in.daylight.sun_direction_enu);
@@ -577,7 +596,7 @@ TEST(BtfGLTest, FactoredPcaWetMatchesTheCpuWithTheWaterLayer) {
       const double lobe = btf::water_lobe_closed_form(wi, wo, btf::WaterLobe{w.params.ior, kSunRadius, btf::water_alpha(k.rain, k.film_mm)});
       double water_sum = 0, total_sum = 0;
       const Compared got = compare_frame(r, in, 0.04, 16, E, [&](size_t t) {
-        const glm::dvec3 layer(wet_twin.water(w, t, wo) * lobe);
+        const glm::dvec3 layer(visibility(t, wo) * lobe);
         const glm::dvec3 total = (1 - weight) * linear(dry_twin, t, wi, wo) + weight * (linear(wet_twin, t, wi, wo) + layer);
         water_sum += weight * luminance(layer), total_sum += luminance(total);
         return total * E;
@@ -589,6 +608,39 @@ TEST(BtfGLTest, FactoredPcaWetMatchesTheCpuWithTheWaterLayer) {
       std::printf("factored PCA wet at 1/%d, film %.1f mm (weight %.3f): worst relative difference %.2e over %zu pixels, water's share %.0f %%\n",
                   scale, k.film_mm, weight, got.worst_rel, got.pixels, 100 * water_sum / total_sum);
     }
+    // The sky alone on the fully wet road, seen at 60 deg: each light sample's quadrature weight
+    // times the linear sum, plus the water's mirror image of the sky.
+    Lighting sky;
+    sky.daylight.sun_direction_enu = {0, 0, -1};
+    sky.daylight.sky_illuminance_lx = 8000;
+    sky.daylight.horizontal_illuminance_lx = 8000;
+    FrameInputs in = frame_inputs(patch_view(btf::Direction{60, 30}.vector()), sky, r.scene(), 64, 64);
+    in.wetness = {true, 2e-3, 0.0};
+    const glm::dvec3 wo = to_surface(-glm::dvec3(in.camera.world_from_eye[0]));
+    const std::vector<double> lw = sky_quadrature_weights(wet_twin.c.lights);
+    const double mirror = btf::fresnel_dielectric(wo.z, w.params.ior) * sky_luminance_per_lux(wo.z);
+    const uint16_t* co = reinterpret_cast<const uint16_t*>(wet_twin.c.section("coefficients")->bytes.data());
+    const uint16_t* ba = reinterpret_cast<const uint16_t*>(wet_twin.c.section("basis")->bytes.data());
+    const size_t L = wet_twin.c.lights.size(), V = wet_twin.c.views.size();
+    const auto wv = wet_twin.weights(wet_twin.vc, wet_twin.c.views, wo);
+    double water_sum = 0, total_sum = 0;
+    const Compared got = compare_frame(r, in, 0.04, 16, 8000, [&](size_t t) {
+      glm::dvec3 acc(0.0);
+      for (int b = 0; b < wv.count; ++b)
+        for (size_t l = 0; l < L; ++l)
+          for (size_t c = 0; c < 4; ++c)
+            for (int ch = 0; ch < 3; ++ch)
+              acc[ch] += double(wv.weight[b]) * lw[l] * btf::half_to_float(co[t * 4 + c]) *
+                         btf::half_to_float(ba[(c * L * V + l * V + static_cast<size_t>(wv.index[b])) * 3 + ch]);
+      const double layer = visibility(t, wo) * mirror;
+      water_sum += layer, total_sum += luminance(glm::max(acc, 0.0)) + layer;
+      return (glm::max(acc, 0.0) + glm::dvec3(layer)) * 8000.0;
+    });
+    EXPECT_GT(got.pixels, 1500u);
+    EXPECT_LT(got.worst_rel, kGpuVsCpu) << "scale " << scale << ", sky";
+    EXPECT_GT(water_sum / total_sum, 0.05) << "the water's mirror image of the sky counts";
+    std::printf("factored PCA wet at 1/%d under the sky: worst relative difference %.2e over %zu pixels, water's share %.0f %%\n", scale,
+                got.worst_rel, got.pixels, 100 * water_sum / total_sum);
   }
   bool said = false;
   for (const std::string& line : r.materials_uploaded()) said = said || (line.find("wet") != std::string::npos && line.find("factored") != std::string::npos);

@@ -35,6 +35,15 @@ const int kSets = 1;
 layout(location = 0) uniform ivec4 factor_batch;
 
 layout(location = 0) out vec4 out_factor[3 * kSets];
+#if ROADLUX_FACTOR_SET == 1 && !defined(ROADLUX_FACTOR_LAMP)
+// The wet set's water layer between the view samples, unclamped (BTF_WET_FACTORED): two more
+// layers after the batch's, w0 = (M, B_1, B_2, s) and w1 = (B_3, B_4, 0, 0), where M and B_r
+// are the mean and components interpolated at this texel's view, so that a pixel's W is
+// clamp(M + sum_r c_r B_r, 0, 1) for its texel's codes c_r; and s the water's mirror image of
+// the sky per unit sky_E, F(cos theta_o) g(cos theta_o) / (pi N) (common.glsl sky_luminance).
+layout(binding = 23) uniform sampler2D btf1_water_basis;
+layout(location = 3 * kSets) out vec4 out_water[2];
+#endif
 
 // G[channel] += sum over the sample pairs of w_a w_b E basis(layer 3 g + channel).
 void factor_pairs(sampler2DArray basis, BtfDirs L, BtfDirs V, int g, vec3 E, inout vec4 G[3]) {
@@ -77,5 +86,23 @@ void main() {
 #ifdef ROADLUX_FACTOR_PAIR
   factors(btf_pair_basis, btf_pair_pcasky, L, V, E, g, G);
   for (int ch = 0; ch < 3; ++ch) out_factor[3 + ch] = G[ch];
+#endif
+#if ROADLUX_FACTOR_SET == 1 && !defined(ROADLUX_FACTOR_LAMP)
+  // Rows past the layer's rank are not read (rank 0: a stand-in of the mean alone, never used).
+  int rank = int(btf_water.x + 0.5);
+  vec4 m0 = vec4(0.0), m1 = vec4(0.0);
+  for (int b = 0; b < 3; ++b) {
+    int at = V.index[b];
+    float w = V.weight[b];
+    m0.x += w * texelFetch(btf1_water_basis, ivec2(at, 0), 0).r;
+    if (rank >= 1) m0.y += w * texelFetch(btf1_water_basis, ivec2(at, 1), 0).r;
+    if (rank >= 2) m0.z += w * texelFetch(btf1_water_basis, ivec2(at, 2), 0).r;
+    if (rank >= 3) m1.x += w * texelFetch(btf1_water_basis, ivec2(at, 3), 0).r;
+    if (rank >= 4) m1.y += w * texelFetch(btf1_water_basis, ivec2(at, 4), 0).r;
+  }
+  float mu = (to_surface * v).z;
+  m0.w = water_fresnel(mu, btf_water.y) * sky_shape(mu);
+  out_water[0] = m0;
+  out_water[1] = m1;
 #endif
 }

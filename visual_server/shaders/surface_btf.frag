@@ -22,6 +22,7 @@ layout(location = 0) uniform int factor_scale;
 layout(location = 1) uniform ivec2 factor_size;
 layout(location = 2) uniform int factor_base;      // the dry set's first layer
 layout(location = 3) uniform int factor_base_wet;  // the wet set's
+layout(location = 4) uniform int factor_water;     // the wet set's water layers (btf_factor.frag out_water)
 // The coefficients' halves (BtfMaterial::upload_dense): level l's texel (x, y) of group g at
 // coef_level[l] + (g h_l + y) w_l + x, 4 halves a texel. Read as buffer loads at btf_footprint's
 // two texels, as every other path reads its texels: a filtered fetch of the texture cost 1-2 ms
@@ -334,23 +335,23 @@ void main() {
   DryPixel P0 = dry_pixel(v_uv, wo);
 #endif
 #ifdef ROADLUX_BTF_WET
-  // The wet set's footprint and view weights: the water layer's (and the cmf decode's).
 #ifdef ROADLUX_BTF_WET_DECODED
   BtfPixel P1 = btf_pixel(btf1_index, btf1_albedo, btf1_lookup, 1, v_uv, wo);
-  ivec3 xa1 = P1.xa, xb1 = P1.xb;
-  float f1 = P1.f;
-  BtfDirs V1 = P1.va.dirs;
-#else
-  BtfFootprint F1 = btf_footprint(1, v_uv);
-  ivec3 xa1 = F1.xa, xb1 = F1.xb;
-  float f1 = F1.f;
-  BtfDirs V1 = btf_weights(btf1_lookup, 1, 1, wo);
-  // The factored wet set, as the dry one; the water layer's reflection below, per pixel.
-  L += wet * factored(1, factor_base_wet, to_surface, F1);
-#endif
-  float W = btf_water.x > 0.5 ? (1.0 - f1) * btf_water_visibility(btf1_water_coef, btf1_water_basis, xa1, V1) +
-                                    f1 * btf_water_visibility(btf1_water_coef, btf1_water_basis, xb1, V1)
+  float W = btf_water.x > 0.5 ? (1.0 - P1.f) * btf_water_visibility(btf1_water_coef, btf1_water_basis, P1.xa, P1.va.dirs) +
+                                    P1.f * btf_water_visibility(btf1_water_coef, btf1_water_basis, P1.xb, P1.va.dirs)
                               : 0.0;
+#else
+  // The factored wet set, as the dry one; the water layer from its view terms formed in the
+  // factors' pass (btf_factor.frag out_water), and its reflection below, per pixel.
+  BtfFootprint F1 = btf_footprint(1, v_uv);
+  L += wet * factored(1, factor_base_wet, to_surface, F1);
+  ivec2 wat = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
+  int wplane = factor_size.x * factor_size.y, wi0 = factor_water * wplane + wat.y * factor_size.x + wat.x;
+  vec4 w0 = btf_factors[wi0], w1 = btf_water.x > 2.5 ? btf_factors[wi0 + wplane] : vec4(0.0);
+  float W = btf_water.x > 0.5 ? (1.0 - F1.f) * btf_water_factored(btf1_water_coef, F1.xa, w0, w1) +
+                                    F1.f * btf_water_factored(btf1_water_coef, F1.xb, w0, w1)
+                              : 0.0;
+#endif
   float alpha = btf_water.z, ior = btf_water.y;
 #endif
   // The sun: B E_perp, its weights taken per triangle (the sun's direction in the surface frame
@@ -376,8 +377,10 @@ void main() {
 #ifdef ROADLUX_BTF_WET_DECODED
   L += wet * btf_sky_pixel(btf1_sky, btf1_skyh, btf1_brdf, P1);
 #endif
-#ifdef ROADLUX_BTF_WET
+#if defined(ROADLUX_BTF_WET_DECODED)
   L += wet * W * water_fresnel(wo.z, ior) * sky_luminance(vec3(0.0, 0.0, wo.z));
+#elif defined(ROADLUX_BTF_WET)
+  L += wet * W * w0.w * sky_E.rgb;
 #endif
 #endif
 #if defined(ROADLUX_HEADLAMPS) && (defined(ROADLUX_BTF_DRY_DECODED) || defined(ROADLUX_BTF_WET))

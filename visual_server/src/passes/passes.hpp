@@ -276,6 +276,7 @@ class RoadPass {
     Variant variant;  // the batch's (factor_variant)
     uint32_t mask;
     int base_layer, sources;
+    int water_layer = -1;  // a wet set's 2 water layers (btf_factor.frag out_water), after its own
   };
   // Every set's factors, into one target and one buffer (binding 4); sets base_layer and
   // sources. Returns the resolution divisor used.

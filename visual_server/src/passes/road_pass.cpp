@@ -177,7 +177,7 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
           at = static_cast<int>(k);
       if (at < 0) {
         at = static_cast<int>(sets.size());
-        sets.push_back({&material, which, bv, 0u, 0, 0});
+        sets.push_back({&material, which, bv, 0u, 0, 0, -1});
       }
       sets[static_cast<size_t>(at)].mask |= 1u << m;
     }
@@ -207,6 +207,7 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
       for (int which = 0; which < 2; ++which)
         if (mine[static_cast<size_t>(which)] >= 0)
           glProgramUniform1i(*prog, 2 + which, sets[static_cast<size_t>(mine[static_cast<size_t>(which)])].base_layer);
+      if (mine[1] >= 0) glProgramUniform1i(*prog, 4, sets[static_cast<size_t>(mine[1])].water_layer);
     }
     draw_tiles(draws, m);
   }
@@ -432,6 +433,8 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
     set.sources = 1 + (set.variant.has(kHeadlamps) ? static_cast<int>(std::min(in.lamps.size(), kMaxLitLamps)) : 0);
     set.base_layer = layers;
     layers += set.sources * 3 * set.material->factor_groups(set.which);
+    set.water_layer = -1;
+    if (set.which == 1) set.water_layer = layers, layers += 2;
     scale = std::max(scale, set.material->factor_scale());
   }
   auto bytes = [&](int s) {
@@ -488,12 +491,17 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
     if (taken[i]) continue;
     taken[i] = true;
     int partner = -1;
+    // A wet set's water layers come from its batch's sun program as the first set's (ROADLUX_FACTOR_SET
+    // 1): a wet set goes first, and two wet sets never share a batch.
     for (size_t j = i + 1; j < sets.size() && partner < 0; ++j)
-      if (!taken[j] && ((sets[j].variant.bits ^ sets[i].variant.bits) & ~kSetBits) == 0 &&
+      if (!taken[j] && ((sets[j].variant.bits ^ sets[i].variant.bits) & ~kSetBits) == 0 && (sets[i].which == 0 || sets[j].which == 0) &&
           sets[j].material->factor_groups(sets[j].which) == sets[i].material->factor_groups(sets[i].which) &&
           sets[i].material->same_factor_directions(sets[i].which, *sets[j].material, sets[j].which))
         partner = static_cast<int>(j), taken[j] = true;
-    batches.emplace_back(i, partner);
+    if (partner >= 0 && sets[static_cast<size_t>(partner)].which == 1)
+      batches.emplace_back(static_cast<size_t>(partner), static_cast<int>(i));
+    else
+      batches.emplace_back(i, partner);
   }
   bool checked = false;
   for (const auto& [first, partner] : batches) {
@@ -516,18 +524,23 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
     if (!sun_outline) return sun_outline.error();
     auto lamp_outline = sources > 1 ? ctx.programs.get(pair ? kPairLampFactorOutlineShaders : kLampFactorOutlineShaders, v) : sun_outline;
     if (!lamp_outline) return lamp_outline.error();
-    const GLenum bufs[6] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
-                            GL_COLOR_ATTACHMENT3, GL_COLOR_ATTACHMENT4, GL_COLOR_ATTACHMENT5};
-    glNamedFramebufferDrawBuffers(f.fbo.id(), pair ? 6 : 3, bufs);
+    const GLenum bufs[8] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2, GL_COLOR_ATTACHMENT3,
+                            GL_COLOR_ATTACHMENT4, GL_COLOR_ATTACHMENT5, GL_COLOR_ATTACHMENT6, GL_COLOR_ATTACHMENT7};
+    const GLint outputs = pair ? 6 : 3;
     for (int s = 0; s < sources; ++s)
       for (int g = 0; g < groups; ++g) {
         const GLuint prog = s == 0 ? *sun_prog : *lamp_prog;
         glUseProgram(prog);
-        for (GLint j = 0; j < (pair ? 6 : 3); ++j) {
+        for (GLint j = 0; j < outputs; ++j) {
           const FactorSet& into = j < 3 ? set : *pair;
           glNamedFramebufferTextureLayer(f.fbo.id(), GL_COLOR_ATTACHMENT0 + static_cast<GLenum>(j), f.color.id(), 0,
                                          into.base_layer + 3 * (groups * s + g) + j % 3);
         }
+        // The sun's batches of a wet set also write its 2 water layers (each group's the same).
+        const bool water = s == 0 && set.water_layer >= 0;
+        for (GLint j = 0; water && j < 2; ++j)
+          glNamedFramebufferTextureLayer(f.fbo.id(), GL_COLOR_ATTACHMENT0 + static_cast<GLenum>(outputs + j), f.color.id(), 0, set.water_layer + j);
+        glNamedFramebufferDrawBuffers(f.fbo.id(), outputs + (water ? 2 : 0), bufs);
         // Every batch attaches layers of the same texture: checked once a frame, on the first.
         if (!checked && glCheckNamedFramebufferStatus(f.fbo.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
           return make_error(fmt::format("the BTF factors' framebuffer ({}x{}, {} layers) is incomplete", w, h, layers));
