@@ -1056,12 +1056,55 @@ TEST(BtfGLTest, FactoredRoadBoundsItsFactorsByCoarserResolution) {
   }
   EXPECT_GT(lit_pixels, 10000.0) << "16 lamps light the road";
   EXPECT_EQ(worst, 0.0) << "the bounded 1/4 frame is the 1/8 frame";
-  // And 1/4 itself is a different frame where the bound does not bite (2 lamps).
+  // And 1/2 itself is a different frame where the bound does not bite (2 lamps). (At this
+  // frame's pixel, 0.078 deg, a factors' texel of at most RoadPass::kMaxFactorTexelRad holds
+  // 1/8 at 1/4: below.)
   in.lamps.resize(2);
-  const std::vector<float> two_quarter = frame(4), two_eighth = frame(8);
+  const std::vector<float> two_half = frame(2), two_eighth = frame(8);
   double diff = 0;
-  for (size_t p = 0; p < two_quarter.size(); ++p) diff = std::max(diff, static_cast<double>(std::abs(two_quarter[p] - two_eighth[p])));
-  EXPECT_GT(diff, 0.0) << "with 2 lamps 1/4 is not coarsened";
+  for (size_t p = 0; p < two_half.size(); ++p) diff = std::max(diff, static_cast<double>(std::abs(two_half[p] - two_eighth[p])));
+  EXPECT_GT(diff, 0.0) << "with 2 lamps 1/2 is not coarsened";
+}
+
+// A factors' texel spans at most RoadPass::kMaxFactorTexelRad of view (0.35 deg): the 1/8
+// setting draws 1/8 at the driver's pixel of a 1280 x 1024 frame (0.044 deg), and at a pixel
+// 2.8 times as large (45 deg over 360 rows: the demo's) the frame 1/2 draws, where 1/4 would
+// be a different one.
+TEST(BtfGLTest, FactorsKeepTheirTexelWithinAnAngleOfView) {
+  constexpr int kW = 320, kH = 256;
+  ROADLUX_REQUIRE_GL(ctx, kW, kH);
+  const std::string source = fs::path(make_btfc("asphalt-dry", 16, 8)).replace_extension(".btf").string();
+  SceneDescription scene = btf_scene(make_compressed(source, btf::Method::kPca, 1), "", false);
+  const VehicleLamps& lamps = roadlux::testing::shipped_lamps();
+  auto frames = [&](double fov_deg, std::initializer_list<int> scales) {
+    scene.vertical_fov_rad = fov_deg * std::numbers::pi / 180.0;
+    auto made = Renderer::create(kW, kH, scene);
+    EXPECT_TRUE(made) << made.message();
+    Renderer& r = **made;
+    r.set_lamps(lamps);
+    View view = driver_view_at_20m();
+    FrameInputs in = frame_inputs(view, Lighting{}, r.scene(), kW, kH);
+    std::vector<LampInput> lit;
+    for (const auto& l : lamps.ego().lamps)
+      if (l.id == 0 || l.id == 1) lit.push_back(lamp_input(lamps, lamps.ego(), l, view.world_from_vehicle, 0.0, 1.0));
+    add_lamps(in, lit);
+    std::vector<std::vector<float>> out;
+    for (int scale : scales) out.push_back(frame_at_factor_scale(r, in, scale));
+    return out;
+  };
+  auto worst = [](const std::vector<float>& a, const std::vector<float>& b) {
+    double w = 0;
+    for (size_t p = 0; p < a.size(); ++p) w = std::max(w, static_cast<double>(std::abs(a[p] - b[p])));
+    return w;
+  };
+  // The driver's pixel: 1/8 is its own frame, not 1/4's.
+  const auto driver = frames(11.25, {8, 4});  // 45 deg / 1024 a pixel over 256 rows
+  EXPECT_GT(worst(driver[0], driver[1]), 0.0) << "at the driver's pixel 1/8 is drawn at 1/8";
+  // The demo's pixel (0.125 deg): 1/8 and 1/4 draw 1/2's frame.
+  const auto demo = frames(0.125 * kH, {8, 4, 2, 1});
+  EXPECT_EQ(worst(demo[0], demo[2]), 0.0) << "1/8 at a 0.125 deg pixel is 1/2";
+  EXPECT_EQ(worst(demo[1], demo[2]), 0.0) << "1/4 at a 0.125 deg pixel is 1/2";
+  EXPECT_GT(worst(demo[2], demo[3]), 0.0) << "and 1/2 is not 1/1";
 }
 
 // No visible repetition: a top-down view of 4 x 4 tiles, one pixel a texel, is periodic at the

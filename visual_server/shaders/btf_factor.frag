@@ -37,10 +37,11 @@ layout(location = 0) uniform ivec4 factor_batch;
 layout(location = 0) out vec4 out_factor[3 * kSets];
 #if ROADLUX_FACTOR_SET == 1 && !defined(ROADLUX_FACTOR_LAMP)
 // The wet set's water layer between the view samples, unclamped (BTF_WET_FACTORED): two more
-// layers after the batch's, w0 = (M, B_1, B_2, s) and w1 = (B_3, B_4, 0, 0), where M and B_r
+// layers after the batch's, w0 = (M, B_1, B_2, B_3) and w1 = (B_4, 0, 0, 0), where M and B_r
 // are the mean and components interpolated at this texel's view, so that a pixel's W is
-// clamp(M + sum_r c_r B_r, 0, 1) for its texel's codes c_r; and s the water's mirror image of
-// the sky per unit sky_E, F(cos theta_o) g(cos theta_o) / (pi N) (common.glsl sky_luminance).
+// clamp(M + sum_r c_r B_r, 0, 1) for its texel's codes c_r. (The sky's mirror image, F(theta_o)
+// L_sky(theta_o), stays per pixel: near grazing the Fresnel factor changes by 10-20 % over a
+// texel of this pass at 1/8, and taken here it drew bands across the wet road.)
 layout(binding = 23) uniform sampler2D btf1_water_basis;
 layout(location = 3 * kSets) out vec4 out_water[2];
 #endif
@@ -97,11 +98,9 @@ void main() {
     m0.x += w * texelFetch(btf1_water_basis, ivec2(at, 0), 0).r;
     if (rank >= 1) m0.y += w * texelFetch(btf1_water_basis, ivec2(at, 1), 0).r;
     if (rank >= 2) m0.z += w * texelFetch(btf1_water_basis, ivec2(at, 2), 0).r;
-    if (rank >= 3) m1.x += w * texelFetch(btf1_water_basis, ivec2(at, 3), 0).r;
-    if (rank >= 4) m1.y += w * texelFetch(btf1_water_basis, ivec2(at, 4), 0).r;
+    if (rank >= 3) m0.w += w * texelFetch(btf1_water_basis, ivec2(at, 3), 0).r;
+    if (rank >= 4) m1.x += w * texelFetch(btf1_water_basis, ivec2(at, 4), 0).r;
   }
-  float mu = (to_surface * v).z;
-  m0.w = water_fresnel(mu, btf_water.y) * sky_shape(mu);
   out_water[0] = m0;
   out_water[1] = m1;
 #endif

@@ -347,7 +347,7 @@ void main() {
   L += wet * factored(1, factor_base_wet, to_surface, F1);
   ivec2 wat = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
   int wplane = factor_size.x * factor_size.y, wi0 = factor_water * wplane + wat.y * factor_size.x + wat.x;
-  vec4 w0 = btf_factors[wi0], w1 = btf_water.x > 2.5 ? btf_factors[wi0 + wplane] : vec4(0.0);
+  vec4 w0 = btf_factors[wi0], w1 = btf_water.x > 3.5 ? btf_factors[wi0 + wplane] : vec4(0.0);
   float W = btf_water.x > 0.5 ? (1.0 - F1.f) * btf_water_factored(btf1_water_coef, F1.xa, w0, w1) +
                                     F1.f * btf_water_factored(btf1_water_coef, F1.xb, w0, w1)
                               : 0.0;
@@ -377,10 +377,8 @@ void main() {
 #ifdef ROADLUX_BTF_WET_DECODED
   L += wet * btf_sky_pixel(btf1_sky, btf1_skyh, btf1_brdf, P1);
 #endif
-#if defined(ROADLUX_BTF_WET_DECODED)
+#ifdef ROADLUX_BTF_WET
   L += wet * W * water_fresnel(wo.z, ior) * sky_luminance(vec3(0.0, 0.0, wo.z));
-#elif defined(ROADLUX_BTF_WET)
-  L += wet * W * w0.w * sky_E.rgb;
 #endif
 #endif
 #if defined(ROADLUX_HEADLAMPS) && (defined(ROADLUX_BTF_DRY_DECODED) || defined(ROADLUX_BTF_WET))

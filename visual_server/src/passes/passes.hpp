@@ -223,6 +223,9 @@ class RoadPass {
   // compiled with: v itself for the dry set; for the wet one v without the dry set's bits, so
   // that btf_factor.frag reads the wet set's tables (btf.glsl ROADLUX_FACTOR_SET).
   static Variant factor_variant(Variant v, int which);
+  // The angle of view a factors' texel spans at most: 1/8 of the driver's pixel of a 1280 x
+  // 1024 frame at 45 deg (Renderer::kDefaultBtfFactorScale).
+  static constexpr double kMaxFactorTexelRad = 8 * (0.7853981633974483 / 1024);
   // The factors' layers at most (1280 x 1024 at 1/4: 17 sources x 4 groups need 267 MB).
   static constexpr uint64_t kMaxFactorBytes = uint64_t{64} << 20;
 

@@ -437,6 +437,12 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
     if (set.which == 1) set.water_layer = layers, layers += 2;
     scale = std::max(scale, set.material->factor_scale());
   }
+  // The setting is the divisor at the driver's pixel of a 1280 x 1024 frame at 45 deg
+  // (0.044 deg): a coarser pixel gets a smaller divisor, so that a factors' texel never spans
+  // more than kMaxFactorTexelRad of view (at 640 x 360 the wet asphalt's glints drew 8-pixel
+  // blocks under the low beams at 1/8; a parallel view has one direction, and no bound).
+  if (!in.camera.orthographic && in.camera.pixel_angle_rad > 0)
+    scale = std::clamp(static_cast<int>(std::floor(kMaxFactorTexelRad / in.camera.pixel_angle_rad + 1e-6)), 1, scale);
   auto bytes = [&](int s) {
     return uint64_t((target.width + s - 1) / s) * uint64_t((target.height + s - 1) / s) * 16u * static_cast<uint64_t>(layers);
   };
