@@ -1026,6 +1026,82 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
   EXPECT_LT(worst_mip, kGpuVsCpu);
 }
 
+// The water layer's reflection of headlamps on a factored PCA wet set (summed with each lamp's
+// factors, factored()) against the same on a cmf wet set decoded per pixel (the lamps' loop):
+// the ego's low beams and an oncoming car's 30 m ahead in the same lane, whose streak on the
+// wet road the driver sees. The same acquisition compressed both ways with a rank-0 water
+// layer (its mean over the views, within [0, 1], so that neither path's clamp acts and both
+// have the same W), each frame less the same file's frame without its water layer: what is
+// left is sum E W B_water on both sides. 1/1 factors, so the view terms are the pixel's.
+TEST(BtfGLTest, FactoredWetWaterLayerUnderLowBeamsEqualsTheDecodedOne) {
+  constexpr int kW = 320, kH = 256;
+  ROADLUX_REQUIRE_GL(ctx, kW, kH);
+  const std::string source = fs::path(make_btfc("asphalt-wet", 16, 8)).replace_extension(".btf").string();
+  auto compressed = [&](btf::Method method, int param, bool water) {
+    const std::string out = tmp(std::string("water0-") + btf::method_name(method) + (water ? "-w" : "-dry") + ".btfc").string();
+    if (fs::exists(out)) return out;
+    btf::CompressOptions o;
+    o.method = method;
+    o.components = o.clusters = param;
+    o.water_rank = 0;
+    o.water_rank_given = true;
+    auto c = btf::compress(source, o);
+    EXPECT_TRUE(c) << c.message();
+    if (!water)
+      std::erase_if(c->sections, [](const btf::Compressed::Section& x) { return x.name.rfind("water", 0) == 0; });
+    EXPECT_TRUE(btf::write_btfc(out, *c));
+    return out;
+  };
+  const VehicleLamps& lamps = roadlux::testing::shipped_lamps();
+  View view = driver_view_at_20m();
+  const double pitch = 4.0 * std::numbers::pi / 180.0;
+  view.vehicle_from_eye = glm::dmat3(glm::dvec3(std::cos(pitch), 0, -std::sin(pitch)), glm::dvec3(0, 1, 0),
+                                     glm::dvec3(std::sin(pitch), 0, std::cos(pitch)));
+  auto frame = [&](const std::string& wet, std::vector<std::string>* names) {
+    SceneDescription scene = btf_scene("", wet, false);
+    scene.vertical_fov_rad = 11.25 * std::numbers::pi / 180.0;
+    auto made = Renderer::create(kW, kH, scene);
+    EXPECT_TRUE(made) << made.message();
+    Renderer& r = **made;
+    r.set_lamps(lamps);
+    FrameInputs in = frame_inputs(view, Lighting{}, r.scene(), kW, kH);
+    in.wetness = {true, 2e-3, 10.0};  // rain: alpha 0.09, a lobe the low beams reach
+    std::vector<LampInput> lit;
+    glm::dmat4 oncoming(1.0);
+    oncoming[0] = glm::dvec4(-road_t(), 0.0);
+    oncoming[1] = glm::dvec4(-road_b(), 0.0);
+    oncoming[3] = glm::dvec4(50.0 * road_t() + 1.75 * road_b(), 1.0);
+    for (const auto& l : lamps.ego().lamps)
+      if (l.id == 0 || l.id == 1) {
+        lit.push_back(lamp_input(lamps, lamps.ego(), l, view.world_from_vehicle, 0.0, 1.0));
+        lit.push_back(lamp_input(lamps, lamps.traffic(), l, oncoming, 0.0, 1.0));
+      }
+    add_lamps(in, lit);
+    std::vector<float> out = frame_at_factor_scale(r, in, 1);
+    if (names) *names = variant_names(r.last_variant());
+    return out;
+  };
+  std::vector<std::string> pca_names, cmf_names;
+  const std::vector<float> pw = frame(compressed(btf::Method::kPca, 4, true), &pca_names), p0 = frame(compressed(btf::Method::kPca, 4, false), nullptr);
+  const std::vector<float> cw = frame(compressed(btf::Method::kCmf, 8, true), &cmf_names), c0 = frame(compressed(btf::Method::kCmf, 8, false), nullptr);
+  EXPECT_NE(std::find(pca_names.begin(), pca_names.end(), "BTF_WET_FACTORED"), pca_names.end());
+  EXPECT_EQ(std::find(cmf_names.begin(), cmf_names.end(), "BTF_WET_FACTORED"), cmf_names.end());
+  double worst = 0, brightest = 0;
+  size_t counted = 0;
+  for (size_t p = 1; p < pw.size(); p += 3) {
+    const double water_c = double(cw[p]) - c0[p], water_p = double(pw[p]) - p0[p];
+    brightest = std::max(brightest, water_c);
+    if (water_c < 0.05 * cw[p] || water_c <= 0) continue;  // the water holds at least 5 % of the pixel
+    worst = std::max(worst, std::abs(water_p - water_c) / water_c);
+    ++counted;
+  }
+  std::printf("the headlamps' water reflection, factored against decoded: %zu pixels, brightest %.3g cd/m2, worst relative difference %.2e\n",
+              counted, brightest, worst);
+  EXPECT_GT(brightest, 0.1) << "the oncoming lamps' reflection on the water is seen";
+  EXPECT_GT(counted, 2000u);
+  EXPECT_LT(worst, kGpuVsCpu);
+}
+
 // The factors' layers are bounded (RoadPass::kMaxFactorBytes, 64 MiB): 16 lamps and the sun
 // with 16 components (204 layers) at 720 x 576 would need 85 MB at 1/4, so the frame forms its
 // factors at 1/8 (21 MB) and draws exactly what the 1/8 setting draws.

@@ -206,7 +206,7 @@ vec3 btf_sky(usampler2D skyrow, sampler2DArray skyt, sampler2D brdf, BtfTexel t,
 // as CompressedWater::visibility. coef: RGBA8UI per texel (rank <= 4); basis: R32F, row 0 the
 // mean, row 1 + r component r, over the view samples.
 float btf_water_visibility(usampler2D coef, sampler2D basis, ivec3 texel, BtfDirs V) {
-  int rank = int(btf_water.x + 0.5);
+  int rank = int(btf_water.x + 0.5) - 1;
   uvec4 code = texelFetch(coef, texel.xy, texel.z);
   vec4 c;
   for (int r = 0; r < 4; ++r) c[r] = btf_water_range[r].x + btf_water_range[r].y * float(code[r]);

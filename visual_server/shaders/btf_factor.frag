@@ -90,7 +90,7 @@ void main() {
 #endif
 #if ROADLUX_FACTOR_SET == 1 && !defined(ROADLUX_FACTOR_LAMP)
   // Rows past the layer's rank are not read (rank 0: a stand-in of the mean alone, never used).
-  int rank = int(btf_water.x + 0.5);
+  int rank = int(btf_water.x + 0.5) - 1;
   vec4 m0 = vec4(0.0), m1 = vec4(0.0);
   for (int b = 0; b < 3; ++b) {
     int at = V.index[b];

@@ -250,8 +250,11 @@ vec3 dry_sky(DryPixel d) { return btf_sky_pixel(btf0_sky, btf0_skyh, btf0_brdf, 
 // `base`, read at the pixel's texel of that pass. There is no per-pixel fallback: llvmpipe runs
 // both sides of a branch under a mask, and a fallback never taken cost every pixel its full
 // price (the factored road at 240 ms with one, 55 ms without; docs/benchmarks.md). set: 0 dry,
-// 1 wet, a constant at each call.
-vec3 factored(int set, int base, mat3 to_surface, BtfFootprint fp) {
+// 1 wet, a constant at each call. For the wet set, `water` (W, the water layer's visibility, and
+// the lobe's alpha and ior) adds the water layer's reflection of each lamp into `lamps_water`,
+// with the lamp's E formed here once for both (the sun's is added by the caller).
+vec3 factored(int set, int base, mat3 to_surface, BtfFootprint fp, vec3 wo, vec3 water, out float lamps_water) {
+  lamps_water = 0.0;
   int groups = (int(btf_dims[set].w + 0.5) + 3) / 4;
   // The pixel's texel of the factors' pass: one that pass wrote (RoadPass::draw_factors draws
   // an outline band 0.75 texels wide a side), so no search and no test.
@@ -275,7 +278,12 @@ vec3 factored(int set, int base, mat3 to_surface, BtfFootprint fp) {
       if (s > 0) {
         vec3 l;
         E = lamp_E_perp(s - 1, v_eye_position, l);
-        E = (to_surface * l).z > 0.0 ? E : 0.0;
+        vec3 wi = to_surface * l;
+        E = wi.z > 0.0 ? E : 0.0;
+        if (set == 1 && g == 0) {
+          float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * (s - 1)].xyz - v_eye_position), 1e-3);
+          lamps_water += E * water.x * water_lobe(wi, wo, water.y, lamp_radius, water.z);
+        }
       }
 #endif
       int layer = base + 3 * (groups * s + g);
@@ -329,7 +337,8 @@ void main() {
   vec3 L = vec3(0.0);
 #if defined(ROADLUX_BTF_DRY) && defined(ROADLUX_BTF_FACTORED)
   // The factored dry set: every source at once (it has no per-pixel decode to share).
-  L += (1.0 - wet) * factored(0, factor_base, to_surface, btf_footprint(0, v_uv));
+  float no_water;
+  L += (1.0 - wet) * factored(0, factor_base, to_surface, btf_footprint(0, v_uv), wo, vec3(0.0), no_water);
 #endif
 #ifdef ROADLUX_BTF_DRY_DECODED
   DryPixel P0 = dry_pixel(v_uv, wo);
@@ -344,13 +353,15 @@ void main() {
   // The factored wet set, as the dry one; the water layer from its view terms formed in the
   // factors' pass (btf_factor.frag out_water), and its reflection below, per pixel.
   BtfFootprint F1 = btf_footprint(1, v_uv);
-  L += wet * factored(1, factor_base_wet, to_surface, F1);
   ivec2 wat = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
   int wplane = factor_size.x * factor_size.y, wi0 = factor_water * wplane + wat.y * factor_size.x + wat.x;
-  vec4 w0 = btf_factors[wi0], w1 = btf_water.x > 3.5 ? btf_factors[wi0 + wplane] : vec4(0.0);
+  vec4 w0 = btf_factors[wi0], w1 = btf_water.x > 4.5 ? btf_factors[wi0 + wplane] : vec4(0.0);
   float W = btf_water.x > 0.5 ? (1.0 - F1.f) * btf_water_factored(btf1_water_coef, F1.xa, w0, w1) +
                                     F1.f * btf_water_factored(btf1_water_coef, F1.xb, w0, w1)
                               : 0.0;
+  float lamps_water;
+  L += wet * factored(1, factor_base_wet, to_surface, F1, wo, vec3(W, btf_water.z, btf_water.y), lamps_water);
+  L += vec3(wet * lamps_water);
 #endif
   float alpha = btf_water.z, ior = btf_water.y;
 #endif
@@ -381,9 +392,10 @@ void main() {
   L += wet * W * water_fresnel(wo.z, ior) * sky_luminance(vec3(0.0, 0.0, wo.z));
 #endif
 #endif
-#if defined(ROADLUX_HEADLAMPS) && (defined(ROADLUX_BTF_DRY_DECODED) || defined(ROADLUX_BTF_WET))
-  // Every lamp: B I / d^2 (lamp_E_perp, with the lamp leg's extinction in fog), for what is not
-  // factored and the water layer.
+#if defined(ROADLUX_HEADLAMPS) && (defined(ROADLUX_BTF_DRY_DECODED) || defined(ROADLUX_BTF_WET_DECODED))
+  // Every lamp: B I / d^2 (lamp_E_perp, with the lamp leg's extinction in fog), for the sets
+  // decoded per pixel and the cmf wet set's water layer (a factored set's lamps, and the
+  // factored wet set's water layer under them, are summed in factored()).
   int count = int(lamp_count.x + 0.5);
   for (int i = 0; i < count; ++i) {
     vec3 l;
@@ -396,8 +408,6 @@ void main() {
 #endif
 #ifdef ROADLUX_BTF_WET_DECODED
     B += wet * btf_decode_pixel(1, btf1_brdf, P1, btf_weights(btf1_lookup, 1, 0, wi));
-#endif
-#ifdef ROADLUX_BTF_WET
     float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * i].xyz - v_eye_position), 1e-3);
     B += vec3(wet * W * water_lobe(wi, wo, alpha, lamp_radius, ior));
 #endif

@@ -285,7 +285,7 @@ void BtfMaterial::upload(int which) {
     glTextureSubImage3D(g.skyh.id(), 0, 0, 0, 0, V, tall, layers, GL_RGBA, GL_FLOAT, values.data());
   }
   if (which == 1) {
-    // The water layer (or a rank-0 stand-in, never read: btf_water.x = 0).
+    // The water layer (without one, a stand-in never read: btf_water.x = 0).
     const btf::CompressedWater* w = s.water ? &*s.water : nullptr;
     const int rank = w ? w->rank : 0;
     g.water_coef = texture(GL_TEXTURE_2D, GL_RGBA8UI, W, H, 1, levels);
@@ -381,7 +381,7 @@ void BtfMaterial::upload_dense(int which) {
     put(g.factor_sky, V, 3 * layers, GL_RGBA, GL_FLOAT, fs);
   }
   if (which == 1) {
-    // The water layer at the coefficients' levels (or a rank-0 stand-in, never read: btf_water.x = 0).
+    // The water layer at the coefficients' levels (without one, a stand-in never read: btf_water.x = 0).
     const btf::CompressedWater* w = s.water ? &*s.water : nullptr;
     const int rank = w ? w->rank : 0;
     g.water_coef = texture(GL_TEXTURE_2D, GL_RGBA8UI, W, H, 1, levels);
@@ -477,7 +477,8 @@ Result<void> BtfMaterial::prepare(const FrameInputs& in) {
     const btf::CompressedWater& cw = *data_.wet->water;
     for (int r = 0; r < cw.rank; ++r)
       b.btf_water_range[r] = {{cw.coef_range[2 * static_cast<size_t>(r)], cw.coef_range[2 * static_cast<size_t>(r) + 1], 0.0f, 0.0f}};
-    b.btf_water = {{static_cast<float>(cw.rank), static_cast<float>(cw.params.ior),
+    // x: 1 + rank, so that a layer of its mean alone (rank 0) is read.
+    b.btf_water = {{static_cast<float>(cw.rank + 1), static_cast<float>(cw.params.ior),
                     static_cast<float>(btf::water_alpha(in.wetness.rain_mm_per_h, in.wetness.water_film_m * 1e3)),
                     static_cast<float>(mix)}};
   } else {
