@@ -221,11 +221,10 @@ float btf_water_visibility(usampler2D coef, sampler2D basis, ivec3 texel, BtfDir
 }
 
 // Unpolarised Fresnel reflectance of a dielectric of relative index eta (btf::fresnel_dielectric).
-// The factored wet set's W at a texel (BTF_WET_FACTORED): clamp(M + sum_r c_r B_r, 0, 1) with
+// The factored wet set's W at a texel of codes `code` (BTF_WET_FACTORED): clamp(M + sum_r c_r B_r, 0, 1) with
 // the view terms w0 = (M, B_1, B_2, B_3), w1 = (B_4, ...) of the factors' pass, interpolated
 // between the view samples before the clamp (btf_water_visibility clamps each sample's).
-float btf_water_factored(usampler2D coef, ivec3 texel, vec4 w0, vec4 w1) {
-  uvec4 code = texelFetch(coef, texel.xy, texel.z);
+float btf_water_factored(uvec4 code, vec4 w0, vec4 w1) {
   vec4 c;
   for (int r = 0; r < 4; ++r) c[r] = btf_water_range[r].x + btf_water_range[r].y * float(code[r]);
   return clamp(w0.x + dot(c, vec4(w0.yzw, w1.x)), 0.0, 1.0);

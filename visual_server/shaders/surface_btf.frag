@@ -52,6 +52,16 @@ vec4 factored_coef(int set, ivec3 x, int g) {
 #endif
   return vec4(unpackHalf2x16(q.x), unpackHalf2x16(q.y));
 }
+#ifdef ROADLUX_BTF_WET_FACTORED
+// The wet set's water codes at a texel: the plane after its coefficients' groups
+// (BtfMaterial::upload_dense), 4 codes in a uint.
+uvec4 factored_water_codes(ivec3 x) {
+  ivec2 n = max(ivec2(btf_dims[1].xy + 0.5) >> x.z, ivec2(1));
+  int groups = (int(btf_dims[1].w + 0.5) + 3) / 4;
+  uint q = btf1_coef_buffer.coef[btf1_coef_buffer.coef_level[x.z] + uint((groups * n.y + x.y) * n.x + x.x)].x;
+  return uvec4(q & 255u, (q >> 8u) & 255u, (q >> 16u) & 255u, q >> 24u);
+}
+#endif
 #endif
 
 #ifdef ROADLUX_BTF_DRY
@@ -75,12 +85,10 @@ layout(binding = 25) uniform sampler2D btf0_brdf;
 #endif
 layout(binding = 12) uniform usampler2DArray btf0_lookup;
 #endif
-#ifdef ROADLUX_BTF_WET
+#ifdef ROADLUX_BTF_WET_DECODED
 layout(binding = 19) uniform usampler2DArray btf1_lookup;
 layout(binding = 22) uniform usampler2D btf1_water_coef;
 layout(binding = 23) uniform sampler2D btf1_water_basis;
-#endif
-#ifdef ROADLUX_BTF_WET_DECODED
 layout(binding = 15) uniform usampler2D btf1_index;
 layout(binding = 20) uniform usampler2D btf1_sky;
 layout(binding = 21) uniform sampler2DArray btf1_skyh;
@@ -356,8 +364,8 @@ void main() {
   ivec2 wat = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
   int wplane = factor_size.x * factor_size.y, wi0 = factor_water * wplane + wat.y * factor_size.x + wat.x;
   vec4 w0 = btf_factors[wi0], w1 = btf_water.x > 4.5 ? btf_factors[wi0 + wplane] : vec4(0.0);
-  float W = btf_water.x > 0.5 ? (1.0 - F1.f) * btf_water_factored(btf1_water_coef, F1.xa, w0, w1) +
-                                    F1.f * btf_water_factored(btf1_water_coef, F1.xb, w0, w1)
+  float W = btf_water.x > 0.5 ? (1.0 - F1.f) * btf_water_factored(factored_water_codes(F1.xa), w0, w1) +
+                                    F1.f * btf_water_factored(factored_water_codes(F1.xb), w0, w1)
                               : 0.0;
   float lamps_water;
   L += wet * factored(1, factor_base_wet, to_surface, F1, wo, vec3(W, btf_water.z, btf_water.y), lamps_water);

@@ -150,9 +150,11 @@ Result<void> BtfMaterial::check_limits(const BtfSurfaceData& d) {
     if (s->method == BtfSetMethod::kPca) {
       // The coefficients' buffer: kCoefLevels level offsets in its head, and its size.
       const int levels = btf_dense_levels(*s);
+      // (A wet set's water codes are one more plane a level.)
       uint64_t bytes = kCoefLevels * 4;
+      const uint64_t planes = uint64_t((s->components + 3) / 4) + (s == d.wet.get() ? 1u : 0u);
       for (int l = 0; l < levels; ++l)
-        bytes += uint64_t(std::max(1, s->file.width >> l)) * uint64_t(std::max(1, s->file.height >> l)) * uint64_t((s->components + 3) / 4) * 8;
+        bytes += uint64_t(std::max(1, s->file.width >> l)) * uint64_t(std::max(1, s->file.height >> l)) * planes * 8;
       if (levels > kCoefLevels || bytes > static_cast<uint64_t>(block))
         return make_error(fmt::format("materials.{}.btf: {}: its coefficients take {} mip levels and {} bytes, the BTF shader reads at most {} "
                                       "levels and this GL a storage buffer of {} bytes",
@@ -336,14 +338,16 @@ void BtfMaterial::upload_dense(int which) {
       const std::vector<float> coef = btf_pca_coef_level(s, l);
       glTextureSubImage3D(g.index.id(), l, 0, 0, 0, std::max(1, W >> l), std::max(1, H >> l), layers, GL_RGBA, GL_FLOAT, coef.data());
     }
-    // The same halves as a buffer for BTF_FACTORED (surface_btf.frag btf0_coef_buffer): a head
-    // of kCoefLevels level offsets (in texels of 4 halves), then each level's layers, rows and
-    // texels; read back from the texture, so its bits are the texture's.
+    // The same halves as a buffer for BTF_FACTORED and BTF_WET_FACTORED (surface_btf.frag
+    // btf0_coef_buffer, btf1_coef_buffer): a head of kCoefLevels level offsets (in texels of 4
+    // halves), then each level's layers, rows and texels; read back from the texture, so its
+    // bits are the texture's. A wet set's level has one more plane: its water codes (below).
+    const int planes = layers + (which == 1 ? 1 : 0);
     std::vector<uint32_t> head(kCoefLevels, 0);
     uint64_t texels = 0;
     for (int l = 0; l < levels && l < kCoefLevels; ++l) {
       head[static_cast<size_t>(l)] = static_cast<uint32_t>(texels);
-      texels += uint64_t(std::max(1, W >> l)) * uint64_t(std::max(1, H >> l)) * uint64_t(layers);
+      texels += uint64_t(std::max(1, W >> l)) * uint64_t(std::max(1, H >> l)) * uint64_t(planes);
     }
     const uint64_t head_bytes = kCoefLevels * sizeof(uint32_t);
     g.coef_buffer = gl::make_buffer(static_cast<GLsizeiptr>(head_bytes + texels * 8), nullptr, GL_DYNAMIC_STORAGE_BIT);
@@ -358,6 +362,18 @@ void BtfMaterial::upload_dense(int which) {
     }
     glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
     glPixelStorei(GL_PACK_ALIGNMENT, 4);
+    // A wet set's water codes at the coefficients' levels (btf_dense_water_level), one uint of
+    // 4 codes (rank 1 in its low byte) and a zero a texel, in the plane after its layers: one
+    // buffer load where a texel fetch of an RGBA8UI texture cost the dusk frame 10 ms on llvmpipe.
+    for (int l = 0; which == 1 && l < levels && l < kCoefLevels; ++l) {
+      const int n = std::max(1, W >> l), m = std::max(1, H >> l);
+      const std::vector<uint8_t> codes = btf_dense_water_level(s, l);
+      std::vector<uint32_t> plane(static_cast<size_t>(n) * m * 2, 0u);
+      for (size_t t = 0; t < static_cast<size_t>(n) * m; ++t)
+        plane[2 * t] = uint32_t{codes[4 * t]} | uint32_t{codes[4 * t + 1]} << 8 | uint32_t{codes[4 * t + 2]} << 16 | uint32_t{codes[4 * t + 3]} << 24;
+      const uint64_t at = head_bytes + (uint64_t{head[static_cast<size_t>(l)]} + uint64_t(n) * m * uint64_t(layers)) * 8;
+      glNamedBufferSubData(g.coef_buffer.id(), static_cast<GLintptr>(at), static_cast<GLsizeiptr>(plane.size() * 4), plane.data());
+    }
     // The basis: (view, light) texels, one layer a component; the sky's light per component.
     const std::vector<float> basis = btf_pca_basis(s), sky = btf_pca_sky(s);
     g.hmaps = texture(GL_TEXTURE_2D_ARRAY, GL_RGBA32F, V, L, k);
@@ -381,14 +397,10 @@ void BtfMaterial::upload_dense(int which) {
     put(g.factor_sky, V, 3 * layers, GL_RGBA, GL_FLOAT, fs);
   }
   if (which == 1) {
-    // The water layer at the coefficients' levels (without one, a stand-in never read: btf_water.x = 0).
+    // The water layer's basis (its codes are in the coefficients' buffer; without a layer, a
+    // stand-in never read: btf_water.x = 0).
     const btf::CompressedWater* w = s.water ? &*s.water : nullptr;
     const int rank = w ? w->rank : 0;
-    g.water_coef = texture(GL_TEXTURE_2D, GL_RGBA8UI, W, H, 1, levels);
-    for (int l = 0; l < levels; ++l) {
-      const std::vector<uint8_t> coef = btf_dense_water_level(s, l);
-      glTextureSubImage2D(g.water_coef.id(), l, 0, 0, std::max(1, W >> l), std::max(1, H >> l), GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, coef.data());
-    }
     std::vector<float> basis(static_cast<size_t>(V) * (1 + rank), 0.0f);
     if (w) {
       std::copy(w->mean.begin(), w->mean.end(), basis.begin());
