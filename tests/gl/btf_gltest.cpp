@@ -73,14 +73,17 @@ std::string make_btfc(const std::string& material, int size, int clusters, const
   return out;
 }
 
-// source (a .btf) compressed with `method` at `param` components (pca, lpca) or clusters.
-std::string make_compressed(const std::string& source, btf::Method method, int param) {
-  const std::string out =
-      tmp(fs::path(source).stem().string() + "-" + btf::method_name(method) + std::to_string(param) + ".btfc").string();
+// source (a .btf) compressed with `method` at `param` components (pca, lpca) or clusters, and
+// its water layer at `water_rank` (-1: the default).
+std::string make_compressed(const std::string& source, btf::Method method, int param, int water_rank = -1) {
+  const std::string out = tmp(fs::path(source).stem().string() + "-" + btf::method_name(method) + std::to_string(param) +
+                              (water_rank >= 0 ? "-w" + std::to_string(water_rank) : "") + ".btfc")
+                              .string();
   if (fs::exists(out)) return out;
   btf::CompressOptions o;
   o.method = method;
   o.components = o.clusters = param;
+  if (water_rank >= 0) o.water_rank = water_rank, o.water_rank_given = true;
   auto c = btf::compress(source, o);
   EXPECT_TRUE(c) << c.message();
   EXPECT_TRUE(btf::write_btfc(out, *c));
@@ -537,7 +540,11 @@ TEST(BtfGLTest, FactoredPcaWetMatchesTheCpuWithTheWaterLayer) {
   ROADLUX_REQUIRE_GL(ctx, 64, 64);
   const std::string dry_source = fs::path(make_btfc("asphalt-dry", 16, 8)).replace_extension(".btf").string();
   const std::string wet_source = fs::path(make_btfc("asphalt-wet", 16, 8)).replace_extension(".btf").string();
-  const std::string dry = make_compressed(dry_source, btf::Method::kPca, 4), wet = make_compressed(wet_source, btf::Method::kPca, 4);
+  const std::string dry = make_compressed(dry_source, btf::Method::kPca, 4);
+  // The default rank 2 (one layer of view terms), and rank 4 (the second layer read too).
+  for (int rank : {2, 4}) {
+  SCOPED_TRACE("water rank " + std::to_string(rank));
+  const std::string wet = make_compressed(wet_source, btf::Method::kPca, 4, rank);
   auto made = Renderer::create(64, 64, btf_scene(dry, wet, true));
   ASSERT_TRUE(made) << made.message();
   Renderer& r = **made;
@@ -545,7 +552,7 @@ TEST(BtfGLTest, FactoredPcaWetMatchesTheCpuWithTheWaterLayer) {
   auto water = btf::water_of(wet_twin.c);
   ASSERT_TRUE(water && *water) << "the PCA wet .btfc carries the source's water layer";
   const btf::CompressedWater& w = **water;
-  ASSERT_GE(w.rank, 1);
+  ASSERT_EQ(w.rank, rank);
   // W at a texel: the components' sum interpolated over the view samples, clamped once.
   auto visibility = [&](size_t t, const glm::dvec3& wo) {
     const auto wv = wet_twin.weights(wet_twin.vc, wet_twin.c.views, wo);
@@ -605,8 +612,8 @@ TEST(BtfGLTest, FactoredPcaWetMatchesTheCpuWithTheWaterLayer) {
       EXPECT_LT(got.worst_rel, kGpuVsCpu) << "scale " << scale << ", film " << k.film_mm << " mm";
       EXPECT_GT(water_sum / total_sum, 0.5) << "the view is in the water's lobe";
       EXPECT_EQ(variant_names(r.last_variant()), k.variant);
-      std::printf("factored PCA wet at 1/%d, film %.1f mm (weight %.3f): worst relative difference %.2e over %zu pixels, water's share %.0f %%\n",
-                  scale, k.film_mm, weight, got.worst_rel, got.pixels, 100 * water_sum / total_sum);
+      std::printf("factored PCA wet (water rank %d) at 1/%d, film %.1f mm (weight %.3f): worst relative difference %.2e over %zu pixels, water's share %.0f %%\n",
+                  rank, scale, k.film_mm, weight, got.worst_rel, got.pixels, 100 * water_sum / total_sum);
     }
     // The sky alone on the fully wet road, seen at 60 deg: each light sample's quadrature weight
     // times the linear sum, plus the water's mirror image of the sky.
@@ -639,12 +646,13 @@ TEST(BtfGLTest, FactoredPcaWetMatchesTheCpuWithTheWaterLayer) {
     EXPECT_GT(got.pixels, 1500u);
     EXPECT_LT(got.worst_rel, kGpuVsCpu) << "scale " << scale << ", sky";
     EXPECT_GT(water_sum / total_sum, 0.05) << "the water's mirror image of the sky counts";
-    std::printf("factored PCA wet at 1/%d under the sky: worst relative difference %.2e over %zu pixels, water's share %.0f %%\n", scale,
-                got.worst_rel, got.pixels, 100 * water_sum / total_sum);
+    std::printf("factored PCA wet (water rank %d) at 1/%d under the sky: worst relative difference %.2e over %zu pixels, water's share %.0f %%\n",
+                rank, scale, got.worst_rel, got.pixels, 100 * water_sum / total_sum);
   }
   bool said = false;
   for (const std::string& line : r.materials_uploaded()) said = said || (line.find("wet") != std::string::npos && line.find("factored") != std::string::npos);
   EXPECT_TRUE(said) << "materials_uploaded says the wet set is drawn factored";
+  }
 }
 
 // Leave out what the frame does not need: a dry frame uploads and decodes only the dry BTF, a
