@@ -504,12 +504,18 @@ int bench_btf_sweep(int w, int h, int frames, const std::string& scene_path, con
     return 2;
   }
   // One renderer a method: every surface that wore the scene's dry asphalt wears the method's
-  // file (its tile size from the synth's provenance), without a wet set; markings keep theirs.
+  // file (its tile size from the synth's provenance), without a wet set; the others (the
+  // markings) are drawn as Phong in every row, so that every row's difference is the asphalt's
+  // (the shipped PCA marking paint kept its own would be factored in the factored rows only,
+  // and its factors at 1/8 gave those rows 0.5 cd/m2 of night RMSE, 4 times the asphalt's).
   std::vector<std::unique_ptr<Renderer>> renderers;
   for (const Method& m : methods) {
     scenarios::SceneDescription sc = *scene;
     for (auto& mat : sc.materials) {
-      if (mat.btf.dry != asphalt) continue;
+      if (mat.btf.dry != asphalt) {
+        mat.btf = {};
+        continue;
+      }
       if (m.method == "phong") {
         mat.btf = {};
         continue;
