@@ -100,6 +100,20 @@ uint64_t gpu_bytes(const BtfGpuSet& g) {
   return b;
 }
 
+// A wet set's water basis (btf.glsl btf_water_visibility, btf_factor.frag): R32F, row 0 the
+// mean, row 1 + r component r, over the V view samples; null: a rank-0 stand-in of zeros.
+gl::Texture water_basis_texture(const btf::CompressedWater* w, int V) {
+  const int rank = w ? w->rank : 0;
+  std::vector<float> basis(static_cast<size_t>(V) * (1 + rank), 0.0f);
+  if (w) {
+    std::copy(w->mean.begin(), w->mean.end(), basis.begin());
+    std::copy(w->basis.begin(), w->basis.end(), basis.begin() + V);
+  }
+  gl::Texture t = texture(GL_TEXTURE_2D, GL_R32F, V, 1 + rank);
+  put(t, V, 1 + rank, GL_RED, GL_FLOAT, basis);
+  return t;
+}
+
 // The sky table's rows per layer (btf.glsl btf_sky).
 constexpr int kSkyRowsPerLayer = 4096;
 
@@ -289,7 +303,6 @@ void BtfMaterial::upload(int which) {
   if (which == 1) {
     // The water layer (without one, a stand-in never read: btf_water.x = 0).
     const btf::CompressedWater* w = s.water ? &*s.water : nullptr;
-    const int rank = w ? w->rank : 0;
     g.water_coef = texture(GL_TEXTURE_2D, GL_RGBA8UI, W, H, 1, levels);
     for (int l = 0; l < levels; ++l) {
       const auto& lv = pyramid.levels[static_cast<size_t>(l)];
@@ -297,13 +310,7 @@ void BtfMaterial::upload(int which) {
       coef.resize(static_cast<size_t>(lv.width) * lv.height * 4, 0);
       glTextureSubImage2D(g.water_coef.id(), l, 0, 0, lv.width, lv.height, GL_RGBA_INTEGER, GL_UNSIGNED_BYTE, coef.data());
     }
-    std::vector<float> basis(static_cast<size_t>(V) * (1 + rank), 0.0f);
-    if (w) {
-      std::copy(w->mean.begin(), w->mean.end(), basis.begin());
-      std::copy(w->basis.begin(), w->basis.end(), basis.begin() + V);
-    }
-    g.water_basis = texture(GL_TEXTURE_2D, GL_R32F, V, 1 + rank);
-    put(g.water_basis, V, 1 + rank, GL_RED, GL_FLOAT, basis);
+    g.water_basis = water_basis_texture(w, V);
   }
   g.bytes = gpu_bytes(g);
   write_set_block(which);
@@ -400,14 +407,7 @@ void BtfMaterial::upload_dense(int which) {
     // The water layer's basis (its codes are in the coefficients' buffer; without a layer, a
     // stand-in never read: btf_water.x = 0).
     const btf::CompressedWater* w = s.water ? &*s.water : nullptr;
-    const int rank = w ? w->rank : 0;
-    std::vector<float> basis(static_cast<size_t>(V) * (1 + rank), 0.0f);
-    if (w) {
-      std::copy(w->mean.begin(), w->mean.end(), basis.begin());
-      std::copy(w->basis.begin(), w->basis.end(), basis.begin() + V);
-    }
-    g.water_basis = texture(GL_TEXTURE_2D, GL_R32F, V, 1 + rank);
-    put(g.water_basis, V, 1 + rank, GL_RED, GL_FLOAT, basis);
+    g.water_basis = water_basis_texture(w, V);
   }
   g.lookup = candidate_texture(s.file);
   g.bytes = gpu_bytes(g);
