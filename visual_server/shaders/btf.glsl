@@ -6,8 +6,9 @@
 //
 // Two texture sets: 0 the dry BTF (units 8..14), 1 the wet one (units 15..23, with its water
 // layer). BTF alone draws set 0; BTF_WET set 1; BTF_WET + BTF_BLEND both, mixed by the wet
-// weight. A PCA set is drawn factored (BTF_FACTORED dry, BTF_WET_FACTORED wet). Every table is an integer or float texture read with texelFetch: no filtering, so the
-// shader sees the bytes the CPU decoder multiplies.
+// weight. A PCA set is drawn factored (BTF_FACTORED dry, BTF_WET_FACTORED wet). Every table
+// is an integer or float texture read with texelFetch: no filtering, so the shader sees the
+// bytes the CPU decoder multiplies.
 #if defined(ROADLUX_BTF) && (!defined(ROADLUX_BTF_WET) || defined(ROADLUX_BTF_BLEND))
 #define ROADLUX_BTF_DRY 1
 #endif
@@ -220,16 +221,17 @@ float btf_water_visibility(usampler2D coef, sampler2D basis, ivec3 texel, BtfDir
   return W;
 }
 
-// Unpolarised Fresnel reflectance of a dielectric of relative index eta (btf::fresnel_dielectric).
-// The factored wet set's W at a texel of codes `code` (BTF_WET_FACTORED): clamp(M + sum_r c_r B_r, 0, 1) with
-// the view terms w0 = (M, B_1, B_2, B_3), w1 = (B_4, ...) of the factors' pass, interpolated
-// between the view samples before the clamp (btf_water_visibility clamps each sample's).
+// The factored wet set's W at a texel of codes `code` (BTF_WET_FACTORED): clamp(M + sum_r c_r
+// B_r, 0, 1) with the view terms w0 = (M, B_1, B_2, B_3), w1 = (B_4, ...) of the factors' pass,
+// interpolated between the view samples before the clamp (btf_water_visibility clamps each
+// sample's).
 float btf_water_factored(uvec4 code, vec4 w0, vec4 w1) {
   vec4 c;
   for (int r = 0; r < 4; ++r) c[r] = btf_water_range[r].x + btf_water_range[r].y * float(code[r]);
   return clamp(w0.x + dot(c, vec4(w0.yzw, w1.x)), 0.0, 1.0);
 }
 
+// Unpolarised Fresnel reflectance of a dielectric of relative index eta (btf::fresnel_dielectric).
 float water_fresnel(float cos_i, float eta) {
   cos_i = clamp(cos_i, 0.0, 1.0);
   float sin_t2 = (1.0 - cos_i * cos_i) / (eta * eta);

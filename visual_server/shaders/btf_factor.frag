@@ -89,7 +89,8 @@ void main() {
   for (int ch = 0; ch < 3; ++ch) out_factor[3 + ch] = G[ch];
 #endif
 #if ROADLUX_FACTOR_SET == 1 && !defined(ROADLUX_FACTOR_LAMP)
-  // Rows past the layer's rank are not read (rank 0: a stand-in of the mean alone, never used).
+  // Rows past the layer's rank are not read (rank 0: the mean alone; without a layer, rank -1
+  // and a stand-in row of zeros, never used: btf_water.x = 0).
   int rank = int(btf_water.x + 0.5) - 1;
   vec4 m0 = vec4(0.0), m1 = vec4(0.0);
   for (int b = 0; b < 3; ++b) {

@@ -52,6 +52,13 @@ vec4 factored_coef(int set, ivec3 x, int g) {
 #endif
   return vec4(unpackHalf2x16(q.x), unpackHalf2x16(q.y));
 }
+// The pixel's texel of the factors' pass, x, and the layers' plane, y (a layer's texel at
+// layer * y + x): one that pass wrote (RoadPass::draw_factors draws an outline band 0.75 texels
+// wide a side), so no search and no test.
+ivec2 factor_texel() {
+  ivec2 at = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
+  return ivec2(at.y * factor_size.x + at.x, factor_size.x * factor_size.y);
+}
 #ifdef ROADLUX_BTF_WET_FACTORED
 // The wet set's water codes at a texel: the plane after its coefficients' groups
 // (BtfMaterial::upload_dense), 4 codes in a uint.
@@ -264,10 +271,8 @@ vec3 dry_sky(DryPixel d) { return btf_sky_pixel(btf0_sky, btf0_skyh, btf0_brdf, 
 vec3 factored(int set, int base, mat3 to_surface, BtfFootprint fp, vec3 wo, vec3 water, out float lamps_water) {
   lamps_water = 0.0;
   int groups = (int(btf_dims[set].w + 0.5) + 3) / 4;
-  // The pixel's texel of the factors' pass: one that pass wrote (RoadPass::draw_factors draws
-  // an outline band 0.75 texels wide a side), so no search and no test.
-  ivec2 at = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
-  int plane = factor_size.x * factor_size.y, texel = at.y * factor_size.x + at.x;
+  ivec2 tp = factor_texel();
+  int texel = tp.x, plane = tp.y;
   int sources = 1;
 #ifdef ROADLUX_HEADLAMPS
   sources += int(lamp_count.x + 0.5);
@@ -361,9 +366,9 @@ void main() {
   // The factored wet set, as the dry one; the water layer from its view terms formed in the
   // factors' pass (btf_factor.frag out_water), and its reflection below, per pixel.
   BtfFootprint F1 = btf_footprint(1, v_uv);
-  ivec2 wat = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
-  int wplane = factor_size.x * factor_size.y, wi0 = factor_water * wplane + wat.y * factor_size.x + wat.x;
-  vec4 w0 = btf_factors[wi0], w1 = btf_water.x > 4.5 ? btf_factors[wi0 + wplane] : vec4(0.0);
+  ivec2 tp = factor_texel();
+  int wi0 = factor_water * tp.y + tp.x;
+  vec4 w0 = btf_factors[wi0], w1 = btf_water.x > 4.5 ? btf_factors[wi0 + tp.y] : vec4(0.0);
   float W = btf_water.x > 0.5 ? (1.0 - F1.f) * btf_water_factored(factored_water_codes(F1.xa), w0, w1) +
                                     F1.f * btf_water_factored(factored_water_codes(F1.xb), w0, w1)
                               : 0.0;

@@ -29,8 +29,9 @@ void emit(vec3 position, vec2 surface, vec2 tangent) {
   // straight road, so they are formed here, once a vertex, not once a pixel (45 ms a 1280x1024
   // frame on llvmpipe). Only for a set that the fragment shader decodes under the sun: the dry
   // set decoded per pixel or in the sun's factors (btf_factor_sun.glsl), the wet set decoded
-  // per pixel or in its sun's factors. The factored road's own draw, a lamp's factors and PHONG_TEXTURED read none: a weight is 2 ms
-  // of the factors' pass at 1/4 of 1280x1024, where vertices cost as much as texels.
+  // per pixel or in its sun's factors. The factored road's own draw, a lamp's factors and
+  // PHONG_TEXTURED read none: a weight is 2 ms of the factors' pass at 1/4 of 1280x1024, where
+  // vertices cost as much as texels.
   vec2 tc = normalize(tangent);
   vec3 wi = vec3(dot(sun_dir.xy, tc), dot(sun_dir.xy, vec2(-tc.y, tc.x)), sun_dir.z);
   v_sun_index[0] = v_sun_index[1] = ivec3(0);

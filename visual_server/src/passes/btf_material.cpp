@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <numbers>
 
 #include <fmt/format.h>
 
@@ -617,7 +618,10 @@ std::vector<std::string> BtfMaterial::uploaded() const {
                                 s.method == BtfSetMethod::kRaw ? "uncompressed," : fmt::format("pca c = {},", s.components), s.payload_bytes, g.bytes,
                                 gpu_[which].use_count() > 2 ? ", shared with another surface" : "", g.levels,
                                 s.method == BtfSetMethod::kPca && (factor_scale_ > 0 || which == 1)
-                                    ? fmt::format(", factored: angular factors at 1/{} resolution, coarser where they would pass {} MiB", std::max(factor_scale_, 1), RoadPass::kMaxFactorBytes >> 20)
+                                    ? fmt::format(", factored: angular factors at 1/{} resolution, finer where a pixel spans more than "
+                                                  "1/{} of {:.2f} deg, coarser where they would pass {} MiB",
+                                                  std::max(factor_scale_, 1), std::max(factor_scale_, 1), RoadPass::kMaxFactorTexelRad * 180 / std::numbers::pi,
+                                                  RoadPass::kMaxFactorBytes >> 20)
                                     : ""));
       continue;
     }

@@ -446,9 +446,12 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
   auto bytes = [&](int s) {
     return uint64_t((target.width + s - 1) / s) * uint64_t((target.height + s - 1) / s) * 16u * static_cast<uint64_t>(layers);
   };
-  // Coarser until the layers fit, down to one texel (at most 5 sets x 17 sources x 12 layers of
-  // 16 bytes: 16 KB), so no frame size allocates past the bound (the shipped scene at 16384 x
-  // 16384 with 16 lamps needs 1/128).
+  // Coarser until the layers fit, down to one texel, so no frame size allocates past the bound
+  // (the shipped scene at 16384 x 16384 with 16 lamps needs 1/128). The layers are bounded too:
+  // at most 8 sets (4 road surfaces, dry and wet) x 17 sources x 12 layers and 8 water layers,
+  // 1 640, within the 2 048 every GL 4.5 allows (26 KB at one texel).
+  static_assert(2 * 4 * (1 + int(kMaxLitLamps)) * 3 * ((kMaxBtfPcaComponents + 3) / 4) + 4 * 2 <= 2048,
+                "the factors' layers of 4 surfaces' dry and wet sets fit the layers every GL 4.5 allows");
   while (bytes(scale) > factor_bytes_ && (scale < target.width || scale < target.height)) scale *= 2;
   const int w = (target.width + scale - 1) / scale, h = (target.height + scale - 1) / scale;
   FactorTarget& f = factors_;
@@ -542,8 +545,9 @@ Result<int> RoadPass::draw_factors(const PassContext& ctx, const FrameInputs& in
           glNamedFramebufferTextureLayer(f.fbo.id(), GL_COLOR_ATTACHMENT0 + static_cast<GLenum>(j), f.color.id(), 0,
                                          into.base_layer + 3 * (groups * s + g) + j % 3);
         }
-        // The sun's batches of a wet set also write its 2 water layers (each group's the same).
-        const bool water = s == 0 && set.water_layer >= 0;
+        // The sun's first batch of a wet set also writes its 2 water layers (the same in every
+        // group's: the later groups leave them unattached).
+        const bool water = s == 0 && g == 0 && set.water_layer >= 0;
         for (GLint j = 0; water && j < 2; ++j)
           glNamedFramebufferTextureLayer(f.fbo.id(), GL_COLOR_ATTACHMENT0 + static_cast<GLenum>(outputs + j), f.color.id(), 0, set.water_layer + j);
         glNamedFramebufferDrawBuffers(f.fbo.id(), outputs + (water ? 2 : 0), bufs);
