@@ -30,7 +30,7 @@ enum VariantBit : uint32_t {
   // formed at a reduced resolution by a pass of their own (btf_factor.frag).
   kBtfFactored = 1u << 11,
   // The PCA wet set drawn factored as the dry one is (needs kBtfWet; a PCA wet set has no other
-  // path), its water layer per pixel.
+  // path): its water layer's view terms formed in its factors' pass, the lobes per pixel.
   kBtfWetFactored = 1u << 12,
 };
 
