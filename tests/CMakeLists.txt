@@ -21,6 +21,7 @@ add_executable(roadlux_unit_tests
   unit/photometry_io_test.cpp
   unit/lamp_table_test.cpp
   unit/airlight_test.cpp
+  unit/lamp_tiles_test.cpp
   unit/lamp_assessment_test.cpp
   unit/btf_file_test.cpp
   unit/btf_synth_test.cpp

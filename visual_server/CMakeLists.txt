@@ -10,6 +10,7 @@ add_library(roadlux_visual_server
   src/vehicle_lamps.cpp
   src/control_relay.cpp
   src/airlight.cpp
+  src/lamp_tiles.cpp
   src/rendered_assessment.cpp
   src/uniform_blocks.cpp
   src/program_cache.cpp

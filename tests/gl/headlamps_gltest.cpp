@@ -17,6 +17,7 @@
 #include "../support/lamp_fixture.hpp"
 #include "roadlux/headlamps/lamp_set.hpp"
 #include "roadlux/protocol/pose.hpp"
+#include "roadlux/visual_server/lamp_tiles.hpp"
 #include "roadlux/visual_server/renderer.hpp"
 #include "roadlux/visual_server/vehicle_lamps.hpp"
 
@@ -525,6 +526,30 @@ TEST(AirlightGLTest, EgoBeamAirlightFollowsTheIntensityTable) {
   EXPECT_LT(p95, 0.03);
 }
 
+namespace {
+// A night (sun 17 deg below the horizon) with the ego at x on the right lane, both low beams on,
+// and oncoming vehicles at `vehicles` (x, y; facing -x) with their lamps on.
+roadlux::v1::FrameState night_state(double ego_x, std::optional<double> fog, const std::vector<glm::dvec2>& vehicles) {
+  roadlux::v1::FrameState s;
+  roadlux::protocol::set_pose({ego_x, -1.75, 0}, {0, 0, 0}, s.mutable_ego_pose());
+  s.mutable_sun()->mutable_direction()->set_azimuth_rad(4.7);
+  s.mutable_sun()->mutable_direction()->set_elevation_rad(-0.3);
+  if (fog) s.mutable_weather()->set_fog_visibility_m(*fog);
+  for (uint32_t u : {0u, 1u}) {
+    auto* l = s.add_headlamps();
+    l->set_id(u);
+    l->set_on(true);
+  }
+  for (size_t i = 0; i < vehicles.size(); ++i) {
+    auto* t = s.add_traffic();
+    t->set_id(static_cast<uint32_t>(i + 1));
+    t->set_lamps_on(true);
+    roadlux::protocol::set_pose({vehicles[i].x, vehicles[i].y, 0}, {kPi, 0, 0}, t->mutable_pose());
+  }
+  return s;
+}
+}  // namespace
+
 TEST(HeadlampsGLTest, StiffNightsStayFinite) {
   // V = 1 m and unlimited, 200 oncoming vehicles with lamps, a vehicle's lamps 0.5 m from the
   // eye: every pixel finite and non-negative, and the dynamic range of one frame above 1e5.
@@ -534,23 +559,9 @@ TEST(HeadlampsGLTest, StiffNightsStayFinite) {
   ASSERT_TRUE(made);
   Renderer& r = *made;
   auto state = [](std::optional<double> fog, int vehicles, double first_x) {
-    roadlux::v1::FrameState s;
-    roadlux::protocol::set_pose({0, -1.75, 0}, {0, 0, 0}, s.mutable_ego_pose());
-    s.mutable_sun()->mutable_direction()->set_azimuth_rad(4.7);
-    s.mutable_sun()->mutable_direction()->set_elevation_rad(-0.3);
-    if (fog) s.mutable_weather()->set_fog_visibility_m(*fog);
-    for (uint32_t u : {0u, 1u}) {
-      auto* l = s.add_headlamps();
-      l->set_id(u);
-      l->set_on(true);
-    }
-    for (int i = 0; i < vehicles; ++i) {
-      auto* t = s.add_traffic();
-      t->set_id(static_cast<uint32_t>(i + 1));
-      t->set_lamps_on(true);
-      roadlux::protocol::set_pose({first_x + 6.0 * i, i == 0 ? -1.75 : 1.75, 0}, {std::numbers::pi, 0, 0}, t->mutable_pose());
-    }
-    return s;
+    std::vector<glm::dvec2> at;
+    for (int i = 0; i < vehicles; ++i) at.emplace_back(first_x + 6.0 * i, i == 0 ? -1.75 : 1.75);
+    return night_state(0.0, fog, at);
   };
   struct Case {
     const char* name;
@@ -580,4 +591,47 @@ TEST(HeadlampsGLTest, StiffNightsStayFinite) {
       EXPECT_GT(hi / lo, 1e5) << c.name;
     }
   }
+}
+
+TEST(HeadlampsGLTest, TileListsChangeNoPixelByMoreThanTheirBound) {
+  // The built-in road at night (its Phong markings, verge and ground), two low beams and four
+  // oncoming vehicles 55-235 m ahead, fog V = 100 m: the frame with the lamps' tile lists and the
+  // one with every lamp on every pixel differ nowhere by more than the threshold times the lamps
+  // (each lamp a tile leaves out gives its pixels less than the threshold), and the lists do
+  // leave lamps out. At a 100 times coarser threshold more is left out and the difference grows,
+  // still within its bound.
+  constexpr int w = 320, h = 256;
+  ROADLUX_REQUIRE_GL(ctx, w, h);
+  auto made = lit_renderer(w, h, builtin_scene());
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
+  const FrameInputs in = frame_inputs_from_state(night_state(50.0, 100.0, {{110, 1.75}, {170, 1.75}, {230, 1.75}, {290, 1.75}}),
+                                                 r.scene(), lamps(), w, h);
+  ASSERT_EQ(in.lamps.size(), 10u);
+  auto frame = [&](double threshold, double* kept) {
+    r.set_lamp_cull_threshold(threshold);
+    auto done = r.render(in, true);
+    EXPECT_TRUE(done) << done.message();
+    *kept = r.lamp_tile_fraction();
+    return r.read_linear_rgb();
+  };
+  double kept_all = 0, kept = 0, kept_coarse = 0;
+  const auto all = frame(0.0, &kept_all);
+  const auto listed = frame(kDefaultLampCullCdM2, &kept);
+  const auto coarse = frame(100 * kDefaultLampCullCdM2, &kept_coarse);
+  EXPECT_EQ(kept_all, 1.0);
+  EXPECT_LT(kept, 0.8);
+  EXPECT_LT(kept_coarse, kept);
+  double most = 0, most_coarse = 0, brightest = 0;
+  for (size_t i = 0; i < all.size(); ++i) {
+    most = std::max(most, std::abs(double(listed[i]) - all[i]));
+    most_coarse = std::max(most_coarse, std::abs(double(coarse[i]) - all[i]));
+    brightest = std::max(brightest, double(all[i]));
+  }
+  EXPECT_GT(brightest, 1.0);  // the beams light the road
+  EXPECT_LE(most, 10 * kDefaultLampCullCdM2);
+  EXPECT_LE(most_coarse, 10 * 100 * kDefaultLampCullCdM2);
+  EXPECT_GT(most_coarse, most);
+  RecordProperty("max_abs_diff_cd_m2", std::to_string(most));
+  RecordProperty("pairs_kept", std::to_string(kept));
 }

@@ -29,6 +29,7 @@
 #include "roadlux/visual_server/cli.hpp"
 #include "roadlux/visual_server/gl_context.hpp"
 #include "roadlux/visual_server/in_process_server.hpp"
+#include "roadlux/visual_server/lamp_tiles.hpp"
 #include "roadlux/visual_server/renderer.hpp"
 
 namespace roadlux::visual_server {
@@ -165,10 +166,11 @@ std::optional<BenchRenderer> make_bench_renderer(int w, int h) {
   return b;
 }
 
-int bench_frame(int w, int h, int frames, bool night, bool json) {
+int bench_frame(int w, int h, int frames, bool night, double cull, bool json) {
   auto bench = make_bench_renderer(w, h);
   if (!bench) return 3;
   Renderer& renderer = *bench->renderer;
+  renderer.set_lamp_cull_threshold(cull);
   const VehicleLamps* lamps = &bench->lamps;
   const auto& gl = bench->gl;
   View view;
@@ -229,13 +231,47 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
     return true;
   };
   // Interleave everything in rounds so that machine noise hits all alike.
-  Series base, with_fog, lit, dark, no_airlight, no_glare, crowd;
+  Series base, with_fog, lit, dark, no_airlight, no_glare, crowd, every_lamp, crowd_every_lamp;
   std::vector<double> flat, shading;
+  // The night with every lamp on every pixel (no tile lists, lamp_tiles.hpp): what the lists save.
+  auto run_every_lamp = [&](const FrameInputs& in, Series& s) {
+    renderer.set_lamp_cull_threshold(0.0);
+    const bool ok = run_frames(in, s);
+    renderer.set_lamp_cull_threshold(cull);
+    return ok;
+  };
   for (int round = 0; round < 3; ++round) {
     if (!run_reference(Renderer::Reference::kFlat, flat) || !run_frames(day, base) ||
         !run_reference(Renderer::Reference::kFullscreenShading, shading) || !run_frames(fog, with_fog) ||
-        (night && (!run_frames(night_lit, lit) || !run_frames(night_dark, dark) || !run_frames(night_no_airlight, no_airlight) ||
-                   !run_frames(night_no_glare, no_glare) || !run_frames(night_200, crowd)))) {
+        (night && (!run_frames(night_lit, lit) || !run_every_lamp(night_lit, every_lamp) || !run_frames(night_dark, dark) ||
+                   !run_frames(night_no_airlight, no_airlight) || !run_frames(night_no_glare, no_glare) ||
+                   !run_frames(night_200, crowd) || !run_every_lamp(night_200, crowd_every_lamp)))) {
+      fmt::print(stderr, "roadlux bench: rendering failed\n");
+      return 4;
+    }
+  }
+  // What the tile lists change: each night frame with and without them, pixel by pixel (cd/m2).
+  struct ListError {
+    double kept = 1, max_abs_cd_m2 = 0, bound_cd_m2 = 0;
+  };
+  auto list_error = [&](const FrameInputs& in) -> std::optional<ListError> {
+    ListError e;
+    renderer.set_lamp_cull_threshold(0.0);
+    if (!renderer.render(in, true)) return std::nullopt;
+    const std::vector<float> all = renderer.read_linear_rgb();
+    renderer.set_lamp_cull_threshold(cull);
+    if (!renderer.render(in, true)) return std::nullopt;
+    const std::vector<float> listed = renderer.read_linear_rgb();
+    e.kept = renderer.lamp_tile_fraction();
+    for (size_t i = 0; i < all.size(); ++i) e.max_abs_cd_m2 = std::max(e.max_abs_cd_m2, std::abs(double(all[i]) - listed[i]));
+    e.bound_cd_m2 = cull * static_cast<double>(in.lamps.size());
+    return e;
+  };
+  std::optional<ListError> lit_lists, crowd_lists;
+  if (night) {
+    lit_lists = list_error(night_lit);
+    crowd_lists = list_error(night_200);
+    if (!lit_lists || !crowd_lists) {
       fmt::print(stderr, "roadlux bench: rendering failed\n");
       return 4;
     }
@@ -284,7 +320,15 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
                   {"airlight_cost_ratio", ml / percentile(no_airlight.ms, 0.5)},
                   {"without_glare_median_ms", percentile(no_glare.ms, 0.5)},
                   {"glare_cost_ratio", ml / percentile(no_glare.ms, 0.5)},
-                  {"vehicles_200_median_ms", percentile(crowd.ms, 0.5)}, {"vehicles_200_passes", pass_json(crowd.passes)}};
+                  {"vehicles_200_median_ms", percentile(crowd.ms, 0.5)}, {"vehicles_200_passes", pass_json(crowd.passes)},
+                  {"lamp_tiles", {{"tile_px", kLampTilePx}, {"threshold_cd_m2", cull},
+                                  {"pairs_kept_fraction", lit_lists->kept},
+                                  {"every_lamp_median_ms", percentile(every_lamp.ms, 0.5)},
+                                  {"every_lamp_passes", pass_json(every_lamp.passes)},
+                                  {"max_abs_diff_cd_m2", lit_lists->max_abs_cd_m2}, {"diff_bound_cd_m2", lit_lists->bound_cd_m2},
+                                  {"vehicles_200_pairs_kept_fraction", crowd_lists->kept},
+                                  {"vehicles_200_every_lamp_median_ms", percentile(crowd_every_lamp.ms, 0.5)},
+                                  {"vehicles_200_max_abs_diff_cd_m2", crowd_lists->max_abs_cd_m2}}}};
   }
   if (json) {
     fmt::print("{}\n", nlohmann::json{{"night", night_json}, {"width", w}, {"height", h}, {"frames", base.ms.size()}, {"renderer", gl->description()},
@@ -324,6 +368,11 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
     fmt::print("    variant asked {}, drawn {}{}\n", fmt::join(variant_names(night_lit.variant), "|"),
                fmt::join(variant_names(drawn), "|"), drawn == night_lit.variant ? "" : " (the rest is not implemented yet)");
     for (const auto& p : lit.passes) fmt::print("    pass {:<14} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
+    const double me = percentile(every_lamp.ms, 0.5);
+    fmt::print("  same night, every lamp on every pixel (no tile lists): median {:.2f} ms; the lists (tiles of {} px, {:g} cd/m2) "
+               "keep {:.1f} % of the (tile, lamp) pairs and save x{:.2f}; largest pixel difference {:.2g} cd/m2 (bound {:.2g})\n",
+               me, kLampTilePx, cull, 100.0 * lit_lists->kept, me / ml, lit_lists->max_abs_cd_m2, lit_lists->bound_cd_m2);
+    for (const auto& p : every_lamp.passes) fmt::print("    pass {:<14} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
     fmt::print("  same night, lamps off (no HEADLAMPS code): median {:.2f} ms; the lamps cost x{:.2f}\n", md, ml / md);
     for (const auto& p : dark.passes) fmt::print("    pass {:<8} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
     const double mna = percentile(no_airlight.ms, 0.5), mng = percentile(no_glare.ms, 0.5), mc = percentile(crowd.ms, 0.5);
@@ -332,6 +381,10 @@ int bench_frame(int w, int h, int frames, bool night, bool json) {
     fmt::print("  200 oncoming vehicles ({} lamps lighting, {} glare sources, at most {} with a veil): median {:.2f} ms (x{:.2f} the 4-vehicle night)\n",
                night_200.lamps.size(), night_200.glare_sources.size(), kMaxGlareSources, mc, mc / ml);
     for (const auto& p : crowd.passes) fmt::print("    pass {:<14} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
+    const double mce = percentile(crowd_every_lamp.ms, 0.5);
+    fmt::print("    with every lamp on every pixel: median {:.2f} ms (the lists keep {:.1f} % of the pairs, save x{:.2f}; largest pixel "
+               "difference {:.2g} cd/m2)\n",
+               mce, 100.0 * crowd_lists->kept, mce / mc, crowd_lists->max_abs_cd_m2);
   }
   fmt::print("  programs compiled (ahead, at scene load):\n");
   for (const auto& p : renderer.program_timings())
@@ -594,6 +647,12 @@ void add_bench_commands(CLI::App& bench) {
   fr->add_option("--size", *fsize, "Frame size")->capture_default_str();
   fr->add_flag("--night", *night, "Also a night frame: low beams, 4 oncoming vehicles with lamps, fog V = 100 m; and the same with lamps off");
   fr->add_option("--frames", *frames, "Frames per variant and round")->capture_default_str()->check(CLI::Range(1, 100000));
+  auto cull = std::make_shared<double>(kDefaultLampCullCdM2);
+  fr->add_option("--lamp-cull", *cull,
+                 "Night: leave a lamp out of the 32-pixel tiles where its luminance bound is below this (cd/m2); the frame "
+                 "with every lamp on every pixel is measured beside it")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
   fr->fallthrough();
   auto fog_size = std::make_shared<std::string>("640x512");
   auto fog_report = std::make_shared<std::string>();
@@ -619,10 +678,10 @@ void add_bench_commands(CLI::App& bench) {
     if (int rc = bench_robustness(w, h, *rseconds, rb->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
   });
 
-  fr->callback([fsize, frames, night, fr] {
+  fr->callback([fsize, frames, night, cull, fr] {
     int w = 0, h = 0;
     parse_size(*fsize, &w, &h);
-    if (int rc = bench_frame(w, h, *frames, *night, fr->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
+    if (int rc = bench_frame(w, h, *frames, *night, *cull, fr->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
   });
 }
 

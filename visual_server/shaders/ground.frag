@@ -12,7 +12,8 @@ void main() {
   const vec3 n = vec3(0.0, 0.0, 1.0);
   vec3 L = phong_luminance(ROADLUX_GROUND_MATERIAL, n, -dir);
 #ifdef ROADLUX_HEADLAMPS
-  L += phong_lamps(phong_materials[2 * ROADLUX_GROUND_MATERIAL], phong_materials[2 * ROADLUX_GROUND_MATERIAL + 1].x, n, -dir, p);
+  L += phong_lamps(phong_materials[2 * ROADLUX_GROUND_MATERIAL], phong_materials[2 * ROADLUX_GROUND_MATERIAL + 1].x, n, -dir, p,
+                    tile_lamps());
 #endif
   out_luminance = vec4(apply_fog(L, length(p), dir), 1.0);
 }

@@ -10,6 +10,18 @@
 // them), so a lookup is one fetch with no branch between the grids (llvmpipe executes both
 // sides of a divergent branch).
 layout(binding = 4) uniform sampler2DArray lamp_tables;  // cd
+// The lamps' tile lists (lamp_tiles.hpp): per tile of ROADLUX_LAMP_TILE_PX pixels, bit i set
+// where lamp i may give a road or ground point of the tile more than the threshold luminance.
+layout(binding = 3) uniform usampler2D lamp_tiles;
+
+// Every lamp in use, as a mask.
+uint every_lamp() {
+  int count = int(lamp_count.x + 0.5);
+  return count >= 32 ? 0xffffffffu : (1u << uint(count)) - 1u;
+}
+// The lamps this fragment's tile evaluates (the road and the ground only: their surfaces are
+// what the lists bound).
+uint tile_lamps() { return texelFetch(lamp_tiles, ivec2(gl_FragCoord.xy) / ROADLUX_LAMP_TILE_PX, 0).r; }
 
 // cd towards the unit direction d in the lamp frame (x forward, y left, z up); Type A angles.
 float lamp_intensity(vec3 d, int layer) {

@@ -21,11 +21,19 @@ vec3 phong_luminance(int material, vec3 n, vec3 v) {
 }
 
 #ifdef ROADLUX_HEADLAMPS
-// Every lamp on a Phong surface at the eye-relative point p: the same BRDF under E_perp cos(theta_i).
-vec3 phong_lamps(vec4 m0, float shininess, vec3 n, vec3 v, vec3 p) {
+// The lamps of `lamps` (bit i: lamp i; every_lamp() or tile_lamps()) on a Phong surface at the
+// eye-relative point p: the same BRDF under E_perp cos(theta_i). A loop over the set bits, so
+// that llvmpipe leaves it when every lane's mask is spent (a tile's lanes share one).
+vec3 phong_lamps(vec4 m0, float shininess, vec3 n, vec3 v, vec3 p, uint lamps) {
   vec3 L = vec3(0.0);
-  int count = int(lamp_count.x + 0.5);
-  for (int i = 0; i < count; ++i) {
+  while (lamps != 0u) {
+#ifdef GL_ARB_shader_ballot
+    int i = findLSB(readFirstInvocationARB(lamps));
+#else
+    int i = findLSB(lamps);
+#endif
+    if ((lamps & (1u << uint(i))) == 0u) continue;
+    lamps &= ~(1u << uint(i));
     vec3 l;
     float E = lamp_E_perp(i, p, l);
     float cos_i = dot(n, l);

@@ -11,7 +11,7 @@ void main() {
   vec3 n = normalize(v_normal);
   vec3 L = phong_shade(v_phong0, v_shininess, n, v);
 #ifdef ROADLUX_HEADLAMPS
-  L += phong_lamps(v_phong0, v_shininess, n, v, v_eye_position);
+  L += phong_lamps(v_phong0, v_shininess, n, v, v_eye_position, eye_from_tile.w > 0.5 ? every_lamp() : tile_lamps());
 #endif
   out_luminance = vec4(apply_fog(L, d, -v), 1.0);
 }

@@ -327,7 +327,7 @@ void main() {
   const vec3 n = vec3(0.0, 0.0, 1.0);
   vec3 L = phong_shade(m0, btf_options.z, n, v);
 #ifdef ROADLUX_HEADLAMPS
-  L += phong_lamps(m0, btf_options.z, n, v, v_eye_position);
+  L += phong_lamps(m0, btf_options.z, n, v, v_eye_position, every_lamp());
 #endif
   out_luminance = vec4(apply_fog(L, d, -v), 1.0);
 }

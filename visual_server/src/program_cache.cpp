@@ -22,10 +22,17 @@ std::string variant_label(Variant v) {
 
 }  // namespace
 
+namespace {
+// Asked for where the context has it, never required: GL_ARB_shader_ballot lets the lamps' loop
+// take a lamp index uniform across the subgroup (phong.glsl phong_lamps); without it the shader
+// defines no GL_ARB_shader_ballot and takes another path.
+constexpr const char* kFragmentExtensions = "#extension GL_ARB_shader_ballot : enable\n";
+}  // namespace
+
 Result<GLuint> ProgramCache::shader(GLenum stage, const std::vector<std::string>& files, Variant variant) {
   const auto key = std::make_tuple(stage, files, variant.bits);
   if (auto it = shaders_.find(key); it != shaders_.end()) return it->second.id();
-  std::string src = "#version 450 core\n" + variant_defines(variant) + std140::glsl_declarations() +
+  std::string src = std::string("#version 450 core\n") + (stage == GL_FRAGMENT_SHADER ? kFragmentExtensions : "") + variant_defines(variant) + std140::glsl_declarations() +
                     std::string(shader_source("common.glsl"));
   for (const auto& f : files) {
     const std::string_view text = shader_source(f);

@@ -58,6 +58,32 @@ PassTimer::Mode timer_mode() {
                                                                               : PassTimer::Mode::kQueries;
 }
 
+// What the lamps' tile lists bound (lamp_tiles.hpp), in world z: the ground plane and every
+// vertex of the road, their normals' largest tilt, and the Phong materials of the road's slots
+// and the ground (the traffic bodies and the BTF surfaces evaluate every lamp).
+LampBoundSurfaces lamp_bound_surfaces(const SceneDescription& scene, const scenarios::RoadMesh& mesh) {
+  LampBoundSurfaces s;
+  s.z_lo = s.z_hi = scene.road_start_enu.z;
+  double cos_tilt = 1.0;
+  for (const scenarios::RoadTile& t : mesh.tiles)
+    for (const scenarios::RoadVertex& v : t.vertices) {
+      const double z = t.origin_enu.z + v.position[2];
+      s.z_lo = std::min(s.z_lo, z);
+      s.z_hi = std::max(s.z_hi, z);
+      const glm::dvec3 n(v.normal[0], v.normal[1], v.normal[2]);
+      const double len = glm::length(n);
+      cos_tilt = std::min(cos_tilt, len > 0 ? n.z / len : -1.0);
+    }
+  s.tilt_rad = std::acos(std::clamp(cos_tilt, -1.0, 1.0));
+  for (int m = 0; m < scenarios::kMaterialCount; ++m) {
+    if (m == scenarios::kVehicle) continue;
+    const scenarios::SurfaceMaterial& mat = scene.materials[static_cast<size_t>(m)];
+    const double albedo = std::max({mat.albedo[0], mat.albedo[1], mat.albedo[2]});
+    s.lobes.push_back({albedo / std::numbers::pi, std::max(static_cast<double>(mat.specular), 0.0), static_cast<double>(mat.shininess)});
+  }
+  return s;
+}
+
 }  // namespace
 
 struct Renderer::Impl {
@@ -79,6 +105,8 @@ struct Renderer::Impl {
   bool btf_projection = true;
   int btf_factor_scale = kDefaultBtfFactorScale;
   LampLights lights;
+  LampBoundSurfaces lamp_surfaces;  // world z: the road mesh's and the ground's (set_scene)
+  double lamp_cull_cd_m2 = kDefaultLampCullCdM2;
   RoadPass road;
   SkyPass sky;
   GlarePass glare;
@@ -240,7 +268,9 @@ Result<void> Renderer::set_scene(const SceneDescription& scene) {
   m.btf = std::move(btf);
   m.btf_gpu = std::move(cache);
   m.scene = scene;
-  m.road.set_mesh(scenarios::build_road_mesh(m.scene));
+  const scenarios::RoadMesh mesh = scenarios::build_road_mesh(m.scene);
+  m.lamp_surfaces = lamp_bound_surfaces(m.scene, mesh);
+  m.road.set_mesh(mesh);
   m.phong.set_scene(m.scene);
   return {};
 }
@@ -249,6 +279,12 @@ const SceneDescription& Renderer::scene() const { return impl_->scene; }
 
 Variant Renderer::implemented_bits() {
   return Variant{kSkyAmbient | kFog | kHeadlamps | kHeadlampAirlight | kGlare | kBtf | kBtfWet | kBtfBlend | kBtfPca | kBtfRaw | kPhongTextured | kBtfFactored | kBtfWetFactored};
+}
+
+void Renderer::set_lamp_cull_threshold(double cd_m2) { impl_->lamp_cull_cd_m2 = std::max(cd_m2, 0.0); }
+double Renderer::lamp_tile_fraction() const {
+  const LampLights& l = impl_->lights;
+  return l.tile_pairs() ? double(l.tile_pairs_kept()) / double(l.tile_pairs()) : 1.0;
 }
 
 void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }
@@ -266,7 +302,7 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   m.exposure = in.exposure;
   m.upload_frame(in);
   if (v.has(kHeadlamps)) {
-    m.lights.upload_frame(in);
+    m.lights.upload_frame(in, m.width, m.height, m.lamp_surfaces, m.lamp_cull_cd_m2);
     m.lights.bind();
   }
   if (v.has(kHeadlampAirlight)) m.lights.bind_airlight_table();

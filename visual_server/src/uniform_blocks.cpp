@@ -4,6 +4,7 @@
 
 #include "roadlux/headlamps/lamp_table.hpp"
 #include "roadlux/visual_server/btf_surface.hpp"
+#include "roadlux/visual_server/lamp_tiles.hpp"
 
 namespace roadlux::visual_server::std140 {
 
@@ -18,6 +19,7 @@ const ShaderCount kShaderCounts[] = {{"ROADLUX_MATERIAL_COUNT", ROADLUX_MATERIAL
                                      {"ROADLUX_GROUND_MATERIAL", scenarios::kGround},
                                      {"ROADLUX_ASPHALT_MATERIAL", scenarios::kAsphalt},
                                      {"ROADLUX_MAX_LAMPS", ROADLUX_MAX_LAMPS},
+                                     {"ROADLUX_LAMP_TILE_PX", kLampTilePx},
                                      {"ROADLUX_MAX_GLARE", ROADLUX_MAX_GLARE},
                                      {"ROADLUX_BTF_LOOKUP_SIDE", kDirectionLookupSide},
                                      {"ROADLUX_BTF_MAX_SAMPLES", ROADLUX_BTF_MAX_SAMPLES}};

@@ -1,4 +1,7 @@
 #include <algorithm>
+#include <limits>
+
+#include <glm/matrix.hpp>
 
 #include "../uniform_blocks.hpp"
 #include "passes.hpp"
@@ -52,18 +55,23 @@ void LampLights::set_lamps(const VehicleLamps& lamps) {
   const auto& ps = lamps.photometries();
   const int layers = static_cast<int>(ps.size());
   tables_ = make_array(layers);
+  layer_max_cd_.assign(static_cast<size_t>(layers), 0.0);
+  layer_max_grid_.clear();
   std::vector<float> atlas(static_cast<size_t>(kAtlasWidth) * kAtlasHeight * 4, 0.0f);
   for (int i = 0; i < layers; ++i) {
     const headlamps::LampTable t = headlamps::sample_lamp_table(*ps[static_cast<size_t>(i)]);
     gather_cells(t.core, kLampTableCore, 0, atlas);
     gather_cells(t.periphery, kLampTablePeriphery, kLampTableCore.nv, atlas);
+    // The bilinear lookup never exceeds its largest node; the binned largest for the tile lists.
+    layer_max_grid_.push_back(lamp_max_grid(t));
+    layer_max_cd_[static_cast<size_t>(i)] = layer_max_grid_.back().overall;
     glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
     glTextureSubImage3D(tables_.id(), 0, 0, 0, i, kAtlasWidth, kAtlasHeight, 1, GL_RGBA, GL_FLOAT, atlas.data());
   }
   version_ = lamps.version();
 }
 
-void LampLights::upload_frame(const FrameInputs& in) {
+void LampLights::upload_frame(const FrameInputs& in, int width, int height, const LampBoundSurfaces& surfaces, double threshold) {
   std140::LampBlock b{};
   const size_t n = std::min(in.lamps.size(), kMaxLitLamps);
   b.lamp_count = {{static_cast<float>(n), 0.0f, 0.0f, 0.0f}};
@@ -82,6 +90,39 @@ void LampLights::upload_frame(const FrameInputs& in) {
     }
   }
   glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
+
+  // The tile lists, against the surfaces' slab made eye-relative.
+  LampBoundSurfaces s = surfaces;
+  s.z_lo -= in.camera.eye_world.z;
+  s.z_hi -= in.camera.eye_world.z;
+  std::vector<LampBoundSource> sources(n);
+  for (size_t i = 0; i < n; ++i) {
+    const LampInput& l = in.lamps[i];
+    const size_t layer = static_cast<size_t>(l.layer);
+    // A layer the tables do not hold reads as unbounded: that lamp is kept everywhere.
+    sources[i].position = l.position_world - in.camera.eye_world;
+    sources[i].max_intensity_cd =
+        (layer < layer_max_cd_.size() ? layer_max_cd_[layer] : std::numeric_limits<double>::infinity()) * l.intensity_scale;
+    sources[i].lamp_from_world = glm::transpose(l.world_from_lamp);
+    sources[i].grid = layer < layer_max_grid_.size() ? &layer_max_grid_[layer] : nullptr;
+    sources[i].intensity_scale = l.intensity_scale;
+  }
+  const double beta = in.fog.enabled ? in.fog.beta_per_m : 0.0;
+  const LampTileMasks t = lamp_tile_masks(glm::inverse(in.camera.clip_from_eye), width, height, kLampTilePx, s, sources, beta, threshold);
+  if (t.nx != tiles_nx_ || t.ny != tiles_ny_) {
+    GLuint id = 0;
+    glCreateTextures(GL_TEXTURE_2D, 1, &id);
+    glTextureStorage2D(id, 1, GL_R32UI, t.nx, t.ny);
+    glTextureParameteri(id, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTextureParameteri(id, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    tiles_ = gl::Texture(id);
+    tiles_nx_ = t.nx;
+    tiles_ny_ = t.ny;
+  }
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  glTextureSubImage2D(tiles_.id(), 0, 0, 0, t.nx, t.ny, GL_RED_INTEGER, GL_UNSIGNED_INT, t.masks.data());
+  pairs_kept_ = t.pairs_kept;
+  pairs_ = t.surface_tiles * n;
 }
 
 void LampLights::prepare_airlight_table() {
@@ -106,6 +147,7 @@ void LampLights::bind_airlight_table() const { glBindTextureUnit(7, airlight_.id
 void LampLights::bind() const {
   glBindBufferBase(GL_UNIFORM_BUFFER, std140::LampBlock::kBinding, ubo_.id());
   glBindTextureUnit(4, tables_.id());
+  glBindTextureUnit(3, tiles_.id());
 }
 
 }  // namespace roadlux::visual_server

@@ -20,6 +20,7 @@
 #include "roadlux/support/error.hpp"
 #include "roadlux/visual_server/btf_surface.hpp"
 #include "roadlux/visual_server/frame_inputs.hpp"
+#include "roadlux/visual_server/lamp_tiles.hpp"
 #include "roadlux/visual_server/vehicle_lamps.hpp"
 
 namespace roadlux::visual_server {
@@ -185,8 +186,15 @@ class LampLights {
   // Samples and uploads the tables of every photometry (about 0.1 s each on the CPU).
   void set_lamps(const VehicleLamps& lamps);
   uint64_t version() const { return version_; }
-  // The frame's lamps, eye-relative positions formed in double.
-  void upload_frame(const FrameInputs& in);
+  // The frame's lamps, eye-relative positions formed in double; and their tile lists
+  // (lamp_tiles.hpp) for a width x height frame whose road and ground lie within `surfaces`
+  // (world z; made eye-relative here), each lamp left out of the tiles where its luminance
+  // bound is below threshold_cd_m2 (0: every lamp everywhere). An R32UI texture at unit 3.
+  void upload_frame(const FrameInputs& in, int width, int height, const LampBoundSurfaces& surfaces, double threshold_cd_m2);
+  // The last frame's tile lists: (tile, lamp) pairs evaluated, of the tiles that can show the
+  // road or the ground x lamps.
+  size_t tile_pairs_kept() const { return pairs_kept_; }
+  size_t tile_pairs() const { return pairs_; }
   void bind() const;
   // The tabulated F of the analytic airlight (fog.glsl): built and uploaded at scene load when
   // a reachable variant needs it, then bound at unit 7.
@@ -194,9 +202,13 @@ class LampLights {
   void bind_airlight_table() const;
 
  private:
-  gl::Texture tables_, airlight_;
+  gl::Texture tables_, airlight_, tiles_;
   gl::Buffer ubo_;
   uint64_t version_ = 0;
+  std::vector<double> layer_max_cd_;  // each table's largest node
+  std::vector<LampMaxGrid> layer_max_grid_;  // and its binned largest (lamp_tiles.hpp)
+  int tiles_nx_ = 0, tiles_ny_ = 0;
+  size_t pairs_kept_ = 0, pairs_ = 0;
 };
 
 class RoadPass {

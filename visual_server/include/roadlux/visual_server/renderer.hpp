@@ -51,6 +51,12 @@ class Renderer {
   // Uploads the intensity tables of every photometry of the lamps (when their version
   // changed); FrameInputs::lamps[].layer indexes them.
   void set_lamps(const VehicleLamps& lamps);
+  // The lamps' tile lists (lamp_tiles.hpp): a lamp is left out of the tiles where its
+  // luminance bound is below cd_m2 (kDefaultLampCullCdM2 unless set; 0: every lamp on every
+  // pixel). The last frame's (tile, lamp) pairs evaluated, as a fraction of the tiles that can
+  // show the road or the ground x lamps.
+  void set_lamp_cull_threshold(double cd_m2);
+  double lamp_tile_fraction() const;
   // Samples a lamp in the ego beams' airlight march (HEADLAMP_AIRLIGHT), 1...256.
   static constexpr int kDefaultAirlightSamples = 32;
   void set_airlight_samples(int samples);
