@@ -635,3 +635,32 @@ TEST(HeadlampsGLTest, TileListsChangeNoPixelByMoreThanTheirBound) {
   RecordProperty("max_abs_diff_cd_m2", std::to_string(most));
   RecordProperty("pairs_kept", std::to_string(kept));
 }
+
+TEST(AirlightGLTest, AirlightAddsTheSameWhetherGlareTakesItsComposite) {
+  // The airlight's composite goes with the glare's when both draw: the airlight a frame gains
+  // with glare on equals what it gains with glare off (its own composite), pixel by pixel.
+  constexpr int w = 320, h = 256;
+  ROADLUX_REQUIRE_GL(ctx, w, h);
+  auto made = lit_renderer(w, h, builtin_scene());
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
+  const FrameInputs in = frame_inputs_from_state(night_state(50.0, 100.0, {{110, 1.75}, {170, 1.75}}), r.scene(), lamps(), w, h);
+  ASSERT_TRUE(in.variant.has(kHeadlampAirlight) && in.variant.has(kGlare));
+  auto frame = [&](bool airlight, bool glare) {
+    FrameInputs f = in;
+    if (!airlight) f.variant.bits &= ~uint32_t(kHeadlampAirlight);
+    if (!glare) f.variant.bits &= ~uint32_t(kGlare);
+    auto done = r.render(f, true);
+    EXPECT_TRUE(done) << done.message();
+    return r.read_linear_rgb();
+  };
+  const auto both = frame(true, true), glare_only = frame(false, true), airlight_only = frame(true, false), neither = frame(false, false);
+  double most = 0, gained = 0;
+  for (size_t i = 0; i < both.size(); ++i) {
+    const double with_glare = double(both[i]) - glare_only[i], without = double(airlight_only[i]) - neither[i];
+    most = std::max(most, std::abs(with_glare - without) / std::max(1.0, std::abs(double(both[i]))));
+    gained = std::max(gained, without);
+  }
+  EXPECT_GT(gained, 0.01);  // the airlight shows
+  EXPECT_LT(most, 1e-5);    // float rounding of the sums (relative to the pixel, at least 1 cd/m2)
+}

@@ -202,6 +202,7 @@ struct Renderer::Impl {
     if (auto p = programs.get(GlarePass::kVisibilityShaders, Variant{}); !p) return p.error();
     if (auto p = programs.get(GlarePass::kNearShaders, Variant{}); !p) return p.error();
     if (auto p = programs.get(GlarePass::kComposite, Variant{}); !p) return p.error();
+    if (auto p = programs.get(GlarePass::kComposite, GlarePass::composite_with_airlight()); !p) return p.error();
     if (auto p = programs.get(AirlightPass::kComposite, Variant{}); !p) return p.error();
     for (Variant v : reachable(s))
       if (v.has(kHeadlampAirlight)) {
@@ -328,11 +329,20 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
     if (auto r = Impl::timed(m.timer, kTrafficPass, [&] { return m.road.draw_traffic(ctx, in, m.phong, m.hdr); }); !r) return r.error();
   m.phong.bind();  // the ground is a Phong surface
   if (auto r = Impl::timed(m.timer, kSkyPass, [&] { return m.sky.draw(ctx, m.hdr); }); !r) return r.error();
-  if (v.has(kHeadlampAirlight))
-    if (auto r = Impl::timed(m.timer, kAirlightPass, [&] { return m.airlight_pass.draw(ctx, m.hdr); }); !r) return r.error();
-  m.glare_sources = 0;
-  if (v.has(kGlare) && (m.glare_sources = m.glare.upload(in, m.scene, m.width, m.height)) > 0)
-    if (auto r = Impl::timed(m.timer, kGlarePass, [&] { return m.glare.draw(ctx, m.hdr); }); !r) return r.error();
+  m.glare_sources = v.has(kGlare) ? m.glare.upload(in, m.scene, m.width, m.height) : 0;
+  // The airlight's composite goes with the glare's where both draw (GlarePass::draw).
+  const bool airlight = v.has(kHeadlampAirlight), glare = m.glare_sources > 0;
+  if (airlight)
+    if (auto r = Impl::timed(m.timer, kAirlightPass,
+                             [&] {
+                               auto a = m.airlight_pass.march(ctx, m.hdr);
+                               return a && !glare ? m.airlight_pass.composite(ctx, m.hdr) : a;
+                             });
+        !r)
+      return r.error();
+  if (glare)
+    if (auto r = Impl::timed(m.timer, kGlarePass, [&] { return m.glare.draw(ctx, m.hdr, airlight ? m.airlight_pass.texture() : 0); }); !r)
+      return r.error();
   return Impl::finished(m.timer, finish, t0);
 }
 

@@ -156,7 +156,9 @@ size_t GlarePass::upload(const FrameInputs& in, const scenarios::SceneDescriptio
   return sources_.size();
 }
 
-Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target) {
+Variant GlarePass::composite_with_airlight() { return filter_variant(Variant{kFog | kHeadlamps | kHeadlampAirlight}); }
+
+Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target, GLuint airlight) {
   if (sources_.empty()) return {};
   glBindBufferBase(GL_UNIFORM_BUFFER, std140::GlareBlock::kBinding, ubo_.id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, visible_.id());
@@ -193,12 +195,14 @@ Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target) {
   glEnable(GL_BLEND);
   glBlendFunc(GL_ONE, GL_ONE);
   glBindTextureUnit(8, low_.id());
-  auto composite = ctx.programs.get(kComposite, Variant{});
+  if (airlight) glBindTextureUnit(9, airlight);
+  const Variant cv = airlight ? composite_with_airlight() : Variant{};
+  auto composite = ctx.programs.get(kComposite, cv);
   if (!composite) r = composite.error();
   if (r) {
     glProgramUniform4f(*composite, 0, static_cast<float>(0.5 / sx), static_cast<float>(0.5 / sy),
                        static_cast<float>(0.5 - 0.5 * ox / sx), static_cast<float>(0.5 - 0.5 * oy / sy));
-    r = fullscreen(ctx, kComposite.fragment, Variant{}, kComposite.vertex);
+    r = fullscreen(ctx, kComposite.fragment, cv, kComposite.vertex);
   }
   if (r) {
     auto prog = ctx.programs.get(kNearShaders, Variant{});
@@ -225,19 +229,24 @@ void AirlightPass::set_target(const HdrTarget& target, int downsample) {
   glNamedFramebufferTexture(add_fbo_.id(), GL_COLOR_ATTACHMENT0, target.color.id(), 0);
 }
 
-Result<void> AirlightPass::draw(const PassContext& ctx, const HdrTarget& target) {
+Result<void> AirlightPass::march(const PassContext& ctx, const HdrTarget& target) {
   glDisable(GL_DEPTH_TEST);
   glBindFramebuffer(GL_FRAMEBUFFER, low_fbo_.id());
   glViewport(0, 0, width_, height_);
   glBindTextureUnit(6, target.depth.id());
   auto r = fullscreen(ctx, kMarch.fragment, ctx.variant, kMarch.vertex);
   glViewport(0, 0, target.width, target.height);
-  if (!r) return r;
+  return r;
+}
+
+Result<void> AirlightPass::composite(const PassContext& ctx, const HdrTarget& target) {
+  (void)target;
+  glDisable(GL_DEPTH_TEST);
   glBindFramebuffer(GL_FRAMEBUFFER, add_fbo_.id());
   glEnable(GL_BLEND);
   glBlendFunc(GL_ONE, GL_ONE);
   glBindTextureUnit(8, low_.id());
-  r = fullscreen(ctx, kComposite.fragment, Variant{}, kComposite.vertex);
+  auto r = fullscreen(ctx, kComposite.fragment, Variant{}, kComposite.vertex);
   glDisable(GL_BLEND);
   return r;
 }

@@ -320,7 +320,11 @@ class GlarePass {
   void set_target(const HdrTarget& target);
   // Chooses and uploads the frame's sources; returns how many.
   size_t upload(const FrameInputs& in, const scenarios::SceneDescription& scene, int width, int height);
-  Result<void> draw(const PassContext& ctx, const HdrTarget& target);
+  // With airlight (the airlight pass's reduced-resolution texture, 0 for none) its composite is
+  // folded into the veil's: one full-screen blend into the float target instead of two.
+  Result<void> draw(const PassContext& ctx, const HdrTarget& target, GLuint airlight = 0);
+  // The composite with the airlight added too (glare_composite.frag ROADLUX_HEADLAMP_AIRLIGHT).
+  static Variant composite_with_airlight();
   // kShaders: the veil's far part at 1/kFarDownsample resolution; kNearShaders: each source's
   // near part and image at full resolution; glare.glsl says how they split.
   static const ShaderSpec kShaders, kNearShaders, kVisibilityShaders, kComposite;
@@ -344,7 +348,11 @@ class GlarePass {
 class AirlightPass {
  public:
   void set_target(const HdrTarget& target, int downsample);
-  Result<void> draw(const PassContext& ctx, const HdrTarget& target);
+  // The march into the reduced-resolution texture, then its composite (which the glare pass
+  // takes over when it draws: GlarePass::draw's airlight).
+  Result<void> march(const PassContext& ctx, const HdrTarget& target);
+  Result<void> composite(const PassContext& ctx, const HdrTarget& target);
+  GLuint texture() const { return low_.id(); }
   static const ShaderSpec kMarch, kComposite;
 
  private:
