@@ -70,7 +70,7 @@ set_source_files_properties(src/uniform_blocks.cpp src/renderer.cpp src/passes/p
 target_link_libraries(roadlux_visual_server
   PUBLIC roadlux::protocol roadlux::scenarios roadlux::headlamps roadlux::btf roadlux::support glm::glm
   PRIVATE roadlux::warnings roadlux::sanitizers PkgConfig::EPOXY PkgConfig::EGL glfw
-          PkgConfig::OIIO fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
+          PkgConfig::OIIO fmt::fmt nlohmann_json::nlohmann_json Threads::Threads TBB::tbb)
 
 # `roadlux serve|demo` and `roadlux bench latency|frame`
 add_library(roadlux_visual_server_cli cli/serve_command.cpp cli/demo_command.cpp cli/bench_command.cpp cli/btf_render_bench.cpp)

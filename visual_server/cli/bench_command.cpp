@@ -252,7 +252,7 @@ int bench_frame(int w, int h, int frames, bool night, double cull, bool json) {
   }
   // What the tile lists change: each night frame with and without them, pixel by pixel (cd/m2).
   struct ListError {
-    double kept = 1, max_abs_cd_m2 = 0, bound_cd_m2 = 0;
+    double kept = 1, max_abs_cd_m2 = 0, bound_cd_m2 = 0, cpu_ms = 0;
   };
   auto list_error = [&](const FrameInputs& in) -> std::optional<ListError> {
     ListError e;
@@ -263,6 +263,7 @@ int bench_frame(int w, int h, int frames, bool night, double cull, bool json) {
     if (!renderer.render(in, true)) return std::nullopt;
     const std::vector<float> listed = renderer.read_linear_rgb();
     e.kept = renderer.lamp_tile_fraction();
+    e.cpu_ms = renderer.lamp_tile_cpu_ms();
     for (size_t i = 0; i < all.size(); ++i) e.max_abs_cd_m2 = std::max(e.max_abs_cd_m2, std::abs(double(all[i]) - listed[i]));
     e.bound_cd_m2 = cull * static_cast<double>(in.lamps.size());
     return e;
@@ -322,7 +323,7 @@ int bench_frame(int w, int h, int frames, bool night, double cull, bool json) {
                   {"glare_cost_ratio", ml / percentile(no_glare.ms, 0.5)},
                   {"vehicles_200_median_ms", percentile(crowd.ms, 0.5)}, {"vehicles_200_passes", pass_json(crowd.passes)},
                   {"lamp_tiles", {{"tile_px", kLampTilePx}, {"threshold_cd_m2", cull},
-                                  {"pairs_kept_fraction", lit_lists->kept},
+                                  {"pairs_kept_fraction", lit_lists->kept}, {"cpu_ms", lit_lists->cpu_ms},
                                   {"every_lamp_median_ms", percentile(every_lamp.ms, 0.5)},
                                   {"every_lamp_passes", pass_json(every_lamp.passes)},
                                   {"max_abs_diff_cd_m2", lit_lists->max_abs_cd_m2}, {"diff_bound_cd_m2", lit_lists->bound_cd_m2},
@@ -370,8 +371,10 @@ int bench_frame(int w, int h, int frames, bool night, double cull, bool json) {
     for (const auto& p : lit.passes) fmt::print("    pass {:<14} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
     const double me = percentile(every_lamp.ms, 0.5);
     fmt::print("  same night, every lamp on every pixel (no tile lists): median {:.2f} ms; the lists (tiles of {} px, {:g} cd/m2) "
-               "keep {:.1f} % of the (tile, lamp) pairs and save x{:.2f}; largest pixel difference {:.2g} cd/m2 (bound {:.2g})\n",
-               me, kLampTilePx, cull, 100.0 * lit_lists->kept, me / ml, lit_lists->max_abs_cd_m2, lit_lists->bound_cd_m2);
+               "keep {:.1f} % of the (tile, lamp) pairs and save x{:.2f} (their CPU time {:.2f} ms a frame); largest pixel difference "
+               "{:.2g} cd/m2 (bound {:.2g})\n",
+               me, kLampTilePx, cull, 100.0 * lit_lists->kept, me / ml, lit_lists->cpu_ms, lit_lists->max_abs_cd_m2,
+               lit_lists->bound_cd_m2);
     for (const auto& p : every_lamp.passes) fmt::print("    pass {:<14} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
     fmt::print("  same night, lamps off (no HEADLAMPS code): median {:.2f} ms; the lamps cost x{:.2f}\n", md, ml / md);
     for (const auto& p : dark.passes) fmt::print("    pass {:<8} GPU {:7.2f} ms\n", p.name, p.gpu_ms);

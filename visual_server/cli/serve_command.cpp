@@ -62,6 +62,11 @@ void add_serve_command(CLI::App& app) {
                   "Fixed adaptation luminance of the tone map, cd/m2, shown as mid-grey (default: automatic, never below the "
                   "mesopic 0.57 cd/m2 at night); PNG only, EXR keeps cd/m2")
       ->check(CLI::Range(1e-4, 1e6));
+  cmd->add_option("--lamp-cull", cfg->lamp_cull_cd_m2,
+                  "Leave a lamp out of the 32-pixel tiles where a bound of its luminance on the road and ground is below this, "
+                  "cd/m2 (each pixel then errs by at most this times the lamps left out); 0 evaluates every lamp on every pixel")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
   cmd->callback([cfg, size, headless_flag] {  // the flag's storage must outlive parsing
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);

@@ -8,6 +8,7 @@
 #include <numbers>
 
 #include <glm/geometric.hpp>
+#include <tbb/parallel_for.h>
 
 #include "roadlux/headlamps/lamp_table.hpp"
 
@@ -257,7 +258,9 @@ LampTileMasks lamp_tile_masks(const glm::dmat4& eye_from_clip, int width, int he
       const double px = std::min(x * out.tile_px, width), py = std::min(y * out.tile_px, height);
       corners[static_cast<size_t>(y) * cx + x] = ndc_ray(eye_from_clip, 2.0 * px / width - 1.0, 2.0 * py / height - 1.0);
     }
-  for (int ty = 0; ty < out.ny; ++ty)
+  // Rows in parallel (llvmpipe's threads wait for the frame's first draw meanwhile).
+  std::vector<size_t> kept(static_cast<size_t>(out.ny), 0), shown(static_cast<size_t>(out.ny), 0);
+  tbb::parallel_for(0, out.ny, [&](int ty) {
     for (int tx = 0; tx < out.nx; ++tx) {
       const size_t c = static_cast<size_t>(ty) * cx + tx;
       const LampTileRegion region = region_from_rays({corners[c], corners[c + 1], corners[c + cx + 1], corners[c + cx]}, surfaces);
@@ -266,10 +269,15 @@ LampTileMasks lamp_tile_masks(const glm::dmat4& eye_from_clip, int width, int he
         if (!(lamp_luminance_bound(region, surfaces, lamps[i], beta, kEnoughOverThreshold * threshold) < threshold)) mask |= 1u << i;
       out.masks[static_cast<size_t>(ty) * out.nx + tx] = mask;
       if (region.kind != LampTileRegion::Kind::kEmpty) {
-        out.pairs_kept += static_cast<size_t>(std::popcount(mask));
-        ++out.surface_tiles;
+        kept[static_cast<size_t>(ty)] += static_cast<size_t>(std::popcount(mask));
+        ++shown[static_cast<size_t>(ty)];
       }
     }
+  });
+  for (int ty = 0; ty < out.ny; ++ty) {
+    out.pairs_kept += kept[static_cast<size_t>(ty)];
+    out.surface_tiles += shown[static_cast<size_t>(ty)];
+  }
   return out;
 }
 

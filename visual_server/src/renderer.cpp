@@ -288,6 +288,8 @@ double Renderer::lamp_tile_fraction() const {
   return l.tile_pairs() ? double(l.tile_pairs_kept()) / double(l.tile_pairs()) : 1.0;
 }
 
+double Renderer::lamp_tile_cpu_ms() const { return impl_->lights.tile_cpu_ms(); }
+
 void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }
 void Renderer::set_airlight_downsample(int factor) { impl_->airlight_pass.set_target(impl_->hdr, std::clamp(factor, 1, 16)); }
 

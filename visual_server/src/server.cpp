@@ -469,6 +469,7 @@ Result<void> Server::run(const std::function<void(const Endpoints&)>& on_ready) 
     return make_error(renderer.message());
   }
   m.renderer = std::move(*renderer);
+  m.renderer->set_lamp_cull_threshold(cfg.lamp_cull_cd_m2);
   auto scene_lamps = VehicleLamps::for_scene(scene);
   if (!scene_lamps) return make_error(fmt::format("{}: lamps: {}", scene.source, scene_lamps.message()));
   auto alternatives = VehicleLamps::alternatives_for_scene(scene);

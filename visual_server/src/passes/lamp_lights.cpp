@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <chrono>
 #include <limits>
 
 #include <glm/matrix.hpp>
@@ -108,6 +109,7 @@ void LampLights::upload_frame(const FrameInputs& in, int width, int height, cons
     sources[i].intensity_scale = l.intensity_scale;
   }
   const double beta = in.fog.enabled ? in.fog.beta_per_m : 0.0;
+  const auto start = std::chrono::steady_clock::now();
   const LampTileMasks t = lamp_tile_masks(glm::inverse(in.camera.clip_from_eye), width, height, kLampTilePx, s, sources, beta, threshold);
   if (t.nx != tiles_nx_ || t.ny != tiles_ny_) {
     GLuint id = 0;
@@ -121,6 +123,7 @@ void LampLights::upload_frame(const FrameInputs& in, int width, int height, cons
   }
   glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
   glTextureSubImage2D(tiles_.id(), 0, 0, 0, t.nx, t.ny, GL_RED_INTEGER, GL_UNSIGNED_INT, t.masks.data());
+  cpu_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   pairs_kept_ = t.pairs_kept;
   pairs_ = t.surface_tiles * n;
 }

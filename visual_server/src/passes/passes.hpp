@@ -195,6 +195,7 @@ class LampLights {
   // road or the ground x lamps.
   size_t tile_pairs_kept() const { return pairs_kept_; }
   size_t tile_pairs() const { return pairs_; }
+  double tile_cpu_ms() const { return cpu_ms_; }  // the lists' CPU time
   void bind() const;
   // The tabulated F of the analytic airlight (fog.glsl): built and uploaded at scene load when
   // a reachable variant needs it, then bound at unit 7.
@@ -209,6 +210,7 @@ class LampLights {
   std::vector<LampMaxGrid> layer_max_grid_;  // and its binned largest (lamp_tiles.hpp)
   int tiles_nx_ = 0, tiles_ny_ = 0;
   size_t pairs_kept_ = 0, pairs_ = 0;
+  double cpu_ms_ = 0;
 };
 
 class RoadPass {

@@ -57,6 +57,7 @@ class Renderer {
   // show the road or the ground x lamps.
   void set_lamp_cull_threshold(double cd_m2);
   double lamp_tile_fraction() const;
+  double lamp_tile_cpu_ms() const;  // the last frame's lists, CPU time
   // Samples a lamp in the ego beams' airlight march (HEADLAMP_AIRLIGHT), 1...256.
   static constexpr int kDefaultAirlightSamples = 32;
   void set_airlight_samples(int samples);

@@ -7,6 +7,8 @@
 #include <functional>
 #include <memory>
 #include <optional>
+
+#include "roadlux/visual_server/lamp_tiles.hpp"
 #include <string>
 
 #include "roadlux/scenarios/road_scene.hpp"
@@ -37,6 +39,8 @@ struct ServerConfig {
   // A fixed adaptation luminance for the tone map, cd/m2 (shown as mid-grey); empty: the
   // automatic exposure with its mesopic floor (frame_inputs.hpp). EXR captures are unaffected.
   std::optional<double> adaptation_cd_m2;
+  // The lamps' tile lists' threshold, cd/m2 (lamp_tiles.hpp; 0: every lamp on every pixel).
+  double lamp_cull_cd_m2 = kDefaultLampCullCdM2;
   // CURVE: the server's key pair (a .key file) and a folder of the clients' .pub files; both
   // or neither. Without them the endpoints must be local (loopback, ipc) unless allow_remote.
   std::string curve_key_file;
