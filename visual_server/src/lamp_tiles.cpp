@@ -92,54 +92,60 @@ constexpr double kEnoughOverThreshold = 1e4;
 
 LampMaxGrid lamp_max_grid(const headlamps::LampTable& table) {
   LampMaxGrid g;
-  constexpr int n = LampMaxGrid::kBins;
-  g.max_cd.assign(static_cast<size_t>(n) * n, 0.0f);
-  auto add = [&](const std::vector<float>& nodes, const headlamps::AngularGrid& a) {
-    for (int v = 0; v < a.nv; ++v) {
-      const double vd = a.v0_deg + v * a.step_v_deg;
-      const int b0 = std::clamp(static_cast<int>(std::floor(vd - a.step_v_deg + 90.0)), 0, n - 1);
-      const int b1 = std::clamp(static_cast<int>(std::floor(vd + a.step_v_deg + 90.0)), 0, n - 1);
-      for (int h = 0; h < a.nh; ++h) {
-        const float c = nodes[static_cast<size_t>(v) * a.nh + h];
-        if (!(c > 0.0f)) continue;
-        const double hd = a.h0_deg + h * a.step_h_deg;
-        const int a0 = std::clamp(static_cast<int>(std::floor(hd - a.step_h_deg + 90.0)), 0, n - 1);
-        const int a1 = std::clamp(static_cast<int>(std::floor(hd + a.step_h_deg + 90.0)), 0, n - 1);
-        for (int bv = b0; bv <= b1; ++bv)
-          for (int bh = a0; bh <= a1; ++bh) {
-            float& m = g.max_cd[static_cast<size_t>(bv) * n + bh];
-            m = std::max(m, c);
-          }
-        g.overall = std::max(g.overall, static_cast<double>(c));
+  for (size_t k = 0; k < g.levels.size(); ++k) {
+    LampMaxGrid::Level& lv = g.levels[k];
+    lv.bin_deg = k == 0 ? 0.25 : 1.0;
+    lv.bins = static_cast<int>(std::lround(180.0 / lv.bin_deg));
+    lv.max_cd.assign(static_cast<size_t>(lv.bins) * static_cast<size_t>(lv.bins), 0.0f);
+    const int n = lv.bins;
+    auto bin = [&](double deg) { return std::clamp(static_cast<int>(std::floor((deg + 90.0) / lv.bin_deg)), 0, n - 1); };
+    auto add = [&](const std::vector<float>& nodes, const headlamps::AngularGrid& a) {
+      for (int v = 0; v < a.nv; ++v) {
+        const double vd = a.v0_deg + v * a.step_v_deg;
+        const int b0 = bin(vd - a.step_v_deg), b1 = bin(vd + a.step_v_deg);
+        for (int h = 0; h < a.nh; ++h) {
+          const float c = nodes[static_cast<size_t>(v) * a.nh + h];
+          if (!(c > 0.0f)) continue;
+          const double hd = a.h0_deg + h * a.step_h_deg;
+          const int a0 = bin(hd - a.step_h_deg), a1 = bin(hd + a.step_h_deg);
+          for (int bv = b0; bv <= b1; ++bv)
+            for (int bh = a0; bh <= a1; ++bh) {
+              float& m = lv.max_cd[static_cast<size_t>(bv) * n + bh];
+              m = std::max(m, c);
+            }
+          g.overall = std::max(g.overall, static_cast<double>(c));
+        }
       }
-    }
-  };
-  add(table.core, headlamps::kLampTableCore);
-  add(table.periphery, headlamps::kLampTablePeriphery);
+    };
+    add(table.core, headlamps::kLampTableCore);
+    add(table.periphery, headlamps::kLampTablePeriphery);
+  }
   return g;
 }
 
-// A wider cone reads the overall largest: the bins' loop would cost more than it saves.
+// A wider cone reads the next coarser level, then the overall largest: the bins' loop would
+// cost more than it saves.
 constexpr int kMaxBins = 64;
 
 double LampMaxGrid::max_within(const glm::dvec3& u, double theta) const {
   constexpr double kDeg = 180.0 / std::numbers::pi;
-  constexpr int n = kBins;
   if (u.x < -std::sin(theta) && theta < 0.5 * std::numbers::pi) return 0.0;  // the cone lies behind the lamp
   // Latitude H about the y axis, longitude V; the cone's longitudes spread by theta / cos(H).
   const double h_c = std::asin(std::clamp(-u.y, -1.0, 1.0)) * kDeg, t = theta * kDeg;
   const double h_far = std::abs(h_c) + t;
-  if (h_far >= 80.0 || u.x < std::sin(theta)) return overall;  // near the y axis or the lamp plane, or wide
+  if (h_far >= 80.0 || u.x < std::sin(theta)) return overall;  // near the y axis or the lamp plane
   const double v_c = std::atan(u.z / u.x) * kDeg, spread = t / std::cos(h_far / kDeg);
-  const int h0 = std::clamp(static_cast<int>(std::floor(h_c - t + 90.0)), 0, n - 1);
-  const int h1 = std::clamp(static_cast<int>(std::floor(h_c + t + 90.0)), 0, n - 1);
-  const int v0 = std::clamp(static_cast<int>(std::floor(v_c - spread + 90.0)), 0, n - 1);
-  const int v1 = std::clamp(static_cast<int>(std::floor(v_c + spread + 90.0)), 0, n - 1);
-  if ((h1 - h0 + 1) * (v1 - v0 + 1) > kMaxBins) return overall;
-  float m = 0.0f;
-  for (int v = v0; v <= v1; ++v)
-    for (int h = h0; h <= h1; ++h) m = std::max(m, max_cd[static_cast<size_t>(v) * n + h]);
-  return m;
+  for (const Level& lv : levels) {
+    const int n = lv.bins;
+    auto bin = [&](double deg) { return std::clamp(static_cast<int>(std::floor((deg + 90.0) / lv.bin_deg)), 0, n - 1); };
+    const int h0 = bin(h_c - t), h1 = bin(h_c + t), v0 = bin(v_c - spread), v1 = bin(v_c + spread);
+    if ((h1 - h0 + 1) * (v1 - v0 + 1) > kMaxBins) continue;
+    float m = 0.0f;
+    for (int v = v0; v <= v1; ++v)
+      for (int h = h0; h <= h1; ++h) m = std::max(m, lv.max_cd[static_cast<size_t>(v) * n + h]);
+    return m;
+  }
+  return overall;
 }
 
 namespace {

@@ -63,12 +63,16 @@ struct LampBoundSurfaces {
 };
 
 // The largest intensity of a lamp's table (headlamps/lamp_table.hpp, as lamps.glsl looks it up)
-// over bins of 1 deg of the Type A angles H = asin(-y), V = atan(z / x) in the lamp frame: a
-// cell's bilinear value never exceeds its four nodes, so a bin holds every node within one grid
-// step of it.
+// over bins of the Type A angles H = asin(-y), V = atan(z / x) in the lamp frame, 1/4 deg and
+// 1 deg: a cell's bilinear value never exceeds its four nodes, so a bin holds every node within
+// one grid step of it.
 struct LampMaxGrid {
-  static constexpr int kBins = 180;  // over [-90, 90] deg in H and in V
-  std::vector<float> max_cd;         // [v * kBins + h]
+  struct Level {
+    int bins = 0;                // over [-90, 90] deg in H and in V
+    double bin_deg = 0;
+    std::vector<float> max_cd;   // [v * bins + h]
+  };
+  std::array<Level, 2> levels;   // the fine one first
   double overall = 0;
   // The largest intensity towards any direction within theta (rad) of the unit lamp-frame
   // direction u (the overall largest where the cone is too wide to bin).
