@@ -184,7 +184,7 @@ TEST(LampTilesTest, ListsLeaveOutWhatIsFarAndKeepWhatIsNear) {
   const std::vector<LampBoundSource> lamps = {lamp_at({2.0, 0.6, -0.55}, 0.0, 1.0),         // the ego's, forward
                                               lamp_at({2000.0, 3.0, -0.55}, kPi, 1.0),      // 2 km ahead, facing the eye
                                               lamp_at({120.0, 3.0, -0.55}, kPi, 1.0)};      // 120 m ahead, facing the eye
-  const LampTileMasks fog = lamp_tile_masks(inv, kW, kH, 32, s, lamps, 0.03, 1e-4);
+  const LampTileMasks fog = lamp_tile_masks(glm::inverse(inv), kW, kH, 32, s, lamps, 0.03, 1e-4);
   ASSERT_EQ(fog.masks.size(), size_t(10 * 8));
   size_t ego = 0, far = 0, mid = 0;
   for (uint32_t m : fog.masks) {
@@ -203,7 +203,7 @@ TEST(LampTilesTest, ListsLeaveOutWhatIsFarAndKeepWhatIsNear) {
   EXPECT_GT(mid, unbounded);  // the 120 m lamp lights the road around it
   // At 1e-3 cd/m2 the 120 m lamp's diffuse light leaves the bottom rows; its specular streak
   // (towards the eye, in the middle columns) stays, and leaves the sides.
-  const LampTileMasks coarse = lamp_tile_masks(inv, kW, kH, 32, s, lamps, 0.03, 1e-3);
+  const LampTileMasks coarse = lamp_tile_masks(glm::inverse(inv), kW, kH, 32, s, lamps, 0.03, 1e-3);
   auto kept = [&](int tx, int ty) { return (coarse.masks[static_cast<size_t>(ty) * coarse.nx + tx] & 4u) != 0; };
   EXPECT_TRUE(kept(4, 3) || kept(5, 3));
   for (int ty = 0; ty < 4; ++ty) {
@@ -211,6 +211,50 @@ TEST(LampTilesTest, ListsLeaveOutWhatIsFarAndKeepWhatIsNear) {
     EXPECT_FALSE(kept(9, ty)) << ty;
   }
   // Threshold 0 keeps every lamp in every tile.
-  const LampTileMasks all = lamp_tile_masks(inv, kW, kH, 32, s, lamps, 0.03, 0.0);
+  const LampTileMasks all = lamp_tile_masks(glm::inverse(inv), kW, kH, 32, s, lamps, 0.03, 0.0);
   for (uint32_t m : all.masks) EXPECT_EQ(m, 7u);
+}
+
+TEST(LampTilesTest, LocalBoxesMarkEveryTileTheyCanShow) {
+  // Random boxes in front of the eye, beside it across the near plane, behind it and off the
+  // frame: every point of a box that projects into the frame in front of the near plane lies
+  // in a marked tile, and a box behind the eye marks none.
+  const glm::dmat4 inv = eye_from_clip(5.0), clip = glm::inverse(inv);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  size_t seen = 0;
+  for (int k = 0; k < 200; ++k) {
+    LampBoundSurfaces s;
+    // Every other box beside the eye, across its near plane (the road's paint under the car).
+    const bool near = k % 2 == 0;
+    const glm::dvec3 c(near ? -1.0 + 3.0 * u(rng) : -20.0 + 140.0 * u(rng), (near ? 6.0 : 30.0) * (u(rng) - 0.5),
+                       -kEyeHeight + 0.5 * (u(rng) - 0.5));
+    const glm::dvec3 half(0.05 + 3.0 * u(rng), 0.05 + (near ? 2.0 : 0.3) * u(rng), 0.002 + 0.01 * u(rng));
+    s.local_boxes = {{c - half, c + half}};
+    const std::vector<uint8_t> marked = lamp_local_tiles(clip, kW, kH, 32, s, glm::dvec3(0.0));
+    ASSERT_EQ(marked.size(), size_t(10 * 8));
+    for (int j = 0; j < 200; ++j) {
+      const glm::dvec3 p = c + half * glm::dvec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
+      const glm::dvec4 q = clip * glm::dvec4(p, 1.0);
+      if (q.w < kNearPlaneM) continue;
+      const double x = (q.x / q.w + 1) * 0.5 * kW, y = (q.y / q.w + 1) * 0.5 * kH;
+      if (x < 0 || x >= kW || y < 0 || y >= kH) continue;
+      ++seen;
+      EXPECT_TRUE(marked[static_cast<size_t>(int(y) / 32) * 10 + int(x) / 32]) << "box " << k << " point " << p.x << "," << p.y << "," << p.z;
+    }
+  }
+  EXPECT_GT(seen, 5000u);
+  LampBoundSurfaces behind;
+  behind.local_boxes = {{glm::dvec3(-30, -5, -1.3), glm::dvec3(-5, 5, -1.1)}};
+  const std::vector<uint8_t> none = lamp_local_tiles(clip, kW, kH, 32, behind, glm::dvec3(0.0));
+  EXPECT_EQ(std::count(none.begin(), none.end(), 1), 0);
+  // And the bound leaves a local lobe out only where no box reaches: the marking paint's 0.75
+  // albedo raises the bound where it counts.
+  LampBoundSurfaces road = wet_road(0.0);
+  road.local_lobes = {road.lobes[0]};
+  road.lobes.erase(road.lobes.begin());
+  const LampTileRegion region = lamp_tile_region(inv, kW, kH, 128, 0, 160, 32, road);
+  const LampBoundSource lamp = lamp_at({40.0, 3.0, -0.55}, kPi, 1.0);
+  EXPECT_GT(lamp_luminance_bound(region, road, lamp, 0.0, std::numeric_limits<double>::infinity(), true),
+            2 * lamp_luminance_bound(region, road, lamp, 0.0, std::numeric_limits<double>::infinity(), false));
 }

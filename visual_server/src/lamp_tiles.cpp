@@ -8,6 +8,7 @@
 #include <numbers>
 
 #include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
 #include <tbb/parallel_for.h>
 
 #include "roadlux/headlamps/lamp_table.hpp"
@@ -204,7 +205,7 @@ LampTileRegion lamp_tile_region(const glm::dmat4& eye_from_clip, int width, int 
 }
 
 double lamp_luminance_bound(const LampTileRegion& r, const LampBoundSurfaces& s, const LampBoundSource& lamp, double beta,
-                            double enough) {
+                            double enough, bool local) {
   if (r.kind == LampTileRegion::Kind::kEmpty || lamp.max_intensity_cd <= 0) return 0.0;
   if (r.kind == LampTileRegion::Kind::kUnbounded) return std::numeric_limits<double>::infinity();
   const double z_lo = s.z_lo - kSlabMarginM, z_hi = s.z_hi + kSlabMarginM;
@@ -218,8 +219,12 @@ double lamp_luminance_bound(const LampTileRegion& r, const LampBoundSurfaces& s,
   // As the shader: E = I / max(d^2, 1e-6), with the lamp leg's extinction.
   const double geometry = cos_i / std::max(d_min * d_min, 1e-6) * std::exp(-beta * d_min);
   double f_peak = 0;
-  for (const LampBoundSurfaces::Lobe& l : s.lobes)
-    f_peak = std::max(f_peak, l.diffuse + l.specular * (l.shininess + 8.0) / (8.0 * std::numbers::pi));
+  auto each_lobe = [&](auto&& f) {
+    for (const LampBoundSurfaces::Lobe& l : s.lobes) f(l);
+    if (local)
+      for (const LampBoundSurfaces::Lobe& l : s.local_lobes) f(l);
+  };
+  each_lobe([&](const LampBoundSurfaces::Lobe& l) { f_peak = std::max(f_peak, l.diffuse + l.specular * (l.shininess + 8.0) / (8.0 * std::numbers::pi)); });
   double E = lamp.max_intensity_cd * geometry;
   if (!(f_peak * E < enough)) return f_peak * E;
   if (lamp.grid && f_peak * E > 0) {
@@ -241,15 +246,56 @@ double lamp_luminance_bound(const LampTileRegion& r, const LampBoundSurfaces& s,
   if (th == 0) return peak;
   const double cos_th = std::cos(th);
   double f = 0;
-  for (const LampBoundSurfaces::Lobe& l : s.lobes) {
+  each_lobe([&](const LampBoundSurfaces::Lobe& l) {
     const double spec = l.specular > 0 ? l.specular * (l.shininess + 8.0) / (8.0 * std::numbers::pi) * std::pow(cos_th, l.shininess) : 0.0;
     f = std::max(f, l.diffuse + spec);
-  }
+  });
   return f * E;
 }
 
-LampTileMasks lamp_tile_masks(const glm::dmat4& eye_from_clip, int width, int height, int tile_px, const LampBoundSurfaces& surfaces,
+std::vector<uint8_t> lamp_local_tiles(const glm::dmat4& clip_from_eye, int width, int height, int tile_px,
+                                      const LampBoundSurfaces& s, const glm::dvec3& eye) {
+  const int nx = (width + tile_px - 1) / tile_px, ny = (height + tile_px - 1) / tile_px;
+  std::vector<uint8_t> out(static_cast<size_t>(nx) * static_cast<size_t>(ny), 0);
+  // Points in front of w = kFrontW only: every drawn point has w >= the near plane's 0.1 m (a
+  // parallel projection: w = 1).
+  constexpr double kFrontW = 0.05;
+  for (const LampBoundSurfaces::Box& b : s.local_boxes) {
+    std::array<glm::dvec4, 8> c;
+    for (int k = 0; k < 8; ++k) {
+      const glm::dvec3 p((k & 1) ? b.hi.x : b.lo.x, (k & 2) ? b.hi.y : b.lo.y, (k & 4) ? b.hi.z : b.lo.z);
+      c[static_cast<size_t>(k)] = clip_from_eye * glm::dvec4(p - eye, 1.0);
+    }
+    // The box's part in front, projected: its corners there and where its edges cross w = kFrontW.
+    glm::dvec2 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
+    auto take = [&](const glm::dvec4& q) {
+      const glm::dvec2 ndc(q.x / q.w, q.y / q.w);
+      lo = glm::min(lo, ndc);
+      hi = glm::max(hi, ndc);
+    };
+    for (int k = 0; k < 8; ++k) {
+      if (c[static_cast<size_t>(k)].w >= kFrontW) take(c[static_cast<size_t>(k)]);
+      for (int axis = 1; axis < 8; axis <<= 1) {
+        const int j = k | axis;
+        if (j == k) continue;
+        const glm::dvec4 &p = c[static_cast<size_t>(k)], &q = c[static_cast<size_t>(j)];
+        if ((p.w < kFrontW) != (q.w < kFrontW)) take(glm::mix(p, q, (kFrontW - p.w) / (q.w - p.w)));
+      }
+    }
+    if (!(lo.x <= hi.x) || hi.x < -1 || lo.x > 1 || hi.y < -1 || lo.y > 1) continue;  // wholly behind, or off the frame
+    const int x0 = std::clamp(static_cast<int>(std::floor((lo.x + 1) * 0.5 * width / tile_px)), 0, nx - 1);
+    const int x1 = std::clamp(static_cast<int>(std::floor((hi.x + 1) * 0.5 * width / tile_px)), 0, nx - 1);
+    const int y0 = std::clamp(static_cast<int>(std::floor((lo.y + 1) * 0.5 * height / tile_px)), 0, ny - 1);
+    const int y1 = std::clamp(static_cast<int>(std::floor((hi.y + 1) * 0.5 * height / tile_px)), 0, ny - 1);
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) out[static_cast<size_t>(y) * nx + x] = 1;
+  }
+  return out;
+}
+
+LampTileMasks lamp_tile_masks(const glm::dmat4& clip_from_eye, int width, int height, int tile_px, const LampBoundSurfaces& surfaces,
                               const std::vector<LampBoundSource>& lamps, double beta, double threshold) {
+  const glm::dmat4 eye_from_clip = glm::inverse(clip_from_eye);
   LampTileMasks out;
   out.tile_px = std::max(tile_px, 1);
   out.nx = (width + out.tile_px - 1) / out.tile_px;
@@ -264,6 +310,8 @@ LampTileMasks lamp_tile_masks(const glm::dmat4& eye_from_clip, int width, int he
       const double px = std::min(x * out.tile_px, width), py = std::min(y * out.tile_px, height);
       corners[static_cast<size_t>(y) * cx + x] = ndc_ray(eye_from_clip, 2.0 * px / width - 1.0, 2.0 * py / height - 1.0);
     }
+  const std::vector<uint8_t> local =
+      surfaces.local_lobes.empty() ? std::vector<uint8_t>() : lamp_local_tiles(clip_from_eye, width, height, out.tile_px, surfaces, glm::dvec3(0.0));
   // Rows in parallel (llvmpipe's threads wait for the frame's first draw meanwhile).
   std::vector<size_t> kept(static_cast<size_t>(out.ny), 0), shown(static_cast<size_t>(out.ny), 0);
   tbb::parallel_for(0, out.ny, [&](int ty) {
@@ -271,8 +319,9 @@ LampTileMasks lamp_tile_masks(const glm::dmat4& eye_from_clip, int width, int he
       const size_t c = static_cast<size_t>(ty) * cx + tx;
       const LampTileRegion region = region_from_rays({corners[c], corners[c + 1], corners[c + cx + 1], corners[c + cx]}, surfaces);
       uint32_t mask = 0;
+      const bool here = !local.empty() && local[static_cast<size_t>(ty) * out.nx + tx];
       for (size_t i = 0; i < n; ++i)
-        if (!(lamp_luminance_bound(region, surfaces, lamps[i], beta, kEnoughOverThreshold * threshold) < threshold)) mask |= 1u << i;
+        if (!(lamp_luminance_bound(region, surfaces, lamps[i], beta, kEnoughOverThreshold * threshold, here) < threshold)) mask |= 1u << i;
       out.masks[static_cast<size_t>(ty) * out.nx + tx] = mask;
       if (region.kind != LampTileRegion::Kind::kEmpty) {
         kept[static_cast<size_t>(ty)] += static_cast<size_t>(std::popcount(mask));

@@ -1,6 +1,7 @@
 #include "roadlux/visual_server/renderer.hpp"
 
 #include <array>
+#include <map>
 #include <chrono>
 #include <cstdlib>
 #include <string_view>
@@ -60,7 +61,9 @@ PassTimer::Mode timer_mode() {
 
 // What the lamps' tile lists bound (lamp_tiles.hpp), in world z: the ground plane and every
 // vertex of the road, their normals' largest tilt, and the Phong materials of the road's slots
-// and the ground (the traffic bodies and the BTF surfaces evaluate every lamp).
+// and the ground (the traffic bodies and the BTF surfaces evaluate every lamp); the marking
+// paint as a local lobe, in boxes around its triangles by road tile, lateral half metre and
+// 5 m of arc length.
 LampBoundSurfaces lamp_bound_surfaces(const SceneDescription& scene, const scenarios::RoadMesh& mesh) {
   LampBoundSurfaces s;
   s.z_lo = s.z_hi = scene.road_start_enu.z;
@@ -79,7 +82,27 @@ LampBoundSurfaces lamp_bound_surfaces(const SceneDescription& scene, const scena
     if (m == scenarios::kVehicle) continue;
     const scenarios::SurfaceMaterial& mat = scene.materials[static_cast<size_t>(m)];
     const double albedo = std::max({mat.albedo[0], mat.albedo[1], mat.albedo[2]});
-    s.lobes.push_back({albedo / std::numbers::pi, std::max(static_cast<double>(mat.specular), 0.0), static_cast<double>(mat.shininess)});
+    const LampBoundSurfaces::Lobe lobe{albedo / std::numbers::pi, std::max(static_cast<double>(mat.specular), 0.0),
+                                       static_cast<double>(mat.shininess)};
+    (m == scenarios::kMarking ? s.local_lobes : s.lobes).push_back(lobe);
+  }
+  constexpr double kPadM = 0.01;  // the shaders' float positions
+  for (const scenarios::RoadTile& t : mesh.tiles) {
+    std::map<std::pair<int, int>, LampBoundSurfaces::Box> boxes;
+    const uint32_t first = t.material_first[scenarios::kMarking], last = t.material_first[scenarios::kMarking + 1];
+    for (uint32_t v = first; v + 3 <= last && v + 3 <= t.vertices.size(); v += 3) {
+      const scenarios::RoadVertex* tri = &t.vertices[v];
+      const double s_c = (tri[0].surface[0] + tri[1].surface[0] + tri[2].surface[0]) / 3.0;
+      const double l_c = (tri[0].surface[1] + tri[1].surface[1] + tri[2].surface[1]) / 3.0;
+      const std::pair<int, int> key(static_cast<int>(std::floor(s_c / 5.0)), static_cast<int>(std::floor(l_c / 0.5)));
+      auto [it, fresh] = boxes.try_emplace(key);
+      for (int k = 0; k < 3; ++k) {
+        const glm::dvec3 p = t.origin_enu + glm::dvec3(tri[k].position[0], tri[k].position[1], tri[k].position[2]);
+        it->second.lo = fresh && k == 0 ? p : glm::min(it->second.lo, p);
+        it->second.hi = fresh && k == 0 ? p : glm::max(it->second.hi, p);
+      }
+    }
+    for (auto& [key, b] : boxes) s.local_boxes.push_back({b.lo - kPadM, b.hi + kPadM});
   }
   return s;
 }

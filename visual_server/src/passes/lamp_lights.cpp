@@ -96,6 +96,10 @@ void LampLights::upload_frame(const FrameInputs& in, int width, int height, cons
   LampBoundSurfaces s = surfaces;
   s.z_lo -= in.camera.eye_world.z;
   s.z_hi -= in.camera.eye_world.z;
+  for (LampBoundSurfaces::Box& box : s.local_boxes) {
+    box.lo -= in.camera.eye_world;
+    box.hi -= in.camera.eye_world;
+  }
   std::vector<LampBoundSource> sources(n);
   for (size_t i = 0; i < n; ++i) {
     const LampInput& l = in.lamps[i];
@@ -110,7 +114,7 @@ void LampLights::upload_frame(const FrameInputs& in, int width, int height, cons
   }
   const double beta = in.fog.enabled ? in.fog.beta_per_m : 0.0;
   const auto start = std::chrono::steady_clock::now();
-  const LampTileMasks t = lamp_tile_masks(glm::inverse(in.camera.clip_from_eye), width, height, kLampTilePx, s, sources, beta, threshold);
+  const LampTileMasks t = lamp_tile_masks(in.camera.clip_from_eye, width, height, kLampTilePx, s, sources, beta, threshold);
   if (t.nx != tiles_nx_ || t.ny != tiles_ny_) {
     GLuint id = 0;
     glCreateTextures(GL_TEXTURE_2D, 1, &id);

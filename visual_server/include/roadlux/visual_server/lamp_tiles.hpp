@@ -59,7 +59,14 @@ struct LampBoundSurfaces {
     double specular = 0;   // k_s
     double shininess = 0;  // s
   };
-  std::vector<Lobe> lobes;  // every Phong material the tile lists bound
+  std::vector<Lobe> lobes;  // every Phong material the tile lists bound anywhere
+  // Materials found only inside boxes (the marking paint, 8 times the asphalt's albedo): their
+  // lobes count only in the tiles a box's projection reaches.
+  struct Box {
+    glm::dvec3 lo{0.0}, hi{0.0};  // m, world (made eye-relative with the slab's z)
+  };
+  std::vector<Lobe> local_lobes;
+  std::vector<Box> local_boxes;
 };
 
 // The largest intensity of a lamp's table (headlamps/lamp_table.hpp, as lamps.glsl looks it up)
@@ -107,8 +114,13 @@ LampTileRegion lamp_tile_region(const glm::dmat4& eye_from_clip, int width, int 
                                 const LampBoundSurfaces& surfaces);
 // The bound above (cd/m2); +infinity for an unbounded region, 0 for an empty one. A coarser bound
 // (the overall largest intensity and the BRDF's peak) is returned as soon as it reaches `enough`.
+// local: the tile may show the local lobes' materials too.
 double lamp_luminance_bound(const LampTileRegion& region, const LampBoundSurfaces& surfaces, const LampBoundSource& lamp,
-                            double beta_per_m, double enough = std::numeric_limits<double>::infinity());
+                            double beta_per_m, double enough = std::numeric_limits<double>::infinity(), bool local = true);
+// Which tiles of tile_px pixels the local boxes (eye-relative: `eye` subtracted) may show, by
+// the projection of each box clipped to the front of the near plane: [ty * nx + tx] = 1.
+std::vector<uint8_t> lamp_local_tiles(const glm::dmat4& clip_from_eye, int width, int height, int tile_px,
+                                      const LampBoundSurfaces& surfaces, const glm::dvec3& eye);
 
 struct LampTileMasks {
   int tile_px = kLampTilePx, nx = 0, ny = 0;
@@ -116,8 +128,9 @@ struct LampTileMasks {
   size_t pairs_kept = 0;        // set bits in the surface tiles
   size_t surface_tiles = 0;     // tiles that can show the road or the ground (not kEmpty)
 };
-// At most 32 lamps (bits); lamps beyond are kept everywhere by the caller's mask width.
-LampTileMasks lamp_tile_masks(const glm::dmat4& eye_from_clip, int width, int height, int tile_px, const LampBoundSurfaces& surfaces,
+// At most 32 lamps (bits); lamps beyond are kept everywhere by the caller's mask width. The
+// surfaces' z and boxes are eye-relative here (eye at the origin of clip_from_eye's world).
+LampTileMasks lamp_tile_masks(const glm::dmat4& clip_from_eye, int width, int height, int tile_px, const LampBoundSurfaces& surfaces,
                               const std::vector<LampBoundSource>& lamps, double beta_per_m, double threshold_cd_m2);
 
 }  // namespace roadlux::visual_server
