@@ -193,7 +193,7 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
   return 0;
 }
 
-// Mip-mapping against aliasing: the day view rendered under sub-pixel camera jitter, level 0
+// Mip-mapping against aliasing: each view rendered under sub-pixel camera jitter, level 0
 // only (the seed paper's renderer), the nearest level and trilinear, each against a supersampled
 // reference (level 0, 16 x 16 jittered samples a pixel, averaged). RMSE in cd/m2 of one frame
 // against the reference, and flicker: the RMS over pixels of each pixel's standard deviation over
@@ -218,82 +218,93 @@ int bench_btf_mip(int w, int h, const std::string& scene_path, bool json) {
   auto lamps = VehicleLamps::for_scene(*scene);
   if (!lamps) return 2;
   r.set_lamps(*lamps);
-  const FrameInputs base = frame_inputs_from_state(view_state(200, 35, false, 0, false), r.scene(), *lamps, w, h);
-  // The frame shifted by (dx, dy) pixels: a translation in clip space after the projection.
-  auto render_jittered = [&](double dx, double dy, std::vector<float>& out) -> bool {
-    FrameInputs in = base;
-    glm::dmat4 shift(1.0);
-    shift[3] = glm::dvec4(2.0 * dx / w, 2.0 * dy / h, 0.0, 1.0);
-    in.camera.clip_from_eye = shift * in.camera.clip_from_eye;
-    if (!r.render(in, true)) return false;
-    out = r.read_linear_rgb();
-    return true;
-  };
-  const size_t first = static_cast<size_t>(h / 2) * w, count = static_cast<size_t>(w) * h - first;  // rows from the top: lower half
-  auto lum = [&](const std::vector<float>& rgb, size_t p) {
-    return 0.2126 * rgb[p * 3] + 0.7152 * rgb[p * 3 + 1] + 0.0722 * rgb[p * 3 + 2];
-  };
-  std::vector<double> ref(count, 0.0);
-  std::vector<float> img;
-  r.set_btf_filter(BtfFilter::kNone);
-  constexpr int kRef = 16;
-  for (int j = 0; j < kRef; ++j)
-    for (int i = 0; i < kRef; ++i) {
-      if (!render_jittered((i + 0.5) / kRef - 0.5, (j + 0.5) / kRef - 0.5, img)) return 3;
-      for (size_t p = 0; p < count; ++p) ref[p] += lum(img, first + p) / (kRef * kRef);
-    }
-  struct Result {
+  // Each view: the day (the sun's glints on the dry stones), dusk on the wet road (the sky in the
+  // water), and the night under the low beams, dry and wet (their glints).
+  const struct {
     const char* name;
-    double rmse = 0, flicker = 0, road_ms = 0, mean = 0;
-  } results[] = {{"level 0 only"}, {"nearest level"}, {"trilinear"}, {"trilinear, triples"}};
-  // The last: every coarse level a refitted cluster triple (the projection off), as before it.
-  const BtfFilter filters[] = {BtfFilter::kNone, BtfFilter::kNearestLevel, BtfFilter::kTrilinear, BtfFilter::kTrilinear};
-  double ref_mean = 0;
-  for (double x : ref) ref_mean += x / count;
-  for (int f = 0; f < 4; ++f) {
-    r.set_btf_filter(filters[f]);
-    r.set_btf_projection(f != 3);
-    r.set_serialized_pass_timing(true);
-    r.reset_timings();
-    constexpr int kJitter = 16;
-    std::vector<double> sum(count, 0.0), sum2(count, 0.0);
-    double se = 0;
-    for (int k = 0; k < kJitter; ++k) {
-      // A 4 x 4 stratified jitter, offset from the reference's samples.
-      if (!render_jittered((k % 4 + 0.25) / 4 - 0.5, (k / 4 + 0.25) / 4 - 0.5, img)) return 3;
-      for (size_t p = 0; p < count; ++p) {
-        const double y = lum(img, first + p);
-        sum[p] += y, sum2[p] += y * y;
-        se += (y - ref[p]) * (y - ref[p]);
+    v1::FrameState state;
+  } views[] = {{"day, dry", view_state(200, 35, false, 0, false)},
+               {"dusk, wet 2 mm", view_state(280, 4, true, 2.0, false)},
+               {"night, dry, low beams", view_state(280, -12, false, 0, true)},
+               {"night, wet 2 mm, low beams", view_state(280, -12, true, 2.0, true)}};
+  for (const auto& view : views) {
+    const FrameInputs base = frame_inputs_from_state(view.state, r.scene(), *lamps, w, h);
+    // The frame shifted by (dx, dy) pixels: a translation in clip space after the projection.
+    auto render_jittered = [&](double dx, double dy, std::vector<float>& out) -> bool {
+      FrameInputs in = base;
+      glm::dmat4 shift(1.0);
+      shift[3] = glm::dvec4(2.0 * dx / w, 2.0 * dy / h, 0.0, 1.0);
+      in.camera.clip_from_eye = shift * in.camera.clip_from_eye;
+      if (!r.render(in, true)) return false;
+      out = r.read_linear_rgb();
+      return true;
+    };
+    const size_t first = static_cast<size_t>(h / 2) * w, count = static_cast<size_t>(w) * h - first;  // rows from the top: lower half
+    auto lum = [&](const std::vector<float>& rgb, size_t p) {
+      return 0.2126 * rgb[p * 3] + 0.7152 * rgb[p * 3 + 1] + 0.0722 * rgb[p * 3 + 2];
+    };
+    std::vector<double> ref(count, 0.0);
+    std::vector<float> img;
+    r.set_btf_filter(BtfFilter::kNone);
+    constexpr int kRef = 16;
+    for (int j = 0; j < kRef; ++j)
+      for (int i = 0; i < kRef; ++i) {
+        if (!render_jittered((i + 0.5) / kRef - 0.5, (j + 0.5) / kRef - 0.5, img)) return 3;
+        for (size_t p = 0; p < count; ++p) ref[p] += lum(img, first + p) / (kRef * kRef);
       }
+    struct Result {
+      const char* name;
+      double rmse = 0, flicker = 0, road_ms = 0, mean = 0;
+    } results[] = {{"level 0 only"}, {"nearest level"}, {"trilinear"}, {"trilinear, triples"}};
+    // The last: every coarse level a refitted cluster triple (the projection off), as before it.
+    const BtfFilter filters[] = {BtfFilter::kNone, BtfFilter::kNearestLevel, BtfFilter::kTrilinear, BtfFilter::kTrilinear};
+    double ref_mean = 0;
+    for (double x : ref) ref_mean += x / count;
+    for (int f = 0; f < 4; ++f) {
+      r.set_btf_filter(filters[f]);
+      r.set_btf_projection(f != 3);
+      r.set_serialized_pass_timing(true);
+      r.reset_timings();
+      constexpr int kJitter = 16;
+      std::vector<double> sum(count, 0.0), sum2(count, 0.0);
+      double se = 0;
+      for (int k = 0; k < kJitter; ++k) {
+        // A 4 x 4 stratified jitter, offset from the reference's samples.
+        if (!render_jittered((k % 4 + 0.25) / 4 - 0.5, (k / 4 + 0.25) / 4 - 0.5, img)) return 3;
+        for (size_t p = 0; p < count; ++p) {
+          const double y = lum(img, first + p);
+          sum[p] += y, sum2[p] += y * y;
+          se += (y - ref[p]) * (y - ref[p]);
+        }
+      }
+      double var = 0;
+      for (size_t p = 0; p < count; ++p) var += std::max(sum2[p] / kJitter - (sum[p] / kJitter) * (sum[p] / kJitter), 0.0);
+      results[f].rmse = std::sqrt(se / (kJitter * static_cast<double>(count)));
+      results[f].flicker = std::sqrt(var / count);
+      for (size_t p = 0; p < count; ++p) results[f].mean += sum[p] / kJitter / count;
+      for (const PassTiming& p : r.pass_timings())
+        if (p.name == "road") results[f].road_ms = p.gpu_ms;
     }
-    double var = 0;
-    for (size_t p = 0; p < count; ++p) var += std::max(sum2[p] / kJitter - (sum[p] / kJitter) * (sum[p] / kJitter), 0.0);
-    results[f].rmse = std::sqrt(se / (kJitter * static_cast<double>(count)));
-    results[f].flicker = std::sqrt(var / count);
-    for (size_t p = 0; p < count; ++p) results[f].mean += sum[p] / kJitter / count;
-    for (const PassTiming& p : r.pass_timings())
-      if (p.name == "road") results[f].road_ms = p.gpu_ms;
-  }
-  r.set_btf_filter(BtfFilter::kTrilinear);
-  r.set_btf_projection(true);
-  // The reference's own noise: level 0's per-pixel spread over jitter, averaged over its samples.
-  const double ref_noise = results[0].flicker / kRef;
-  if (json) {
+    r.set_btf_filter(BtfFilter::kTrilinear);
+    r.set_btf_projection(true);
+    // The reference's own noise: level 0's per-pixel spread over jitter, averaged over its samples.
+    const double ref_noise = results[0].flicker / kRef;
+    if (json) {
+      for (const Result& x : results)
+        fmt::print("{}\n", nlohmann::json{{"view", view.name}, {"mip", x.name}, {"rmse_cd_m2", x.rmse}, {"flicker_cd_m2", x.flicker}, {"road_ms", x.road_ms},
+                                          {"mean_cd_m2", x.mean}, {"reference_mean_cd_m2", ref_mean},
+                                          {"reference_noise_cd_m2", ref_noise}, {"width", w}, {"height", h},
+                                          {"reference_samples", kRef * kRef}, {"jitters", 16}}
+                                 .dump());
+      continue;
+    }
+    fmt::print("BTF mip-mapping, {} view {}x{}, lower half (mean {:.4g} cd/m2) against level 0 at {} jittered samples a pixel\n"
+               "(the reference's own noise: {:.4g} cd/m2 RMS):\n", view.name, w, h, ref_mean, kRef * kRef, ref_noise);
+    fmt::print("  {:<20} {:>12} {:>14} {:>12} {:>9}\n", "mip", "RMSE cd/m2", "flicker cd/m2", "mean cd/m2", "road ms");
     for (const Result& x : results)
-      fmt::print("{}\n", nlohmann::json{{"mip", x.name}, {"rmse_cd_m2", x.rmse}, {"flicker_cd_m2", x.flicker}, {"road_ms", x.road_ms},
-                                        {"mean_cd_m2", x.mean}, {"reference_mean_cd_m2", ref_mean},
-                                        {"reference_noise_cd_m2", ref_noise}, {"width", w}, {"height", h},
-                                        {"reference_samples", kRef * kRef}, {"jitters", 16}}
-                               .dump());
-    return 0;
+      fmt::print("  {:<20} {:>12.4g} {:>14.4g} {:>12.4g} {:>9.2f}\n", x.name, x.rmse, x.flicker, x.mean, x.road_ms);
+    for (const std::string& line : r.materials_uploaded()) fmt::print("  {}\n", line);
   }
-  fmt::print("BTF mip-mapping, day view {}x{}, lower half (mean {:.1f} cd/m2) against level 0 at {} jittered samples a pixel\n"
-             "(the reference's own noise: {:.1f} cd/m2 RMS):\n", w, h, ref_mean, kRef * kRef, ref_noise);
-  fmt::print("  {:<20} {:>12} {:>14} {:>12} {:>9}\n", "mip", "RMSE cd/m2", "flicker cd/m2", "mean cd/m2", "road ms");
-  for (const Result& x : results)
-    fmt::print("  {:<20} {:>12.1f} {:>14.1f} {:>12.1f} {:>9.2f}\n", x.name, x.rmse, x.flicker, x.mean, x.road_ms);
-  for (const std::string& line : r.materials_uploaded()) fmt::print("  {}\n", line);
   return 0;
 }
 
@@ -749,7 +760,7 @@ void add_btf_render_bench(CLI::App& bench) {
       ->needs(variants_opt);
   auto* mip_opt = b->add_flag("--mip", *mip,
               "Instead: mip-mapping's RMSE and flicker under sub-pixel jitter against a supersampled reference (level 0 only, "
-              "nearest level, trilinear)");
+              "nearest level, trilinear), by day, at dusk on the wet road and at night under the low beams, dry and wet");
   auto* tiling_opt = b->add_flag("--tiling", *tiling,
                                  "Instead: the autocorrelation at the tile period of a top-down view, periodic against random tile offsets, and their cost");
   // An option a mode does not read is refused, not ignored.
