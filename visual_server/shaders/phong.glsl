@@ -23,7 +23,11 @@ vec3 phong_luminance(int material, vec3 n, vec3 v) {
 #ifdef ROADLUX_HEADLAMPS
 // The lamps of `lamps` (bit i: lamp i; every_lamp() or tile_lamps()) on a Phong surface at the
 // eye-relative point p: the same BRDF under E_perp cos(theta_i). A loop over the set bits, so
-// that llvmpipe leaves it when every lane's mask is spent (a tile's lanes share one).
+// that llvmpipe leaves it when every lane's mask is spent (a tile's lanes share one). The lamp
+// index is the first active lane's (readFirstInvocationARB), uniform across the subgroup: with
+// an index per lane llvmpipe fetches each lamp's Lamps block lane by lane, which cost what the
+// tile lists saved (docs/benchmarks.md). Lanes whose mask lacks that lamp skip it; where the
+// lanes' masks differ (a GPU's wave across tiles) the loop runs their union.
 vec3 phong_lamps(vec4 m0, float shininess, vec3 n, vec3 v, vec3 p, uint lamps) {
   vec3 L = vec3(0.0);
   while (lamps != 0u) {
