@@ -184,7 +184,7 @@ TEST(LampTilesTest, ListsLeaveOutWhatIsFarAndKeepWhatIsNear) {
   const std::vector<LampBoundSource> lamps = {lamp_at({2.0, 0.6, -0.55}, 0.0, 1.0),         // the ego's, forward
                                               lamp_at({2000.0, 3.0, -0.55}, kPi, 1.0),      // 2 km ahead, facing the eye
                                               lamp_at({120.0, 3.0, -0.55}, kPi, 1.0)};      // 120 m ahead, facing the eye
-  const LampTileMasks fog = lamp_tile_masks(glm::inverse(inv), kW, kH, 32, s, lamps, 0.03, 1e-4);
+  const LampTileMasks fog = lamp_tile_masks(glm::inverse(inv), kW, kH, 32, s, glm::dvec3(0.0), lamps, 0.03, 1e-4);
   ASSERT_EQ(fog.masks.size(), size_t(10 * 8));
   size_t ego = 0, far = 0, mid = 0;
   for (uint32_t m : fog.masks) {
@@ -203,7 +203,7 @@ TEST(LampTilesTest, ListsLeaveOutWhatIsFarAndKeepWhatIsNear) {
   EXPECT_GT(mid, unbounded);  // the 120 m lamp lights the road around it
   // At 1e-3 cd/m2 the 120 m lamp's diffuse light leaves the bottom rows; its specular streak
   // (towards the eye, in the middle columns) stays, and leaves the sides.
-  const LampTileMasks coarse = lamp_tile_masks(glm::inverse(inv), kW, kH, 32, s, lamps, 0.03, 1e-3);
+  const LampTileMasks coarse = lamp_tile_masks(glm::inverse(inv), kW, kH, 32, s, glm::dvec3(0.0), lamps, 0.03, 1e-3);
   auto kept = [&](int tx, int ty) { return (coarse.masks[static_cast<size_t>(ty) * coarse.nx + tx] & 4u) != 0; };
   EXPECT_TRUE(kept(4, 3) || kept(5, 3));
   for (int ty = 0; ty < 4; ++ty) {
@@ -211,30 +211,37 @@ TEST(LampTilesTest, ListsLeaveOutWhatIsFarAndKeepWhatIsNear) {
     EXPECT_FALSE(kept(9, ty)) << ty;
   }
   // Threshold 0 keeps every lamp in every tile.
-  const LampTileMasks all = lamp_tile_masks(glm::inverse(inv), kW, kH, 32, s, lamps, 0.03, 0.0);
+  const LampTileMasks all = lamp_tile_masks(glm::inverse(inv), kW, kH, 32, s, glm::dvec3(0.0), lamps, 0.03, 0.0);
   for (uint32_t m : all.masks) EXPECT_EQ(m, 7u);
 }
 
 TEST(LampTilesTest, LocalBoxesMarkEveryTileTheyCanShow) {
   // Random boxes in front of the eye, beside it across the near plane, behind it and off the
   // frame: every point of a box that projects into the frame in front of the near plane lies
-  // in a marked tile, and a box behind the eye marks none.
+  // in a marked tile, and a box behind the eye marks none. The boxes in groups of three, in a
+  // world far from the origin (the eye at E there).
   const glm::dmat4 inv = eye_from_clip(5.0), clip = glm::inverse(inv);
+  const glm::dvec3 E(12000.0, -3000.0, 40.0);
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   size_t seen = 0;
   for (int k = 0; k < 200; ++k) {
     LampBoundSurfaces s;
-    // Every other box beside the eye, across its near plane (the road's paint under the car).
-    const bool near = k % 2 == 0;
-    const glm::dvec3 c(near ? -1.0 + 3.0 * u(rng) : -20.0 + 140.0 * u(rng), (near ? 6.0 : 30.0) * (u(rng) - 0.5),
-                       -kEyeHeight + 0.5 * (u(rng) - 0.5));
-    const glm::dvec3 half(0.05 + 3.0 * u(rng), 0.05 + (near ? 2.0 : 0.3) * u(rng), 0.002 + 0.01 * u(rng));
-    s.local_boxes = {{c - half, c + half}};
-    const std::vector<uint8_t> marked = lamp_local_tiles(clip, kW, kH, 32, s, glm::dvec3(0.0));
+    std::vector<LampBoundSurfaces::Box> boxes;
+    for (int b = 0; b < 3; ++b) {
+      // Every other group beside the eye, across its near plane (the road's paint under the car).
+      const bool near = k % 2 == 0;
+      const glm::dvec3 c(near ? -1.0 + 3.0 * u(rng) : -20.0 + 140.0 * u(rng), (near ? 6.0 : 30.0) * (u(rng) - 0.5),
+                         -kEyeHeight + 0.5 * (u(rng) - 0.5));
+      const glm::dvec3 half(0.05 + 3.0 * u(rng), 0.05 + (near ? 2.0 : 0.3) * u(rng), 0.002 + 0.01 * u(rng));
+      boxes.push_back({E + c - half, E + c + half});
+    }
+    s.add_local_boxes(boxes);
+    const std::vector<uint8_t> marked = lamp_local_tiles(clip, kW, kH, 32, s, E);
     ASSERT_EQ(marked.size(), size_t(10 * 8));
-    for (int j = 0; j < 200; ++j) {
-      const glm::dvec3 p = c + half * glm::dvec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
+    for (int j = 0; j < 600; ++j) {
+      const LampBoundSurfaces::Box& box = boxes[static_cast<size_t>(j % 3)];
+      const glm::dvec3 p = box.lo - E + (box.hi - box.lo) * glm::dvec3(u(rng), u(rng), u(rng));
       const glm::dvec4 q = clip * glm::dvec4(p, 1.0);
       if (q.w < kNearPlaneM) continue;
       const double x = (q.x / q.w + 1) * 0.5 * kW, y = (q.y / q.w + 1) * 0.5 * kH;
@@ -243,9 +250,9 @@ TEST(LampTilesTest, LocalBoxesMarkEveryTileTheyCanShow) {
       EXPECT_TRUE(marked[static_cast<size_t>(int(y) / 32) * 10 + int(x) / 32]) << "box " << k << " point " << p.x << "," << p.y << "," << p.z;
     }
   }
-  EXPECT_GT(seen, 5000u);
+  EXPECT_GT(seen, 15000u);
   LampBoundSurfaces behind;
-  behind.local_boxes = {{glm::dvec3(-30, -5, -1.3), glm::dvec3(-5, 5, -1.1)}};
+  behind.add_local_boxes({{glm::dvec3(-30, -5, -1.3), glm::dvec3(-5, 5, -1.1)}});
   const std::vector<uint8_t> none = lamp_local_tiles(clip, kW, kH, 32, behind, glm::dvec3(0.0));
   EXPECT_EQ(std::count(none.begin(), none.end(), 1), 0);
   // And the bound leaves a local lobe out only where no box reaches: the marking paint's 0.75

@@ -655,7 +655,8 @@ void add_bench_commands(CLI::App& bench) {
                  "Night: leave a lamp out of the 32-pixel tiles where its luminance bound is below this (cd/m2); the frame "
                  "with every lamp on every pixel is measured beside it")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(CLI::Range(0.0, 1.0))
+      ->needs(fr->get_option("--night"));
   fr->fallthrough();
   auto fog_size = std::make_shared<std::string>("640x512");
   auto fog_report = std::make_shared<std::string>();

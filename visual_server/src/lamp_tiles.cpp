@@ -253,49 +253,80 @@ double lamp_luminance_bound(const LampTileRegion& r, const LampBoundSurfaces& s,
   return f * E;
 }
 
+void LampBoundSurfaces::add_local_boxes(const std::vector<Box>& boxes) {
+  if (boxes.empty()) return;
+  BoxGroup g{boxes.front(), local_boxes.size(), boxes.size()};
+  for (const Box& b : boxes) {
+    g.bounds.lo = glm::min(g.bounds.lo, b.lo);
+    g.bounds.hi = glm::max(g.bounds.hi, b.hi);
+  }
+  local_boxes.insert(local_boxes.end(), boxes.begin(), boxes.end());
+  local_groups.push_back(g);
+}
+
+namespace {
+
+// The NDC rectangle of a box's part in front of w = kFrontW: its corners there and the points
+// where its edges cross that plane. Every drawn point has w >= the near plane's 0.1 m (a
+// parallel projection: w = 1). False where nothing of it is in front or it misses the frame.
+bool project_box(const glm::dmat4& clip_from_eye, const LampBoundSurfaces::Box& b, const glm::dvec3& eye, glm::dvec2& lo, glm::dvec2& hi) {
+  constexpr double kFrontW = 0.05;
+  std::array<glm::dvec4, 8> c;
+  for (int k = 0; k < 8; ++k) {
+    const glm::dvec3 p((k & 1) ? b.hi.x : b.lo.x, (k & 2) ? b.hi.y : b.lo.y, (k & 4) ? b.hi.z : b.lo.z);
+    c[static_cast<size_t>(k)] = clip_from_eye * glm::dvec4(p - eye, 1.0);
+  }
+  lo = glm::dvec2(std::numeric_limits<double>::infinity());
+  hi = glm::dvec2(-std::numeric_limits<double>::infinity());
+  auto take = [&](const glm::dvec4& q) {
+    const glm::dvec2 ndc(q.x / q.w, q.y / q.w);
+    lo = glm::min(lo, ndc);
+    hi = glm::max(hi, ndc);
+  };
+  for (int k = 0; k < 8; ++k) {
+    if (c[static_cast<size_t>(k)].w >= kFrontW) take(c[static_cast<size_t>(k)]);
+    for (int axis = 1; axis < 8; axis <<= 1) {
+      const int j = k | axis;
+      if (j == k) continue;
+      const glm::dvec4 &p = c[static_cast<size_t>(k)], &q = c[static_cast<size_t>(j)];
+      if ((p.w < kFrontW) != (q.w < kFrontW)) take(glm::mix(p, q, (kFrontW - p.w) / (q.w - p.w)));
+    }
+  }
+  return lo.x <= hi.x && hi.x >= -1 && lo.x <= 1 && hi.y >= -1 && lo.y <= 1;
+}
+
+}  // namespace
+
 std::vector<uint8_t> lamp_local_tiles(const glm::dmat4& clip_from_eye, int width, int height, int tile_px,
                                       const LampBoundSurfaces& s, const glm::dvec3& eye) {
   const int nx = (width + tile_px - 1) / tile_px, ny = (height + tile_px - 1) / tile_px;
   std::vector<uint8_t> out(static_cast<size_t>(nx) * static_cast<size_t>(ny), 0);
-  // Points in front of w = kFrontW only: every drawn point has w >= the near plane's 0.1 m (a
-  // parallel projection: w = 1).
-  constexpr double kFrontW = 0.05;
-  for (const LampBoundSurfaces::Box& b : s.local_boxes) {
-    std::array<glm::dvec4, 8> c;
-    for (int k = 0; k < 8; ++k) {
-      const glm::dvec3 p((k & 1) ? b.hi.x : b.lo.x, (k & 2) ? b.hi.y : b.lo.y, (k & 4) ? b.hi.z : b.lo.z);
-      c[static_cast<size_t>(k)] = clip_from_eye * glm::dvec4(p - eye, 1.0);
+  glm::dvec2 lo, hi;
+  for (const LampBoundSurfaces::BoxGroup& g : s.local_groups) {
+    if (!project_box(clip_from_eye, g.bounds, eye, lo, hi)) continue;  // no box of it in view
+    for (size_t i = g.first; i < g.first + g.count && i < s.local_boxes.size(); ++i) {
+      if (!project_box(clip_from_eye, s.local_boxes[i], eye, lo, hi)) continue;
+      const int x0 = std::clamp(static_cast<int>(std::floor((lo.x + 1) * 0.5 * width / tile_px)), 0, nx - 1);
+      const int x1 = std::clamp(static_cast<int>(std::floor((hi.x + 1) * 0.5 * width / tile_px)), 0, nx - 1);
+      const int y0 = std::clamp(static_cast<int>(std::floor((lo.y + 1) * 0.5 * height / tile_px)), 0, ny - 1);
+      const int y1 = std::clamp(static_cast<int>(std::floor((hi.y + 1) * 0.5 * height / tile_px)), 0, ny - 1);
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) out[static_cast<size_t>(y) * nx + x] = 1;
     }
-    // The box's part in front, projected: its corners there and where its edges cross w = kFrontW.
-    glm::dvec2 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
-    auto take = [&](const glm::dvec4& q) {
-      const glm::dvec2 ndc(q.x / q.w, q.y / q.w);
-      lo = glm::min(lo, ndc);
-      hi = glm::max(hi, ndc);
-    };
-    for (int k = 0; k < 8; ++k) {
-      if (c[static_cast<size_t>(k)].w >= kFrontW) take(c[static_cast<size_t>(k)]);
-      for (int axis = 1; axis < 8; axis <<= 1) {
-        const int j = k | axis;
-        if (j == k) continue;
-        const glm::dvec4 &p = c[static_cast<size_t>(k)], &q = c[static_cast<size_t>(j)];
-        if ((p.w < kFrontW) != (q.w < kFrontW)) take(glm::mix(p, q, (kFrontW - p.w) / (q.w - p.w)));
-      }
-    }
-    if (!(lo.x <= hi.x) || hi.x < -1 || lo.x > 1 || hi.y < -1 || lo.y > 1) continue;  // wholly behind, or off the frame
-    const int x0 = std::clamp(static_cast<int>(std::floor((lo.x + 1) * 0.5 * width / tile_px)), 0, nx - 1);
-    const int x1 = std::clamp(static_cast<int>(std::floor((hi.x + 1) * 0.5 * width / tile_px)), 0, nx - 1);
-    const int y0 = std::clamp(static_cast<int>(std::floor((lo.y + 1) * 0.5 * height / tile_px)), 0, ny - 1);
-    const int y1 = std::clamp(static_cast<int>(std::floor((hi.y + 1) * 0.5 * height / tile_px)), 0, ny - 1);
-    for (int y = y0; y <= y1; ++y)
-      for (int x = x0; x <= x1; ++x) out[static_cast<size_t>(y) * nx + x] = 1;
   }
   return out;
 }
 
-LampTileMasks lamp_tile_masks(const glm::dmat4& clip_from_eye, int width, int height, int tile_px, const LampBoundSurfaces& surfaces,
-                              const std::vector<LampBoundSource>& lamps, double beta, double threshold) {
+LampTileMasks lamp_tile_masks(const glm::dmat4& clip_from_eye, int width, int height, int tile_px, const LampBoundSurfaces& world,
+                              const glm::dvec3& eye, const std::vector<LampBoundSource>& lamps, double beta, double threshold) {
   const glm::dmat4 eye_from_clip = glm::inverse(clip_from_eye);
+  // The slab eye-relative (the boxes stay in the world: lamp_local_tiles subtracts the eye).
+  LampBoundSurfaces surfaces;
+  surfaces.z_lo = world.z_lo - eye.z;
+  surfaces.z_hi = world.z_hi - eye.z;
+  surfaces.tilt_rad = world.tilt_rad;
+  surfaces.lobes = world.lobes;
+  surfaces.local_lobes = world.local_lobes;
   LampTileMasks out;
   out.tile_px = std::max(tile_px, 1);
   out.nx = (width + out.tile_px - 1) / out.tile_px;
@@ -311,7 +342,7 @@ LampTileMasks lamp_tile_masks(const glm::dmat4& clip_from_eye, int width, int he
       corners[static_cast<size_t>(y) * cx + x] = ndc_ray(eye_from_clip, 2.0 * px / width - 1.0, 2.0 * py / height - 1.0);
     }
   const std::vector<uint8_t> local =
-      surfaces.local_lobes.empty() ? std::vector<uint8_t>() : lamp_local_tiles(clip_from_eye, width, height, out.tile_px, surfaces, glm::dvec3(0.0));
+      surfaces.local_lobes.empty() ? std::vector<uint8_t>() : lamp_local_tiles(clip_from_eye, width, height, out.tile_px, world, eye);
   // Rows in parallel (llvmpipe's threads wait for the frame's first draw meanwhile).
   std::vector<size_t> kept(static_cast<size_t>(out.ny), 0), shown(static_cast<size_t>(out.ny), 0);
   tbb::parallel_for(0, out.ny, [&](int ty) {

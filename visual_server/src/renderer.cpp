@@ -102,7 +102,9 @@ LampBoundSurfaces lamp_bound_surfaces(const SceneDescription& scene, const scena
         it->second.hi = fresh && k == 0 ? p : glm::max(it->second.hi, p);
       }
     }
-    for (auto& [key, b] : boxes) s.local_boxes.push_back({b.lo - kPadM, b.hi + kPadM});
+    std::vector<LampBoundSurfaces::Box> padded;
+    for (auto& [key, b] : boxes) padded.push_back({b.lo - kPadM, b.hi + kPadM});
+    s.add_local_boxes(padded);
   }
   return s;
 }
@@ -128,7 +130,7 @@ struct Renderer::Impl {
   bool btf_projection = true;
   int btf_factor_scale = kDefaultBtfFactorScale;
   LampLights lights;
-  LampBoundSurfaces lamp_surfaces;  // world z: the road mesh's and the ground's (set_scene)
+  LampBoundSurfaces lamp_surfaces;  // world frame: the road mesh's and the ground's (set_scene)
   double lamp_cull_cd_m2 = kDefaultLampCullCdM2;
   RoadPass road;
   SkyPass sky;
@@ -361,7 +363,7 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
     if (auto r = Impl::timed(m.timer, kAirlightPass,
                              [&] {
                                auto a = m.airlight_pass.march(ctx, m.hdr);
-                               return a && !glare ? m.airlight_pass.composite(ctx, m.hdr) : a;
+                               return a && !glare ? m.airlight_pass.composite(ctx) : a;
                              });
         !r)
       return r.error();

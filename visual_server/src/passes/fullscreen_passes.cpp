@@ -239,8 +239,7 @@ Result<void> AirlightPass::march(const PassContext& ctx, const HdrTarget& target
   return r;
 }
 
-Result<void> AirlightPass::composite(const PassContext& ctx, const HdrTarget& target) {
-  (void)target;
+Result<void> AirlightPass::composite(const PassContext& ctx) {
   glDisable(GL_DEPTH_TEST);
   glBindFramebuffer(GL_FRAMEBUFFER, add_fbo_.id());
   glEnable(GL_BLEND);

@@ -11,6 +11,9 @@
 
 namespace roadlux::visual_server {
 
+// The tile lists' masks hold a bit a lamp.
+static_assert(kMaxLitLamps <= 32, "a lamp's bit in the tile lists' 32-bit masks");
+
 namespace {
 
 using headlamps::kLampTableCore;
@@ -56,16 +59,14 @@ void LampLights::set_lamps(const VehicleLamps& lamps) {
   const auto& ps = lamps.photometries();
   const int layers = static_cast<int>(ps.size());
   tables_ = make_array(layers);
-  layer_max_cd_.assign(static_cast<size_t>(layers), 0.0);
   layer_max_grid_.clear();
   std::vector<float> atlas(static_cast<size_t>(kAtlasWidth) * kAtlasHeight * 4, 0.0f);
   for (int i = 0; i < layers; ++i) {
     const headlamps::LampTable t = headlamps::sample_lamp_table(*ps[static_cast<size_t>(i)]);
     gather_cells(t.core, kLampTableCore, 0, atlas);
     gather_cells(t.periphery, kLampTablePeriphery, kLampTableCore.nv, atlas);
-    // The bilinear lookup never exceeds its largest node; the binned largest for the tile lists.
+    // The binned largest nodes, for the tile lists (the bilinear lookup never exceeds them).
     layer_max_grid_.push_back(lamp_max_grid(t));
-    layer_max_cd_[static_cast<size_t>(i)] = layer_max_grid_.back().overall;
     glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
     glTextureSubImage3D(tables_.id(), 0, 0, 0, i, kAtlasWidth, kAtlasHeight, 1, GL_RGBA, GL_FLOAT, atlas.data());
   }
@@ -92,29 +93,21 @@ void LampLights::upload_frame(const FrameInputs& in, int width, int height, cons
   }
   glNamedBufferSubData(ubo_.id(), 0, sizeof b, &b);
 
-  // The tile lists, against the surfaces' slab made eye-relative.
-  LampBoundSurfaces s = surfaces;
-  s.z_lo -= in.camera.eye_world.z;
-  s.z_hi -= in.camera.eye_world.z;
-  for (LampBoundSurfaces::Box& box : s.local_boxes) {
-    box.lo -= in.camera.eye_world;
-    box.hi -= in.camera.eye_world;
-  }
+  // The tile lists.
   std::vector<LampBoundSource> sources(n);
   for (size_t i = 0; i < n; ++i) {
     const LampInput& l = in.lamps[i];
     const size_t layer = static_cast<size_t>(l.layer);
     // A layer the tables do not hold reads as unbounded: that lamp is kept everywhere.
     sources[i].position = l.position_world - in.camera.eye_world;
-    sources[i].max_intensity_cd =
-        (layer < layer_max_cd_.size() ? layer_max_cd_[layer] : std::numeric_limits<double>::infinity()) * l.intensity_scale;
-    sources[i].lamp_from_world = glm::transpose(l.world_from_lamp);
     sources[i].grid = layer < layer_max_grid_.size() ? &layer_max_grid_[layer] : nullptr;
+    sources[i].max_intensity_cd = (sources[i].grid ? sources[i].grid->overall : std::numeric_limits<double>::infinity()) * l.intensity_scale;
+    sources[i].lamp_from_world = glm::transpose(l.world_from_lamp);
     sources[i].intensity_scale = l.intensity_scale;
   }
   const double beta = in.fog.enabled ? in.fog.beta_per_m : 0.0;
   const auto start = std::chrono::steady_clock::now();
-  const LampTileMasks t = lamp_tile_masks(in.camera.clip_from_eye, width, height, kLampTilePx, s, sources, beta, threshold);
+  const LampTileMasks t = lamp_tile_masks(in.camera.clip_from_eye, width, height, kLampTilePx, surfaces, in.camera.eye_world, sources, beta, threshold);
   if (t.nx != tiles_nx_ || t.ny != tiles_ny_) {
     GLuint id = 0;
     glCreateTextures(GL_TEXTURE_2D, 1, &id);

@@ -188,7 +188,7 @@ class LampLights {
   uint64_t version() const { return version_; }
   // The frame's lamps, eye-relative positions formed in double; and their tile lists
   // (lamp_tiles.hpp) for a width x height frame whose road and ground lie within `surfaces`
-  // (world z; made eye-relative here), each lamp left out of the tiles where its luminance
+  // (world frame), each lamp left out of the tiles where its luminance
   // bound is below threshold_cd_m2 (0: every lamp everywhere). An R32UI texture at unit 3.
   void upload_frame(const FrameInputs& in, int width, int height, const LampBoundSurfaces& surfaces, double threshold_cd_m2);
   // The last frame's tile lists: (tile, lamp) pairs evaluated, of the tiles that can show the
@@ -206,8 +206,7 @@ class LampLights {
   gl::Texture tables_, airlight_, tiles_;
   gl::Buffer ubo_;
   uint64_t version_ = 0;
-  std::vector<double> layer_max_cd_;  // each table's largest node
-  std::vector<LampMaxGrid> layer_max_grid_;  // and its binned largest (lamp_tiles.hpp)
+  std::vector<LampMaxGrid> layer_max_grid_;  // each table's binned largest nodes (lamp_tiles.hpp)
   int tiles_nx_ = 0, tiles_ny_ = 0;
   size_t pairs_kept_ = 0, pairs_ = 0;
   double cpu_ms_ = 0;
@@ -353,7 +352,7 @@ class AirlightPass {
   // The march into the reduced-resolution texture, then its composite (which the glare pass
   // takes over when it draws: GlarePass::draw's airlight).
   Result<void> march(const PassContext& ctx, const HdrTarget& target);
-  Result<void> composite(const PassContext& ctx, const HdrTarget& target);
+  Result<void> composite(const PassContext& ctx);
   GLuint texture() const { return low_.id(); }
   static const ShaderSpec kMarch, kComposite;
 

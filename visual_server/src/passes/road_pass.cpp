@@ -94,7 +94,7 @@ RoadPass::RoadPass() {
   outline_vao_ = gl::make_vertex_array();
   traffic_vao_ = road_vertex_array();
   std140::DrawBlock zero{};
-  zero.eye_from_tile.v[3] = 1.0f;  // the traffic bodies: every lamp (lamps.glsl lamps_here)
+  zero.eye_from_tile.v[3] = 1.0f;  // the traffic bodies: every lamp (surface.frag, lamps.glsl every_lamp)
   zero_draw_ubo_ = gl::make_buffer(sizeof zero, &zero, 0);
   GLint align = 256;
   glGetIntegerv(GL_UNIFORM_BUFFER_OFFSET_ALIGNMENT, &align);

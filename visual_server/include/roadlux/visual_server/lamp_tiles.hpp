@@ -61,12 +61,21 @@ struct LampBoundSurfaces {
   };
   std::vector<Lobe> lobes;  // every Phong material the tile lists bound anywhere
   // Materials found only inside boxes (the marking paint, 8 times the asphalt's albedo): their
-  // lobes count only in the tiles a box's projection reaches.
+  // lobes count only in the tiles a box's projection reaches. The boxes come in groups (a road
+  // tile's), each with the union of its boxes, so that a frame projects the boxes of the groups
+  // in view only.
   struct Box {
-    glm::dvec3 lo{0.0}, hi{0.0};  // m, world (made eye-relative with the slab's z)
+    glm::dvec3 lo{0.0}, hi{0.0};  // m, in the frame of z_lo, z_hi
+  };
+  struct BoxGroup {
+    Box bounds;
+    size_t first = 0, count = 0;  // local_boxes[first, first + count)
   };
   std::vector<Lobe> local_lobes;
   std::vector<Box> local_boxes;
+  std::vector<BoxGroup> local_groups;
+  // Appends boxes as one group.
+  void add_local_boxes(const std::vector<Box>& boxes);
 };
 
 // The largest intensity of a lamp's table (headlamps/lamp_table.hpp, as lamps.glsl looks it up)
@@ -117,8 +126,9 @@ LampTileRegion lamp_tile_region(const glm::dmat4& eye_from_clip, int width, int 
 // local: the tile may show the local lobes' materials too.
 double lamp_luminance_bound(const LampTileRegion& region, const LampBoundSurfaces& surfaces, const LampBoundSource& lamp,
                             double beta_per_m, double enough = std::numeric_limits<double>::infinity(), bool local = true);
-// Which tiles of tile_px pixels the local boxes (eye-relative: `eye` subtracted) may show, by
-// the projection of each box clipped to the front of the near plane: [ty * nx + tx] = 1.
+// Which tiles of tile_px pixels the local boxes (`eye` subtracted: eye-relative) may show, by
+// the projection of each box clipped to the front of the near plane: [ty * nx + tx] = 1. Only
+// the boxes of the groups whose bounds project into the frame are projected.
 std::vector<uint8_t> lamp_local_tiles(const glm::dmat4& clip_from_eye, int width, int height, int tile_px,
                                       const LampBoundSurfaces& surfaces, const glm::dvec3& eye);
 
@@ -128,9 +138,10 @@ struct LampTileMasks {
   size_t pairs_kept = 0;        // set bits in the surface tiles
   size_t surface_tiles = 0;     // tiles that can show the road or the ground (not kEmpty)
 };
-// At most 32 lamps (bits); lamps beyond are kept everywhere by the caller's mask width. The
-// surfaces' z and boxes are eye-relative here (eye at the origin of clip_from_eye's world).
+// At most 32 lamps (bits). The surfaces in the world frame, with the eye at `eye` there (the
+// origin of clip_from_eye's eye-relative world); the lamps' positions eye-relative.
 LampTileMasks lamp_tile_masks(const glm::dmat4& clip_from_eye, int width, int height, int tile_px, const LampBoundSurfaces& surfaces,
-                              const std::vector<LampBoundSource>& lamps, double beta_per_m, double threshold_cd_m2);
+                              const glm::dvec3& eye, const std::vector<LampBoundSource>& lamps, double beta_per_m,
+                              double threshold_cd_m2);
 
 }  // namespace roadlux::visual_server

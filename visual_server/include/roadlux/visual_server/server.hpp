@@ -7,11 +7,10 @@
 #include <functional>
 #include <memory>
 #include <optional>
-
-#include "roadlux/visual_server/lamp_tiles.hpp"
 #include <string>
 
 #include "roadlux/scenarios/road_scene.hpp"
+#include "roadlux/visual_server/lamp_tiles.hpp"
 #include "roadlux/support/error.hpp"
 #include "roadlux/v1/envelope.pb.h"
 
