@@ -14,6 +14,7 @@
 #include "roadlux/support/atomic_file.hpp"
 #include "roadlux/visual_server/image_io.hpp"
 #include "roadlux/visual_server/renderer.hpp"
+#include "../../visual_server/src/passes/passes.hpp"   // white-box: a tile's screen rectangle
 #include "../../visual_server/src/program_cache.hpp"  // white-box: shader error messages
 
 // After the protobuf headers: OpenImageIO's byte-swap macros break protobuf's port.h.
@@ -285,6 +286,97 @@ TEST(RendererGLTest, SameViewAMillionMetresAwayGivesTheSameImage) {
       if (std::abs(la - lb) > 1e-4 * std::max(la, 1e-6)) ++off;
     }
     EXPECT_LE(off, 2u) << "s = " << s_m << ": " << off << " pixels differ";
+  }
+}
+
+// A road tile's screen rectangle (RoadPass's sub-pixel cull), against the pinhole's closed
+// form: a box w wide across the view whose near face is at distance d spans w / d pixels of
+// H / (2 tan(fov / 2)) each, centred on the screen.
+TEST(RendererGLTest, TileScreenRectangleFollowsThePinhole) {
+  constexpr int W = 1280, H = 1024;
+  const double fov = 45 * kDeg, aspect = double(W) / H;
+  // Eye axes: x forward, y left, z up (Camera::world_from_eye); the view looks along world x.
+  const glm::dmat4 clip = reversed_z_infinite_perspective(fov, aspect, kNearPlaneM) * view_from_world_rotation(glm::dmat4(1.0));
+  const double px_per_tan = H / (2 * std::tan(fov / 2));
+  for (double d : {20.0, 500.0, 20000.0}) {
+    // 10 m across, 0.2 m deep, 0.1 m high, centred on the view axis at distance d.
+    const TileView v = view_of_box(clip, {d - 0.1, -5.0, -0.05}, {d + 0.1, 5.0, 0.05}, kNearPlaneM, W, H);
+    EXPECT_FALSE(v.outside);
+    // The near face is the widest: its tangents map to pixels.
+    const double half_w = 5.0 / (d - 0.1) * px_per_tan, half_h = 0.05 / (d - 0.1) * px_per_tan;
+    EXPECT_NEAR(v.lo_px.x, W / 2.0 - half_w, 1e-9 * W) << "d = " << d;
+    EXPECT_NEAR(v.hi_px.x, W / 2.0 + half_w, 1e-9 * W) << "d = " << d;
+    EXPECT_NEAR(v.lo_px.y, H / 2.0 - half_h, 1e-9 * H) << "d = " << d;
+    EXPECT_NEAR(v.hi_px.y, H / 2.0 + half_h, 1e-9 * H) << "d = " << d;
+  }
+  // Behind the eye: outside. Across the near plane: unbounded. Beside the view: clipped to it.
+  EXPECT_TRUE(view_of_box(clip, {-60.0, -5.0, -1.0}, {-50.0, 5.0, 1.0}, kNearPlaneM, W, H).outside);
+  const TileView across = view_of_box(clip, {-1.0, -1.0, -1.0}, {1.0, 1.0, 1.0}, kNearPlaneM, W, H);
+  EXPECT_FALSE(across.outside);
+  EXPECT_TRUE(std::isinf(across.width_px()) && std::isinf(across.height_px()));
+  const TileView wide = view_of_box(clip, {10.0, -1e4, -0.5}, {10.1, 1e4, 0.5}, kNearPlaneM, W, H);
+  EXPECT_NEAR(wide.width_px(), W, 1e-6);
+}
+
+// Far along a straight road every tile shrinks below a pixel near the horizon; those tiles are
+// left out. A rectangle under a pixel each way holds at most one pixel centre, so every pixel
+// the frame changes must be the centre held by a left-out tile's rectangle (the tiles and the
+// camera as the renderer has them: the mesh and frame_inputs). Measured on this 60 km road:
+// 1 112 of 1 199 tiles in view left out in the driver's view, no pixel changed; from 300 m up,
+// 1 112 of 1 187 left out, 3 pixels changed, each inside a left-out tile's rectangle. It fails
+// with every rectangle shrunk to a fifth of its size (the aerial view then leaves out 1 181
+// tiles and changes 224 pixels, not all of them inside the shrunk rectangles).
+TEST(RendererGLTest, SubpixelTilesLeftOutChangeOnlyTheirOwnPixel) {
+  constexpr int W = 320, H = 240;
+  ROADLUX_REQUIRE_GL(ctx, W, H);
+  SceneDescription s = builtin_scene();
+  s.segments = {{RoadSegment::Kind::kStraight, 30000.0, 0.0}, {RoadSegment::Kind::kArc, 2000.0, 1.0 / 20000.0},
+                {RoadSegment::Kind::kStraight, 28000.0, 0.0}};
+  auto made = Renderer::create(W, H, s);
+  ASSERT_TRUE(made) << made.message();
+  Renderer& r = **made;
+  const RoadMesh mesh = build_road_mesh(s);
+  Lighting light;
+  light.daylight = clear_sky_daylight({200 * kDeg, 20 * kDeg});
+  // The driver's view, ahead and 8 deg to the left; and from 300 m up, 4 deg down, where the far
+  // road stands high enough on the screen for its tiles to hold pixel centres.
+  View aerial;
+  roadlux::v1::Pose pose;
+  pr::set_pose({50.0, -1.75, 300.0}, {0.0, 4 * kDeg, 0.0}, &pose);
+  aerial.world_from_vehicle = pr::matrix_from_pose(pose);
+  const std::pair<const char*, View> views[] = {{"ahead", driver(0.0)}, {"8 deg left", driver(8.0)}, {"aerial", aerial}};
+  for (const auto& [name, v] : views) {
+    // The pixel centre each left-out tile's rectangle holds (rows top first, as read back).
+    const Camera cam = frame_inputs(v, light, s, W, H).camera;
+    std::vector<char> held(static_cast<size_t>(W) * H, 0);
+    size_t left_out = 0;
+    for (const RoadTile& t : mesh.tiles) {
+      const glm::dvec3 o = t.origin_enu - cam.eye_world;
+      const TileView tv = view_of_box(cam.clip_from_eye, o + t.bounds_min, o + t.bounds_max, cam.near_m, W, H);
+      if (tv.outside || std::max(tv.width_px(), tv.height_px()) >= kDefaultSubpixelTileCullPx) continue;
+      ++left_out;
+      const double cx = std::ceil(tv.lo_px.x - 0.5) + 0.5, cy = std::ceil(tv.lo_px.y - 0.5) + 0.5;  // first centre at or after lo
+      if (cx <= tv.hi_px.x && cy <= tv.hi_px.y && cx < W && cy < H)
+        held[static_cast<size_t>(H - 1 - static_cast<int>(cy)) * W + static_cast<size_t>(cx)] = 1;
+    }
+    r.set_subpixel_tile_cull(0.0);
+    r.render(v, light);
+    const size_t every = r.tiles_drawn();
+    EXPECT_EQ(r.tiles_subpixel(), 0u);
+    const auto all = r.read_linear_rgb();
+    r.set_subpixel_tile_cull(kDefaultSubpixelTileCullPx);
+    r.render(v, light);
+    const auto culled = r.read_linear_rgb();
+    EXPECT_EQ(r.tiles_subpixel(), left_out) << name;
+    EXPECT_EQ(r.tiles_drawn() + r.tiles_subpixel(), every) << name;
+    EXPECT_GT(left_out, every / 2) << name << ": the far tiles should fall below a pixel";
+    size_t changed = 0, stray = 0;
+    for (size_t p = 0; p < held.size(); ++p)
+      if (all[3 * p] != culled[3 * p] || all[3 * p + 1] != culled[3 * p + 1] || all[3 * p + 2] != culled[3 * p + 2]) {
+        ++changed;
+        stray += !held[p];
+      }
+    EXPECT_EQ(stray, 0u) << name << ": " << stray << " of the " << changed << " pixels changed lie in no left-out tile's rectangle";
   }
 }
 

@@ -395,6 +395,104 @@ int bench_frame(int w, int h, int frames, bool night, double cull, bool json) {
   return flat_ok ? 0 : 5;
 }
 
+// A long road: a straight of km kilometres, a bend of km kilometres (radius 50 km, as the
+// shipped road's proportions would not reach past the first kilometre), another straight; the
+// day view of bench frame, with and without the tiles below a pixel left out (RoadPass), and
+// the shipped road's frame in the same rounds; how many pixels leaving them out changes.
+int bench_long_road(int w, int h, int frames, double km, bool json) {
+  auto bench = make_bench_renderer(w, h);
+  if (!bench) return 3;
+  Renderer& renderer = *bench->renderer;
+  const SceneDescription shipped = renderer.scene();
+  SceneDescription road = shipped;
+  road.name = "long-road";
+  road.segments = {{scenarios::RoadSegment::Kind::kStraight, km * 1000.0, 0.0},
+                   {scenarios::RoadSegment::Kind::kArc, km * 1000.0, 1.0 / 50000.0},
+                   {scenarios::RoadSegment::Kind::kStraight, km * 1000.0, 0.0}};
+  if (const double v = scenarios::estimated_road_vertices(road); v > static_cast<double>(scenarios::kMaxRoadVertices)) {
+    fmt::print(stderr, "roadlux bench long-road: --km {:g} needs about {:.3g} road vertices, more than the {} a scene may have\n", km, v,
+               scenarios::kMaxRoadVertices);
+    return 2;
+  }
+  View view;
+  view.world_from_vehicle = glm::dmat4(1.0);
+  view.world_from_vehicle[3] = glm::dvec4(50.0, -1.75, 0.0, 1.0);
+  Lighting clear;
+  clear.daylight = clear_sky_daylight({3.0, 0.6});
+  struct Series {
+    std::vector<double> ms;
+    double road_ms = 0;
+    size_t drawn = 0, left_out = 0;
+  };
+  auto run = [&](Series& s, double cull_px) -> bool {
+    renderer.set_subpixel_tile_cull(cull_px);
+    const FrameInputs in = frame_inputs(view, clear, renderer.scene(), w, h);
+    for (int i = 0; i < 3; ++i)
+      if (!renderer.render(in, true)) return false;
+    for (int i = 0; i < frames; ++i) {
+      auto t = renderer.render(in, true);
+      if (!t) return false;
+      s.ms.push_back(t->cpu_ms);
+    }
+    renderer.set_serialized_pass_timing(true);
+    for (int i = 0; i < frames; ++i)
+      if (!renderer.render(in, true)) return false;
+    for (const auto& p : renderer.pass_timings())
+      if (p.name == "road") s.road_ms = p.gpu_ms;
+    renderer.set_serialized_pass_timing(false);
+    s.drawn = renderer.tiles_drawn();
+    s.left_out = renderer.tiles_subpixel();
+    return true;
+  };
+  Series base, every, culled;
+  for (int round = 0; round < 3; ++round) {
+    if (!renderer.set_scene(shipped) || !run(base, kDefaultSubpixelTileCullPx) || !renderer.set_scene(road) ||
+        !run(every, 0.0) || !run(culled, kDefaultSubpixelTileCullPx)) {
+      fmt::print(stderr, "roadlux bench: rendering failed\n");
+      return 4;
+    }
+  }
+  // What leaving them out changes, pixel by pixel.
+  renderer.set_subpixel_tile_cull(0.0);
+  const FrameInputs in = frame_inputs(view, clear, renderer.scene(), w, h);
+  if (!renderer.render(in, true)) return 4;
+  const std::vector<float> all = renderer.read_linear_rgb();
+  renderer.set_subpixel_tile_cull(kDefaultSubpixelTileCullPx);
+  if (!renderer.render(in, true)) return 4;
+  const std::vector<float> less = renderer.read_linear_rgb();
+  size_t changed = 0;
+  double largest = 0;
+  for (size_t i = 0; i < all.size(); i += 3) {
+    double d = 0;
+    for (size_t c = 0; c < 3; ++c) d = std::max(d, std::abs(double(all[i + c]) - less[i + c]));
+    changed += d > 0;
+    largest = std::max(largest, d);
+  }
+  const double mb = percentile(base.ms, 0.5), me = percentile(every.ms, 0.5), mc = percentile(culled.ms, 0.5);
+  if (json) {
+    auto series = [](const Series& s) {
+      return nlohmann::json{{"median_ms", percentile(s.ms, 0.5)}, {"road_pass_ms", s.road_ms}, {"tiles_drawn", s.drawn},
+                            {"tiles_subpixel", s.left_out}};
+    };
+    fmt::print("{}\n", nlohmann::json{{"width", w}, {"height", h}, {"frames", base.ms.size()}, {"road_km", 3 * km},
+                                      {"shipped", series(base)}, {"every_tile", series(every)}, {"subpixel_left_out", series(culled)},
+                                      {"pixels_changed", changed}, {"max_abs_diff_cd_m2", largest}}
+                           .dump());
+    return 0;
+  }
+  fmt::print("long road ({:g} km straight, {:g} km bend of radius 50 km, {:g} km straight), day view, {}x{}, {} frames each:\n", km,
+             km, km, w, h, base.ms.size());
+  fmt::print("  shipped road (1.2 km):                   median {:7.2f} ms, road pass {:7.2f} ms, {} tiles drawn\n", mb, base.road_ms,
+             base.drawn);
+  fmt::print("  long road, every tile in the frustum:    median {:7.2f} ms, road pass {:7.2f} ms, {} tiles drawn ({:.2f} x shipped)\n",
+             me, every.road_ms, every.drawn, me / mb);
+  fmt::print("  long road, tiles below a pixel left out: median {:7.2f} ms, road pass {:7.2f} ms, {} tiles drawn, {} left out "
+             "({:.2f} x shipped; saves x{:.2f})\n",
+             mc, culled.road_ms, culled.drawn, culled.left_out, mc / mb, me / mc);
+  fmt::print("  pixels that leaving them out changes: {} of {} (largest change {:.3g} cd/m2)\n", changed, all.size() / 3, largest);
+  return 0;
+}
+
 // Fog: error against run time for the analytic airlight's table size (CPU twin against
 // quadrature, lookups timed on the CPU) and for the ego beams' march (samples a lamp and
 // resolution; GPU pass time against a frame marched at full resolution with 128 samples).
@@ -680,6 +778,22 @@ void add_bench_commands(CLI::App& bench) {
     int w = 0, h = 0;
     parse_size(*rsize, &w, &h);
     if (int rc = bench_robustness(w, h, *rseconds, rb->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
+  });
+
+  auto lsize = std::make_shared<std::string>("1280x1024");
+  auto lframes = std::make_shared<int>(10);
+  auto lkm = std::make_shared<double>(100.0);
+  auto* lr = bench.add_subcommand("long-road", "Frame time on a long road: every tile in the frustum against the tiles below a pixel left out");
+  lr->add_option("--size", *lsize, "Frame size")->capture_default_str();
+  lr->add_option("--frames", *lframes, "Frames per series and round (3 rounds)")->capture_default_str()->check(CLI::Range(1, 100000));
+  lr->add_option("--km", *lkm, "Length of each of its three parts (straight, bend, straight), km")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 1000.0));
+  lr->fallthrough();
+  lr->callback([lsize, lframes, lkm, lr] {
+    int w = 0, h = 0;
+    parse_size(*lsize, &w, &h);
+    if (int rc = bench_long_road(w, h, *lframes, *lkm, lr->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
   });
 
   fr->callback([fsize, frames, night, cull, fr] {

@@ -470,6 +470,8 @@ std::vector<std::string> Renderer::materials_uploaded() const {
   return out;
 }
 size_t Renderer::tiles_drawn() const { return impl_->road.tiles_drawn(); }
+void Renderer::set_subpixel_tile_cull(double px) { impl_->road.set_subpixel_cull(px); }
+size_t Renderer::tiles_subpixel() const { return impl_->road.tiles_subpixel(); }
 
 std::string Renderer::glare_report_json() const {
   const Impl& m = *impl_;

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <array>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -212,6 +213,17 @@ class LampLights {
   double cpu_ms_ = 0;
 };
 
+// Where a road tile's bounding box falls in a frame (RoadPass::draw, view_of_box).
+struct TileView {
+  bool outside = false;  // wholly beyond one plane of the view frustum
+  // Its screen rectangle in window pixels (x right, y up, pixel centres at k + 0.5), clipped to
+  // the screen; unbounded when the box crosses the near plane.
+  glm::dvec2 lo_px{-std::numeric_limits<double>::infinity()}, hi_px{std::numeric_limits<double>::infinity()};
+  double width_px() const { return std::max(hi_px.x - lo_px.x, 0.0); }
+  double height_px() const { return std::max(hi_px.y - lo_px.y, 0.0); }
+};
+TileView view_of_box(const glm::dmat4& clip_from_eye, const glm::dvec3& lo, const glm::dvec3& hi, double near_m, int width, int height);
+
 class RoadPass {
  public:
   RoadPass();
@@ -228,6 +240,13 @@ class RoadPass {
   size_t vertex_count() const { return vertex_count_; }
   size_t tile_count() const { return tiles_.size(); }
   size_t tiles_drawn() const { return tiles_drawn_; }
+  size_t tiles_subpixel() const { return tiles_subpixel_; }  // in the frustum, left out as below a pixel
+  // A tile in view whose screen rectangle is narrower and lower than this many pixels is not
+  // drawn (the ground plane shows there instead): far along a straight road the tiles shrink
+  // to a point near the horizon, and their vertices, not their pixels, are what they cost. At
+  // the default of 1, a rectangle under a pixel each way holds at most one pixel centre, so
+  // each tile left out changes at most one pixel. 0 draws every tile in the frustum.
+  void set_subpixel_cull(double px) { subpixel_cull_px_ = std::max(px, 0.0); }
   static const ShaderSpec kFactorShaders, kLampFactorShaders;  // BTF_FACTORED: the sun and sky's, a lamp's
   static const ShaderSpec kFactorOutlineShaders, kLampFactorOutlineShaders;  // the same at the outline band
   // The same four forming two sets of the same directions and group count at once (6 layers).
@@ -254,7 +273,8 @@ class RoadPass {
   size_t traffic_capacity_ = 0;
   gl::VertexArray vao_, traffic_vao_, outline_vao_;
   GLint ubo_stride_ = 256;
-  size_t vertex_count_ = 0, tiles_drawn_ = 0;
+  size_t vertex_count_ = 0, tiles_drawn_ = 0, tiles_subpixel_ = 0;
+  double subpixel_cull_px_ = kDefaultSubpixelTileCullPx;
   std::vector<unsigned char> staging_;
   // BTF_FACTORED's angular factors at reduced resolution (btf_factor.frag): RGBA32F layers and
   // the depth of the road's triangles.

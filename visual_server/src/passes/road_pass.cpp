@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include <glm/common.hpp>
 #include <glm/geometric.hpp>
 #include <glm/mat4x4.hpp>
 
@@ -15,12 +16,15 @@
 
 namespace roadlux::visual_server {
 
-namespace {
-
-// True when the box (eye-relative corners lo..hi) lies wholly outside one clip plane of the
-// reversed-Z infinite frustum: left, right, bottom, top, or behind the near plane.
-bool outside_frustum(const glm::dmat4& clip_from_eye, const glm::dvec3& lo, const glm::dvec3& hi, double near_m) {
+// The box's 8 corners through clip_from_eye: outside when they all lie beyond one clip plane of
+// the reversed-Z infinite frustum (left, right, bottom, top, or behind the near plane); else
+// their screen rectangle in the pixels of a width x height target, clipped to the screen, when
+// every corner is in front of the near plane (the rectangle holds the box's image), or
+// unbounded when the box crosses the near plane.
+TileView view_of_box(const glm::dmat4& clip_from_eye, const glm::dvec3& lo, const glm::dvec3& hi, double near_m, int width,
+                     int height) {
   int out[5] = {0, 0, 0, 0, 0};
+  glm::dvec2 ndc_lo(1e300), ndc_hi(-1e300);
   for (int c = 0; c < 8; ++c) {
     const glm::dvec3 p((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
     const glm::dvec4 q = clip_from_eye * glm::dvec4(p, 1.0);
@@ -29,11 +33,27 @@ bool outside_frustum(const glm::dmat4& clip_from_eye, const glm::dvec3& lo, cons
     out[2] += q.y < -q.w;
     out[3] += q.y > q.w;
     out[4] += q.w < near_m;
+    if (q.w >= near_m) {
+      const glm::dvec2 n(q.x / q.w, q.y / q.w);
+      ndc_lo = glm::min(ndc_lo, n);
+      ndc_hi = glm::max(ndc_hi, n);
+    }
   }
+  TileView v;
   for (int k : out)
-    if (k == 8) return true;
-  return false;
+    if (k == 8) v.outside = true;
+  if (!v.outside && out[4] == 0) {
+    // Clipped to the screen: only what lies in it can cover a pixel.
+    ndc_lo = glm::max(ndc_lo, glm::dvec2(-1.0));
+    ndc_hi = glm::min(ndc_hi, glm::dvec2(1.0));
+    const glm::dvec2 size(width, height);
+    v.lo_px = (ndc_lo + 1.0) * 0.5 * size;
+    v.hi_px = (ndc_hi + 1.0) * 0.5 * size;
+  }
+  return v;
 }
+
+namespace {
 
 gl::VertexArray road_vertex_array() {
   gl::VertexArray vao = gl::make_vertex_array();
@@ -133,9 +153,16 @@ Result<void> RoadPass::draw(const PassContext& ctx, const FrameInputs& in,
   // range each.
   const Camera& cam = in.camera;
   std::vector<std::pair<size_t, size_t>> draws;  // tile, slot
+  tiles_subpixel_ = 0;
   for (size_t t = 0; t < tiles_.size(); ++t) {
     const glm::dvec3 eye_from_tile = tiles_[t].origin - cam.eye_world;
-    if (outside_frustum(cam.clip_from_eye, eye_from_tile + tiles_[t].bmin, eye_from_tile + tiles_[t].bmax, cam.near_m)) continue;
+    const TileView view = view_of_box(cam.clip_from_eye, eye_from_tile + tiles_[t].bmin, eye_from_tile + tiles_[t].bmax, cam.near_m,
+                                      target.width, target.height);
+    if (view.outside) continue;
+    if (std::max(view.width_px(), view.height_px()) < subpixel_cull_px_) {
+      ++tiles_subpixel_;
+      continue;
+    }
     std140::DrawBlock b{};
     b.eye_from_tile = {{static_cast<float>(eye_from_tile.x), static_cast<float>(eye_from_tile.y), static_cast<float>(eye_from_tile.z), 0.0f}};
     for (int m = scenarios::kVerge; m <= scenarios::kMarking; ++m) {

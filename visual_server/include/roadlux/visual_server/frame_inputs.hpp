@@ -32,6 +32,9 @@ inline constexpr double kFogLayerDepthM = 1000.0;
 inline constexpr double kFogAirlightAlbedo = 0.9;
 // Near plane of the reversed-Z infinite projection, m: closer than the windscreen.
 inline constexpr double kNearPlaneM = 0.1;
+// A road tile in the frustum whose screen rectangle is under this many pixels each way is not
+// drawn (Renderer::set_subpixel_tile_cull): it holds at most one pixel centre.
+inline constexpr double kDefaultSubpixelTileCullPx = 1.0;
 // Exposure: the eye adapts to the luminance of an 18 % grey card under the horizontal daylight
 // illuminance E, 0.18 E / pi, shown as mid-grey; at night never below the mesopic key: the
 // card under 10 lx, 0.57 cd/m2 (the mesopic range runs from about 0.005 to 5 cd/m2; a road

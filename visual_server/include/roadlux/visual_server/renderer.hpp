@@ -124,6 +124,11 @@ class Renderer {
   // The BTF sets in GPU memory, one line each ("asphalt: dry PATH (N B in the file, M B on the GPU, ...)").
   std::vector<std::string> materials_uploaded() const;
   size_t tiles_drawn() const;  // road tiles in view in the last frame
+  // Road tiles in the frustum whose screen rectangle is below `px` pixels are left out (the
+  // ground plane shows there; kDefaultSubpixelTileCullPx = 1 unless set; 0 draws every tile in the
+  // frustum); how many the last frame left out.
+  void set_subpixel_tile_cull(double px);
+  size_t tiles_subpixel() const;
 
  private:
   Renderer();
