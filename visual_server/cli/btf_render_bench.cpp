@@ -158,14 +158,20 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
   // median over rounds of the two in the same round, a few seconds apart, so that a slow spell
   // of the machine falls on both (the ratio of the medians took 1.16 and 1.90 in two runs of
   // the same build on a noisy day).
-  std::vector<double> ratio(rows.size(), 0.0);
+  // The same for the whole frame (road, sky and ground, and the night's passes), which is what
+  // the target names; the road pass alone is the stricter figure.
+  std::vector<double> ratio(rows.size(), 0.0), frame_ratio(rows.size(), 0.0);
+  auto per_round_median = [&](const std::vector<double>& a, const std::vector<double>& b) {
+    std::vector<double> per_round;
+    for (size_t k = 0; k < a.size() && k < b.size(); ++k) per_round.push_back(a[k] / std::max(b[k], 1e-9));
+    return median(per_round);
+  };
   for (size_t i = 0; i < rows.size(); ++i) {
     rows[i].road_ms = median(road[i]);
     rows[i].frame_ms = median(frame[i]);
-    const std::vector<double>& b = road[i - i % kMethods + 1];
-    std::vector<double> per_round;
-    for (size_t k = 0; k < road[i].size() && k < b.size(); ++k) per_round.push_back(road[i][k] / std::max(b[k], 1e-9));
-    ratio[i] = median(per_round);
+    const size_t textured = i - i % kMethods + 1;
+    ratio[i] = per_round_median(road[i], road[textured]);
+    frame_ratio[i] = per_round_median(frame[i], frame[textured]);
   }
   auto base = [&](size_t i) { return rows[i].road_ms / std::max(ratio[i], 1e-12); };
   if (json) {
@@ -175,6 +181,7 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
                                         {"param", r.method == "btf" ? nlohmann::json("the scene's sets") : nlohmann::json(nullptr)},
                                         {"variant", r.variant}, {"gpu_ms", r.road_ms}, {"frame_ms", r.frame_ms},
                                         {"ratio_to_phong_textured", r.road_ms / base(i)},
+                                        {"frame_ratio_to_phong_textured", frame_ratio[i]},
                                         // No uncompressed wet BTF to hold the frames to: the error rows are the sweep's.
                                         {"rmse_cd_m2", nullptr}, {"flip", nullptr}, {"width", w}, {"height", h},
                                         {"renderer", (*gl)->description()}, {"scene", scene_path}}
@@ -184,11 +191,13 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
   }
   fmt::print("BTF road against the Phong baselines, {}x{}, {} frames a row and round, {} rounds, {}; road pass by glFinish:\n", w, h, frames,
              rounds, (*gl)->description());
-  fmt::print("  {:<28} {:<15} {:>10} {:>10} {:>11}  {}\n", "view", "road", "road ms", "frame ms", "x textured", "variant");
-  fmt::print("  (road ms, frame ms: medians over rounds; x textured: the median over rounds of the road pass against the textured Phong one of the same round)\n");
+  fmt::print("  {:<28} {:<15} {:>10} {:>10} {:>11} {:>11}  {}\n", "view", "road", "road ms", "frame ms", "x textured", "(frame)", "variant");
+  fmt::print("  (road ms, frame ms: medians over rounds; x textured: the median over rounds of the road pass against the textured Phong one of "
+             "the same round; (frame): the same for the whole frame)\n");
   for (size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
-    fmt::print("  {:<28} {:<15} {:>10.2f} {:>10.2f} {:>11.2f}  {}\n", r.view, r.method, r.road_ms, r.frame_ms, r.road_ms / base(i), r.variant);
+    fmt::print("  {:<28} {:<15} {:>10.2f} {:>10.2f} {:>11.2f} {:>11.2f}  {}\n", r.view, r.method, r.road_ms, r.frame_ms, r.road_ms / base(i),
+               frame_ratio[i], r.variant);
   }
   return 0;
 }
