@@ -233,7 +233,10 @@ Mesostructure marking_paint(Params& p, int n, uint64_t seed) {
   const bool beads = p.boolean("beads", true);
   const double count = p.number("bead_count", 30, 0, 10000);
   const double radius = p.number("bead_radius_m", 0.0003, 1e-6, 1.0) / tile;
-  m.bead_retro = p.number("bead_retro", 0.3, 0.0, 1.0);
+  // Calibrated against EN 1436: at its 30 m geometry (illumination 1.24 deg, observation 2.29 deg
+  // above the road) the default paint's R_L is 250-320 mcd m^-2 lx^-1 at 64 texels (seeds 1-7),
+  // a new white marking (classes R4-R5); 0.3, the first default, gave 5 500.
+  m.bead_retro = p.number("bead_retro", 0.016, 0.0, 1.0);
   m.bead_width_deg = p.number("bead_width_deg", 2.0, 0.1, 45.0);
   m.source_half_angle_deg = p.number("source_half_angle_deg", 1.0, 0.05, 20.0);
   m.smooth_normals = p.boolean("smooth_normals", true);

@@ -158,6 +158,41 @@ TEST(BtfSynthTest, DryAsphaltBackScattersAndWetAsphaltHasASpecularPeak) {
   EXPECT_LT(mean(wet, 2), mean(dry, 2));
 }
 
+// Road marking retroreflection in EN 1436's terms: the coefficient of retroreflected luminance
+// R_L = L / E_perp (E_perp on a plane perpendicular to the light at the marking, which is the
+// BTF's B), at the standard's 30 m geometry: illumination 1.24 deg and observation 2.29 deg above
+// the road, light and eye on the same side. A new white marking lies at about 200-400 mcd m^-2
+// lx^-1 (class R4 >= 200, R5 >= 300), an unbeaded paint at a few tens. The band is wide for the
+// beads' random placement: seeds 1, 2, 3, 7 give 321, 267, 254, 275 mcd at 64 texels (8 spp:
+// the Monte Carlo noise is under 1 % of that). With the first default (bead_retro 0.3) the paint
+// gave 5 500 mcd, and this test fails. The lobe is narrow: at a 10 m geometry (lamp 0.65 m and
+// eye 1.2 m above the road: 3.1 deg between them) it has fallen to a quarter, as glass beads'
+// R_L falls with the observation angle.
+TEST(BtfSynthTest, MarkingPaintRetroreflectsAsANewMarkingUnderEn1436) {
+  constexpr double kDegAbove30m[2] = {1.24, 2.29}, kDegAbove10m[2] = {3.72, 6.84};
+  for (uint64_t seed : {1u, 2u}) {
+    auto m = make_material("marking-paint", nlohmann::json::object(), 64, seed, "test");
+    ASSERT_TRUE(m) << m.message();
+    SynthOptions o;
+    o.size = 64;
+    o.spp = 8;
+    o.seed = seed;
+    // Towards the light and towards the eye: both back along -t.
+    o.lights = {{90 - kDegAbove30m[0], 180}, {90 - kDegAbove10m[0], 180}};
+    o.views = {{90 - kDegAbove30m[1], 180}, {90 - kDegAbove10m[1], 180}};
+    const auto v = run(*m, o);
+    auto mean = [&](size_t li, size_t vi) {
+      double s = 0;
+      for (size_t t = 0; t < 64 * 64; ++t) s += at(v, o, t, li, vi, 1);
+      return s / (64 * 64);
+    };
+    const double rl_30 = mean(0, 0), rl_10 = mean(1, 1);
+    EXPECT_GT(rl_30, 0.2) << "seed " << seed << ": R_L " << rl_30 * 1e3 << " mcd";
+    EXPECT_LT(rl_30, 0.4) << "seed " << seed << ": R_L " << rl_30 * 1e3 << " mcd";
+    EXPECT_LT(rl_10, 0.35 * rl_30) << "seed " << seed;
+  }
+}
+
 TEST(BtfSynthTest, NoPassiveMaterialReflectsMoreThanTheLightBringsIn) {
   // Hemispherical reflectance of a white asphalt (binder and stones of albedo 1) with
   // interreflections: the integral of B cos(theta_o) over the view hemisphere must not exceed

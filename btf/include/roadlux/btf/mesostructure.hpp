@@ -31,7 +31,7 @@ struct Mesostructure {
   std::optional<double> water_level;  // tile units: a flat water surface z = level
   double water_ior = 1.333;
   double coat_roughness = 0.08;    // GGX alpha of the wet film on surfaces above the water
-  double bead_retro = 0.3;         // share of light the beads send back towards the source
+  double bead_retro = 0.016;       // share of light the beads send back towards the source (EN 1436-calibrated)
   double bead_width_deg = 2.0;     // angular width (sigma) of the retroreflected lobe
   double source_half_angle_deg = 1.0;  // the acquisition light's angular radius (mirror peaks)
   bool smooth_normals = true;      // interpolate vertex normals (false: flat facets, for checks)
