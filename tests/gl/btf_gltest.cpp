@@ -1010,7 +1010,8 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
       // of the markings' strips alone, mostly the band's edge values: 5.7e-3, 4.5e-2 and 5.2e-2
       // at 1/8), against a compression error of the shipped PCA marking paint of 0.72 (rel_rmse
       // against spp 16). The bounds keep 2.5 times that; a texel not written gives 1, the
-      // lanes' factors read for the markings' 0.71.
+      // lanes' factors read for the markings' 0.71. (Measured on the paint of bead_retro 0.3; the
+      // paint calibrated to EN 1436 on 2026-12-15, a peak 17 times lower, passes the same bounds.)
       const double bound_median = scale == 4 ? 3.5e-3 : 7e-3, bound_p99 = scale == 4 ? 1.7e-2 : 4e-2, bound_worst = scale == 4 ? 2e-2 : 7.5e-2;
       EXPECT_LT(m.median, bound_median) << "scale " << scale;
       EXPECT_LT(m.p99, bound_p99) << "scale " << scale;
