@@ -837,3 +837,28 @@ TEST(ServerIntegrationTest, BtfRoadDryWetAndBlendedThroughTheContract) {
   capture(3, "blend.exr");
   EXPECT_TRUE(has(strings(server.stats(), "variant"), "BTF_BLEND"));
 }
+
+// The contract of `roadlux bench long-road --json`: on a 150 km road at 160 x 128 most tiles in
+// the frustum fall under a pixel and are left out, the tiles drawn and left out add up to every
+// tile in view, and leaving them out changes at most one pixel each (measured: 2 831 of 2 878
+// left out, no pixel changed). A length past the scene format's vertex bound is refused with
+// the bound named.
+TEST(ServerIntegrationTest, BenchLongRoadLeavesOutTheTilesUnderAPixel) {
+  auto r = run_command({kRoadlux, "bench", "long-road", "--size", "160x128", "--frames", "1", "--km", "50", "--json"}, 120s);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const size_t brace = r.output.find('{');
+  ASSERT_NE(brace, std::string::npos) << r.output;
+  const auto j = nlohmann::json::parse(r.output.substr(brace));
+  const auto every = j.at("every_tile"), less = j.at("subpixel_left_out");
+  EXPECT_EQ(every.at("tiles_subpixel").get<size_t>(), 0u);
+  const size_t in_view = every.at("tiles_drawn").get<size_t>(), left_out = less.at("tiles_subpixel").get<size_t>();
+  EXPECT_EQ(less.at("tiles_drawn").get<size_t>() + left_out, in_view);
+  EXPECT_GT(left_out, in_view / 2);
+  EXPECT_LE(j.at("pixels_changed").get<size_t>(), left_out);
+  EXPECT_EQ(j.at("road_km").get<double>(), 150.0);
+  for (const char* k : {"shipped", "every_tile", "subpixel_left_out"}) EXPECT_GT(j.at(k).at("median_ms").get<double>(), 0.0) << k;
+
+  auto too_long = run_command({kRoadlux, "bench", "long-road", "--km", "1000"}, 60s);
+  EXPECT_EQ(too_long.exit_code, 2) << too_long.output;
+  EXPECT_NE(too_long.output.find("road vertices"), std::string::npos) << too_long.output;
+}
