@@ -10,6 +10,8 @@
 
 #include "roadlux/btf/cli.hpp"
 #include "roadlux/btf/compress.hpp"
+#include "roadlux/btf/mesostructure.hpp"
+#include "roadlux/btf/synth.hpp"
 #include "roadlux/support/progress.hpp"
 #include "roadlux/support/atomic_file.hpp"
 #include "roadlux/support/plot.hpp"
@@ -191,6 +193,84 @@ void add_compress_commands(CLI::App& btf) {
         fail("cannot write " + o->out + ": " + outb.geterror());
       if (auto done = file.commit(); !done) fail(done.message());
       fmt::print("{}\n", o->out);
+    });
+  }
+  {
+    // R_L (EN 1436) of a marking: the luminance it sends towards the eye over the illuminance
+    // perpendicular to the light (the BTF's B), lamp and eye on the same side, at distances along
+    // the road from a lamp and an eye at given heights (at 30 m, 0.65 m and 1.2 m give the
+    // standard's 1.24 and 2.29 deg); for a material's virtual acquisition at those directions and
+    // for .btfc files as a renderer decodes them between their samples (btf::sample_between).
+    struct O {
+      std::vector<std::string> files;
+      std::string material = "marking-paint";
+      int size = 64, spp = 16;
+      uint64_t seed = 1;
+      double lamp_height = 0.65, eye_height = 1.2;
+      std::vector<double> distances{30.0, 10.0, 5.0};
+    };
+    auto o = std::make_shared<O>();
+    auto* c = btf.add_subcommand("retro", "Retroreflection R_L (EN 1436, mcd m-2 lx-1) of a material's acquisition and of .btfc files, "
+                                          "lamp and eye behind the marking");
+    c->add_option("files", o->files, ".btfc files to decode there too")->check(CLI::ExistingFile);
+    c->add_option("--material", o->material, "Built-in material acquired at those directions")->capture_default_str();
+    c->add_option("--size", o->size, "Texels a side of the acquisition")->capture_default_str()->check(CLI::Range(4, 256));
+    c->add_option("--spp", o->spp, "Samples a texel of the acquisition")->capture_default_str()->check(CLI::Range(1, 64));
+    c->add_option("--seed", o->seed, "The material's and the acquisition's seed")->capture_default_str();
+    c->add_option("--lamp-height", o->lamp_height, "m above the road")->capture_default_str()->check(CLI::Range(0.01, 10.0));
+    c->add_option("--eye-height", o->eye_height, "m above the road")->capture_default_str()->check(CLI::Range(0.01, 10.0));
+    c->add_option("--distances", o->distances, "m along the road from the lamp and the eye")
+        ->capture_default_str()
+        ->check(CLI::Range(0.1, 10000.0))
+        ->expected(1, 16);
+    c->callback([o] {
+      constexpr double kDeg = 180.0 / 3.14159265358979323846;
+      auto m = make_material(o->material, nlohmann::json::object(), o->size, o->seed, "--material");
+      if (!m) fail(m.message());
+      // Towards the light and towards the eye: both back along -t, at their elevations.
+      SynthOptions so;
+      so.size = o->size;
+      so.spp = o->spp;
+      so.seed = o->seed;
+      for (double d : o->distances) {
+        so.lights.push_back({90.0 - std::atan(o->lamp_height / d) * kDeg, 180.0});
+        so.views.push_back({90.0 - std::atan(o->eye_height / d) * kDeg, 180.0});
+      }
+      const size_t n = o->distances.size(), texels = static_cast<size_t>(o->size) * o->size;
+      auto luminance = [](const float* rgb) { return 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]; };
+      std::vector<double> synth(n, 0.0);
+      auto st = synthesize(*m, so, [&](const float* v, size_t count) -> Result<void> {
+        for (size_t t = 0; t < count; ++t)
+          for (size_t k = 0; k < n; ++k) synth[k] += luminance(&v[t * n * n * 3 + (k * n + k) * 3]) / static_cast<double>(texels);
+        return {};
+      });
+      if (!st) fail(st.message());
+      std::vector<std::vector<double>> decoded(o->files.size(), std::vector<double>(n, 0.0));
+      for (size_t f = 0; f < o->files.size(); ++f) {
+        auto cb = read_btfc(o->files[f]);
+        if (!cb) fail(cb.message());
+        auto dec = Decoder::create(*cb);
+        if (!dec) fail(o->files[f] + ": " + dec.message());
+        const DirectionInterpolator lights(cb->lights), views(cb->views);
+        const size_t tn = static_cast<size_t>(cb->width) * cb->height;
+        for (size_t k = 0; k < n; ++k) {
+          double sum = 0;
+          for (size_t t = 0; t < tn; ++t) {
+            float rgb[3];
+            sample_between(**dec, lights, views, t, so.lights[k].vector(), so.views[k].vector(), rgb);
+            sum += luminance(rgb);
+          }
+          decoded[f][k] = sum / static_cast<double>(tn);
+        }
+      }
+      fmt::print("R_L, mcd m-2 lx-1 (lamp {} m, eye {} m above the road, behind the marking; {} {}x{} at spp {}, seed {}):\n",
+                 o->lamp_height, o->eye_height, o->material, o->size, o->size, o->spp, o->seed);
+      for (size_t k = 0; k < n; ++k) {
+        fmt::print("  {:7.1f} m (light {:.2f} deg, eye {:.2f} deg above): {} {:8.0f}", o->distances[k], 90.0 - so.lights[k].theta_deg,
+                   90.0 - so.views[k].theta_deg, o->material, 1e3 * synth[k]);
+        for (size_t f = 0; f < o->files.size(); ++f) fmt::print("   {} {:8.0f}", fs::path(o->files[f]).filename().string(), 1e3 * decoded[f][k]);
+        fmt::print("\n");
+      }
     });
   }
   {

@@ -299,3 +299,21 @@ TEST(BtfCliTest, BenchBtfRenderErrorAgainstFrameTimeContract) {
   const auto doc = nlohmann::json::parse(roadlux::testing::read_text_file((d / "report" / "btf-sweep.json").string()));
   EXPECT_EQ(doc.at("rows").size(), 18u);
 }
+
+// `roadlux btf retro`: the marking's R_L at the given distances, falling from the standard's 30 m
+// geometry towards the car (the beads' lobe narrows as the lamp and the eye part); a distance
+// out of range is refused.
+TEST(BtfCliTest, RetroPrintsTheMarkingsRlAtEachDistance) {
+  auto r = run_command({kRoadlux, "btf", "retro", "--size", "32", "--spp", "2", "--distances", "30", "5"}, 120s);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::vector<double> rl;
+  std::istringstream lines(r.output);
+  for (std::string line; std::getline(lines, line);)
+    if (const size_t at = line.find("marking-paint "); at != std::string::npos && line.find(" m (light") != std::string::npos)
+      rl.push_back(std::stod(line.substr(at + 14)));
+  ASSERT_EQ(rl.size(), 2u) << r.output;
+  EXPECT_GT(rl[0], 2 * rl[1]) << r.output;
+  auto bad = run_command({kRoadlux, "btf", "retro", "--distances", "0"}, 60s);
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.output.find("--distances"), std::string::npos) << bad.output;
+}

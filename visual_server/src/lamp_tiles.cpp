@@ -264,17 +264,12 @@ void LampBoundSurfaces::add_local_boxes(const std::vector<Box>& boxes) {
   local_groups.push_back(g);
 }
 
-namespace {
-
-// The NDC rectangle of a box's part in front of w = kFrontW: its corners there and the points
-// where its edges cross that plane. Every drawn point has w >= the near plane's 0.1 m (a
-// parallel projection: w = 1). False where nothing of it is in front or it misses the frame.
-bool project_box(const glm::dmat4& clip_from_eye, const LampBoundSurfaces::Box& b, const glm::dvec3& eye, glm::dvec2& lo, glm::dvec2& hi) {
-  constexpr double kFrontW = 0.05;
+bool box_ndc_rect(const glm::dmat4& clip_from_eye, const glm::dvec3& blo, const glm::dvec3& bhi, double front_w, glm::dvec2& lo,
+                  glm::dvec2& hi) {
   std::array<glm::dvec4, 8> c;
   for (int k = 0; k < 8; ++k) {
-    const glm::dvec3 p((k & 1) ? b.hi.x : b.lo.x, (k & 2) ? b.hi.y : b.lo.y, (k & 4) ? b.hi.z : b.lo.z);
-    c[static_cast<size_t>(k)] = clip_from_eye * glm::dvec4(p - eye, 1.0);
+    const glm::dvec3 p((k & 1) ? bhi.x : blo.x, (k & 2) ? bhi.y : blo.y, (k & 4) ? bhi.z : blo.z);
+    c[static_cast<size_t>(k)] = clip_from_eye * glm::dvec4(p, 1.0);
   }
   lo = glm::dvec2(std::numeric_limits<double>::infinity());
   hi = glm::dvec2(-std::numeric_limits<double>::infinity());
@@ -284,28 +279,30 @@ bool project_box(const glm::dmat4& clip_from_eye, const LampBoundSurfaces::Box& 
     hi = glm::max(hi, ndc);
   };
   for (int k = 0; k < 8; ++k) {
-    if (c[static_cast<size_t>(k)].w >= kFrontW) take(c[static_cast<size_t>(k)]);
+    if (c[static_cast<size_t>(k)].w >= front_w) take(c[static_cast<size_t>(k)]);
     for (int axis = 1; axis < 8; axis <<= 1) {
       const int j = k | axis;
       if (j == k) continue;
       const glm::dvec4 &p = c[static_cast<size_t>(k)], &q = c[static_cast<size_t>(j)];
-      if ((p.w < kFrontW) != (q.w < kFrontW)) take(glm::mix(p, q, (kFrontW - p.w) / (q.w - p.w)));
+      if ((p.w < front_w) != (q.w < front_w)) take(glm::mix(p, q, (front_w - p.w) / (q.w - p.w)));
     }
   }
   return lo.x <= hi.x && hi.x >= -1 && lo.x <= 1 && hi.y >= -1 && lo.y <= 1;
 }
 
-}  // namespace
-
 std::vector<uint8_t> lamp_local_tiles(const glm::dmat4& clip_from_eye, int width, int height, int tile_px,
                                       const LampBoundSurfaces& s, const glm::dvec3& eye) {
   const int nx = (width + tile_px - 1) / tile_px, ny = (height + tile_px - 1) / tile_px;
   std::vector<uint8_t> out(static_cast<size_t>(nx) * static_cast<size_t>(ny), 0);
+  // Points in front of w = kFrontW only: every drawn point has w >= the near plane's 0.1 m (a
+  // parallel projection: w = 1).
+  constexpr double kFrontW = 0.05;
   glm::dvec2 lo, hi;
   for (const LampBoundSurfaces::BoxGroup& g : s.local_groups) {
-    if (!project_box(clip_from_eye, g.bounds, eye, lo, hi)) continue;  // no box of it in view
+    if (!box_ndc_rect(clip_from_eye, g.bounds.lo - eye, g.bounds.hi - eye, kFrontW, lo, hi)) continue;  // no box of it in view
     for (size_t i = g.first; i < g.first + g.count && i < s.local_boxes.size(); ++i) {
-      if (!project_box(clip_from_eye, s.local_boxes[i], eye, lo, hi)) continue;
+      const LampBoundSurfaces::Box& b = s.local_boxes[i];
+      if (!box_ndc_rect(clip_from_eye, b.lo - eye, b.hi - eye, kFrontW, lo, hi)) continue;
       const int x0 = std::clamp(static_cast<int>(std::floor((lo.x + 1) * 0.5 * width / tile_px)), 0, nx - 1);
       const int x1 = std::clamp(static_cast<int>(std::floor((hi.x + 1) * 0.5 * width / tile_px)), 0, nx - 1);
       const int y0 = std::clamp(static_cast<int>(std::floor((lo.y + 1) * 0.5 * height / tile_px)), 0, ny - 1);

@@ -16,15 +16,14 @@
 
 namespace roadlux::visual_server {
 
-// The box's 8 corners through clip_from_eye: outside when they all lie beyond one clip plane of
-// the reversed-Z infinite frustum (left, right, bottom, top, or behind the near plane); else
-// their screen rectangle in the pixels of a width x height target, clipped to the screen, when
-// every corner is in front of the near plane (the rectangle holds the box's image), or
-// unbounded when the box crosses the near plane.
+// Outside when the box's 8 corners all lie beyond one clip plane of the reversed-Z infinite
+// frustum (left, right, bottom, top, or behind the near plane), or when its screen rectangle
+// (box_ndc_rect) misses the frame; else that rectangle in the pixels of a width x height target,
+// clipped to the screen, when every corner is in front of the near plane (the rectangle holds
+// the box's image), or unbounded when the box crosses the near plane.
 TileView view_of_box(const glm::dmat4& clip_from_eye, const glm::dvec3& lo, const glm::dvec3& hi, double near_m, int width,
                      int height) {
   int out[5] = {0, 0, 0, 0, 0};
-  glm::dvec2 ndc_lo(1e300), ndc_hi(-1e300);
   for (int c = 0; c < 8; ++c) {
     const glm::dvec3 p((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
     const glm::dvec4 q = clip_from_eye * glm::dvec4(p, 1.0);
@@ -33,23 +32,20 @@ TileView view_of_box(const glm::dmat4& clip_from_eye, const glm::dvec3& lo, cons
     out[2] += q.y < -q.w;
     out[3] += q.y > q.w;
     out[4] += q.w < near_m;
-    if (q.w >= near_m) {
-      const glm::dvec2 n(q.x / q.w, q.y / q.w);
-      ndc_lo = glm::min(ndc_lo, n);
-      ndc_hi = glm::max(ndc_hi, n);
-    }
   }
   TileView v;
   for (int k : out)
     if (k == 8) v.outside = true;
-  if (!v.outside && out[4] == 0) {
-    // Clipped to the screen: only what lies in it can cover a pixel.
-    ndc_lo = glm::max(ndc_lo, glm::dvec2(-1.0));
-    ndc_hi = glm::min(ndc_hi, glm::dvec2(1.0));
-    const glm::dvec2 size(width, height);
-    v.lo_px = (ndc_lo + 1.0) * 0.5 * size;
-    v.hi_px = (ndc_hi + 1.0) * 0.5 * size;
+  if (v.outside || out[4] > 0) return v;
+  glm::dvec2 ndc_lo, ndc_hi;
+  if (!box_ndc_rect(clip_from_eye, lo, hi, near_m, ndc_lo, ndc_hi)) {
+    v.outside = true;
+    return v;
   }
+  // Clipped to the screen: only what lies in it can cover a pixel.
+  const glm::dvec2 size(width, height);
+  v.lo_px = (glm::max(ndc_lo, glm::dvec2(-1.0)) + 1.0) * 0.5 * size;
+  v.hi_px = (glm::min(ndc_hi, glm::dvec2(1.0)) + 1.0) * 0.5 * size;
   return v;
 }
 

@@ -37,6 +37,7 @@
 
 #include <glm/mat3x3.hpp>
 #include <glm/mat4x4.hpp>
+#include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
 namespace roadlux::headlamps {
@@ -126,6 +127,11 @@ LampTileRegion lamp_tile_region(const glm::dmat4& eye_from_clip, int width, int 
 // local: the tile may show the local lobes' materials too.
 double lamp_luminance_bound(const LampTileRegion& region, const LampBoundSurfaces& surfaces, const LampBoundSource& lamp,
                             double beta_per_m, double enough = std::numeric_limits<double>::infinity(), bool local = true);
+// The NDC rectangle of the part of an eye-relative box (corners lo..hi) in front of w = front_w:
+// its corners there and the points where its edges cross that plane. False where nothing of it
+// is in front or the rectangle misses the frame [-1, 1]^2. (The road pass's tiles, too.)
+bool box_ndc_rect(const glm::dmat4& clip_from_eye, const glm::dvec3& lo, const glm::dvec3& hi, double front_w, glm::dvec2& ndc_lo,
+                  glm::dvec2& ndc_hi);
 // Which tiles of tile_px pixels the local boxes (`eye` subtracted: eye-relative) may show, by
 // the projection of each box clipped to the front of the near plane: [ty * nx + tx] = 1. Only
 // the boxes of the groups whose bounds project into the frame are projected.
