@@ -1111,6 +1111,72 @@ TEST(BtfGLTest, FactoredWetWaterLayerUnderLowBeamsEqualsTheDecodedOne) {
   EXPECT_LT(worst, kGpuVsCpu);
 }
 
+// A blended frame of two factored PCA sets (dry and wet) under the low beams and the oncoming
+// lamps draws both sets in one loop, each lamp's E formed once for both (surface_btf.frag
+// factored_blend). Its every pixel must be (1 - w) times the dry set's frame plus w times the
+// wet set's, each drawn alone by factored(): the same factors, coefficients and E, in another
+// order of float sums. The wet frame is the same film with the scene's full_wet_film_mm at that
+// film, so both wet frames share the water's roughness; w = 0.25 + 0.75 * 0.4 / 1.6 = 0.4375.
+TEST(BtfGLTest, FactoredBlendOfTwoPcaSetsIsTheMixOfEachSetAlone) {
+  constexpr int kW = 320, kH = 256;
+  ROADLUX_REQUIRE_GL(ctx, kW, kH);
+  const std::string dry_src = fs::path(make_btfc("asphalt-dry", 16, 8)).replace_extension(".btf").string();
+  const std::string wet_src = fs::path(make_btfc("asphalt-wet", 16, 8)).replace_extension(".btf").string();
+  const std::string dry = make_compressed(dry_src, btf::Method::kPca, 4), wet = make_compressed(wet_src, btf::Method::kPca, 4);
+  const VehicleLamps& lamps = roadlux::testing::shipped_lamps();
+  View view = driver_view_at_20m();
+  const double pitch = 4.0 * std::numbers::pi / 180.0;
+  view.vehicle_from_eye = glm::dmat3(glm::dvec3(std::cos(pitch), 0, -std::sin(pitch)), glm::dvec3(0, 1, 0),
+                                     glm::dvec3(std::sin(pitch), 0, std::cos(pitch)));
+  constexpr double kFilmM = 0.4e-3, kW_blend = 0.25 + 0.75 * 0.4 / 1.6;
+  auto frame = [&](bool wet_road, double full_wet_film_mm, std::vector<std::string>* names) {
+    SceneDescription scene = btf_scene(dry, wet, false);
+    scene.materials[kAsphalt].btf.full_wet_film_mm = full_wet_film_mm;
+    scene.vertical_fov_rad = 11.25 * std::numbers::pi / 180.0;
+    auto made = Renderer::create(kW, kH, scene);
+    EXPECT_TRUE(made) << made.message();
+    Renderer& r = **made;
+    r.set_lamps(lamps);
+    FrameInputs in = frame_inputs(view, Lighting{}, r.scene(), kW, kH);
+    if (wet_road) in.wetness = {true, kFilmM, 10.0};
+    std::vector<LampInput> lit;
+    glm::dmat4 oncoming(1.0);
+    oncoming[0] = glm::dvec4(-road_t(), 0.0);
+    oncoming[1] = glm::dvec4(-road_b(), 0.0);
+    oncoming[3] = glm::dvec4(50.0 * road_t() + 1.75 * road_b(), 1.0);
+    for (const auto& l : lamps.ego().lamps)
+      if (l.id == 0 || l.id == 1) {
+        lit.push_back(lamp_input(lamps, lamps.ego(), l, view.world_from_vehicle, 0.0, 1.0));
+        lit.push_back(lamp_input(lamps, lamps.traffic(), l, oncoming, 0.0, 1.0));
+      }
+    add_lamps(in, lit);
+    std::vector<float> out = frame_at_factor_scale(r, in, 8);
+    *names = variant_names(r.last_variant());
+    return out;
+  };
+  auto has = [](const std::vector<std::string>& names, const char* bit) { return std::find(names.begin(), names.end(), bit) != names.end(); };
+  std::vector<std::string> nb, nd, nw;
+  const std::vector<float> blend = frame(true, 1.6, &nb), d = frame(false, 1.6, &nd), w = frame(true, kFilmM * 1e3, &nw);
+  ASSERT_TRUE(has(nb, "BTF_BLEND") && has(nb, "BTF_FACTORED") && has(nb, "BTF_WET_FACTORED") && has(nb, "HEADLAMPS"));
+  ASSERT_FALSE(has(nd, "BTF_WET"));
+  ASSERT_TRUE(has(nw, "BTF_WET") && !has(nw, "BTF_BLEND"));
+  double worst = 0, brightest = 0;
+  size_t counted = 0;
+  for (size_t i = 0; i < blend.size(); ++i) {
+    const double want = (1.0 - kW_blend) * d[i] + kW_blend * w[i];
+    brightest = std::max(brightest, want);
+    if (want < 1e-3) continue;  // the sky's black and the road beyond the beams
+    worst = std::max(worst, std::abs(blend[i] - want) / want);
+    ++counted;
+  }
+  std::printf("blended factored sets against the mix of each alone: %zu values, brightest %.3g cd/m2, worst relative difference %.2e\n",
+              counted, brightest, worst);
+  EXPECT_GT(counted, 20000u);
+  EXPECT_GT(brightest, 0.1);
+  // Float sums in another order: a few 1e-7 of the pixel; a wrong layer, lamp or weight is 1e-2 or more.
+  EXPECT_LT(worst, 1e-4);
+}
+
 // The factors' layers are bounded (RoadPass::kMaxFactorBytes, 64 MiB): 16 lamps and the sun
 // with 16 components (204 layers) at 720 x 576 would need 85 MB at 1/4, so the frame forms its
 // factors at 1/8 (21 MB) and draws exactly what the 1/8 setting draws.

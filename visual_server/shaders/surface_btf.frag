@@ -310,6 +310,50 @@ vec3 factored(int set, int base, mat3 to_surface, BtfFootprint fp, vec3 wo, vec3
 }
 #endif
 
+#if defined(ROADLUX_BTF_DRY) && defined(ROADLUX_BTF_FACTORED) && defined(ROADLUX_BTF_WET_FACTORED)
+// A blended frame's two factored sets at once: (1 - wet) of the dry set and wet of the wet one,
+// as two calls of factored() would give them, but with each lamp's E (the intensity lookup and
+// the geometry, most of a lamp's price a pixel) formed once for both sets instead of once a set.
+// The groups' loop runs over the larger group count; a set with fewer groups reads its last
+// group again there, weighted by 0 (a uniform select: no branch).
+vec3 factored_blend(mat3 to_surface, BtfFootprint F0, BtfFootprint F1, vec3 wo, vec3 water, float wet, out float lamps_water) {
+  lamps_water = 0.0;
+  int groups0 = (int(btf_dims[0].w + 0.5) + 3) / 4, groups1 = (int(btf_dims[1].w + 0.5) + 3) / 4;
+  ivec2 tp = factor_texel();
+  int texel = tp.x, plane = tp.y;
+  int lamps = 0;
+#ifdef ROADLUX_HEADLAMPS
+  lamps = int(lamp_count.x + 0.5);
+#endif
+  vec3 L0 = vec3(0.0), L1 = vec3(0.0);
+  for (int g = 0; g < max(groups0, groups1); ++g) {
+    int h0 = min(g, groups0 - 1), h1 = min(g, groups1 - 1);
+    vec4 a0 = (g < groups0 ? 1.0 : 0.0) * mix(factored_coef(0, F0.xa, h0), factored_coef(0, F0.xb, h0), F0.f);
+    vec4 a1 = (g < groups1 ? 1.0 : 0.0) * mix(factored_coef(1, F1.xa, h1), factored_coef(1, F1.xb, h1), F1.f);
+    int i0 = (factor_base + 3 * h0) * plane + texel, i1 = (factor_base_wet + 3 * h1) * plane + texel;
+    L0 += vec3(dot(a0, btf_factors[i0]), dot(a0, btf_factors[i0 + plane]), dot(a0, btf_factors[i0 + 2 * plane]));
+    L1 += vec3(dot(a1, btf_factors[i1]), dot(a1, btf_factors[i1 + plane]), dot(a1, btf_factors[i1 + 2 * plane]));
+#ifdef ROADLUX_HEADLAMPS
+    for (int s = 1; s <= lamps; ++s) {
+      vec3 l;
+      float E = lamp_E_perp(s - 1, v_eye_position, l);
+      vec3 wi = to_surface * l;
+      E = wi.z > 0.0 ? E : 0.0;
+      if (g == 0) {
+        float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * (s - 1)].xyz - v_eye_position), 1e-3);
+        lamps_water += E * water.x * water_lobe(wi, wo, water.y, lamp_radius, water.z);
+      }
+      i0 = (factor_base + 3 * (groups0 * s + h0)) * plane + texel;
+      i1 = (factor_base_wet + 3 * (groups1 * s + h1)) * plane + texel;
+      L0 += E * vec3(dot(a0, btf_factors[i0]), dot(a0, btf_factors[i0 + plane]), dot(a0, btf_factors[i0 + 2 * plane]));
+      L1 += E * vec3(dot(a1, btf_factors[i1]), dot(a1, btf_factors[i1 + plane]), dot(a1, btf_factors[i1 + 2 * plane]));
+    }
+#endif
+  }
+  return (1.0 - wet) * max(L0, vec3(0.0)) + wet * max(L1, vec3(0.0));
+}
+#endif
+
 #ifdef ROADLUX_PHONG_TEXTURED
 // The textured Phong baseline: the BTF's albedo map (btf_albedo_map) on the same tiles, with the
 // same random tile offsets, filtered trilinear by the hardware from the continuous uv's
@@ -348,7 +392,7 @@ void main() {
   float wet = 0.0;
 #endif
   vec3 L = vec3(0.0);
-#if defined(ROADLUX_BTF_DRY) && defined(ROADLUX_BTF_FACTORED)
+#if defined(ROADLUX_BTF_DRY) && defined(ROADLUX_BTF_FACTORED) && !defined(ROADLUX_BTF_WET_FACTORED)
   // The factored dry set: every source at once (it has no per-pixel decode to share).
   float no_water;
   L += (1.0 - wet) * factored(0, factor_base, to_surface, btf_footprint(0, v_uv), wo, vec3(0.0), no_water);
@@ -373,7 +417,12 @@ void main() {
                                     F1.f * btf_water_factored(factored_water_codes(F1.xb), w0, w1)
                               : 0.0;
   float lamps_water;
+#if defined(ROADLUX_BTF_DRY) && defined(ROADLUX_BTF_FACTORED)
+  // Blended: both factored sets, each lamp's E formed once for both.
+  L += factored_blend(to_surface, btf_footprint(0, v_uv), F1, wo, vec3(W, btf_water.z, btf_water.y), wet, lamps_water);
+#else
   L += wet * factored(1, factor_base_wet, to_surface, F1, wo, vec3(W, btf_water.z, btf_water.y), lamps_water);
+#endif
   L += vec3(wet * lamps_water);
 #endif
   float alpha = btf_water.z, ior = btf_water.y;
