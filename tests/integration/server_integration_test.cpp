@@ -862,3 +862,33 @@ TEST(ServerIntegrationTest, BenchLongRoadLeavesOutTheTilesUnderAPixel) {
   EXPECT_EQ(too_long.exit_code, 2) << too_long.output;
   EXPECT_NE(too_long.output.find("road vertices"), std::string::npos) << too_long.output;
 }
+
+// bench frame --night --scene: the night of a BTF scene draws its road's sets (the night's wet
+// road with a 0.5 mm film: dry and wet blended, both factored), and says so; the built-in road
+// draws Phong; a scene that does not exist is refused before any rendering.
+TEST(ServerIntegrationTest, BenchFrameNightDrawsTheBtfSetsOfTheSceneItIsGiven) {
+  auto drawn = [](const std::string& output) {
+    const size_t brace = output.find('{');
+    EXPECT_NE(brace, std::string::npos) << output;
+    std::vector<std::string> names;
+    if (brace == std::string::npos) return names;
+    const auto j = nlohmann::json::parse(output.substr(brace));
+    EXPECT_GT(j.at("night").at("median_ms").get<double>(), 0.0);
+    return j.at("night").at("variant_drawn").get<std::vector<std::string>>();
+  };
+  auto has = [](const std::vector<std::string>& v, const char* name) { return std::find(v.begin(), v.end(), name) != v.end(); };
+  auto btf = run_command({kRoadlux, "bench", "frame", "--night", "--size", "160x128", "--frames", "1", "--scene",
+                          std::string(ROADLUX_SCENES_DIR) + "/btf-country-road.json", "--json"},
+                         180s);
+  ASSERT_EQ(btf.exit_code, 0) << btf.output;
+  const auto b = drawn(btf.output);
+  for (const char* bit : {"HEADLAMPS", "FOG", "GLARE", "BTF_BLEND", "BTF_FACTORED", "BTF_WET_FACTORED"}) EXPECT_TRUE(has(b, bit)) << bit;
+  auto phong = run_command({kRoadlux, "bench", "frame", "--night", "--size", "160x128", "--frames", "1", "--json"}, 180s);
+  ASSERT_EQ(phong.exit_code, 0) << phong.output;
+  const auto p = drawn(phong.output);
+  EXPECT_TRUE(has(p, "HEADLAMPS"));
+  EXPECT_FALSE(has(p, "BTF"));
+  auto missing = run_command({kRoadlux, "bench", "frame", "--night", "--scene", "/nonexistent/scene.json"}, 30s);
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_NE(missing.output.find("scene.json"), std::string::npos) << missing.output;
+}

@@ -23,6 +23,7 @@
 #include "roadlux/protocol/pose.hpp"
 #include "roadlux/protocol/transport.hpp"
 #include "roadlux/protocol/validate.hpp"
+#include "roadlux/scenarios/road_scene.hpp"
 #include "roadlux/support/atomic_file.hpp"
 #include "roadlux/support/plot.hpp"
 #include "roadlux/visual_server/airlight.hpp"
@@ -108,7 +109,8 @@ int bench_latency(int w, int h, int poses, double fps, bool png, bool json) {
 // and one full-screen Phong shading pass. Frames are reported as multiples of both, since this
 // machine's speed varies by 2x from day to day. Also the compile time of every program.
 // The night state of `bench frame --night`: dusk over, low beams on both units, four oncoming
-// vehicles with their lamps on, fog V = 100 m; on the Phong road (wetness is not drawn by it).
+// vehicles with their lamps on, fog V = 100 m, a wet road with a 0.5 mm film (the built-in Phong
+// road draws no wetness; a BTF scene, --scene, draws its dry and wet sets blended).
 v1::FrameState night_state(bool lamps_on, int vehicles = 4) {
   v1::FrameState s;
   protocol::set_pose({50.0, -1.75, 0.0}, {0.0, 0.0, 0.0}, s.mutable_ego_pose());
@@ -142,15 +144,24 @@ struct BenchRenderer {
   VehicleLamps lamps;
 };
 
-std::optional<BenchRenderer> make_bench_renderer(int w, int h) {
+std::optional<BenchRenderer> make_bench_renderer(int w, int h, const std::string& scene_path = "") {
   BenchRenderer b;
+  scenarios::SceneDescription scene = scenarios::builtin_scene();
+  if (!scene_path.empty()) {
+    auto loaded = scenarios::load_scene_file(scene_path);
+    if (!loaded) {
+      fmt::print(stderr, "roadlux bench: {}\n", loaded.message());
+      return std::nullopt;
+    }
+    scene = std::move(*loaded);
+  }
   auto gl = create_headless_context(w, h);
   if (!gl) {
     fmt::print(stderr, "roadlux bench: {}\n", gl.message());
     return std::nullopt;
   }
   b.gl = std::move(*gl);
-  auto created = Renderer::create(w, h, scenarios::builtin_scene());
+  auto created = Renderer::create(w, h, scene);
   if (!created) {
     fmt::print(stderr, "roadlux bench: {}\n", created.message());
     return std::nullopt;
@@ -166,8 +177,8 @@ std::optional<BenchRenderer> make_bench_renderer(int w, int h) {
   return b;
 }
 
-int bench_frame(int w, int h, int frames, bool night, double cull, bool json) {
-  auto bench = make_bench_renderer(w, h);
+int bench_frame(int w, int h, int frames, bool night, double cull, const std::string& scene_path, bool json) {
+  auto bench = make_bench_renderer(w, h, scene_path);
   if (!bench) return 3;
   Renderer& renderer = *bench->renderer;
   renderer.set_lamp_cull_threshold(cull);
@@ -269,8 +280,10 @@ int bench_frame(int w, int h, int frames, bool night, double cull, bool json) {
     return e;
   };
   std::optional<ListError> lit_lists, crowd_lists;
+  Variant night_drawn{night_lit.variant.bits & Renderer::implemented_bits().bits};
   if (night) {
     lit_lists = list_error(night_lit);
+    night_drawn = renderer.last_variant();  // with the BTF surfaces' bits (a BTF scene's dry, wet or blend)
     crowd_lists = list_error(night_200);
     if (!lit_lists || !crowd_lists) {
       fmt::print(stderr, "roadlux bench: rendering failed\n");
@@ -306,7 +319,8 @@ int bench_frame(int w, int h, int frames, bool night, double cull, bool json) {
   for (const auto& p : renderer.program_timings())
     programs.push_back({{"program", p.name}, {"variant", variant_names(p.variant)}, {"compile_ms", p.compile_ms}});
   // What the night frame asks for and what this renderer draws of it.
-  const Variant drawn{night_lit.variant.bits & Renderer::implemented_bits().bits};
+  const Variant drawn = night_drawn;
+  const bool all_drawn = (night_lit.variant.bits & ~drawn.bits) == 0;
   nlohmann::json night_json = nullptr;
   if (night) {
     const double ml = percentile(lit.ms, 0.5), md = percentile(dark.ms, 0.5);
@@ -367,7 +381,7 @@ int bench_frame(int w, int h, int frames, bool night, double cull, bool json) {
                night_lit.lamps.size(), ml, percentile(lit.ms, 0.99), 1000.0 / ml);
     fmt::print("    = {:.2f} x the day baseline, {:.2f} x flat, {:.2f} x one shading pass\n", ml / mb, ml / mflat, ml / mshade);
     fmt::print("    variant asked {}, drawn {}{}\n", fmt::join(variant_names(night_lit.variant), "|"),
-               fmt::join(variant_names(drawn), "|"), drawn == night_lit.variant ? "" : " (the rest is not implemented yet)");
+               fmt::join(variant_names(drawn), "|"), all_drawn ? "" : " (the rest is not implemented yet)");
     for (const auto& p : lit.passes) fmt::print("    pass {:<14} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
     const double me = percentile(every_lamp.ms, 0.5);
     fmt::print("  same night, every lamp on every pixel (no tile lists): median {:.2f} ms; the lists (tiles of {} px, {:g} cd/m2) "
@@ -755,6 +769,11 @@ void add_bench_commands(CLI::App& bench) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0))
       ->needs(fr->get_option("--night"));
+  auto fscene = std::make_shared<std::string>();
+  fr->add_option("--scene", *fscene,
+                 "A scene file instead of the built-in road (say scenes/btf-country-road.json: the night then draws its BTF road, "
+                 "wet with a 0.5 mm film, so dry and wet blended)")
+      ->check(CLI::ExistingFile);
   fr->fallthrough();
   auto fog_size = std::make_shared<std::string>("640x512");
   auto fog_report = std::make_shared<std::string>();
@@ -796,10 +815,10 @@ void add_bench_commands(CLI::App& bench) {
     if (int rc = bench_long_road(w, h, *lframes, *lkm, lr->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
   });
 
-  fr->callback([fsize, frames, night, cull, fr] {
+  fr->callback([fsize, frames, night, cull, fscene, fr] {
     int w = 0, h = 0;
     parse_size(*fsize, &w, &h);
-    if (int rc = bench_frame(w, h, *frames, *night, *cull, fr->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
+    if (int rc = bench_frame(w, h, *frames, *night, *cull, *fscene, fr->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
   });
 }
 

@@ -66,7 +66,7 @@ struct Row {
 };
 
 // The views of --variants, by the names --views takes.
-constexpr const char* kViewKeys[] = {"day", "dusk-wet", "dusk-blend", "night", "night-wet"};
+constexpr const char* kViewKeys[] = {"day", "dusk-wet", "dusk-blend", "night", "night-wet", "night-blend"};
 
 int bench_btf_render(int w, int h, int frames, int rounds, const std::string& scene_arg, const std::vector<std::string>& only, bool json) {
   std::string scene_path = scene_arg;
@@ -118,6 +118,7 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
       {"dusk, wet 0.5 mm (blend)", view_state(280, 4, true, 0.5, false)},
       {"night, dry, low beams", view_state(280, -12, false, 0, true)},
       {"night, wet 2 mm, low beams", view_state(280, -12, true, 2.0, true)},
+      {"night, wet 0.5 mm (blend), low beams", view_state(280, -12, true, 0.5, true)},
   };
   static_assert(std::size(all_views) == std::size(kViewKeys));
   std::vector<View> views;
@@ -191,12 +192,12 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
   }
   fmt::print("BTF road against the Phong baselines, {}x{}, {} frames a row and round, {} rounds, {}; road pass by glFinish:\n", w, h, frames,
              rounds, (*gl)->description());
-  fmt::print("  {:<28} {:<15} {:>10} {:>10} {:>11} {:>11}  {}\n", "view", "road", "road ms", "frame ms", "x textured", "(frame)", "variant");
+  fmt::print("  {:<36} {:<15} {:>10} {:>10} {:>11} {:>11}  {}\n", "view", "road", "road ms", "frame ms", "x textured", "(frame)", "variant");
   fmt::print("  (road ms, frame ms: medians over rounds; x textured: the median over rounds of the road pass against the textured Phong one of "
              "the same round; (frame): the same for the whole frame)\n");
   for (size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
-    fmt::print("  {:<28} {:<15} {:>10.2f} {:>10.2f} {:>11.2f} {:>11.2f}  {}\n", r.view, r.method, r.road_ms, r.frame_ms, r.road_ms / base(i),
+    fmt::print("  {:<36} {:<15} {:>10.2f} {:>10.2f} {:>11.2f} {:>11.2f}  {}\n", r.view, r.method, r.road_ms, r.frame_ms, r.road_ms / base(i),
                frame_ratio[i], r.variant);
   }
   return 0;
@@ -759,7 +760,7 @@ void add_btf_render_bench(CLI::App& bench) {
   auto* quick_opt = b->add_flag("--quick", *quick, "Fewer points: cmf k = 16, 256 and PCA c = 1, 4");
   auto* variants_opt = b->add_flag("--variants", *variants,
                                    "Instead: the shipped BTF road's frame time, dry, wet and blended, against the Phong baselines of the same views");
-  auto* views_opt = b->add_option("--views", *only_views, "With --variants: only these views (day, dusk-wet, dusk-blend, night, night-wet)")
+  auto* views_opt = b->add_option("--views", *only_views, "With --variants: only these views (day, dusk-wet, dusk-blend, night, night-wet, night-blend)")
                         ->delimiter(',')
                         ->check(CLI::IsMember(std::vector<std::string>(std::begin(kViewKeys), std::end(kViewKeys))));
   views_opt->needs(variants_opt);
