@@ -876,6 +876,48 @@ TEST(BtfGLTest, FactoredPcaRoadEqualsTheLinearSumUnderSunAndSky) {
   EXPECT_TRUE(said) << "materials_uploaded says the set is drawn factored";
 }
 
+namespace {
+
+// The driver's view at 20 m pitched 4 deg down (the road under the low beams fills it).
+View driver_view_pitched_down() {
+  View view = driver_view_at_20m();
+  const double pitch = 4.0 * std::numbers::pi / 180.0;
+  view.vehicle_from_eye = glm::dmat3(glm::dvec3(std::cos(pitch), 0, -std::sin(pitch)), glm::dvec3(0, 1, 0),
+                                     glm::dvec3(std::sin(pitch), 0, std::cos(pitch)));
+  return view;
+}
+
+// Both low beams of the ego car and of an oncoming car 50 m ahead in the left lane.
+std::vector<LampInput> low_beams_and_oncoming(const VehicleLamps& lamps, const View& view) {
+  std::vector<LampInput> lit;
+  glm::dmat4 oncoming(1.0);
+  oncoming[0] = glm::dvec4(-road_t(), 0.0);
+  oncoming[1] = glm::dvec4(-road_b(), 0.0);
+  oncoming[3] = glm::dvec4(50.0 * road_t() + 1.75 * road_b(), 1.0);
+  for (const auto& l : lamps.ego().lamps)
+    if (l.id == 0 || l.id == 1) {
+      lit.push_back(lamp_input(lamps, lamps.ego(), l, view.world_from_vehicle, 0.0, 1.0));
+      lit.push_back(lamp_input(lamps, lamps.traffic(), l, oncoming, 0.0, 1.0));
+    }
+  return lit;
+}
+
+// A renderer of `scene` seen through an 11.25 deg field of view (the road under the beams of
+// driver_view_pitched_down fills it), with the shipped lamps; null (and a failure) where it
+// cannot be made.
+std::unique_ptr<Renderer> beam_renderer(SceneDescription scene, const VehicleLamps& lamps, int w, int h) {
+  scene.vertical_fov_rad = 11.25 * std::numbers::pi / 180.0;
+  auto made = Renderer::create(w, h, scene);
+  if (!made) {
+    ADD_FAILURE() << made.message();
+    return nullptr;
+  }
+  (*made)->set_lamps(lamps);
+  return std::move(*made);
+}
+
+}  // namespace
+
 // The factors at reduced resolution, where they do vary: the driver's view of the road at
 // night under the shipped low beams, a PCA set of 1 component (its values never negative, so
 // PCA's clamp at 0 never acts and the per-pair decode is the same sum), level 0 only. Every road
@@ -920,10 +962,7 @@ TEST(BtfGLTest, FactoredRoadAtReducedResolutionFollowsThePerPairDecodeUnderLowBe
     x->set_lamps(lamps);
     x->set_btf_filter(BtfFilter::kNone);
   }
-  View view = driver_view_at_20m();
-  const double pitch = 4.0 * std::numbers::pi / 180.0;
-  view.vehicle_from_eye = glm::dmat3(glm::dvec3(std::cos(pitch), 0, -std::sin(pitch)), glm::dvec3(0, 1, 0),
-                                     glm::dvec3(std::sin(pitch), 0, std::cos(pitch)));
+  const View view = driver_view_pitched_down();
   FrameInputs in = frame_inputs(view, Lighting{}, r.scene(), kW, kH);
   std::vector<LampInput> lit;
   for (const auto& l : lamps.ego().lamps)
@@ -1062,30 +1101,14 @@ TEST(BtfGLTest, FactoredWetWaterLayerUnderLowBeamsEqualsTheDecodedOne) {
     return out;
   };
   const VehicleLamps& lamps = roadlux::testing::shipped_lamps();
-  View view = driver_view_at_20m();
-  const double pitch = 4.0 * std::numbers::pi / 180.0;
-  view.vehicle_from_eye = glm::dmat3(glm::dvec3(std::cos(pitch), 0, -std::sin(pitch)), glm::dvec3(0, 1, 0),
-                                     glm::dvec3(std::sin(pitch), 0, std::cos(pitch)));
+  const View view = driver_view_pitched_down();
   auto frame = [&](const std::string& wet, std::vector<std::string>* names) {
-    SceneDescription scene = btf_scene("", wet, false);
-    scene.vertical_fov_rad = 11.25 * std::numbers::pi / 180.0;
-    auto made = Renderer::create(kW, kH, scene);
-    EXPECT_TRUE(made) << made.message();
-    Renderer& r = **made;
-    r.set_lamps(lamps);
+    auto made = beam_renderer(btf_scene("", wet, false), lamps, kW, kH);
+    if (!made) return std::vector<float>();
+    Renderer& r = *made;
     FrameInputs in = frame_inputs(view, Lighting{}, r.scene(), kW, kH);
     in.wetness = {true, 2e-3, 10.0};  // rain: alpha 0.09, a lobe the low beams reach
-    std::vector<LampInput> lit;
-    glm::dmat4 oncoming(1.0);
-    oncoming[0] = glm::dvec4(-road_t(), 0.0);
-    oncoming[1] = glm::dvec4(-road_b(), 0.0);
-    oncoming[3] = glm::dvec4(50.0 * road_t() + 1.75 * road_b(), 1.0);
-    for (const auto& l : lamps.ego().lamps)
-      if (l.id == 0 || l.id == 1) {
-        lit.push_back(lamp_input(lamps, lamps.ego(), l, view.world_from_vehicle, 0.0, 1.0));
-        lit.push_back(lamp_input(lamps, lamps.traffic(), l, oncoming, 0.0, 1.0));
-      }
-    add_lamps(in, lit);
+    add_lamps(in, low_beams_and_oncoming(lamps, view));
     std::vector<float> out = frame_at_factor_scale(r, in, 1);
     if (names) *names = variant_names(r.last_variant());
     return out;
@@ -1093,6 +1116,8 @@ TEST(BtfGLTest, FactoredWetWaterLayerUnderLowBeamsEqualsTheDecodedOne) {
   std::vector<std::string> pca_names, cmf_names;
   const std::vector<float> pw = frame(compressed(btf::Method::kPca, 4, true), &pca_names), p0 = frame(compressed(btf::Method::kPca, 4, false), nullptr);
   const std::vector<float> cw = frame(compressed(btf::Method::kCmf, 8, true), &cmf_names), c0 = frame(compressed(btf::Method::kCmf, 8, false), nullptr);
+  ASSERT_FALSE(pw.empty());
+  for (const auto* f : {&p0, &cw, &c0}) ASSERT_EQ(f->size(), pw.size());
   EXPECT_NE(std::find(pca_names.begin(), pca_names.end(), "BTF_WET_FACTORED"), pca_names.end());
   EXPECT_EQ(std::find(cmf_names.begin(), cmf_names.end(), "BTF_WET_FACTORED"), cmf_names.end());
   double worst = 0, brightest = 0;
@@ -1124,32 +1149,17 @@ TEST(BtfGLTest, FactoredBlendOfTwoPcaSetsIsTheMixOfEachSetAlone) {
   const std::string wet_src = fs::path(make_btfc("asphalt-wet", 16, 8)).replace_extension(".btf").string();
   const std::string dry = make_compressed(dry_src, btf::Method::kPca, 4), wet = make_compressed(wet_src, btf::Method::kPca, 4);
   const VehicleLamps& lamps = roadlux::testing::shipped_lamps();
-  View view = driver_view_at_20m();
-  const double pitch = 4.0 * std::numbers::pi / 180.0;
-  view.vehicle_from_eye = glm::dmat3(glm::dvec3(std::cos(pitch), 0, -std::sin(pitch)), glm::dvec3(0, 1, 0),
-                                     glm::dvec3(std::sin(pitch), 0, std::cos(pitch)));
+  const View view = driver_view_pitched_down();
   constexpr double kFilmM = 0.4e-3, kW_blend = 0.25 + 0.75 * 0.4 / 1.6;
   auto frame = [&](bool wet_road, double full_wet_film_mm, std::vector<std::string>* names) {
     SceneDescription scene = btf_scene(dry, wet, false);
     scene.materials[kAsphalt].btf.full_wet_film_mm = full_wet_film_mm;
-    scene.vertical_fov_rad = 11.25 * std::numbers::pi / 180.0;
-    auto made = Renderer::create(kW, kH, scene);
-    EXPECT_TRUE(made) << made.message();
-    Renderer& r = **made;
-    r.set_lamps(lamps);
+    auto made = beam_renderer(scene, lamps, kW, kH);
+    if (!made) return std::vector<float>();
+    Renderer& r = *made;
     FrameInputs in = frame_inputs(view, Lighting{}, r.scene(), kW, kH);
     if (wet_road) in.wetness = {true, kFilmM, 10.0};
-    std::vector<LampInput> lit;
-    glm::dmat4 oncoming(1.0);
-    oncoming[0] = glm::dvec4(-road_t(), 0.0);
-    oncoming[1] = glm::dvec4(-road_b(), 0.0);
-    oncoming[3] = glm::dvec4(50.0 * road_t() + 1.75 * road_b(), 1.0);
-    for (const auto& l : lamps.ego().lamps)
-      if (l.id == 0 || l.id == 1) {
-        lit.push_back(lamp_input(lamps, lamps.ego(), l, view.world_from_vehicle, 0.0, 1.0));
-        lit.push_back(lamp_input(lamps, lamps.traffic(), l, oncoming, 0.0, 1.0));
-      }
-    add_lamps(in, lit);
+    add_lamps(in, low_beams_and_oncoming(lamps, view));
     std::vector<float> out = frame_at_factor_scale(r, in, 8);
     *names = variant_names(r.last_variant());
     return out;
@@ -1157,6 +1167,9 @@ TEST(BtfGLTest, FactoredBlendOfTwoPcaSetsIsTheMixOfEachSetAlone) {
   auto has = [](const std::vector<std::string>& names, const char* bit) { return std::find(names.begin(), names.end(), bit) != names.end(); };
   std::vector<std::string> nb, nd, nw;
   const std::vector<float> blend = frame(true, 1.6, &nb), d = frame(false, 1.6, &nd), w = frame(true, kFilmM * 1e3, &nw);
+  ASSERT_FALSE(blend.empty());
+  ASSERT_EQ(d.size(), blend.size());
+  ASSERT_EQ(w.size(), blend.size());
   ASSERT_TRUE(has(nb, "BTF_BLEND") && has(nb, "BTF_FACTORED") && has(nb, "BTF_WET_FACTORED") && has(nb, "HEADLAMPS"));
   ASSERT_FALSE(has(nd, "BTF_WET"));
   ASSERT_TRUE(has(nw, "BTF_WET") && !has(nw, "BTF_BLEND"));
