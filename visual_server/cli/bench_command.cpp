@@ -280,10 +280,12 @@ int bench_frame(int w, int h, int frames, bool night, double cull, const std::st
     return e;
   };
   std::optional<ListError> lit_lists, crowd_lists;
-  Variant night_drawn{night_lit.variant.bits & Renderer::implemented_bits().bits};
+  // What the night frame draws of what it asks: the renderer's implemented bits, and a BTF
+  // scene's surfaces' (dry, wet or blend), as its last night frame drew them.
+  Variant drawn{night_lit.variant.bits & Renderer::implemented_bits().bits};
   if (night) {
     lit_lists = list_error(night_lit);
-    night_drawn = renderer.last_variant();  // with the BTF surfaces' bits (a BTF scene's dry, wet or blend)
+    drawn = renderer.last_variant();
     crowd_lists = list_error(night_200);
     if (!lit_lists || !crowd_lists) {
       fmt::print(stderr, "roadlux bench: rendering failed\n");
@@ -318,8 +320,6 @@ int bench_frame(int w, int h, int frames, bool night, double cull, const std::st
   nlohmann::json programs = nlohmann::json::array();
   for (const auto& p : renderer.program_timings())
     programs.push_back({{"program", p.name}, {"variant", variant_names(p.variant)}, {"compile_ms", p.compile_ms}});
-  // What the night frame asks for and what this renderer draws of it.
-  const Variant drawn = night_drawn;
   const bool all_drawn = (night_lit.variant.bits & ~drawn.bits) == 0;
   nlohmann::json night_json = nullptr;
   if (night) {

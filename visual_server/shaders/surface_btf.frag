@@ -59,6 +59,12 @@ ivec2 factor_texel() {
   ivec2 at = min(ivec2(gl_FragCoord.xy) / max(factor_scale, 1), factor_size - 1);
   return ivec2(at.y * factor_size.x + at.x, factor_size.x * factor_size.y);
 }
+// Gamma of the factors' layer `layer` (3 layers from it, one a channel) at the pixel's texel
+// tp (factor_texel) against a texel's 4 coefficients a.
+vec3 factor_sum(vec4 a, int layer, ivec2 tp) {
+  int i = layer * tp.y + tp.x;
+  return vec3(dot(a, btf_factors[i]), dot(a, btf_factors[i + tp.y]), dot(a, btf_factors[i + 2 * tp.y]));
+}
 #ifdef ROADLUX_BTF_WET_FACTORED
 // The wet set's water codes at a texel: the plane after its coefficients' groups
 // (BtfMaterial::upload_dense), 4 codes in a uint.
@@ -257,6 +263,15 @@ vec3 dry_sky(DryPixel d) { return btf_sky_pixel(btf0_sky, btf0_skyh, btf0_brdf, 
 #endif
 #endif
 
+#if defined(ROADLUX_HEADLAMPS) && defined(ROADLUX_BTF_WET)
+// The water layer's reflection of lamp i, B_water W (W the visibility, alpha and ior the lobe's),
+// its source the lamp's exit face seen from the pixel (ROADLUX_LAMP_EXIT_RADIUS_M at its distance).
+float lamp_water_lobe(int i, vec3 wi, vec3 wo, float W, float alpha, float ior) {
+  float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * i].xyz - v_eye_position), 1e-3);
+  return W * water_lobe(wi, wo, alpha, lamp_radius, ior);
+}
+#endif
+
 #if defined(ROADLUX_BTF_FACTORED) || defined(ROADLUX_BTF_WET_FACTORED)
 // A PCA set drawn factored (btf.glsl BTF_FACTORED, BTF_WET_FACTORED): the coefficients a_c of
 // the footprint's two texels (the nearest of two levels, blended; or the filter btf_tile.w asks
@@ -272,7 +287,6 @@ vec3 factored(int set, int base, mat3 to_surface, BtfFootprint fp, vec3 wo, vec3
   lamps_water = 0.0;
   int groups = (int(btf_dims[set].w + 0.5) + 3) / 4;
   ivec2 tp = factor_texel();
-  int texel = tp.x, plane = tp.y;
   int sources = 1;
 #ifdef ROADLUX_HEADLAMPS
   sources += int(lamp_count.x + 0.5);
@@ -293,15 +307,12 @@ vec3 factored(int set, int base, mat3 to_surface, BtfFootprint fp, vec3 wo, vec3
         E = lamp_E_perp(s - 1, v_eye_position, l);
         vec3 wi = to_surface * l;
         E = wi.z > 0.0 ? E : 0.0;
-        if (set == 1 && g == 0) {
-          float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * (s - 1)].xyz - v_eye_position), 1e-3);
-          lamps_water += E * water.x * water_lobe(wi, wo, water.y, lamp_radius, water.z);
-        }
+#ifdef ROADLUX_BTF_WET
+        if (set == 1 && g == 0) lamps_water += E * lamp_water_lobe(s - 1, wi, wo, water.x, water.y, water.z);
+#endif
       }
 #endif
-      int layer = base + 3 * (groups * s + g);
-      int i = layer * plane + texel;
-      L += E * vec3(dot(a, btf_factors[i]), dot(a, btf_factors[i + plane]), dot(a, btf_factors[i + 2 * plane]));
+      L += E * factor_sum(a, base + 3 * (groups * s + g), tp);
     }
   }
   // PCA's decoder clamps each sample pair at 0; this sum has no pairs to clamp, and where its
@@ -320,7 +331,6 @@ vec3 factored_blend(mat3 to_surface, BtfFootprint F0, BtfFootprint F1, vec3 wo, 
   lamps_water = 0.0;
   int groups0 = (int(btf_dims[0].w + 0.5) + 3) / 4, groups1 = (int(btf_dims[1].w + 0.5) + 3) / 4;
   ivec2 tp = factor_texel();
-  int texel = tp.x, plane = tp.y;
   int lamps = 0;
 #ifdef ROADLUX_HEADLAMPS
   lamps = int(lamp_count.x + 0.5);
@@ -330,23 +340,17 @@ vec3 factored_blend(mat3 to_surface, BtfFootprint F0, BtfFootprint F1, vec3 wo, 
     int h0 = min(g, groups0 - 1), h1 = min(g, groups1 - 1);
     vec4 a0 = (g < groups0 ? 1.0 : 0.0) * mix(factored_coef(0, F0.xa, h0), factored_coef(0, F0.xb, h0), F0.f);
     vec4 a1 = (g < groups1 ? 1.0 : 0.0) * mix(factored_coef(1, F1.xa, h1), factored_coef(1, F1.xb, h1), F1.f);
-    int i0 = (factor_base + 3 * h0) * plane + texel, i1 = (factor_base_wet + 3 * h1) * plane + texel;
-    L0 += vec3(dot(a0, btf_factors[i0]), dot(a0, btf_factors[i0 + plane]), dot(a0, btf_factors[i0 + 2 * plane]));
-    L1 += vec3(dot(a1, btf_factors[i1]), dot(a1, btf_factors[i1 + plane]), dot(a1, btf_factors[i1 + 2 * plane]));
+    L0 += factor_sum(a0, factor_base + 3 * h0, tp);
+    L1 += factor_sum(a1, factor_base_wet + 3 * h1, tp);
 #ifdef ROADLUX_HEADLAMPS
     for (int s = 1; s <= lamps; ++s) {
       vec3 l;
       float E = lamp_E_perp(s - 1, v_eye_position, l);
       vec3 wi = to_surface * l;
       E = wi.z > 0.0 ? E : 0.0;
-      if (g == 0) {
-        float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * (s - 1)].xyz - v_eye_position), 1e-3);
-        lamps_water += E * water.x * water_lobe(wi, wo, water.y, lamp_radius, water.z);
-      }
-      i0 = (factor_base + 3 * (groups0 * s + h0)) * plane + texel;
-      i1 = (factor_base_wet + 3 * (groups1 * s + h1)) * plane + texel;
-      L0 += E * vec3(dot(a0, btf_factors[i0]), dot(a0, btf_factors[i0 + plane]), dot(a0, btf_factors[i0 + 2 * plane]));
-      L1 += E * vec3(dot(a1, btf_factors[i1]), dot(a1, btf_factors[i1 + plane]), dot(a1, btf_factors[i1 + 2 * plane]));
+      if (g == 0) lamps_water += E * lamp_water_lobe(s - 1, wi, wo, water.x, water.y, water.z);
+      L0 += E * factor_sum(a0, factor_base + 3 * (groups0 * s + h0), tp);
+      L1 += E * factor_sum(a1, factor_base_wet + 3 * (groups1 * s + h1), tp);
     }
 #endif
   }
@@ -470,8 +474,7 @@ void main() {
 #endif
 #ifdef ROADLUX_BTF_WET_DECODED
     B += wet * btf_decode_pixel(1, btf1_brdf, P1, btf_weights(btf1_lookup, 1, 0, wi));
-    float lamp_radius = ROADLUX_LAMP_EXIT_RADIUS_M / max(length(lamp_data[4 * i].xyz - v_eye_position), 1e-3);
-    B += vec3(wet * W * water_lobe(wi, wo, alpha, lamp_radius, ior));
+    B += vec3(wet * lamp_water_lobe(i, wi, wo, W, alpha, ior));
 #endif
     L += B * E;
   }
