@@ -883,6 +883,16 @@ TEST(ServerIntegrationTest, BenchFrameNightDrawsTheBtfSetsOfTheSceneItIsGiven) {
   ASSERT_EQ(btf.exit_code, 0) << btf.output;
   const auto b = drawn(btf.output);
   for (const char* bit : {"HEADLAMPS", "FOG", "GLARE", "BTF_BLEND", "BTF_FACTORED", "BTF_WET_FACTORED"}) EXPECT_TRUE(has(b, bit)) << bit;
+  // --dry: the dry sets alone, no wet set uploaded or drawn.
+  auto dry = run_command({kRoadlux, "bench", "frame", "--night", "--dry", "--size", "160x128", "--frames", "1", "--scene",
+                          std::string(ROADLUX_SCENES_DIR) + "/btf-country-road.json", "--json"},
+                         180s);
+  ASSERT_EQ(dry.exit_code, 0) << dry.output;
+  const auto d = drawn(dry.output);
+  for (const char* bit : {"HEADLAMPS", "FOG", "BTF", "BTF_FACTORED"}) EXPECT_TRUE(has(d, bit)) << bit;
+  for (const char* bit : {"BTF_WET", "BTF_BLEND", "BTF_WET_FACTORED"}) EXPECT_FALSE(has(d, bit)) << bit;
+  EXPECT_NE(dry.output.find("\"road\":\"dry\""), std::string::npos) << dry.output;
+  EXPECT_NE(run_command({kRoadlux, "bench", "frame", "--dry"}, 30s).exit_code, 0);  // --dry needs --night
   auto phong = run_command({kRoadlux, "bench", "frame", "--night", "--size", "160x128", "--frames", "1", "--json"}, 180s);
   ASSERT_EQ(phong.exit_code, 0) << phong.output;
   const auto p = drawn(phong.output);

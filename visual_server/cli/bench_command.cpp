@@ -110,15 +110,17 @@ int bench_latency(int w, int h, int poses, double fps, bool png, bool json) {
 // machine's speed varies by 2x from day to day. Also the compile time of every program.
 // The night state of `bench frame --night`: dusk over, low beams on both units, four oncoming
 // vehicles with their lamps on, fog V = 100 m, a wet road with a 0.5 mm film (the built-in Phong
-// road draws no wetness; a BTF scene, --scene, draws its dry and wet sets blended).
-v1::FrameState night_state(bool lamps_on, int vehicles = 4) {
+// road draws no wetness; a BTF scene, --scene, draws its dry and wet sets blended), or dry.
+v1::FrameState night_state(bool lamps_on, int vehicles = 4, bool dry = false) {
   v1::FrameState s;
   protocol::set_pose({50.0, -1.75, 0.0}, {0.0, 0.0, 0.0}, s.mutable_ego_pose());
   s.mutable_sun()->mutable_direction()->set_azimuth_rad(4.7);
   s.mutable_sun()->mutable_direction()->set_elevation_rad(-0.3);  // 17 deg below: night
   s.mutable_weather()->set_fog_visibility_m(100.0);
-  s.mutable_weather()->set_road_surface(v1::ROAD_SURFACE_WET);
-  s.mutable_weather()->set_water_film_depth_m(0.0005);
+  if (!dry) {
+    s.mutable_weather()->set_road_surface(v1::ROAD_SURFACE_WET);
+    s.mutable_weather()->set_water_film_depth_m(0.0005);
+  }
   for (uint32_t unit : {0u, 1u}) {
     auto* l = s.add_headlamps();
     l->set_id(unit);
@@ -177,7 +179,7 @@ std::optional<BenchRenderer> make_bench_renderer(int w, int h, const std::string
   return b;
 }
 
-int bench_frame(int w, int h, int frames, bool night, double cull, const std::string& scene_path, bool json) {
+int bench_frame(int w, int h, int frames, bool night, double cull, const std::string& scene_path, bool dry, bool json) {
   auto bench = make_bench_renderer(w, h, scene_path);
   if (!bench) return 3;
   Renderer& renderer = *bench->renderer;
@@ -196,14 +198,14 @@ int bench_frame(int w, int h, int frames, bool night, double cull, const std::st
   const FrameInputs day = frame_inputs(view, clear, renderer.scene(), w, h);
   const FrameInputs fog = frame_inputs(view, fog_far, renderer.scene(), w, h);
   // The server's own path from a FrameState.
-  const FrameInputs night_lit = frame_inputs_from_state(night_state(true), renderer.scene(), *lamps, w, h);
-  const FrameInputs night_dark = frame_inputs_from_state(night_state(false), renderer.scene(), *lamps, w, h);
+  const FrameInputs night_lit = frame_inputs_from_state(night_state(true, 4, dry), renderer.scene(), *lamps, w, h);
+  const FrameInputs night_dark = frame_inputs_from_state(night_state(false, 4, dry), renderer.scene(), *lamps, w, h);
   // What leaving each out saves: the same night without the airlight code, without the glare
   // code; and with 200 oncoming vehicles (lamps, glare sources and bodies bounded).
   FrameInputs night_no_airlight = night_lit, night_no_glare = night_lit;
   night_no_airlight.variant.bits &= ~uint32_t(kHeadlampAirlight);
   night_no_glare.variant.bits &= ~uint32_t(kGlare);
-  const FrameInputs night_200 = frame_inputs_from_state(night_state(true, 200), renderer.scene(), *lamps, w, h);
+  const FrameInputs night_200 = frame_inputs_from_state(night_state(true, 200, dry), renderer.scene(), *lamps, w, h);
   struct Series {
     std::vector<double> ms;
     std::vector<PassTiming> passes;
@@ -327,7 +329,7 @@ int bench_frame(int w, int h, int frames, bool night, double cull, const std::st
     night_json = {{"median_ms", ml}, {"p99_ms", percentile(lit.ms, 0.99)}, {"fps", 1000.0 / ml},
                   {"passes", pass_json(lit.passes)}, {"over_day_baseline", ml / mb}, {"over_flat", ml / mflat},
                   {"over_fullscreen_shading", ml / mshade}, {"lamps_lighting", night_lit.lamps.size()},
-                  {"glare_sources", night_lit.glare_sources.size()},
+                  {"glare_sources", night_lit.glare_sources.size()}, {"road", dry ? "dry" : "wet, 0.5 mm film"},
                   {"variant_asked", variant_names(night_lit.variant)}, {"variant_drawn", variant_names(drawn)},
                   {"lamps_off_median_ms", md}, {"lamps_off_passes", pass_json(dark.passes)},
                   {"headlamp_cost_ratio", ml / md},
@@ -377,8 +379,8 @@ int bench_frame(int w, int h, int frames, bool night, double cull, const std::st
   for (const auto& p : with_fog.passes) fmt::print("    pass {:<8} GPU {:7.2f} ms\n", p.name, p.gpu_ms);
   if (night) {
     const double ml = percentile(lit.ms, 0.5), md = percentile(dark.ms, 0.5);
-    fmt::print("  night: {} lamps lighting (2 ego low beams, 4 oncoming vehicles), fog V = 100 m: median {:.2f} ms, p99 {:.2f} ms ({:.1f} fps)\n",
-               night_lit.lamps.size(), ml, percentile(lit.ms, 0.99), 1000.0 / ml);
+    fmt::print("  night: {} lamps lighting (2 ego low beams, 4 oncoming vehicles), fog V = 100 m, road {}: median {:.2f} ms, p99 {:.2f} ms ({:.1f} fps)\n",
+               night_lit.lamps.size(), dry ? "dry" : "wet (0.5 mm film)", ml, percentile(lit.ms, 0.99), 1000.0 / ml);
     fmt::print("    = {:.2f} x the day baseline, {:.2f} x flat, {:.2f} x one shading pass\n", ml / mb, ml / mflat, ml / mshade);
     fmt::print("    variant asked {}, drawn {}{}\n", fmt::join(variant_names(night_lit.variant), "|"),
                fmt::join(variant_names(drawn), "|"), all_drawn ? "" : " (the rest is not implemented yet)");
@@ -774,6 +776,9 @@ void add_bench_commands(CLI::App& bench) {
                  "A scene file instead of the built-in road (say scenes/btf-country-road.json: the night then draws its BTF road, "
                  "wet with a 0.5 mm film, so dry and wet blended)")
       ->check(CLI::ExistingFile);
+  auto fdry = std::make_shared<bool>(false);
+  fr->add_flag("--dry", *fdry, "Night: the road dry instead of wet with a 0.5 mm film (a BTF scene draws its dry sets alone)")
+      ->needs(fr->get_option("--night"));
   fr->fallthrough();
   auto fog_size = std::make_shared<std::string>("640x512");
   auto fog_report = std::make_shared<std::string>();
@@ -815,10 +820,10 @@ void add_bench_commands(CLI::App& bench) {
     if (int rc = bench_long_road(w, h, *lframes, *lkm, lr->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
   });
 
-  fr->callback([fsize, frames, night, cull, fscene, fr] {
+  fr->callback([fsize, frames, night, cull, fscene, fdry, fr] {
     int w = 0, h = 0;
     parse_size(*fsize, &w, &h);
-    if (int rc = bench_frame(w, h, *frames, *night, *cull, *fscene, fr->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
+    if (int rc = bench_frame(w, h, *frames, *night, *cull, *fscene, *fdry, fr->get_parent()->count("--json") > 0)) throw CLI::RuntimeError(rc);
   });
 }
 
