@@ -409,6 +409,12 @@ TEST(RendererGLTest, FogVariantOnlyWithFogAndCompiledAhead) {
   EXPECT_TRUE(r.last_variant().has(kFog));
   EXPECT_EQ(r.program_timings().size(), compiled_at_load) << "a program was compiled mid-run";
   for (const auto& p : r.pass_timings()) EXPECT_GE(p.gpu_ms, 0.0) << p.name;
+  // The displayed frame's tone map (bench frame counts it in the frame) is a timed pass too.
+  EXPECT_FALSE(has_pass("tonemap"));
+  auto shown = r.display(true);
+  ASSERT_TRUE(shown) << shown.message();
+  EXPECT_GT(shown->cpu_ms, 0.0);
+  EXPECT_TRUE(has_pass("tonemap"));
 }
 
 INSTANTIATE_TEST_SUITE_P(Frames, GoldenGLTest, ::testing::Values("day", "low-sun", "fog-100m", "bend"),

@@ -213,20 +213,29 @@ int bench_frame(int w, int h, int frames, bool night, double cull, const std::st
   // Frame times with the default timer (no glFinish between passes), then the same number of
   // frames with every pass bracketed by glFinish for the per-pass breakdown (on llvmpipe the
   // timer queries miss the rasterisation; on a GPU both series use the queries' figures).
+  // A frame is what the server shows: the render and the tone map into the display target
+  // (without its read-back), each waited for.
+  auto shown = [&](const FrameInputs& in) -> std::optional<double> {
+    auto t = renderer.render(in, true);
+    if (!t) return std::nullopt;
+    auto d = renderer.display(true);
+    if (!d) return std::nullopt;
+    return t->cpu_ms + d->cpu_ms;
+  };
   auto run_frames = [&](const FrameInputs& in, Series& s) -> bool {
     renderer.set_serialized_pass_timing(false);
     for (int i = 0; i < 3; ++i)
-      if (!renderer.render(in, true)) return false;  // warm-up
+      if (!shown(in)) return false;  // warm-up
     for (int i = 0; i < frames; ++i) {
-      auto t = renderer.render(in, true);
+      auto t = shown(in);
       if (!t) return false;
-      s.ms.push_back(t->cpu_ms);
+      s.ms.push_back(*t);
     }
     const bool queries_cover_gpu = std::string_view(renderer.timer_method()).find("queries") != std::string_view::npos;
     if (!queries_cover_gpu) {
       renderer.set_serialized_pass_timing(true);
       for (int i = 0; i < frames; ++i)
-        if (!renderer.render(in, true)) return false;
+        if (!shown(in)) return false;
     }
     s.passes = renderer.pass_timings();
     renderer.set_serialized_pass_timing(false);
@@ -349,6 +358,7 @@ int bench_frame(int w, int h, int frames, bool night, double cull, const std::st
   }
   if (json) {
     fmt::print("{}\n", nlohmann::json{{"night", night_json}, {"width", w}, {"height", h}, {"frames", base.ms.size()}, {"renderer", gl->description()},
+                                      {"frame", "the render and the tone map into the display target"},
                                       {"baseline_median_ms", mb}, {"baseline_p99_ms", percentile(base.ms, 0.99)},
                                       {"baseline_passes", pass_json(base.passes)},
                                       {"baseline_variant", variant_names(day.variant)},
@@ -363,8 +373,9 @@ int bench_frame(int w, int h, int frames, bool night, double cull, const std::st
                            .dump());
     return flat_ok ? 0 : 5;
   }
-  fmt::print("frame time, {}x{}, {} frames each, {}; pass times by {}:\n", w, h, base.ms.size(), gl->description(),
-             renderer.timer_method());
+  fmt::print("frame time (the render and the tone map into the display target, as the server shows a frame), {}x{}, {} frames each, {}; "
+             "pass times by {}:\n",
+             w, h, base.ms.size(), gl->description(), renderer.timer_method());
   fmt::print("  flat full-screen pass (one colour, RGBA32F; the fill limit): median {:.2f} ms (GPU {:.2f} ms), read back {}\n", mflat,
              ref_gpu("flat"), flat_ok ? "correct" : "WRONG");
   fmt::print("  one full-screen Lambert + Blinn-Phong pass: median {:.2f} ms (GPU {:.2f} ms) = {:.2f} x flat\n", mshade,

@@ -532,6 +532,16 @@ std::vector<uint8_t> Renderer::read_display_rgba8() {
   return out;
 }
 
+Result<FrameTiming> Renderer::display(bool finish) {
+  Impl& m = *impl_;
+  const auto t0 = Clock::now();
+  m.timer.begin(kTonemapPass);
+  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, m.ldr_fbo.id(), m.width, m.height);
+  m.timer.end();
+  if (!r) return r.error();
+  return Impl::finished(m.timer, finish, t0);
+}
+
 void Renderer::present(int fw, int fh) {
   Impl& m = *impl_;
   m.timer.begin(kTonemapPass);

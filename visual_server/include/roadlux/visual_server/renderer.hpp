@@ -83,6 +83,10 @@ class Renderer {
   std::vector<uint8_t> read_display_rgba8();
   // Tone-maps into the default framebuffer (window mode).
   void present(int framebuffer_width, int framebuffer_height);
+  // Tone-maps into the offscreen display target without reading it back: the displayed frame's
+  // last pass, for benchmarks (its time is the pass timer's "tonemap"). With finish = true waits
+  // for the GPU.
+  Result<FrameTiming> display(bool finish = true);
 
   // The variant bits this renderer draws today; FrameInputs may ask for more (HEADLAMPS,
   // GLARE, BTF come with the later passes), which are dropped.
