@@ -53,11 +53,11 @@ roadlux_embed_shaders(TARGET roadlux_visual_server NAMESPACE roadlux::visual_ser
   shaders/glare.frag
   shaders/glare_near.vert
   shaders/glare_near.frag
-  shaders/glare_composite.frag
+  shaders/late_add.glsl
+  shaders/late_add.frag
   shaders/ndc_remap.glsl
   shaders/glare_visibility.frag
   shaders/airlight_march.frag
-  shaders/airlight_composite.frag
   shaders/tonemap.frag
   shaders/flat.frag
   shaders/fullscreen_shading.frag)

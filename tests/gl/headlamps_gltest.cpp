@@ -664,3 +664,38 @@ TEST(AirlightGLTest, AirlightAddsTheSameWhetherGlareTakesItsComposite) {
   EXPECT_GT(gained, 0.01);  // the airlight shows
   EXPECT_LT(most, 1e-5);    // float rounding of the sums (relative to the pixel, at least 1 cd/m2)
 }
+
+TEST(AirlightGLTest, ShownFrameAddsWhatTheFrameLeftAsTheHdrReadBackHasIt) {
+  // A night frame leaves its airlight and its glare veil's far part to be added late: the tone
+  // map adds them as it reads (a shown frame never blends them into the float target), and
+  // read_linear_rgb blends them into the HDR colour first. Both must show the same frame: the
+  // display bytes before the read-back equal those after it, where the tone map reads the
+  // blended colour and adds nothing, for each combination of airlight and glare.
+  constexpr int w = 320, h = 256;
+  ROADLUX_REQUIRE_GL(ctx, w, h);
+  auto made = lit_renderer(w, h, builtin_scene());
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
+  const FrameInputs in = frame_inputs_from_state(night_state(50.0, 100.0, {{110, 1.75}, {170, 1.75}}), r.scene(), lamps(), w, h);
+  ASSERT_TRUE(in.variant.has(kHeadlampAirlight) && in.variant.has(kGlare));
+  std::vector<float> neither;
+  for (int combo = 0; combo < 4; ++combo) {
+    const bool airlight = (combo & 1) != 0, glare = (combo & 2) != 0;
+    FrameInputs f = in;
+    if (!airlight) f.variant.bits &= ~uint32_t(kHeadlampAirlight);
+    if (!glare) f.variant.bits &= ~uint32_t(kGlare);
+    ASSERT_TRUE(r.render(f, true));
+    const std::vector<uint8_t> shown = r.read_display_rgba8();
+    const std::vector<float> hdr = r.read_linear_rgb();
+    const std::vector<uint8_t> after = r.read_display_rgba8();
+    EXPECT_EQ(shown, after) << "airlight " << airlight << ", glare " << glare;
+    EXPECT_EQ(hdr, r.read_linear_rgb()) << "a second read-back must not add it again";
+    if (combo == 0) {
+      neither = hdr;
+    } else {
+      double added = 0;  // what the late parts add at the brightest pixel
+      for (size_t i = 0; i < hdr.size(); ++i) added = std::max(added, double(hdr[i]) - neither[i]);
+      EXPECT_GT(added, 0.01) << "airlight " << airlight << ", glare " << glare;
+    }
+  }
+}

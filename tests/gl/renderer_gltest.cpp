@@ -57,7 +57,7 @@ View driver(double yaw_deg) {
 }
 
 // Mean luminance Y of the central 4x4 pixels.
-double centre_luminance(const Renderer& r) {
+double centre_luminance(Renderer& r) {
   const auto rgb = r.read_linear_rgb();
   double sum = 0;
   for (int y = r.height() / 2 - 2; y < r.height() / 2 + 2; ++y)

@@ -14,5 +14,8 @@ vec3 srgb_oetf(vec3 c) {
 
 void main() {
   vec3 L = texelFetch(u_hdr, ivec2(gl_FragCoord.xy), 0).rgb;
+#if defined(ROADLUX_GLARE) || defined(ROADLUX_HEADLAMP_AIRLIGHT)
+  L += vec3(late_luminance(v_ndc));  // late_add.glsl: what the frame left to add (Renderer::render)
+#endif
   out_color = vec4(srgb_oetf(aces(L * display.x)), 1.0);
 }

@@ -138,6 +138,7 @@ struct Renderer::Impl {
   AirlightPass airlight_pass;
   int airlight_samples = kDefaultAirlightSamples;
   TonemapPass tonemap;
+  LateAdd late;  // what the last frame left to add (LateAdd): the tone map adds it, read_linear_rgb blends it in
   ReferencePasses reference;
   PassTimer timer{kPassNames, timer_mode()};
   PassTimer reference_timer{kReferenceNames, timer_mode()};
@@ -222,13 +223,17 @@ struct Renderer::Impl {
           }
         }
     }
-    if (auto p = programs.get({{"fullscreen.vert"}, {"tonemap.frag"}}, Variant{}); !p) return p.error();
     if (auto p = programs.get(GlarePass::kShaders, Variant{}); !p) return p.error();
     if (auto p = programs.get(GlarePass::kVisibilityShaders, Variant{}); !p) return p.error();
     if (auto p = programs.get(GlarePass::kNearShaders, Variant{}); !p) return p.error();
-    if (auto p = programs.get(GlarePass::kComposite, Variant{}); !p) return p.error();
-    if (auto p = programs.get(GlarePass::kComposite, GlarePass::composite_with_airlight()); !p) return p.error();
-    if (auto p = programs.get(AirlightPass::kComposite, Variant{}); !p) return p.error();
+    // The tone map with each late addition a frame can leave, and their blend (LateAdd).
+    for (int veil = 0; veil < 2; ++veil)
+      for (int airlight = 0; airlight < 2; ++airlight) {
+        const Variant lv = LateAdd::variant_of(veil != 0, airlight != 0);
+        if (auto p = programs.get(TonemapPass::kShaders, lv); !p) return p.error();
+        if (veil + airlight > 0)
+          if (auto p = programs.get(LateAdd::kBlend, lv); !p) return p.error();
+      }
     for (Variant v : reachable(s))
       if (v.has(kHeadlampAirlight)) {
         if (auto p = programs.get(AirlightPass::kMarch, v); !p) return p.error();
@@ -334,6 +339,7 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
     m.lights.bind();
   }
   if (v.has(kHeadlampAirlight)) m.lights.bind_airlight_table();
+  m.late = LateAdd{};  // this frame's, set by its airlight and glare passes
   const PassContext ctx = m.context(v);
   glViewport(0, 0, m.width, m.height);
   glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
@@ -357,19 +363,17 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   m.phong.bind();  // the ground is a Phong surface
   if (auto r = Impl::timed(m.timer, kSkyPass, [&] { return m.sky.draw(ctx, m.hdr); }); !r) return r.error();
   m.glare_sources = v.has(kGlare) ? m.glare.upload(in, m.scene, m.width, m.height) : 0;
-  // The airlight's composite goes with the glare's where both draw (GlarePass::draw).
-  const bool airlight = v.has(kHeadlampAirlight), glare = m.glare_sources > 0;
-  if (airlight)
-    if (auto r = Impl::timed(m.timer, kAirlightPass,
-                             [&] {
-                               auto a = m.airlight_pass.march(ctx, m.hdr);
-                               return a && !glare ? m.airlight_pass.composite(ctx) : a;
-                             });
-        !r)
-      return r.error();
-  if (glare)
-    if (auto r = Impl::timed(m.timer, kGlarePass, [&] { return m.glare.draw(ctx, m.hdr, airlight ? m.airlight_pass.texture() : 0); }); !r)
-      return r.error();
+  // The airlight and the veil's far part are added late: by the tone map, or into the HDR
+  // colour where it is read back (LateAdd).
+  if (v.has(kHeadlampAirlight)) {
+    if (auto r = Impl::timed(m.timer, kAirlightPass, [&] { return m.airlight_pass.march(ctx, m.hdr); }); !r) return r.error();
+    m.late.airlight = m.airlight_pass.texture();
+  }
+  if (m.glare_sources > 0) {
+    if (auto r = Impl::timed(m.timer, kGlarePass, [&] { return m.glare.draw(ctx, m.hdr); }); !r) return r.error();
+    m.late.veil = m.glare.veil_texture();
+    m.late.veil_uv_from_ndc = m.glare.veil_uv_from_ndc();
+  }
   return Impl::finished(m.timer, finish, t0);
 }
 
@@ -388,6 +392,7 @@ Result<FrameTiming> Renderer::render_reference(Reference which, bool finish) {
   // The Frame block still holds the last frame (or the one create() uploaded): same view.
   m.phong.bind();
   glViewport(0, 0, m.width, m.height);
+  m.late = LateAdd{};  // the reference overwrites the frame
   m.reference_timer.begin_frame();
   const PassContext ctx = m.context(m.variant);
   auto r = which == Reference::kFlat
@@ -501,8 +506,14 @@ std::string Renderer::glare_report_json() const {
       .dump(2);
 }
 
-std::vector<float> Renderer::read_linear_rgb() const {
-  const Impl& m = *impl_;
+std::vector<float> Renderer::read_linear_rgb() {
+  Impl& m = *impl_;
+  // What the frame left to add goes into the HDR colour first (once: the tone map then reads
+  // it there).
+  if (m.late.any()) {
+    if (auto r = m.late.blend(m.context(m.variant), m.hdr); !r) fmt::print(stderr, "roadlux renderer: {}\n", r.message());
+    m.late = LateAdd{};
+  }
   std::vector<float> rows(static_cast<size_t>(m.width) * m.height * 3);
   glBindFramebuffer(GL_READ_FRAMEBUFFER, m.hdr.fbo.id());
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
@@ -518,7 +529,7 @@ std::vector<float> Renderer::read_linear_rgb() const {
 std::vector<uint8_t> Renderer::read_display_rgba8() {
   Impl& m = *impl_;
   m.timer.begin(kTonemapPass);
-  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, m.ldr_fbo.id(), m.width, m.height);
+  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, m.ldr_fbo.id(), m.width, m.height, m.late);
   m.timer.end();
   if (!r) fmt::print(stderr, "roadlux renderer: {}\n", r.message());
   std::vector<uint8_t> rows(static_cast<size_t>(m.width) * m.height * 4);
@@ -536,7 +547,7 @@ Result<FrameTiming> Renderer::display(bool finish) {
   Impl& m = *impl_;
   const auto t0 = Clock::now();
   m.timer.begin(kTonemapPass);
-  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, m.ldr_fbo.id(), m.width, m.height);
+  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, m.ldr_fbo.id(), m.width, m.height, m.late);
   m.timer.end();
   if (!r) return r.error();
   return Impl::finished(m.timer, finish, t0);
@@ -545,7 +556,7 @@ Result<FrameTiming> Renderer::display(bool finish) {
 void Renderer::present(int fw, int fh) {
   Impl& m = *impl_;
   m.timer.begin(kTonemapPass);
-  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, 0, std::min(fw, m.width), std::min(fh, m.height));
+  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, 0, std::min(fw, m.width), std::min(fh, m.height), m.late);
   m.timer.end();
   if (!r) fmt::print(stderr, "roadlux renderer: {}\n", r.message());
 }

@@ -65,7 +65,6 @@ const ShaderSpec GlarePass::kNearShaders{{"glare_near.vert"}, {"glare.glsl", "gl
 
 const ShaderSpec GlarePass::kVisibilityShaders{{"fullscreen.vert"}, {"glare_visibility.frag"}};
 
-const ShaderSpec GlarePass::kComposite{{"fullscreen.vert"}, {"glare_composite.frag"}};
 
 GlarePass::GlarePass() {
   ubo_ = gl::make_buffer(sizeof(std140::GlareBlock), nullptr, GL_DYNAMIC_STORAGE_BIT);
@@ -156,9 +155,16 @@ size_t GlarePass::upload(const FrameInputs& in, const scenarios::SceneDescriptio
   return sources_.size();
 }
 
-Variant GlarePass::composite_with_airlight() { return filter_variant(Variant{kFog | kHeadlamps | kHeadlampAirlight}); }
+std::array<float, 4> GlarePass::veil_uv_from_ndc() const {
+  // draw's remap inverted: the frame's q reads the texture at u = ((q - o) / s + 1) / 2.
+  constexpr double d = kFarDownsample;
+  const double sx = d * low_width_ / frame_width_, sy = d * low_height_ / frame_height_;
+  const double ox = d * (low_width_ - 2) / frame_width_ - 1.0, oy = d * (low_height_ - 2) / frame_height_ - 1.0;
+  return {static_cast<float>(0.5 / sx), static_cast<float>(0.5 / sy), static_cast<float>(0.5 - 0.5 * ox / sx),
+          static_cast<float>(0.5 - 0.5 * oy / sy)};
+}
 
-Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target, GLuint airlight) {
+Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target) {
   if (sources_.empty()) return {};
   glBindBufferBase(GL_UNIFORM_BUFFER, std140::GlareBlock::kBinding, ubo_.id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, visible_.id());
@@ -190,21 +196,11 @@ Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target, GL
   r = fullscreen(ctx, kShaders.fragment, Variant{}, kShaders.vertex);
   glViewport(0, 0, target.width, target.height);
   if (!r) return r;
-  // Added upsampled, then each source's near part and image over its rectangle.
+  // (The far part is added late: LateAdd.) Each source's near part and image over its rectangle.
   glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
   glEnable(GL_BLEND);
   glBlendFunc(GL_ONE, GL_ONE);
-  glBindTextureUnit(8, low_.id());
-  if (airlight) glBindTextureUnit(9, airlight);
-  const Variant cv = airlight ? composite_with_airlight() : Variant{};
-  auto composite = ctx.programs.get(kComposite, cv);
-  if (!composite) r = composite.error();
-  if (r) {
-    glProgramUniform4f(*composite, 0, static_cast<float>(0.5 / sx), static_cast<float>(0.5 / sy),
-                       static_cast<float>(0.5 - 0.5 * ox / sx), static_cast<float>(0.5 - 0.5 * oy / sy));
-    r = fullscreen(ctx, kComposite.fragment, cv, kComposite.vertex);
-  }
-  if (r) {
+  {
     auto prog = ctx.programs.get(kNearShaders, Variant{});
     if (!prog) {
       r = prog.error();
@@ -219,14 +215,13 @@ Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target, GL
 }
 
 const ShaderSpec AirlightPass::kMarch{{"fullscreen.vert"}, {"lamps.glsl", "fog.glsl", "airlight_march.frag"}};
-const ShaderSpec AirlightPass::kComposite{{"fullscreen.vert"}, {"airlight_composite.frag"}};
+const ShaderSpec LateAdd::kBlend{{"fullscreen.vert"}, {"late_add.glsl", "late_add.frag"}};
+const ShaderSpec TonemapPass::kShaders{{"fullscreen.vert"}, {"late_add.glsl", "tonemap.frag"}};
 
 void AirlightPass::set_target(const HdrTarget& target, int downsample) {
   width_ = std::max(1, (target.width + downsample - 1) / downsample);
   height_ = std::max(1, (target.height + downsample - 1) / downsample);
   make_low_target(width_, height_, low_, low_fbo_);
-  add_fbo_ = gl::make_framebuffer();
-  glNamedFramebufferTexture(add_fbo_.id(), GL_COLOR_ATTACHMENT0, target.color.id(), 0);
 }
 
 Result<void> AirlightPass::march(const PassContext& ctx, const HdrTarget& target) {
@@ -239,23 +234,48 @@ Result<void> AirlightPass::march(const PassContext& ctx, const HdrTarget& target
   return r;
 }
 
-Result<void> AirlightPass::composite(const PassContext& ctx) {
+Variant LateAdd::variant_of(bool veil, bool airlight) {
+  uint32_t bits = veil ? uint32_t(kGlare) : 0u;
+  if (airlight) bits |= uint32_t(kFog | kHeadlamps | kHeadlampAirlight);
+  return filter_variant(Variant{bits});
+}
+
+Variant LateAdd::variant() const { return variant_of(veil != 0, airlight != 0); }
+
+void LateAdd::bind(GLuint program) const {
+  if (veil) {
+    glBindTextureUnit(8, veil);
+    glProgramUniform4f(program, 0, veil_uv_from_ndc[0], veil_uv_from_ndc[1], veil_uv_from_ndc[2], veil_uv_from_ndc[3]);
+  }
+  if (airlight) glBindTextureUnit(9, airlight);
+}
+
+Result<void> LateAdd::blend(const PassContext& ctx, const HdrTarget& target) const {
+  if (!any()) return {};
+  auto prog = ctx.programs.get(kBlend, variant());
+  if (!prog) return prog.error();
+  bind(*prog);
+  glBindFramebuffer(GL_FRAMEBUFFER, target.fbo.id());
+  glViewport(0, 0, target.width, target.height);
   glDisable(GL_DEPTH_TEST);
-  glBindFramebuffer(GL_FRAMEBUFFER, add_fbo_.id());
   glEnable(GL_BLEND);
   glBlendFunc(GL_ONE, GL_ONE);
-  glBindTextureUnit(8, low_.id());
-  auto r = fullscreen(ctx, kComposite.fragment, Variant{}, kComposite.vertex);
+  auto r = fullscreen(ctx, kBlend.fragment, variant(), kBlend.vertex);
   glDisable(GL_BLEND);
   return r;
 }
 
-Result<void> TonemapPass::draw(const PassContext& ctx, const HdrTarget& source, GLuint framebuffer, int width, int height) {
+Result<void> TonemapPass::draw(const PassContext& ctx, const HdrTarget& source, GLuint framebuffer, int width, int height,
+                               const LateAdd& late) {
+  const Variant v = late.variant();
+  auto prog = ctx.programs.get(kShaders, v);
+  if (!prog) return prog.error();
+  late.bind(*prog);
   glBindFramebuffer(GL_FRAMEBUFFER, framebuffer);
   glViewport(0, 0, width, height);
   glDisable(GL_DEPTH_TEST);
   glBindTextureUnit(0, source.color.id());
-  auto r = fullscreen(ctx, {"tonemap.frag"}, Variant{});
+  auto r = fullscreen(ctx, kShaders.fragment, v, kShaders.vertex);
   glViewport(0, 0, source.width, source.height);
   return r;
 }

@@ -341,14 +341,16 @@ class GlarePass {
   void set_target(const HdrTarget& target);
   // Chooses and uploads the frame's sources; returns how many.
   size_t upload(const FrameInputs& in, const scenarios::SceneDescription& scene, int width, int height);
-  // With airlight (the airlight pass's reduced-resolution texture, 0 for none) its composite is
-  // folded into the veil's: one full-screen blend into the float target instead of two.
-  Result<void> draw(const PassContext& ctx, const HdrTarget& target, GLuint airlight = 0);
-  // The composite with the airlight added too (glare_composite.frag ROADLUX_HEADLAMP_AIRLIGHT).
-  static Variant composite_with_airlight();
+  // The sources' visibility, the veil's far part into its reduced-resolution texture (added
+  // late: LateAdd), and each source's near part and image added to the target.
+  Result<void> draw(const PassContext& ctx, const HdrTarget& target);
+  // The veil's far part as the last draw left it, and the map from the frame's NDC to its
+  // texture coordinates (late_add.glsl uv_from_ndc).
+  GLuint veil_texture() const { return low_.id(); }
+  std::array<float, 4> veil_uv_from_ndc() const;
   // kShaders: the veil's far part at 1/kFarDownsample resolution; kNearShaders: each source's
   // near part and image at full resolution; glare.glsl says how they split.
-  static const ShaderSpec kShaders, kNearShaders, kVisibilityShaders, kComposite;
+  static const ShaderSpec kShaders, kNearShaders, kVisibilityShaders;
   static constexpr int kFarDownsample = 4;
   // The chosen sources of the last upload, in order (for the capture's side file).
   const std::vector<GlareSource>& sources() const { return sources_; }
@@ -369,23 +371,40 @@ class GlarePass {
 class AirlightPass {
  public:
   void set_target(const HdrTarget& target, int downsample);
-  // The march into the reduced-resolution texture, then its composite (which the glare pass
-  // takes over when it draws: GlarePass::draw's airlight).
+  // The march into the reduced-resolution texture (added late: LateAdd).
   Result<void> march(const PassContext& ctx, const HdrTarget& target);
-  Result<void> composite(const PassContext& ctx);
   GLuint texture() const { return low_.id(); }
-  static const ShaderSpec kMarch, kComposite;
+  static const ShaderSpec kMarch;
 
  private:
   int width_ = 0, height_ = 0;
   gl::Texture low_;
-  gl::Framebuffer low_fbo_, add_fbo_;
+  gl::Framebuffer low_fbo_;
+};
+
+// What a frame adds last (late_add.glsl): the glare veil's far part and the lamps' airlight,
+// reduced-resolution textures upsampled. The tone map adds them as it reads the HDR colour
+// (TonemapPass), so a shown frame never blends them into the float target; blend() adds them
+// to the target itself, where its values are read back (Renderer::read_linear_rgb).
+struct LateAdd {
+  GLuint veil = 0;                      // GlarePass::veil_texture(); 0: none
+  std::array<float, 4> veil_uv_from_ndc{};
+  GLuint airlight = 0;                  // AirlightPass::texture(); 0: none
+  bool any() const { return veil != 0 || airlight != 0; }
+  // GLARE for the veil, HEADLAMP_AIRLIGHT (with FOG and HEADLAMPS) for the airlight.
+  Variant variant() const;
+  static Variant variant_of(bool veil, bool airlight);
+  // Binds the textures (units 8, 9) and sets the veil's uv_from_ndc on `program`.
+  void bind(GLuint program) const;
+  Result<void> blend(const PassContext& ctx, const HdrTarget& target) const;
+  static const ShaderSpec kBlend;
 };
 
 class TonemapPass {
  public:
-  // HDR target -> sRGB display values in `framebuffer` (0 = the window).
-  Result<void> draw(const PassContext& ctx, const HdrTarget& source, GLuint framebuffer, int width, int height);
+  // HDR target (plus what `late` adds) -> sRGB display values in `framebuffer` (0 = the window).
+  Result<void> draw(const PassContext& ctx, const HdrTarget& source, GLuint framebuffer, int width, int height, const LateAdd& late = {});
+  static const ShaderSpec kShaders;
 };
 
 // Reference passes for benchmarks, measured in the same run as the frame: a flat colour (the

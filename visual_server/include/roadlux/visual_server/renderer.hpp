@@ -77,8 +77,10 @@ class Renderer {
   // E_eye (lx), distance, angle from the view axis, visible (its pixel's depth read back), and
   // the CIE 146 veil it adds at the view centre; their sum. Reads the depth buffer back.
   std::string glare_report_json() const;
-  // Linear luminance, top row first, width*height*3 floats, cd/m2.
-  std::vector<float> read_linear_rgb() const;
+  // Linear luminance, top row first, width*height*3 floats, cd/m2. (It first blends into the
+  // HDR colour what the frame left for the tone map to add: the airlight and the glare veil's
+  // far part.)
+  std::vector<float> read_linear_rgb();
   // Tone-mapped sRGB, top row first, width*height*4 bytes.
   std::vector<uint8_t> read_display_rgba8();
   // Tone-maps into the default framebuffer (window mode).
