@@ -636,21 +636,31 @@ TEST(HeadlampsGLTest, TileListsChangeNoPixelByMoreThanTheirBound) {
   RecordProperty("pairs_kept", std::to_string(kept));
 }
 
+// The airlight tests' night (fog V = 100 m, two oncoming vehicles: airlight and glare), and
+// that frame with the airlight or the glare code left out.
+namespace {
+FrameInputs airlight_night(const Renderer& r, int w, int h) {
+  return frame_inputs_from_state(night_state(50.0, 100.0, {{110, 1.75}, {170, 1.75}}), r.scene(), lamps(), w, h);
+}
+FrameInputs night_with(FrameInputs f, bool airlight, bool glare) {
+  if (!airlight) f.variant.bits &= ~uint32_t(kHeadlampAirlight);
+  if (!glare) f.variant.bits &= ~uint32_t(kGlare);
+  return f;
+}
+}  // namespace
+
 TEST(AirlightGLTest, AirlightAddsTheSameWhetherGlareTakesItsComposite) {
-  // The airlight's composite goes with the glare's when both draw: the airlight a frame gains
-  // with glare on equals what it gains with glare off (its own composite), pixel by pixel.
+  // The airlight a frame gains with glare on equals what it gains with glare off, pixel by
+  // pixel (both are added late: LateAdd).
   constexpr int w = 320, h = 256;
   ROADLUX_REQUIRE_GL(ctx, w, h);
   auto made = lit_renderer(w, h, builtin_scene());
   ASSERT_TRUE(made);
   Renderer& r = *made;
-  const FrameInputs in = frame_inputs_from_state(night_state(50.0, 100.0, {{110, 1.75}, {170, 1.75}}), r.scene(), lamps(), w, h);
+  const FrameInputs in = airlight_night(r, w, h);
   ASSERT_TRUE(in.variant.has(kHeadlampAirlight) && in.variant.has(kGlare));
   auto frame = [&](bool airlight, bool glare) {
-    FrameInputs f = in;
-    if (!airlight) f.variant.bits &= ~uint32_t(kHeadlampAirlight);
-    if (!glare) f.variant.bits &= ~uint32_t(kGlare);
-    auto done = r.render(f, true);
+    auto done = r.render(night_with(in, airlight, glare), true);
     EXPECT_TRUE(done) << done.message();
     return r.read_linear_rgb();
   };
@@ -676,15 +686,11 @@ TEST(AirlightGLTest, ShownFrameAddsWhatTheFrameLeftAsTheHdrReadBackHasIt) {
   auto made = lit_renderer(w, h, builtin_scene());
   ASSERT_TRUE(made);
   Renderer& r = *made;
-  const FrameInputs in = frame_inputs_from_state(night_state(50.0, 100.0, {{110, 1.75}, {170, 1.75}}), r.scene(), lamps(), w, h);
-  ASSERT_TRUE(in.variant.has(kHeadlampAirlight) && in.variant.has(kGlare));
+  const FrameInputs in = airlight_night(r, w, h);
   std::vector<float> neither;
   for (int combo = 0; combo < 4; ++combo) {
     const bool airlight = (combo & 1) != 0, glare = (combo & 2) != 0;
-    FrameInputs f = in;
-    if (!airlight) f.variant.bits &= ~uint32_t(kHeadlampAirlight);
-    if (!glare) f.variant.bits &= ~uint32_t(kGlare);
-    ASSERT_TRUE(r.render(f, true));
+    ASSERT_TRUE(r.render(night_with(in, airlight, glare), true));
     const std::vector<uint8_t> shown = r.read_display_rgba8();
     const std::vector<float> hdr = r.read_linear_rgb();
     const std::vector<uint8_t> after = r.read_display_rgba8();
