@@ -6,7 +6,7 @@
 // to the lamp, dx / d^2 = dtheta / h, so the 1/d^2 peak near the lamp costs nothing and the
 // midpoint rule in theta is exact for an isotropic lamp in clear air; only the part of the ray
 // in front of the lamp is sampled. Drawn at a reduced
-// resolution (airlight_composite.frag adds it, bilinearly upsampled); fog.z samples a lamp.
+// resolution (added late, bilinearly upsampled: late_add.glsl); fog.z samples a lamp.
 in vec2 v_ndc;
 in vec3 v_ray;
 in vec3 v_origin;
