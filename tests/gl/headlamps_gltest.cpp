@@ -704,4 +704,10 @@ TEST(AirlightGLTest, ShownFrameAddsWhatTheFrameLeftAsTheHdrReadBackHasIt) {
       EXPECT_GT(added, 0.01) << "airlight " << airlight << ", glare " << glare;
     }
   }
+  // Remaking the airlight's target between a frame and its read-back keeps that frame's airlight.
+  ASSERT_TRUE(r.render(in, true));
+  const std::vector<float> before = r.read_linear_rgb();
+  ASSERT_TRUE(r.render(in, true));
+  r.set_airlight_downsample(Renderer::default_airlight_downsample(h));
+  EXPECT_EQ(r.read_linear_rgb(), before);
 }

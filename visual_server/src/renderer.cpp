@@ -138,7 +138,24 @@ struct Renderer::Impl {
   AirlightPass airlight_pass;
   int airlight_samples = kDefaultAirlightSamples;
   TonemapPass tonemap;
-  LateAdd late;  // what the last frame left to add (LateAdd): the tone map adds it, read_linear_rgb blends it in
+  // What the last frame left to add (LateAdd): the tone map adds it, read_linear_rgb blends it
+  // in. Kept as what was drawn; the textures are the passes' own, taken when used.
+  bool late_veil = false, late_airlight = false;
+  LateAdd late() const {
+    LateAdd l;
+    if (late_veil) {
+      l.veil = glare.veil_texture();
+      l.veil_uv_from_ndc = glare.veil_uv_from_ndc();
+    }
+    if (late_airlight) l.airlight = airlight_pass.texture();
+    return l;
+  }
+  // Blends what the frame left into the HDR colour (once).
+  void resolve_late() {
+    if (const LateAdd l = late(); l.any())
+      if (auto r = l.blend(context(variant), hdr); !r) fmt::print(stderr, "roadlux renderer: {}\n", r.message());
+    late_veil = late_airlight = false;
+  }
   ReferencePasses reference;
   PassTimer timer{kPassNames, timer_mode()};
   PassTimer reference_timer{kReferenceNames, timer_mode()};
@@ -321,7 +338,10 @@ double Renderer::lamp_tile_fraction() const {
 double Renderer::lamp_tile_cpu_ms() const { return impl_->lights.tile_cpu_ms(); }
 
 void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }
-void Renderer::set_airlight_downsample(int factor) { impl_->airlight_pass.set_target(impl_->hdr, std::clamp(factor, 1, 16)); }
+void Renderer::set_airlight_downsample(int factor) {
+  impl_->resolve_late();  // the frame's airlight is in the target about to be made again
+  impl_->airlight_pass.set_target(impl_->hdr, std::clamp(factor, 1, 16));
+}
 
 void Renderer::set_lamps(const VehicleLamps& lamps) {
   if (lamps.version() != impl_->lights.version()) impl_->lights.set_lamps(lamps);
@@ -339,7 +359,7 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
     m.lights.bind();
   }
   if (v.has(kHeadlampAirlight)) m.lights.bind_airlight_table();
-  m.late = LateAdd{};  // this frame's, set by its airlight and glare passes
+  m.late_veil = m.late_airlight = false;  // this frame's, set by its airlight and glare passes
   const PassContext ctx = m.context(v);
   glViewport(0, 0, m.width, m.height);
   glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
@@ -367,12 +387,11 @@ Result<FrameTiming> Renderer::render(const FrameInputs& in, bool finish) {
   // colour where it is read back (LateAdd).
   if (v.has(kHeadlampAirlight)) {
     if (auto r = Impl::timed(m.timer, kAirlightPass, [&] { return m.airlight_pass.march(ctx, m.hdr); }); !r) return r.error();
-    m.late.airlight = m.airlight_pass.texture();
+    m.late_airlight = true;
   }
   if (m.glare_sources > 0) {
     if (auto r = Impl::timed(m.timer, kGlarePass, [&] { return m.glare.draw(ctx, m.hdr); }); !r) return r.error();
-    m.late.veil = m.glare.veil_texture();
-    m.late.veil_uv_from_ndc = m.glare.veil_uv_from_ndc();
+    m.late_veil = true;
   }
   return Impl::finished(m.timer, finish, t0);
 }
@@ -392,7 +411,7 @@ Result<FrameTiming> Renderer::render_reference(Reference which, bool finish) {
   // The Frame block still holds the last frame (or the one create() uploaded): same view.
   m.phong.bind();
   glViewport(0, 0, m.width, m.height);
-  m.late = LateAdd{};  // the reference overwrites the frame
+  m.late_veil = m.late_airlight = false;  // the reference overwrites the frame
   m.reference_timer.begin_frame();
   const PassContext ctx = m.context(m.variant);
   auto r = which == Reference::kFlat
@@ -510,10 +529,7 @@ std::vector<float> Renderer::read_linear_rgb() {
   Impl& m = *impl_;
   // What the frame left to add goes into the HDR colour first (once: the tone map then reads
   // it there).
-  if (m.late.any()) {
-    if (auto r = m.late.blend(m.context(m.variant), m.hdr); !r) fmt::print(stderr, "roadlux renderer: {}\n", r.message());
-    m.late = LateAdd{};
-  }
+  m.resolve_late();
   std::vector<float> rows(static_cast<size_t>(m.width) * m.height * 3);
   glBindFramebuffer(GL_READ_FRAMEBUFFER, m.hdr.fbo.id());
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
@@ -529,7 +545,7 @@ std::vector<float> Renderer::read_linear_rgb() {
 std::vector<uint8_t> Renderer::read_display_rgba8() {
   Impl& m = *impl_;
   m.timer.begin(kTonemapPass);
-  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, m.ldr_fbo.id(), m.width, m.height, m.late);
+  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, m.ldr_fbo.id(), m.width, m.height, m.late());
   m.timer.end();
   if (!r) fmt::print(stderr, "roadlux renderer: {}\n", r.message());
   std::vector<uint8_t> rows(static_cast<size_t>(m.width) * m.height * 4);
@@ -547,7 +563,7 @@ Result<FrameTiming> Renderer::display(bool finish) {
   Impl& m = *impl_;
   const auto t0 = Clock::now();
   m.timer.begin(kTonemapPass);
-  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, m.ldr_fbo.id(), m.width, m.height, m.late);
+  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, m.ldr_fbo.id(), m.width, m.height, m.late());
   m.timer.end();
   if (!r) return r.error();
   return Impl::finished(m.timer, finish, t0);
@@ -556,7 +572,7 @@ Result<FrameTiming> Renderer::display(bool finish) {
 void Renderer::present(int fw, int fh) {
   Impl& m = *impl_;
   m.timer.begin(kTonemapPass);
-  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, 0, std::min(fw, m.width), std::min(fh, m.height), m.late);
+  auto r = m.tonemap.draw(m.context(Variant{}), m.hdr, 0, std::min(fw, m.width), std::min(fh, m.height), m.late());
   m.timer.end();
   if (!r) fmt::print(stderr, "roadlux renderer: {}\n", r.message());
 }

@@ -155,11 +155,17 @@ size_t GlarePass::upload(const FrameInputs& in, const scenarios::SceneDescriptio
   return sources_.size();
 }
 
-std::array<float, 4> GlarePass::veil_uv_from_ndc() const {
-  // draw's remap inverted: the frame's q reads the texture at u = ((q - o) / s + 1) / 2.
+// The far part's viewport NDC p is the frame's q = s p + o (the texel centres of set_target):
+// (s.x, s.y, o.x, o.y).
+std::array<double, 4> GlarePass::far_remap() const {
   constexpr double d = kFarDownsample;
-  const double sx = d * low_width_ / frame_width_, sy = d * low_height_ / frame_height_;
-  const double ox = d * (low_width_ - 2) / frame_width_ - 1.0, oy = d * (low_height_ - 2) / frame_height_ - 1.0;
+  return {d * low_width_ / frame_width_, d * low_height_ / frame_height_, d * (low_width_ - 2) / frame_width_ - 1.0,
+          d * (low_height_ - 2) / frame_height_ - 1.0};
+}
+
+std::array<float, 4> GlarePass::veil_uv_from_ndc() const {
+  // far_remap inverted: the frame's q reads the texture at u = ((q - o) / s + 1) / 2.
+  const auto [sx, sy, ox, oy] = far_remap();
   return {static_cast<float>(0.5 / sx), static_cast<float>(0.5 / sy), static_cast<float>(0.5 - 0.5 * ox / sx),
           static_cast<float>(0.5 - 0.5 * oy / sy)};
 }
@@ -182,11 +188,7 @@ Result<void> GlarePass::draw(const PassContext& ctx, const HdrTarget& target) {
   // The veil's far part at reduced resolution.
   glBindFramebuffer(GL_FRAMEBUFFER, low_fbo_.id());
   glViewport(0, 0, low_width_, low_height_);
-  // The viewport's NDC p is the frame's q = s p + o (the texel centres of set_target), and the
-  // frame's q reads the texture at u = ((q - o) / s + 1) / 2.
-  constexpr double d = kFarDownsample;
-  const double sx = d * low_width_ / frame_width_, sy = d * low_height_ / frame_height_;
-  const double ox = d * (low_width_ - 2) / frame_width_ - 1.0, oy = d * (low_height_ - 2) / frame_height_ - 1.0;
+  const auto [sx, sy, ox, oy] = far_remap();
   auto far_prog = ctx.programs.get(kShaders, Variant{});
   if (!far_prog) {
     glViewport(0, 0, target.width, target.height);

@@ -357,6 +357,7 @@ class GlarePass {
   const std::vector<glm::dvec3>& window_positions() const { return window_; }  // pixel x, y (GL, bottom up), depth
 
  private:
+  std::array<double, 4> far_remap() const;
   gl::Framebuffer fbo_, scratch_fbo_, low_fbo_;
   gl::Texture scratch_, low_;
   gl::Buffer ubo_, visible_;
