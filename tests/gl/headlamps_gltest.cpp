@@ -708,6 +708,59 @@ TEST(AirlightGLTest, ShownFrameAddsWhatTheFrameLeftAsTheHdrReadBackHasIt) {
   ASSERT_TRUE(r.render(in, true));
   const std::vector<float> before = r.read_linear_rgb();
   ASSERT_TRUE(r.render(in, true));
-  r.set_airlight_downsample(Renderer::default_airlight_downsample(h));
+  const auto [aw, ah] = Renderer::default_airlight_target(w, h);
+  r.set_airlight_target(aw, ah);
   EXPECT_EQ(r.read_linear_rgb(), before);
+}
+
+TEST(AirlightGLTest, DefaultMarchTargetLosesLessThanSquareTexels) {
+  // The march's default target (Renderer::default_airlight_target: 128 rows, texels four times
+  // as wide as tall) upsampled, against the march at every pixel with the same samples, on the
+  // airlight tests' night (the ego beams' cut-off and two oncoming vehicles' lamps): it loses
+  // less than square texels of as many texels (the shape it replaced) and far less than a
+  // target a quarter as fine each way.
+  constexpr int w = 320, h = 256;
+  ROADLUX_REQUIRE_GL(ctx, w, h);
+  EXPECT_EQ(Renderer::default_airlight_target(1280, 1024), std::make_pair(40, 128));
+  EXPECT_EQ(Renderer::default_airlight_target(640, 512), std::make_pair(40, 128));
+  EXPECT_EQ(Renderer::default_airlight_target(1920, 1080), std::make_pair(57, 128));
+  EXPECT_EQ(Renderer::default_airlight_target(64, 48), std::make_pair(16, 48));  // never more rows than the frame
+  EXPECT_EQ(Renderer::default_airlight_target(1, 1), std::make_pair(1, 1));
+  auto made = lit_renderer(w, h, builtin_scene());
+  ASSERT_TRUE(made);
+  Renderer& r = *made;
+  const FrameInputs in = airlight_night(r, w, h);
+  auto airlight = [&](int tw, int th) {  // the frame with its airlight less the frame without
+    r.set_airlight_target(tw, th);
+    EXPECT_EQ(r.airlight_target(), std::make_pair(tw, th));
+    EXPECT_TRUE(r.render(in, true));
+    std::vector<float> with = r.read_linear_rgb();
+    EXPECT_TRUE(r.render(night_with(in, false, true), true));
+    const std::vector<float> without = r.read_linear_rgb();
+    for (size_t i = 0; i < with.size(); ++i) with[i] -= without[i];
+    return with;
+  };
+  const std::vector<float> full = airlight(w, h);
+  double brightest = 0;
+  for (float v : full) brightest = std::max(brightest, double(v));
+  // Median and p95 of the per-channel relative error where the airlight is above 1e-3 of its
+  // peak (below, float rounding of the difference of two frames is most of it).
+  auto errors = [&](int tw, int th) {
+    const std::vector<float> got = airlight(tw, th);
+    std::vector<double> rel;
+    for (size_t i = 0; i < full.size(); ++i)
+      if (full[i] > 1e-3 * brightest) rel.push_back(std::abs(double(got[i]) - full[i]) / full[i]);
+    std::sort(rel.begin(), rel.end());
+    return std::make_pair(rel[rel.size() / 2], rel[static_cast<size_t>(0.95 * (rel.size() - 1))]);
+  };
+  const auto [dw, dh] = Renderer::default_airlight_target(w, h);
+  ASSERT_EQ(dw * dh, 80 * 64);
+  const auto [med, p95] = errors(dw, dh);
+  const auto [square_med, square_p95] = errors(80, 64);
+  const auto [coarse_med, coarse_p95] = errors(dw / 4, dh / 4);
+  std::printf("airlight upsampled against every pixel marched: %dx%d median %.2e, p95 %.2e; 80x64 %.2e, %.2e; %dx%d %.2e, %.2e\n", dw, dh,
+              med, p95, square_med, square_p95, dw / 4, dh / 4, coarse_med, coarse_p95);
+  EXPECT_LT(med, square_med);
+  EXPECT_LT(p95, square_p95);
+  EXPECT_GT(coarse_med, 4 * med);  // the measure sees resolution
 }

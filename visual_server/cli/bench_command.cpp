@@ -562,8 +562,10 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
   v1::FrameState st = night_state(true);
   st.clear_traffic();  // the ego beams alone
   const FrameInputs in = frame_inputs_from_state(st, r.scene(), *lamps, w, h);
-  auto frame = [&](int down, int samples, int frames, double* pass_ms) -> std::vector<float> {
-    r.set_airlight_downsample(down);
+  // A target of tw x th texels; or, with th = 0, 1/tw of the frame each way.
+  auto frame = [&](int tw, int th, int samples, int frames, double* pass_ms) -> std::vector<float> {
+    if (th == 0) r.set_airlight_downsample(tw);
+    else r.set_airlight_target(tw, th);
     r.set_airlight_samples(samples);
     r.set_serialized_pass_timing(true);
     for (int i = 0; i < frames; ++i) (void)r.render(in, true);
@@ -573,28 +575,44 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
     return r.read_linear_rgb();
   };
   double ref_ms = 0;
-  const std::vector<float> ref = frame(1, 128, 1, &ref_ms);
+  const std::vector<float> ref = frame(1, 0, 128, 1, &ref_ms);
+  const std::pair<int, int> in_use_target = Renderer::default_airlight_target(w, h);
+  // Per pixel, the relative error of the frame's luminance (the march's part dominates in
+  // fog); median and p95 over the pixels. A frame RMS would be all the few pixels whose rays
+  // pass centimetres from a lamp, where the airlight peaks as 1/h.
+  auto row = [&](int tw, int th, int samples) -> nlohmann::json {
+    double ms = 0;
+    const auto img = frame(tw, th, samples, 8, &ms);
+    std::vector<double> rel;
+    for (size_t i = 0; i + 2 < img.size(); i += 3) {
+      const double a = luminance({img[i], img[i + 1], img[i + 2]}), b = luminance({ref[i], ref[i + 1], ref[i + 2]});
+      if (b > 0) rel.push_back(std::abs(a - b) / b);
+    }
+    const auto [aw, ah] = r.airlight_target();
+    return {{"target", {aw, ah}}, {"samples", samples}, {"pass_ms", ms}, {"median_rel", percentile(rel, 0.5)},
+            {"p95_rel", percentile(rel, 0.95)},
+            {"in_use", std::pair<int, int>{aw, ah} == in_use_target && samples == Renderer::kDefaultAirlightSamples}};
+  };
   nlohmann::json marches = nlohmann::json::array();
   for (int down : {2, 4, 8, 16})
     for (int samples : {2, 4, 8, 12, 16, 32}) {
-      double ms = 0;
-      const auto img = frame(down, samples, 8, &ms);
-      // Per pixel, the relative error of the frame's luminance (the march's part dominates in
-      // fog); median and p95 over the pixels. A frame RMS would be all the few pixels whose rays
-      // pass centimetres from a lamp, where the airlight peaks as 1/h.
-      std::vector<double> rel;
-      for (size_t i = 0; i + 2 < img.size(); i += 3) {
-        const double a = luminance({img[i], img[i + 1], img[i + 2]}), b = luminance({ref[i], ref[i + 1], ref[i + 2]});
-        if (b > 0) rel.push_back(std::abs(a - b) / b);
-      }
-      marches.push_back({{"downsample", down}, {"samples", samples}, {"pass_ms", ms}, {"median_rel", percentile(rel, 0.5)},
-                         {"p95_rel", percentile(rel, 0.95)},
-                         {"in_use", down == Renderer::default_airlight_downsample(h) && samples == Renderer::kDefaultAirlightSamples}});
+      nlohmann::json m = row(down, 0, samples);
+      m["downsample"] = down;
+      marches.push_back(std::move(m));
     }
+  // Targets of other shapes at the samples in use. On llvmpipe each thread rasterises whole
+  // 64 x 64-pixel bins, so the texels per bin, not in all, set the pass's time on a few cores.
+  nlohmann::json shapes = nlohmann::json::array();
+  struct Shape {
+    int w, h, samples;
+  };
+  for (Shape s : std::vector<Shape>{{80, 64, 32}, {80, 64, 40}, {128, 64, 32}, {128, 32, 32}, {128, 32, 48}, {64, 128, 40},
+                                    {40, 128, 32}, {40, 128, 36}, {40, 128, 40}, {40, 128, 48}, {32, 128, 40}})
+    shapes.push_back(row(s.w, s.h, s.samples));
   const nlohmann::json out = {{"width", w}, {"height", h}, {"renderer", gl->description()},
                               {"table_geometries", geos.size()}, {"tables", tables},
                               {"march_reference", {{"downsample", 1}, {"samples", 128}, {"pass_ms", ref_ms}}},
-                              {"march", marches}, {"pass_timer", r.timer_method()}};
+                              {"march", marches}, {"march_shapes", shapes}, {"pass_timer", r.timer_method()}};
   if (!report_dir.empty()) {
     fs::create_directories(report_dir);
     const fs::path data = fs::path(report_dir) / "fog.json";
@@ -622,6 +640,10 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
     fmt::print("    1/{} resolution, {:>2} samples: {:7.2f} ms  median {:.1e}  p95 {:.1e}{}\n", m["downsample"].get<int>(),
                m["samples"].get<int>(), m["pass_ms"].get<double>(), m["median_rel"].get<double>(), m["p95_rel"].get<double>(),
                m["in_use"].get<bool>() ? "  <- in use" : "");
+  fmt::print("  the march's target shape (llvmpipe: a thread rasterises whole 64 x 64 bins):\n");
+  for (const auto& m : shapes)
+    fmt::print("    {:>4} x {:<4} texels, {:>2} samples: {:7.2f} ms  median {:.1e}  p95 {:.1e}{}\n", m["target"][0].get<int>(), m["target"][1].get<int>(),
+               m["samples"].get<int>(), m["pass_ms"].get<double>(), m["median_rel"].get<double>(), m["p95_rel"].get<double>(), m["in_use"].get<bool>() ? "  <- in use" : "");
   if (!report_dir.empty()) fmt::print("  {}/fog.json, fog.png\n", report_dir);
   return 0;
 }

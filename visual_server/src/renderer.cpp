@@ -276,7 +276,8 @@ Result<std::unique_ptr<Renderer>> Renderer::create(int width, int height, const 
   if (!hdr) return hdr.error();
   m.hdr = std::move(*hdr);
   m.glare.set_target(m.hdr);
-  m.airlight_pass.set_target(m.hdr, default_airlight_downsample(m.hdr.height));
+  const auto [aw, ah] = default_airlight_target(m.hdr.width, m.hdr.height);
+  m.airlight_pass.set_target(m.hdr, aw, ah);
   m.ldr_color = gl::make_texture_2d(GL_RGBA8, width, height);
   m.ldr_fbo = gl::make_framebuffer();
   glNamedFramebufferTexture(m.ldr_fbo.id(), GL_COLOR_ATTACHMENT0, m.ldr_color.id(), 0);
@@ -338,10 +339,22 @@ double Renderer::lamp_tile_fraction() const {
 double Renderer::lamp_tile_cpu_ms() const { return impl_->lights.tile_cpu_ms(); }
 
 void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }
-void Renderer::set_airlight_downsample(int factor) {
-  impl_->resolve_late();  // the frame's airlight is in the target about to be made again
-  impl_->airlight_pass.set_target(impl_->hdr, std::clamp(factor, 1, 16));
+std::pair<int, int> Renderer::default_airlight_target(int width, int height) {
+  const int rows = std::clamp(kAirlightRows, 1, std::max(height, 1));
+  // Pixels a row spans up the frame, times kAirlightColumnsPerRow across.
+  const double across = double(std::max(height, 1)) / rows * kAirlightColumnsPerRow;
+  const int columns = std::clamp(static_cast<int>(std::lround(std::max(width, 1) / across)), 1, std::max(width, 1));
+  return {columns, rows};
 }
+void Renderer::set_airlight_downsample(int factor) {
+  const int f = std::clamp(factor, 1, 16);
+  set_airlight_target((impl_->hdr.width + f - 1) / f, (impl_->hdr.height + f - 1) / f);
+}
+void Renderer::set_airlight_target(int width, int height) {
+  impl_->resolve_late();  // the frame's airlight is in the target about to be made again
+  impl_->airlight_pass.set_target(impl_->hdr, width, height);
+}
+std::pair<int, int> Renderer::airlight_target() const { return {impl_->airlight_pass.width(), impl_->airlight_pass.height()}; }
 
 void Renderer::set_lamps(const VehicleLamps& lamps) {
   if (lamps.version() != impl_->lights.version()) impl_->lights.set_lamps(lamps);

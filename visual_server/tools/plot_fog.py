@@ -5,7 +5,8 @@ Usage: plot_fog.py FOG.json OUT.png
 Left: the analytic airlight's F table, relative error (median, p95, max against quadrature)
 against its size (its lookup time does not depend on the size), one point per table. Right: the ego beams' march, per-pixel
 relative error (median, p95) of the frame against a full-resolution 128-sample march, against the pass's time, one
-line per resolution, one point per sample count.
+line per resolution, one point per sample count. Third, where the JSON has them ("march_shapes"): targets of other
+shapes, one point each, labelled columns x rows / samples.
 """
 import json
 import sys
@@ -20,7 +21,9 @@ def main():
     if len(sys.argv) != 3:
         sys.exit(__doc__)
     d = json.load(open(sys.argv[1]))
-    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.6), dpi=110)
+    shapes = d.get("march_shapes", [])
+    fig, axes = plt.subplots(1, 3 if shapes else 2, figsize=(18 if shapes else 12, 4.6), dpi=110)
+    a, b = axes[0], axes[1]
     for key, style, label in (("median_rel", "o-", "median"), ("p95_rel", "s--", "p95"), ("max_rel", "^:", "max")):
         xs = [t["bytes"] for t in d["tables"]]
         ys = [max(t[key], 1e-9) for t in d["tables"]]
@@ -52,6 +55,18 @@ def main():
     b.set_ylabel("per-pixel relative error of the frame")
     b.set_title("ego beams' march (%dx%d; labels: samples a lamp, * in use)" % (d["width"], d["height"]), fontsize=9)
     b.legend(fontsize=8)
+    if shapes:
+        c = axes[2]
+        for key, style, label in (("median_rel", "o", "median"), ("p95_rel", "s", "p95")):
+            c.plot([m["pass_ms"] for m in shapes], [m[key] for m in shapes], style, label=label)
+            for m in shapes:
+                c.annotate("%dx%d/%d%s" % (m["target"][0], m["target"][1], m["samples"], "*" if m["in_use"] else ""),
+                           (m["pass_ms"], m[key]), fontsize=7, xytext=(3, 2), textcoords="offset points")
+        c.set_yscale("log")
+        c.set_xlabel("beam airlight pass, ms")
+        c.set_ylabel("per-pixel relative error of the frame")
+        c.set_title("march target shapes (columns x rows / samples, * in use)", fontsize=9)
+        c.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(sys.argv[2])
 

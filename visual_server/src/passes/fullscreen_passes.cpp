@@ -220,9 +220,9 @@ const ShaderSpec AirlightPass::kMarch{{"fullscreen.vert"}, {"lamps.glsl", "fog.g
 const ShaderSpec LateAdd::kBlend{{"fullscreen.vert"}, {"late_add.glsl", "late_add.frag"}};
 const ShaderSpec TonemapPass::kShaders{{"fullscreen.vert"}, {"late_add.glsl", "tonemap.frag"}};
 
-void AirlightPass::set_target(const HdrTarget& target, int downsample) {
-  width_ = std::max(1, (target.width + downsample - 1) / downsample);
-  height_ = std::max(1, (target.height + downsample - 1) / downsample);
+void AirlightPass::set_target(const HdrTarget& target, int width, int height) {
+  width_ = std::clamp(width, 1, std::max(target.width, 1));
+  height_ = std::clamp(height, 1, std::max(target.height, 1));
   make_low_target(width_, height_, low_, low_fbo_);
 }
 

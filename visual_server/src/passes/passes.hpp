@@ -367,11 +367,13 @@ class GlarePass {
 };
 
 // The lamps' airlight in fog (airlight_march.frag): the ego beams marched, the traffic lamps
-// analytic, at 1/downsample of the resolution in each axis into an R32F target, then added to
-// the HDR colour upsampled.
+// analytic, into a width x height R32F target (at most the frame's size) that spans the whole
+// frame, then added to the HDR colour upsampled.
 class AirlightPass {
  public:
-  void set_target(const HdrTarget& target, int downsample);
+  void set_target(const HdrTarget& target, int width, int height);
+  int width() const { return width_; }
+  int height() const { return height_; }
   // The march into the reduced-resolution texture (added late: LateAdd).
   Result<void> march(const PassContext& ctx, const HdrTarget& target);
   GLuint texture() const { return low_.id(); }

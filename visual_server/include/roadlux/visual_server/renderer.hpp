@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "roadlux/scenarios/road_scene.hpp"
@@ -59,13 +60,21 @@ class Renderer {
   double lamp_tile_fraction() const;
   double lamp_tile_cpu_ms() const;  // the last frame's lists, CPU time
   // Samples a lamp in the ego beams' airlight march (HEADLAMP_AIRLIGHT), 1...256.
-  static constexpr int kDefaultAirlightSamples = 32;
+  static constexpr int kDefaultAirlightSamples = 40;
   void set_airlight_samples(int samples);
-  // The march runs at 1/factor of the resolution in each axis, 1...16. By default the factor
-  // that leaves about kAirlightRows rows (the same angular resolution at every frame size):
-  // `roadlux bench fog` measured the error no larger at 80 x 64 than at 1/2 resolution.
-  static constexpr int kAirlightRows = 64;
-  static int default_airlight_downsample(int height) { return std::clamp(height / kAirlightRows, 1, 16); }
+  // The march's target: width x height texels spanning the frame (1 to the frame's size each
+  // way). By default kAirlightRows rows and a quarter as many texels a pixel across (the same
+  // angular resolution at every frame size: 40 x 128 at 1280 x 1024). The airlight changes
+  // faster up the frame (the beams' cut-off, the horizon) than across it: `roadlux bench fog`
+  // measured 40 x 128 with 40 samples at a lower median and p95 error than 80 x 64 (as many
+  // texels) with 32, and a GL test checks that it loses less to the upsampling
+  // (docs/benchmarks.md).
+  static constexpr int kAirlightRows = 128;
+  static constexpr int kAirlightColumnsPerRow = 4;  // pixels a texel spans across, over those up
+  static std::pair<int, int> default_airlight_target(int width, int height);
+  void set_airlight_target(int width, int height);
+  std::pair<int, int> airlight_target() const;
+  // Or 1/factor of the resolution each way, 1...16.
   void set_airlight_downsample(int factor);
 
   // Draws one frame into the HDR target; with finish = true waits for the GPU.
