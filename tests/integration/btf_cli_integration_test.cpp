@@ -241,6 +241,30 @@ TEST(BtfCliTest, CompressEvalDecodeSweepContract) {
   EXPECT_NE(bad.output.find("truncated"), std::string::npos) << bad.output;
 }
 
+// bench btf-render --variants: per view, the Phong, textured Phong and BTF roads, each with its
+// road pass, frame and shown frame (the frame and its tone map), and their ratios to the
+// textured Phong of the same view; the shown frame takes longer than the frame.
+TEST(BtfCliTest, BenchBtfRenderVariantsTimesTheShownFrame) {
+  auto r = run_command({kRoadlux, "bench", "btf-render", "--variants", "--views", "day,night", "--size", "160x128", "--frames", "2",
+                        "--rounds", "1", "--json"},
+                       300s);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::vector<nlohmann::json> rows;
+  std::istringstream lines(r.output);
+  for (std::string line; std::getline(lines, line);)
+    if (!line.empty() && line[0] == '{') rows.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(rows.size(), 6u) << r.output;  // 2 views x phong, phong-textured, btf
+  for (const auto& row : rows) {
+    for (const char* key : {"gpu_ms", "frame_ms", "shown_ms", "ratio_to_phong_textured", "frame_ratio_to_phong_textured",
+                            "shown_ratio_to_phong_textured"})
+      ASSERT_TRUE(row.contains(key) && row.at(key).is_number()) << key << " in " << row.dump();
+    EXPECT_GT(row.at("gpu_ms").get<double>(), 0.0) << row.dump();
+    EXPECT_GE(row.at("frame_ms").get<double>(), row.at("gpu_ms").get<double>()) << row.dump();
+    EXPECT_GT(row.at("shown_ms").get<double>(), row.at("frame_ms").get<double>()) << row.dump();
+    if (row.at("method") == "phong-textured") EXPECT_DOUBLE_EQ(row.at("shown_ratio_to_phong_textured").get<double>(), 1.0);
+  }
+}
+
 // The contract of `roadlux bench btf-render --json`: rows of material, method, param, gpu_ms,
 // rmse_cd_m2 and flip for the uncompressed BTF, cmf, PCA (per sample pair and factored) and both
 // Phong roads, day and night;

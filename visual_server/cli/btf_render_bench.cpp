@@ -62,7 +62,7 @@ v1::FrameState view_state(double sun_az_deg, double sun_el_deg, bool wet, double
 
 struct Row {
   std::string view, method, variant;
-  double road_ms = 0, frame_ms = 0;
+  double road_ms = 0, frame_ms = 0, shown_ms = 0;
 };
 
 // The views of --variants, by the names --views takes.
@@ -124,11 +124,13 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
   std::vector<View> views;
   for (size_t i = 0; i < std::size(all_views); ++i)
     if (only.empty() || std::find(only.begin(), only.end(), kViewKeys[i]) != only.end()) views.push_back(all_views[i]);
-  // The road pass alone (glFinish around it) and the whole frame, interleaved in rounds so that
-  // the machine's noise falls on every row alike. The textured Phong baseline draws the BTF
-  // surfaces' albedo maps (dry: it has no wet form).
+  // The road pass alone (glFinish around it), the whole frame, and the frame as shown (with
+  // the tone map into the display target, as `bench frame` times it), interleaved in rounds so
+  // that the machine's noise falls on every row alike. The textured Phong baseline draws the
+  // BTF surfaces' albedo maps (dry: it has no wet form).
   std::vector<Row> rows;
-  std::vector<std::vector<double>> road(kMethods * std::size(views)), frame(kMethods * std::size(views));
+  std::vector<std::vector<double>> road(kMethods * std::size(views)), frame(kMethods * std::size(views)),
+      shown(kMethods * std::size(views));
   for (int round = 0; round < rounds; ++round)
     for (size_t v = 0; v < std::size(views); ++v)
       for (size_t which = 0; which < kMethods; ++which) {
@@ -143,7 +145,13 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
             fmt::print(stderr, "roadlux bench btf-render: {}\n", t.message());
             return 3;
           }
+          auto d = r.display(true);
+          if (!d) {
+            fmt::print(stderr, "roadlux bench btf-render: {}\n", d.message());
+            return 3;
+          }
           frame[kMethods * v + which].push_back(t->cpu_ms);
+          shown[kMethods * v + which].push_back(t->cpu_ms + d->cpu_ms);
         }
         for (const PassTiming& p : r.pass_timings())
           if (p.name == "road") road[kMethods * v + which].push_back(p.gpu_ms);
@@ -161,7 +169,7 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
   // the same build on a noisy day).
   // The same for the whole frame (road, sky and ground, and the night's passes), which is what
   // the target names; the road pass alone is the stricter figure.
-  std::vector<double> ratio(rows.size(), 0.0), frame_ratio(rows.size(), 0.0);
+  std::vector<double> ratio(rows.size(), 0.0), frame_ratio(rows.size(), 0.0), shown_ratio(rows.size(), 0.0);
   auto per_round_median = [&](const std::vector<double>& a, const std::vector<double>& b) {
     std::vector<double> per_round;
     for (size_t k = 0; k < a.size() && k < b.size(); ++k) per_round.push_back(a[k] / std::max(b[k], 1e-9));
@@ -170,9 +178,11 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
   for (size_t i = 0; i < rows.size(); ++i) {
     rows[i].road_ms = median(road[i]);
     rows[i].frame_ms = median(frame[i]);
+    rows[i].shown_ms = median(shown[i]);
     const size_t textured = i - i % kMethods + 1;
     ratio[i] = per_round_median(road[i], road[textured]);
     frame_ratio[i] = per_round_median(frame[i], frame[textured]);
+    shown_ratio[i] = per_round_median(shown[i], shown[textured]);
   }
   auto base = [&](size_t i) { return rows[i].road_ms / std::max(ratio[i], 1e-12); };
   if (json) {
@@ -183,6 +193,7 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
                                         {"variant", r.variant}, {"gpu_ms", r.road_ms}, {"frame_ms", r.frame_ms},
                                         {"ratio_to_phong_textured", r.road_ms / base(i)},
                                         {"frame_ratio_to_phong_textured", frame_ratio[i]},
+                                        {"shown_ms", r.shown_ms}, {"shown_ratio_to_phong_textured", shown_ratio[i]},
                                         // No uncompressed wet BTF to hold the frames to: the error rows are the sweep's.
                                         {"rmse_cd_m2", nullptr}, {"flip", nullptr}, {"width", w}, {"height", h},
                                         {"renderer", (*gl)->description()}, {"scene", scene_path}}
@@ -192,13 +203,14 @@ int bench_btf_render(int w, int h, int frames, int rounds, const std::string& sc
   }
   fmt::print("BTF road against the Phong baselines, {}x{}, {} frames a row and round, {} rounds, {}; road pass by glFinish:\n", w, h, frames,
              rounds, (*gl)->description());
-  fmt::print("  {:<36} {:<15} {:>10} {:>10} {:>11} {:>11}  {}\n", "view", "road", "road ms", "frame ms", "x textured", "(frame)", "variant");
-  fmt::print("  (road ms, frame ms: medians over rounds; x textured: the median over rounds of the road pass against the textured Phong one of "
-             "the same round; (frame): the same for the whole frame)\n");
+  fmt::print("  {:<36} {:<15} {:>10} {:>10} {:>10} {:>11} {:>8} {:>8}  {}\n", "view", "road", "road ms", "frame ms", "shown ms", "x textured",
+             "(frame)", "(shown)", "variant");
+  fmt::print("  (road ms, frame ms, shown ms: medians over rounds, shown = the frame and its tone map; x textured: the median over rounds of "
+             "the road pass against the textured Phong one of the same round; (frame), (shown): the same for the whole frame)\n");
   for (size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
-    fmt::print("  {:<36} {:<15} {:>10.2f} {:>10.2f} {:>11.2f} {:>11.2f}  {}\n", r.view, r.method, r.road_ms, r.frame_ms, r.road_ms / base(i),
-               frame_ratio[i], r.variant);
+    fmt::print("  {:<36} {:<15} {:>10.2f} {:>10.2f} {:>10.2f} {:>11.2f} {:>8.2f} {:>8.2f}  {}\n", r.view, r.method, r.road_ms, r.frame_ms,
+               r.shown_ms, r.road_ms / base(i), frame_ratio[i], shown_ratio[i], r.variant);
   }
   return 0;
 }
