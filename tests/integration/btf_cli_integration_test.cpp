@@ -261,7 +261,9 @@ TEST(BtfCliTest, BenchBtfRenderVariantsTimesTheShownFrame) {
     EXPECT_GT(row.at("gpu_ms").get<double>(), 0.0) << row.dump();
     EXPECT_GE(row.at("frame_ms").get<double>(), row.at("gpu_ms").get<double>()) << row.dump();
     EXPECT_GT(row.at("shown_ms").get<double>(), row.at("frame_ms").get<double>()) << row.dump();
-    if (row.at("method") == "phong-textured") EXPECT_DOUBLE_EQ(row.at("shown_ratio_to_phong_textured").get<double>(), 1.0);
+    if (row.at("method") == "phong-textured") {
+      EXPECT_DOUBLE_EQ(row.at("shown_ratio_to_phong_textured").get<double>(), 1.0);
+    }
   }
 }
 
