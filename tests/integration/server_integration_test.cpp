@@ -898,6 +898,10 @@ TEST(ServerIntegrationTest, BenchFrameNightDrawsTheBtfSetsOfTheSceneItIsGiven) {
   const auto p = drawn(phong.output);
   EXPECT_TRUE(has(p, "HEADLAMPS"));
   EXPECT_FALSE(has(p, "BTF"));
+  // The march it drew: 128 rows (the frame's), texels four times as wide (Renderer::default_airlight_target).
+  const auto j = nlohmann::json::parse(phong.output.substr(phong.output.find('{')));
+  EXPECT_EQ(j["night"]["airlight_march"]["target"], nlohmann::json::array({40, 128})) << phong.output;
+  EXPECT_EQ(j["night"]["airlight_march"]["samples"].get<int>(), 40);
   auto missing = run_command({kRoadlux, "bench", "frame", "--night", "--scene", "/nonexistent/scene.json"}, 30s);
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_NE(missing.output.find("scene.json"), std::string::npos) << missing.output;

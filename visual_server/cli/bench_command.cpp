@@ -339,6 +339,8 @@ int bench_frame(int w, int h, int frames, bool night, double cull, const std::st
                   {"passes", pass_json(lit.passes)}, {"over_day_baseline", ml / mb}, {"over_flat", ml / mflat},
                   {"over_fullscreen_shading", ml / mshade}, {"lamps_lighting", night_lit.lamps.size()},
                   {"glare_sources", night_lit.glare_sources.size()}, {"road", dry ? "dry" : "wet, 0.5 mm film"},
+                  {"airlight_march", {{"target", {renderer.airlight_target().first, renderer.airlight_target().second}},
+                                      {"samples", renderer.airlight_samples()}}},
                   {"variant_asked", variant_names(night_lit.variant)}, {"variant_drawn", variant_names(drawn)},
                   {"lamps_off_median_ms", md}, {"lamps_off_passes", pass_json(dark.passes)},
                   {"headlamp_cost_ratio", ml / md},
@@ -408,6 +410,8 @@ int bench_frame(int w, int h, int frames, bool night, double cull, const std::st
     const double mna = percentile(no_airlight.ms, 0.5), mng = percentile(no_glare.ms, 0.5), mc = percentile(crowd.ms, 0.5);
     fmt::print("  same night without the airlight code: median {:.2f} ms (airlight x{:.2f}); without the glare code: {:.2f} ms (glare x{:.2f})\n",
                mna, ml / mna, mng, ml / mng);
+    fmt::print("  the airlight march: {} x {} texels, {} samples a lamp\n", renderer.airlight_target().first, renderer.airlight_target().second,
+               renderer.airlight_samples());
     fmt::print("  200 oncoming vehicles ({} lamps lighting, {} glare sources, at most {} with a veil): median {:.2f} ms (x{:.2f} the 4-vehicle night)\n",
                night_200.lamps.size(), night_200.glare_sources.size(), kMaxGlareSources, mc, mc / ml);
     for (const auto& p : crowd.passes) fmt::print("    pass {:<14} GPU {:7.2f} ms\n", p.name, p.gpu_ms);

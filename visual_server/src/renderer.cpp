@@ -339,6 +339,7 @@ double Renderer::lamp_tile_fraction() const {
 double Renderer::lamp_tile_cpu_ms() const { return impl_->lights.tile_cpu_ms(); }
 
 void Renderer::set_airlight_samples(int samples) { impl_->airlight_samples = std::clamp(samples, 1, 256); }
+int Renderer::airlight_samples() const { return impl_->airlight_samples; }
 std::pair<int, int> Renderer::default_airlight_target(int width, int height) {
   const int rows = std::clamp(kAirlightRows, 1, std::max(height, 1));
   // Pixels a row spans up the frame, times kAirlightColumnsPerRow across.

@@ -62,6 +62,7 @@ class Renderer {
   // Samples a lamp in the ego beams' airlight march (HEADLAMP_AIRLIGHT), 1...256.
   static constexpr int kDefaultAirlightSamples = 40;
   void set_airlight_samples(int samples);
+  int airlight_samples() const;
   // The march's target: width x height texels spanning the frame (1 to the frame's size each
   // way). By default kAirlightRows rows and a quarter as many texels a pixel across (the same
   // angular resolution at every frame size: 40 x 128 at 1280 x 1024). The airlight changes
