@@ -444,7 +444,7 @@ TEST(AirlightGLTest, TrafficLampAirlightFollowsTheAnalyticModel) {
   auto made = lit_renderer(w, h, scene);
   ASSERT_TRUE(made);
   Renderer& r = *made;
-  r.set_airlight_downsample(1);  // every pixel evaluated: compared pixel by pixel
+  r.set_airlight_target(w, h);  // every pixel evaluated: compared pixel by pixel
   View driver;
   for (double visibility : {30.0, 100.0, 1000.0}) {
     Lighting fog;  // night: no daylight, so the fog's own airlight is 0
@@ -491,7 +491,7 @@ TEST(AirlightGLTest, EgoBeamAirlightFollowsTheIntensityTable) {
   auto made = lit_renderer(w, h, scene);
   ASSERT_TRUE(made);
   Renderer& r = *made;
-  r.set_airlight_downsample(1);  // every pixel marched: compared pixel by pixel
+  r.set_airlight_target(w, h);  // every pixel marched: compared pixel by pixel
   r.set_airlight_samples(64);
   View driver;
   Lighting fog;
@@ -750,6 +750,7 @@ TEST(AirlightGLTest, DefaultMarchTargetLosesLessThanSquareTexels) {
     std::vector<double> rel;
     for (size_t i = 0; i < full.size(); ++i)
       if (full[i] > 1e-3 * brightest) rel.push_back(std::abs(double(got[i]) - full[i]) / full[i]);
+    if (rel.empty()) return std::make_pair(HUGE_VAL, HUGE_VAL);  // no airlight: fails every comparison below
     std::sort(rel.begin(), rel.end());
     return std::make_pair(rel[rel.size() / 2], rel[static_cast<size_t>(0.95 * (rel.size() - 1))]);
   };

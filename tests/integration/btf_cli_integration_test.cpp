@@ -241,6 +241,17 @@ TEST(BtfCliTest, CompressEvalDecodeSweepContract) {
   EXPECT_NE(bad.output.find("truncated"), std::string::npos) << bad.output;
 }
 
+namespace {
+// The JSON objects a command printed one a line (bench btf-render --json).
+std::vector<nlohmann::json> json_rows(const std::string& output) {
+  std::vector<nlohmann::json> rows;
+  std::istringstream lines(output);
+  for (std::string line; std::getline(lines, line);)
+    if (!line.empty() && line[0] == '{') rows.push_back(nlohmann::json::parse(line));
+  return rows;
+}
+}  // namespace
+
 // bench btf-render --variants: per view, the Phong, textured Phong and BTF roads, each with its
 // road pass, frame and shown frame (the frame and its tone map), and their ratios to the
 // textured Phong of the same view; the shown frame takes longer than the frame.
@@ -249,10 +260,7 @@ TEST(BtfCliTest, BenchBtfRenderVariantsTimesTheShownFrame) {
                         "--rounds", "1", "--json"},
                        300s);
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  std::vector<nlohmann::json> rows;
-  std::istringstream lines(r.output);
-  for (std::string line; std::getline(lines, line);)
-    if (!line.empty() && line[0] == '{') rows.push_back(nlohmann::json::parse(line));
+  const std::vector<nlohmann::json> rows = json_rows(r.output);
   ASSERT_EQ(rows.size(), 6u) << r.output;  // 2 views x phong, phong-textured, btf
   for (const auto& row : rows) {
     for (const char* key : {"gpu_ms", "frame_ms", "shown_ms", "ratio_to_phong_textured", "frame_ratio_to_phong_textured",
@@ -279,10 +287,7 @@ TEST(BtfCliTest, BenchBtfRenderErrorAgainstFrameTimeContract) {
                         "--report", (d / "report").string(), "--json"},
                        300s);
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  std::vector<nlohmann::json> rows;
-  std::istringstream lines(r.output);
-  for (std::string line; std::getline(lines, line);)
-    if (!line.empty() && line[0] == '{') rows.push_back(nlohmann::json::parse(line));
+  const std::vector<nlohmann::json> rows = json_rows(r.output);
   ASSERT_EQ(rows.size(), 18u) << r.output;  // 9 methods (--quick) x 2 views
   std::map<std::string, double> rmse;
   for (const auto& row : rows) {

@@ -566,10 +566,9 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
   v1::FrameState st = night_state(true);
   st.clear_traffic();  // the ego beams alone
   const FrameInputs in = frame_inputs_from_state(st, r.scene(), *lamps, w, h);
-  // A target of tw x th texels; or, with th = 0, 1/tw of the frame each way.
+  // The march into a target of tw x th texels.
   auto frame = [&](int tw, int th, int samples, int frames, double* pass_ms) -> std::vector<float> {
-    if (th == 0) r.set_airlight_downsample(tw);
-    else r.set_airlight_target(tw, th);
+    r.set_airlight_target(tw, th);
     r.set_airlight_samples(samples);
     r.set_serialized_pass_timing(true);
     for (int i = 0; i < frames; ++i) (void)r.render(in, true);
@@ -579,7 +578,7 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
     return r.read_linear_rgb();
   };
   double ref_ms = 0;
-  const std::vector<float> ref = frame(1, 0, 128, 1, &ref_ms);
+  const std::vector<float> ref = frame(w, h, 128, 1, &ref_ms);
   const std::pair<int, int> in_use_target = Renderer::default_airlight_target(w, h);
   // Per pixel, the relative error of the frame's luminance (the march's part dominates in
   // fog); median and p95 over the pixels. A frame RMS would be all the few pixels whose rays
@@ -600,7 +599,7 @@ int bench_fog(int w, int h, const std::string& report_dir, bool json) {
   nlohmann::json marches = nlohmann::json::array();
   for (int down : {2, 4, 8, 16})
     for (int samples : {2, 4, 8, 12, 16, 32}) {
-      nlohmann::json m = row(down, 0, samples);
+      nlohmann::json m = row((w + down - 1) / down, (h + down - 1) / down, samples);  // 1/down each way
       m["downsample"] = down;
       marches.push_back(std::move(m));
     }

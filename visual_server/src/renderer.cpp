@@ -347,10 +347,6 @@ std::pair<int, int> Renderer::default_airlight_target(int width, int height) {
   const int columns = std::clamp(static_cast<int>(std::lround(std::max(width, 1) / across)), 1, std::max(width, 1));
   return {columns, rows};
 }
-void Renderer::set_airlight_downsample(int factor) {
-  const int f = std::clamp(factor, 1, 16);
-  set_airlight_target((impl_->hdr.width + f - 1) / f, (impl_->hdr.height + f - 1) / f);
-}
 void Renderer::set_airlight_target(int width, int height) {
   impl_->resolve_late();  // the frame's airlight is in the target about to be made again
   impl_->airlight_pass.set_target(impl_->hdr, width, height);

@@ -75,8 +75,6 @@ class Renderer {
   static std::pair<int, int> default_airlight_target(int width, int height);
   void set_airlight_target(int width, int height);
   std::pair<int, int> airlight_target() const;
-  // Or 1/factor of the resolution each way, 1...16.
-  void set_airlight_downsample(int factor);
 
   // Draws one frame into the HDR target; with finish = true waits for the GPU.
   Result<FrameTiming> render(const FrameInputs& inputs, bool finish = true);
